@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# psdrx one-shot setup: Debian packages (host + armhf multiarch) and the Python venv.
+# Idempotent: installs only what is missing; safe to call from every make target.
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+cd "$here"
+
+APT_HOST=(
+  iverilog yosys make cmake ninja-build pkg-config git
+  gcc g++ gcc-arm-linux-gnueabihf g++-arm-linux-gnueabihf qemu-user
+  device-tree-compiler valgrind clang
+  python3 python3-venv python3-dev
+  libjansson-dev libcmocka-dev liblapacke-dev libopenblas-dev
+  openssh-server openssh-client rsync systemd
+)
+APT_ARMHF=(libjansson-dev:armhf libcmocka-dev:armhf liblapacke-dev:armhf libopenblas-dev:armhf libc6-dev:armhf)
+
+missing=()
+need_pkgs() {
+  for p in "$@"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+}
+
+if command -v dpkg-query >/dev/null 2>&1; then
+  if ! dpkg --print-foreign-architectures | grep -qx armhf; then
+    echo "[setup] adding Debian multiarch armhf"
+    dpkg --add-architecture armhf
+    rm -f /var/lib/apt/.psdrx-updated
+  fi
+  need_pkgs "${APT_HOST[@]}" "${APT_ARMHF[@]}"
+  if [ ${#missing[@]} -gt 0 ]; then
+    if [ "$(id -u)" -ne 0 ]; then
+      echo "[setup] error: missing Debian packages and not root: ${missing[*]}" >&2
+      echo "[setup]        run: sudo apt-get install ${missing[*]}" >&2
+      exit 1
+    fi
+    echo "[setup] installing Debian packages: ${missing[*]}"
+    if [ ! -f /var/lib/apt/.psdrx-updated ]; then
+      apt-get update -q && touch /var/lib/apt/.psdrx-updated
+    fi
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+  fi
+else
+  echo "[setup] warning: not a Debian system, skipping apt packages" >&2
+fi
+
+# Python virtual environment from the pinned requirements (Debian's python3: cocotb needs a
+# shared libpython, which pyenv builds usually lack).
+PY=/usr/bin/python3
+[ -x "$PY" ] || PY=$(command -v python3)
+stamp=.venv/.psdrx-requirements
+if [ ! -x .venv/bin/python ] || ! cmp -s requirements.txt "$stamp"; then
+  echo "[setup] creating .venv from requirements.txt"
+  [ -x .venv/bin/python ] || "$PY" -m venv .venv
+  .venv/bin/python -m pip install -q --upgrade pip
+  .venv/bin/python -m pip install -q -r requirements.txt
+  cp requirements.txt "$stamp"
+fi
+echo "[setup] ok"
