@@ -8,7 +8,7 @@ cd "$here"
 APT_HOST=(
   iverilog yosys make cmake ninja-build pkg-config git
   gcc g++ gcc-arm-linux-gnueabihf g++-arm-linux-gnueabihf qemu-user
-  device-tree-compiler valgrind clang
+  device-tree-compiler valgrind clang libclang-rt-14-dev libgfortran-12-dev-armhf-cross
   python3 python3-venv python3-dev
   libjansson-dev libcmocka-dev liblapacke-dev libopenblas-dev
   openssh-server openssh-client rsync systemd
