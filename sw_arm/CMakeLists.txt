@@ -1,0 +1,81 @@
+# psdrx ARM Linux application: core library (math, config, records), register access layer
+# with backends, the `psdrx` CLI and its cmocka tests.
+#   host:  cmake -S sw_arm -B build/host [-DPSDRX_SANITIZE=ON]
+#   arm:   cmake -S sw_arm -B build/arm -DCMAKE_TOOLCHAIN_FILE=sw_arm/cmake/arm-linux-gnueabihf.cmake
+#          [-DPSDRX_STATIC=ON]
+cmake_minimum_required(VERSION 3.18)
+project(psdrx VERSION 0.1.0 LANGUAGES C)
+
+option(PSDRX_SANITIZE "build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(PSDRX_STATIC "link the psdrx binary statically" OFF)
+option(PSDRX_TESTS "build the cmocka unit tests" ON)
+option(PSDRX_FUZZ "build the libFuzzer target (clang only)" OFF)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g")
+add_compile_definitions(_GNU_SOURCE PSDRX_VERSION_STRING="${PROJECT_VERSION}")
+add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes
+                    -Wno-missing-field-initializers -Werror=implicit-function-declaration)
+if(PSDRX_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_path(JANSSON_INCLUDE jansson.h REQUIRED)
+find_path(LAPACKE_INCLUDE lapacke.h REQUIRED)
+if(PSDRX_STATIC)
+  find_library(JANSSON_LIB libjansson.a REQUIRED)
+  find_library(LAPACKE_LIB liblapacke.a REQUIRED)
+  find_library(LAPACK_LIB liblapack.a REQUIRED)
+  find_library(BLAS_LIB libblas.a REQUIRED)
+  # static reference LAPACK needs the Fortran runtime (gcc's libgfortran.a)
+  execute_process(COMMAND ${CMAKE_C_COMPILER} -print-file-name=libgfortran.a
+                  OUTPUT_VARIABLE GFORTRAN_A OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(NOT EXISTS "${GFORTRAN_A}")
+    message(FATAL_ERROR "PSDRX_STATIC: libgfortran.a not found for ${CMAKE_C_COMPILER} "
+                        "(install libgfortran-12-dev or libgfortran-12-dev-armhf-cross)")
+  endif()
+  set(LINALG_LIBS ${LAPACKE_LIB} ${LAPACK_LIB} ${BLAS_LIB} ${GFORTRAN_A})
+else()
+  find_library(JANSSON_LIB jansson REQUIRED)
+  find_library(LAPACKE_LIB lapacke REQUIRED)
+  set(LINALG_LIBS ${LAPACKE_LIB})
+endif()
+
+add_library(psdrx_core STATIC src/core.c src/calib.c src/config.c src/records.c)
+target_include_directories(psdrx_core PUBLIC include ${JANSSON_INCLUDE} ${LAPACKE_INCLUDE})
+target_link_libraries(psdrx_core PUBLIC ${JANSSON_LIB} ${LINALG_LIBS} m)
+
+add_executable(psdrx cli/main.c cli/cmd_solve.c cli/cmd_calibrate.c)
+target_link_libraries(psdrx PRIVATE psdrx_core)
+if(PSDRX_STATIC)
+  target_link_options(psdrx PRIVATE -static)
+endif()
+install(TARGETS psdrx RUNTIME DESTINATION bin)
+
+if(PSDRX_TESTS)
+  enable_testing()
+  find_library(CMOCKA_LIB cmocka REQUIRED)
+  find_path(CMOCKA_INCLUDE cmocka.h REQUIRED)
+  foreach(t test_core test_calib test_config test_records test_golden)
+    add_executable(${t} tests/${t}.c)
+    target_include_directories(${t} PRIVATE ${CMOCKA_INCLUDE})
+    target_link_libraries(${t} PRIVATE psdrx_core ${CMOCKA_LIB})
+  endforeach()
+  add_test(NAME core COMMAND test_core)
+  add_test(NAME calib COMMAND test_calib)
+  add_test(NAME config COMMAND test_config)
+  add_test(NAME records COMMAND test_records)
+  # golden vectors from the numpy reference (sw_arm/tests/gen_vectors.py); directory given
+  # at configure time, written into build/ by make
+  set(PSDRX_GOLDEN_DIR "" CACHE PATH "directory of golden vectors from gen_vectors.py")
+  if(PSDRX_GOLDEN_DIR)
+    add_test(NAME golden COMMAND test_golden ${PSDRX_GOLDEN_DIR})
+  endif()
+endif()

@@ -1,0 +1,47 @@
+/*
+ * psdrx configuration file (JSON, parsed with jansson). Schema: docs/app.md.
+ * psdrx_config_load() validates every key and fills a psdrx_model; on error it returns -1
+ * and writes a message naming the file, the key and the problem into err.
+ */
+#ifndef PSDRX_CONFIG_H
+#define PSDRX_CONFIG_H
+
+#include <stddef.h>
+
+#include "psdrx/core.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define PSDRX_MAX_AGENTS 16
+
+typedef struct {
+    int present;                      /* 1 when the optional "run" section exists */
+    unsigned n_agents;
+    struct {
+        int id;                       /* agent id echoed in the output "agent" field */
+        int kind;                     /* 0 tone, 1 gold */
+        double freq_hz;               /* tone frequency [Hz] (kind 0) */
+        int code;                     /* Gold code index (kind 1) */
+    } agent[PSDRX_MAX_AGENTS];
+    double window_ms;                 /* tone integration window [ms] */
+    double hop_ms;                    /* hop between result snapshots [ms] */
+    int gold_n;                       /* 9 or 10 */
+} psdrx_run_config;
+
+typedef struct {
+    psdrx_model model;
+    psdrx_run_config run;
+} psdrx_config;
+
+/* Load and validate CONFIG.json. Returns 0 or -1 (err filled). */
+int psdrx_config_load(const char *path, psdrx_config *cfg, char *err, size_t errlen);
+/* Same from a NUL-terminated JSON text (name is used in messages). */
+int psdrx_config_parse(const char *text, const char *name, psdrx_config *cfg, char *err,
+                       size_t errlen);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

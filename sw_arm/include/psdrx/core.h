@@ -1,0 +1,143 @@
+/*
+ * psdrx core math: electrical calibration, impact point (seed eq 1-2), lens undistortion,
+ * angle of arrival (eq 3-4), plane intersection (eq 14-17) and plane calibration (eq 6-12).
+ *
+ * Contract: no I/O, no allocation in the per-measurement path, no global state. Every
+ * function returns a psdrx_status; outputs are written only on PSDRX_OK.
+ * Units: sensor coordinates in mm (origin at the PSD centre), receiver frame in mm
+ * (origin at the lens centre, Z along the optical axis), angles in rad.
+ * Channel order everywhere: [X1, X2, Y1, Y2] (docs/architecture.md).
+ */
+#ifndef PSDRX_CORE_H
+#define PSDRX_CORE_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define PSDRX_NCH 4
+
+typedef enum {
+    PSDRX_OK = 0,
+    PSDRX_E_NONFINITE,        /* an input value is NaN or inf */
+    PSDRX_E_SUM,              /* sum of the four calibrated electrodes <= 0 */
+    PSDRX_E_OFF_SENSOR,       /* impact point outside the Lx x Ly active area */
+    PSDRX_E_UNDISTORT,        /* measured radius beyond what the distortion model reaches */
+    PSDRX_E_PARALLEL,         /* ray parallel to the plane: misses it */
+    PSDRX_E_BEHIND,           /* ray meets the plane behind the receiver (Z <= 0) */
+    PSDRX_E_TOO_FEW,          /* calibration: fewer points than required */
+    PSDRX_E_DEGENERATE,       /* calibration: collinear / degenerate configuration */
+    PSDRX_E_LAPACK,           /* calibration: the SVD did not converge */
+    PSDRX_E_PARAM,            /* invalid parameter (f <= 0, Lx <= 0, zero plane normal...) */
+    PSDRX_STATUS_COUNT
+} psdrx_status;
+
+/* Short machine-readable name ("ok", "sum_not_positive", ...) used as the JSON "status". */
+const char *psdrx_status_name(psdrx_status st);
+/* One-sentence human-readable explanation. */
+const char *psdrx_status_message(psdrx_status st);
+
+typedef struct {
+    double lx_mm, ly_mm;               /* active area (9 x 9 mm for the S5991-01) */
+} psdrx_psd;
+
+typedef struct {
+    double f_mm;                       /* focal length [mm], > 0 */
+    double cx_mm, cy_mm;               /* optical centre on the sensor [mm] */
+    double k1, k2;                     /* radial distortion, r normalised by f */
+} psdrx_lens;
+
+typedef struct {
+    double gain[PSDRX_NCH];            /* V = gain * (V' - offset) */
+    double offset[PSDRX_NCH];          /* same unit as the raw values */
+    double noise_floor[PSDRX_NCH];     /* RMS noise floor n: V' = sqrt(max(V_raw^2 - n^2, 0));
+                                          0 disables (then V' = V_raw, sign kept) */
+} psdrx_electrical;
+
+typedef struct {
+    double abcd[4];                    /* A X + B Y + C Z + D = 0, |(A,B,C)| = 1, D <= 0 */
+} psdrx_plane;
+
+typedef struct {
+    psdrx_psd psd;
+    psdrx_lens lens;
+    psdrx_plane plane;
+    psdrx_electrical elec;
+} psdrx_model;
+
+typedef struct {
+    double x, y, z;                    /* receiver frame [mm] */
+    double theta_x, theta_y;           /* angles of arrival [rad] */
+    double impact_x, impact_y;         /* ideal (undistorted) impact point [mm] */
+    double meas_x, meas_y;             /* measured impact point from eq 1-2 [mm] */
+} psdrx_position;
+
+/* Electrical calibration of one record: out = gain * (V' - offset) (see psdrx_electrical). */
+psdrx_status psdrx_electrical_apply(const psdrx_electrical *cal, const double raw[PSDRX_NCH],
+                                    double out[PSDRX_NCH]);
+
+/* Seed eq 1-2: impact point (x, y) [mm] of calibrated electrode values v. */
+psdrx_status psdrx_impact_point(const psdrx_psd *psd, const double v[PSDRX_NCH],
+                                double *x_mm, double *y_mm);
+
+/* Forward distortion: measured (x, y) of the ideal point (xu, yu). */
+psdrx_status psdrx_distort(const psdrx_lens *lens, double xu, double yu, double *x, double *y);
+
+/* Largest normalised undistorted radius where g(r) = r(1 + k1 r^2 + k2 r^4) still increases
+ * (INFINITY if always). */
+double psdrx_lens_max_radius(const psdrx_lens *lens);
+
+/* Inverse distortion: ideal (xu, yu) of the measured (x, y); safeguarded Newton on the
+ * normalised radius inside the monotone branch, to machine precision. */
+psdrx_status psdrx_undistort(const psdrx_lens *lens, double x, double y, double *xu, double *yu);
+
+/* Normalise a plane in place: |(A,B,C)| = 1, D <= 0. PSDRX_E_PARAM for a zero normal. */
+psdrx_status psdrx_plane_normalise(psdrx_plane *pl);
+
+/* Eq 15-17: point on the (normalised) plane along the direction (tan_x, tan_y, 1). */
+psdrx_status psdrx_intersect(const psdrx_plane *pl, double tan_x, double tan_y,
+                             double xyz[3]);
+
+/* Validate a model (finite values, f > 0, Lx, Ly > 0, gains finite, plane normal != 0)
+ * and normalise its plane. */
+psdrx_status psdrx_model_check(psdrx_model *m);
+
+/* Full chain for one record of raw electrode values. */
+psdrx_status psdrx_solve(const psdrx_model *m, const double raw[PSDRX_NCH], psdrx_position *out);
+
+/* ---- calibration (allocates scratch internally; not for the per-measurement loop) ---- */
+
+typedef struct {
+    double plane[4];                   /* normalised as psdrx_plane */
+    double R[3][3];                    /* template -> receiver rotation (re-orthonormalised) */
+    double t[3];                       /* template origin in the receiver frame [mm] */
+    double H[3][3];                    /* homography template (mm) -> ideal sensor (mm),
+                                          scaled so that H[2][2] = 1 when possible */
+    double rms_residual_mm;            /* RMS distance between each template point and the
+                                          re-intersected ray of its impact, in the plane */
+    double max_residual_mm;
+} psdrx_plane_cal;
+
+#define PSDRX_PLANE_MIN_POINTS 5
+
+/* Plane calibration from n >= 5 template points (template_xy[i] in mm on the template,
+ * impact_xy[i] measured on the sensor in mm, undistorted here with lens). */
+psdrx_status psdrx_calibrate_plane(const psdrx_lens *lens, size_t n,
+                                   const double (*template_xy)[2],
+                                   const double (*impact_xy)[2], psdrx_plane_cal *out);
+
+/* Electrical calibration from captures: dark (nd x 4) records without light and flat
+ * (nf x 4) records of a spot at the optical centre / uniform illumination.
+ * offset = mean(dark); gain_i = mean_j(F_j) / F_i with F = mean(flat) - offset.
+ * rms_mode != 0: the dark capture holds RMS values; then noise_floor = RMS(dark) per channel,
+ * offset = 0 and F_i = sqrt(max(mean(flat_i^2) - n_i^2, 0)). */
+psdrx_status psdrx_electrical_from_captures(size_t nd, const double (*dark)[PSDRX_NCH],
+                                            size_t nf, const double (*flat)[PSDRX_NCH],
+                                            int rms_mode, psdrx_electrical *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,269 @@
+/* psdrx core math (see include/psdrx/core.h for the contract). */
+#include "psdrx/core.h"
+
+#include <float.h>
+#include <math.h>
+
+static const char *const status_names[PSDRX_STATUS_COUNT] = {
+    [PSDRX_OK] = "ok",
+    [PSDRX_E_NONFINITE] = "non_finite",
+    [PSDRX_E_SUM] = "sum_not_positive",
+    [PSDRX_E_OFF_SENSOR] = "off_sensor",
+    [PSDRX_E_UNDISTORT] = "not_undistortable",
+    [PSDRX_E_PARALLEL] = "ray_misses_plane",
+    [PSDRX_E_BEHIND] = "plane_behind_receiver",
+    [PSDRX_E_TOO_FEW] = "too_few_points",
+    [PSDRX_E_DEGENERATE] = "degenerate",
+    [PSDRX_E_LAPACK] = "svd_failed",
+    [PSDRX_E_PARAM] = "bad_parameter",
+};
+
+static const char *const status_messages[PSDRX_STATUS_COUNT] = {
+    [PSDRX_OK] = "ok",
+    [PSDRX_E_NONFINITE] = "an input value is NaN or infinite",
+    [PSDRX_E_SUM] = "the sum of the four calibrated electrode values is not positive (no signal)",
+    [PSDRX_E_OFF_SENSOR] = "the impact point lies outside the PSD active area",
+    [PSDRX_E_UNDISTORT] = "the measured radius is beyond what the lens distortion model reaches",
+    [PSDRX_E_PARALLEL] = "the ray is parallel to the plane and misses it",
+    [PSDRX_E_BEHIND] = "the ray meets the plane behind the receiver (Z <= 0)",
+    [PSDRX_E_TOO_FEW] = "too few calibration points",
+    [PSDRX_E_DEGENERATE] = "degenerate calibration points (collinear or coincident)",
+    [PSDRX_E_LAPACK] = "the singular value decomposition did not converge",
+    [PSDRX_E_PARAM] = "invalid parameter",
+};
+
+const char *psdrx_status_name(psdrx_status st)
+{
+    if ((unsigned)st >= PSDRX_STATUS_COUNT)
+        return "unknown";
+    return status_names[st];
+}
+
+const char *psdrx_status_message(psdrx_status st)
+{
+    if ((unsigned)st >= PSDRX_STATUS_COUNT)
+        return "unknown status";
+    return status_messages[st];
+}
+
+psdrx_status psdrx_electrical_apply(const psdrx_electrical *cal, const double raw[PSDRX_NCH],
+                                    double out[PSDRX_NCH])
+{
+    double v[PSDRX_NCH];
+    for (int i = 0; i < PSDRX_NCH; i++) {
+        double r = raw[i];
+        if (!isfinite(r))
+            return PSDRX_E_NONFINITE;
+        double n = cal->noise_floor[i];
+        if (n != 0.0) {
+            double p = r * r - n * n;
+            r = p > 0.0 ? sqrt(p) : 0.0;
+        }
+        v[i] = cal->gain[i] * (r - cal->offset[i]);
+        if (!isfinite(v[i]))
+            return PSDRX_E_NONFINITE;
+    }
+    for (int i = 0; i < PSDRX_NCH; i++)
+        out[i] = v[i];
+    return PSDRX_OK;
+}
+
+psdrx_status psdrx_impact_point(const psdrx_psd *psd, const double v[PSDRX_NCH],
+                                double *x_mm, double *y_mm)
+{
+    for (int i = 0; i < PSDRX_NCH; i++)
+        if (!isfinite(v[i]))
+            return PSDRX_E_NONFINITE;
+    /* order [X1, X2, Y1, Y2] */
+    double s = v[0] + v[1] + v[2] + v[3];
+    if (!(s > 0.0))
+        return PSDRX_E_SUM;
+    double nx = (v[1] + v[2]) - (v[0] + v[3]);
+    double ny = (v[1] + v[3]) - (v[0] + v[2]);
+    double x = psd->lx_mm * nx / (2.0 * s);
+    double y = psd->ly_mm * ny / (2.0 * s);
+    if (!isfinite(x) || !isfinite(y))
+        return PSDRX_E_NONFINITE;
+    *x_mm = x;
+    *y_mm = y;
+    return PSDRX_OK;
+}
+
+psdrx_status psdrx_distort(const psdrx_lens *lens, double xu, double yu, double *x, double *y)
+{
+    if (!isfinite(xu) || !isfinite(yu))
+        return PSDRX_E_NONFINITE;
+    double dx = xu - lens->cx_mm, dy = yu - lens->cy_mm;
+    double s = (dx * dx + dy * dy) / (lens->f_mm * lens->f_mm);
+    double k = 1.0 + lens->k1 * s + lens->k2 * s * s;
+    *x = lens->cx_mm + dx * k;
+    *y = lens->cy_mm + dy * k;
+    return PSDRX_OK;
+}
+
+static double g_dist(const psdrx_lens *l, double r)
+{
+    double s = r * r;
+    return r * (1.0 + l->k1 * s + l->k2 * s * s);
+}
+
+static double dg_dist(const psdrx_lens *l, double r)
+{
+    double s = r * r;
+    return 1.0 + 3.0 * l->k1 * s + 5.0 * l->k2 * s * s;
+}
+
+double psdrx_lens_max_radius(const psdrx_lens *l)
+{
+    /* g'(r) = 1 + 3 k1 s + 5 k2 s^2, s = r^2: smallest positive root s */
+    double best = INFINITY;
+    if (l->k2 != 0.0) {
+        double disc = 9.0 * l->k1 * l->k1 - 20.0 * l->k2;
+        if (disc >= 0.0) {
+            double q = sqrt(disc);
+            double r1 = (-3.0 * l->k1 - q) / (10.0 * l->k2);
+            double r2 = (-3.0 * l->k1 + q) / (10.0 * l->k2);
+            if (r1 > 0.0 && r1 < best)
+                best = r1;
+            if (r2 > 0.0 && r2 < best)
+                best = r2;
+        }
+    } else if (l->k1 != 0.0) {
+        double s = -1.0 / (3.0 * l->k1);
+        if (s > 0.0)
+            best = s;
+    }
+    return isfinite(best) ? sqrt(best) : INFINITY;
+}
+
+psdrx_status psdrx_undistort(const psdrx_lens *l, double x, double y, double *xu, double *yu)
+{
+    if (!isfinite(x) || !isfinite(y))
+        return PSDRX_E_NONFINITE;
+    if (l->k1 == 0.0 && l->k2 == 0.0) {
+        *xu = x;
+        *yu = y;
+        return PSDRX_OK;
+    }
+    double dx = x - l->cx_mm, dy = y - l->cy_mm;
+    double rd = hypot(dx, dy) / l->f_mm;
+    double rmax = psdrx_lens_max_radius(l);
+    double hi;
+    if (isfinite(rmax)) {
+        if (rd > g_dist(l, rmax))
+            return PSDRX_E_UNDISTORT;
+        hi = rmax;
+    } else {
+        hi = (rd > 1e-300 ? rd : 1e-300) * 2.0;
+        for (int i = 0; i < 200 && g_dist(l, hi) < rd; i++)
+            hi *= 2.0;
+        if (g_dist(l, hi) < rd)
+            return PSDRX_E_UNDISTORT;
+    }
+    double lo = 0.0;
+    double r = rd < hi ? rd : hi;
+    for (int it = 0; it < 100; it++) {
+        double f = g_dist(l, r) - rd;
+        if (f < 0.0)
+            lo = r;
+        if (f > 0.0)
+            hi = r;
+        double d = dg_dist(l, r);
+        double rn = r - f / d;
+        if (!isfinite(rn) || rn <= lo || rn >= hi)
+            rn = 0.5 * (lo + hi);
+        double tol = 2.0 * DBL_EPSILON * (r > 1e-300 ? r : 1e-300);
+        int done = fabs(rn - r) <= tol || f == 0.0;
+        r = rn;
+        if (done)
+            break;
+    }
+    double scale = rd > 0.0 ? r / rd : 1.0;
+    *xu = l->cx_mm + dx * scale;
+    *yu = l->cy_mm + dy * scale;
+    return PSDRX_OK;
+}
+
+psdrx_status psdrx_plane_normalise(psdrx_plane *pl)
+{
+    double *p = pl->abcd;
+    for (int i = 0; i < 4; i++)
+        if (!isfinite(p[i]))
+            return PSDRX_E_NONFINITE;
+    double nn = sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    if (!(nn > 0.0))
+        return PSDRX_E_PARAM;
+    double sgn = p[3] > 0.0 ? -1.0 : 1.0;
+    for (int i = 0; i < 4; i++)
+        p[i] = sgn * p[i] / nn;
+    return PSDRX_OK;
+}
+
+psdrx_status psdrx_intersect(const psdrx_plane *pl, double tx, double ty, double xyz[3])
+{
+    if (!isfinite(tx) || !isfinite(ty))
+        return PSDRX_E_NONFINITE;
+    const double *p = pl->abcd;
+    double den = p[0] * tx + p[1] * ty + p[2];
+    double ray_norm = sqrt(1.0 + tx * tx + ty * ty);
+    if (fabs(den) <= 1e-12 * ray_norm)
+        return PSDRX_E_PARALLEL;
+    double z = -p[3] / den;
+    if (!(z > 0.0))
+        return PSDRX_E_BEHIND;
+    xyz[0] = tx * z;
+    xyz[1] = ty * z;
+    xyz[2] = z;
+    return PSDRX_OK;
+}
+
+psdrx_status psdrx_model_check(psdrx_model *m)
+{
+    const double vals[] = {m->psd.lx_mm, m->psd.ly_mm, m->lens.f_mm, m->lens.cx_mm,
+                           m->lens.cy_mm, m->lens.k1, m->lens.k2};
+    for (size_t i = 0; i < sizeof vals / sizeof vals[0]; i++)
+        if (!isfinite(vals[i]))
+            return PSDRX_E_NONFINITE;
+    for (int i = 0; i < PSDRX_NCH; i++)
+        if (!isfinite(m->elec.gain[i]) || !isfinite(m->elec.offset[i]) ||
+            !isfinite(m->elec.noise_floor[i]))
+            return PSDRX_E_NONFINITE;
+    if (!(m->psd.lx_mm > 0.0) || !(m->psd.ly_mm > 0.0) || !(m->lens.f_mm > 0.0))
+        return PSDRX_E_PARAM;
+    for (int i = 0; i < PSDRX_NCH; i++)
+        if (m->elec.noise_floor[i] < 0.0)
+            return PSDRX_E_PARAM;
+    return psdrx_plane_normalise(&m->plane);
+}
+
+psdrx_status psdrx_solve(const psdrx_model *m, const double raw[PSDRX_NCH], psdrx_position *out)
+{
+    double v[PSDRX_NCH], x, y, xu, yu, p[3];
+    psdrx_status st = psdrx_electrical_apply(&m->elec, raw, v);
+    if (st != PSDRX_OK)
+        return st;
+    st = psdrx_impact_point(&m->psd, v, &x, &y);
+    if (st != PSDRX_OK)
+        return st;
+    /* boundary included, as the model's on_area() */
+    if (fabs(x) > 0.5 * m->psd.lx_mm || fabs(y) > 0.5 * m->psd.ly_mm)
+        return PSDRX_E_OFF_SENSOR;
+    st = psdrx_undistort(&m->lens, x, y, &xu, &yu);
+    if (st != PSDRX_OK)
+        return st;
+    double tx = (xu - m->lens.cx_mm) / m->lens.f_mm;
+    double ty = (yu - m->lens.cy_mm) / m->lens.f_mm;
+    st = psdrx_intersect(&m->plane, tx, ty, p);
+    if (st != PSDRX_OK)
+        return st;
+    out->x = p[0];
+    out->y = p[1];
+    out->z = p[2];
+    out->theta_x = atan(tx);
+    out->theta_y = atan(ty);
+    out->impact_x = xu;
+    out->impact_y = yu;
+    out->meas_x = x;
+    out->meas_y = y;
+    return PSDRX_OK;
+}
