@@ -11,6 +11,7 @@ Bit b maps to the BPSK symbol 1 - 2b.
 ``python -m psdrx.gold N`` prints the family, one code per line as 0/1 characters.
 """
 
+import os
 import sys
 
 import numpy as np
@@ -101,10 +102,12 @@ def main(argv=None):
         print("usage: python -m psdrx.gold N   (N = 9 or 10)", file=sys.stderr)
         return 2
     fam = family(int(argv[0]))
-    out = sys.stdout
-    for row in fam:
-        out.write("".join("1" if b else "0" for b in row))
-        out.write("\n")
+    text = "\n".join("".join("1" if b else "0" for b in row) for row in fam) + "\n"
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except BrokenPipeError:          # e.g. `make gold-codes N=9 | head`
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 
