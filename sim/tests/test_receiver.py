@@ -1,0 +1,132 @@
+"""psdrx.receiver: noise-free round trips, noise floor, Gold acquisition, bad inputs."""
+
+import numpy as np
+import pytest
+
+from psdrx import receiver as r, scenario as s
+from psdrx.geometry import Lens, Plane
+
+LENS = Lens(16.0, 0.05, -0.03, -0.02, 0.003)
+PLANE = Plane.tilted(2500.0, 10.0, -5.0)
+IMB = (0.01, -0.02, 0.005, 0.0)
+
+
+def _scenario(agents, snr=None, quantize=False, ambient=s.Ambient()):
+    rx = s.Receiver(lens=LENS, imbalance=IMB, quantize=quantize)
+    return s.Scenario(receiver=rx, plane=PLANE, agents=tuple(agents), ambient=ambient,
+                      noise=s.Noise(snr))
+
+
+def _solve_cfg():
+    return r.SolveConfig(lens=LENS, plane=PLANE.as_tuple(),
+                         gain=s.Receiver(imbalance=IMB).gains())
+
+
+@pytest.mark.parametrize("uv", [(0.0, 0.0), (300.0, -200.0), (-550.0, 480.0)])
+def test_round_trip_tone_noise_free(uv):
+    """position -> samples -> band-pass RMS -> solve -> position within 1e-6 mm."""
+    sc = _scenario([s.Agent(emission=s.tone(50e3), trajectory=s.Static(uv))])
+    rec = s.simulate(sc, n_samples=120_000)
+    out = r.tone_amplitudes(rec.adc, r.ToneConfig(freqs_hz=(50e3,), skip=20_000))
+    pos = r.solve(out["amp"][:, 0, :], _solve_cfg())
+    err = np.abs(pos - rec.truth[0].pos_mm[0]).max()
+    assert err < 1e-6, f"round-trip error {err} mm"
+
+
+def test_round_trip_gold_noise_free():
+    sc = _scenario([s.Agent(emission=s.gold(9, 5), trajectory=s.Static((250.0, 120.0)),
+                            code_offset_chips=100.3)])
+    rec = s.simulate(sc, n_samples=511 * 200)
+    out = r.gold_correlate(rec.adc, r.GoldConfig(codes=((9, 5),)))
+    assert out["detected"][0]
+    # The code starts (chip 0) at sample (511 - 100.3) * 200, i.e. half chip 821.4.
+    assert out["lag_half"][0] == 821
+    assert abs(out["code_phase_chips"][0] - 410.7) < 0.25
+    pos = r.solve(out["amp"], _solve_cfg())[0]
+    assert np.abs(pos - rec.truth[0].pos_mm[0]).max() < 1e-6
+
+
+def test_tone_amplitude_scale_and_band_separation():
+    """Four tones at once: each band returns its own agent's amplitudes (ideal lens)."""
+    freqs = (40e3, 50e3, 60e3, 80e3)
+    uvs = [(-300, -300), (300, -300), (-300, 300), (300, 300)]
+    agents = [s.Agent(emission=s.tone(f), trajectory=s.Static(uv), phase_rad=i * 0.7)
+              for i, (f, uv) in enumerate(zip(freqs, uvs))]
+    rx = s.Receiver(quantize=False)
+    sc = s.Scenario(receiver=rx, plane=Plane.tilted(2500.0), agents=tuple(agents),
+                    noise=s.Noise(None))
+    rec = s.simulate(sc, n_samples=220_000)
+    out = r.tone_amplitudes(rec.adc, r.ToneConfig(skip=20_000, window=100_000))
+    plain = r.tone_amplitudes(rec.adc, r.ToneConfig(skip=20_000, noise_hz=None))
+    assert out["amp"].shape == (2, 4, 4) and out["floor"].shape == (2, 4)
+    for b, tr in enumerate(rec.truth):
+        # Neighbour tones 10 kHz away leak at about -40 dB through the 2 kHz band-pass.
+        np.testing.assert_allclose(plain["amp"][:, b, :], tr.amp_lsb[[0, 0]], rtol=0.015)
+        # The 45 kHz noise band sits 5 kHz from the 40 and 50 kHz tones (-28 dB leak), so its
+        # "floor" holds tone power: a known bias of floor removal with neighbouring tones.
+        np.testing.assert_allclose(out["amp"][:, b, :], tr.amp_lsb[[0, 0]], rtol=0.05)
+        pos = r.solve(out["amp"][:, b, :], r.SolveConfig(plane=sc.plane.as_tuple()))
+        assert np.abs(pos - tr.pos_mm[0]).max() < 10.0       # crosstalk bound, mm
+
+
+def test_noise_floor_removal_unbiased():
+    """At low SNR raw mean squares are biased by the in-band noise; the floor removes it."""
+    sc = _scenario([s.Agent(trajectory=s.Static((100.0, 50.0)))], snr=-25.0)
+    rec = s.simulate(sc, n_samples=2_020_000, seed=3)
+    out = r.tone_amplitudes(rec.adc, r.ToneConfig(freqs_hz=(50e3,), skip=20_000))
+    cfg = r.ToneConfig(freqs_hz=(50e3,))
+    g2 = (cfg.decim_gain(50e3) * cfg.band_gain(50e3)) ** 2
+    truth_ms = rec.truth[0].amp_lsb[0] ** 2 / 2 * g2
+    raw_bias = out["ms"][:, 0, :].mean(axis=0) / truth_ms - 1
+    net_bias = out["ms_net"][:, 0, :].mean(axis=0) / truth_ms - 1
+    assert np.all(raw_bias > 0.05)
+    assert np.all(np.abs(net_bias) < 0.04), net_bias
+
+
+def test_gold_two_codes_with_clock_offset_in_noise():
+    agents = [s.Agent(emission=s.gold(10, 3), trajectory=s.Static((200.0, 0.0)), clock_ppm=90),
+              s.Agent(emission=s.gold(10, 700), trajectory=s.Static((-150.0, 250.0)),
+                      clock_ppm=-70)]
+    sc = _scenario(agents, snr=-10.0, quantize=True)
+    rec = s.simulate(sc, n_samples=1023 * 200, seed=4)
+    out = r.gold_correlate(rec.adc, r.GoldConfig(codes=((10, 3), (10, 700), (10, 55))))
+    assert list(out["detected"]) == [True, True, False]
+    for k in range(2):
+        true = (1023 - rec.truth[k].code_offset_chips) % 1023
+        d = abs(out["code_phase_chips"][k] - true)
+        assert min(d, 1023 - d) < 0.6
+        pos = r.solve(out["amp"][k], _solve_cfg())
+        assert np.linalg.norm(pos - rec.truth[k].pos_mm[0]) < 30.0
+
+
+def test_bad_inputs():
+    adc = np.zeros((200_000, 4))
+    with pytest.raises(ValueError):
+        r.tone_amplitudes(adc[:1000], r.ToneConfig())
+    bad = adc.copy()
+    bad[5, 2] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        r.tone_amplitudes(bad, r.ToneConfig())
+    with pytest.raises(ValueError, match="non-finite"):
+        r.gold_correlate(bad, r.GoldConfig(codes=((9, 1),)))
+    with pytest.raises(ValueError):
+        r.gold_correlate(adc[:1000], r.GoldConfig(codes=((9, 1),)))
+    with pytest.raises(ValueError):
+        r.tone_amplitudes(adc[:, :3], r.ToneConfig())
+    with pytest.raises(ValueError):
+        r.ToneConfig(window=1001)
+    with pytest.raises(ValueError):
+        r.ToneConfig(order=3)
+    with pytest.raises(ValueError):
+        r.ToneConfig(freqs_hz=(199e3,))
+    # Zero signal: no positive sum, a clear error rather than a silent number.
+    out = r.tone_amplitudes(adc, r.ToneConfig(freqs_hz=(50e3,)))
+    assert np.all(out["amp"] == 0)
+    with pytest.raises(ValueError, match="no signal"):
+        r.solve(out["amp"][:, 0, :])
+    with pytest.raises(ValueError):
+        r.solve(np.array([np.nan, 1, 1, 1]))
+    with pytest.raises(ValueError):
+        r.solve(np.ones(4), r.SolveConfig(gain=(1, 1, 0, 1)))
+    g = r.gold_correlate(adc[:102_200], r.GoldConfig(codes=((9, 1),)))
+    assert not g["detected"][0]
