@@ -32,8 +32,9 @@ find_path(LAPACKE_INCLUDE lapacke.h REQUIRED)
 if(PSDRX_STATIC)
   find_library(JANSSON_LIB libjansson.a REQUIRED)
   find_library(LAPACKE_LIB liblapacke.a REQUIRED)
-  find_library(LAPACK_LIB liblapack.a REQUIRED)
-  find_library(BLAS_LIB libblas.a REQUIRED)
+  # reference LAPACK/BLAS (single-threaded) rather than the OpenBLAS alternative
+  find_library(LAPACK_LIB liblapack.a PATH_SUFFIXES lapack REQUIRED)
+  find_library(BLAS_LIB libblas.a PATH_SUFFIXES blas REQUIRED)
   # static reference LAPACK needs the Fortran runtime (gcc's libgfortran.a)
   execute_process(COMMAND ${CMAKE_C_COMPILER} -print-file-name=libgfortran.a
                   OUTPUT_VARIABLE GFORTRAN_A OUTPUT_STRIP_TRAILING_WHITESPACE)

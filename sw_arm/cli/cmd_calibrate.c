@@ -173,6 +173,7 @@ int cmd_calibrate_plane(int argc, char **argv)
     json_object_set_new(res, "t", vec_json(cal.t, 3));
     json_object_set_new(res, "rms_residual_mm", json_real(cal.rms_residual_mm));
     json_object_set_new(res, "max_residual_mm", json_real(cal.max_residual_mm));
+    json_object_set_new(res, "rms_reproj_mm", json_real(cal.rms_reproj_mm));
     json_object_set_new(res, "H", H);
     json_object_set_new(res, "n_points", json_integer((json_int_t)n));
     rc = emit(res, out_path, "calibrate-plane");
@@ -242,21 +243,25 @@ static size_t load_capture(const char *path, double (**out)[PSDRX_NCH])
 static void elec_usage(FILE *o)
 {
     fprintf(o,
-            "usage: psdrx calibrate-electrical --dark FILE --flat FILE [--rms] [--output FILE|-]\n"
+            "usage: psdrx calibrate-electrical --dark FILE --flat FILE [--mode adc|linear|rms]\n"
+            "                                  [--output FILE|-]\n"
             "                                  [--config CONFIG.json --write-config FILE]\n"
             "\n"
             "Per-channel electrical calibration V = gain * (V' - offset) from two captures of\n"
-            "JSON lines {\"v\": [X1, X2, Y1, Y2], ...} (other keys ignored):\n"
+            "JSON lines {\"v\": [X1, X2, Y1, Y2], ...} (other keys ignored, >= 2 lines each):\n"
             "  dark: emitters off (or blocked); flat: spot on the optical centre or uniform\n"
-            "  illumination, so that all four calibrated channels must be equal.\n"
-            "  offset = mean(dark), gain_i = mean_j(F_j) / F_i, F = mean(flat) - offset.\n"
-            "  --rms: values are RMS amplitudes; then noise_floor = RMS(dark), offset = 0 and\n"
-            "         F_i = sqrt(mean(flat_i^2) - noise_floor_i^2) (noise power removed).\n"
+            "  illumination, so that all four calibrated channels must come out equal.\n"
+            "  --mode adc (default): raw ADC samples of a modulated source: offset = mean(dark),\n"
+            "         F = sqrt(var(flat) - var(dark)) per channel, gain_c = mean(F) / F_c\n"
+            "  --mode linear: amplitude records (correlator peaks): offset = mean(dark),\n"
+            "         F = mean(flat) - offset, gain_c = mean(F) / F_c\n"
+            "  --mode rms: RMS amplitude records (tone path): noise_floor = RMS(dark),\n"
+            "         offset = 0, F = sqrt(mean(flat^2) - noise_floor^2), gain_c = mean(F) / F_c\n"
             "Prints {\"electrical\": {\"gain\": [..], \"offset\": [..], \"noise_floor\": [..]},\n"
-            "        \"n_dark\": N, \"n_flat\": M}.\n"
+            "        \"noise_var\": [..] (dark variance), \"n_dark\": N, \"n_flat\": M}.\n"
             "  -d, --dark FILE          dark capture\n"
             "  -f, --flat FILE          flat-field capture\n"
-            "  -r, --rms                captures hold RMS values (tone path)\n"
+            "  -m, --mode MODE          adc | linear | rms (see above)\n"
             "  -o, --output FILE        result (default - = stdout)\n"
             "  -c, --config FILE        with --write-config: config to copy\n"
             "  -w, --write-config FILE  write CONFIG with \"electrical\" replaced\n"
@@ -268,20 +273,32 @@ int cmd_calibrate_electrical(int argc, char **argv)
 {
     static const struct option opts[] = {{"dark", required_argument, NULL, 'd'},
                                          {"flat", required_argument, NULL, 'f'},
-                                         {"rms", no_argument, NULL, 'r'},
+                                         {"mode", required_argument, NULL, 'm'},
                                          {"output", required_argument, NULL, 'o'},
                                          {"config", required_argument, NULL, 'c'},
                                          {"write-config", required_argument, NULL, 'w'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     const char *dark_p = NULL, *flat_p = NULL, *out_path = "-", *cfg_path = NULL, *wcfg = NULL;
-    int rms = 0, o;
+    int o;
+    psdrx_capture_mode mode = PSDRX_CAPTURE_ADC;
     optind = 1;
-    while ((o = getopt_long(argc, argv, "d:f:ro:c:w:h", opts, NULL)) != -1) {
+    while ((o = getopt_long(argc, argv, "d:f:m:o:c:w:h", opts, NULL)) != -1) {
         switch (o) {
         case 'd': dark_p = optarg; break;
         case 'f': flat_p = optarg; break;
-        case 'r': rms = 1; break;
+        case 'm':
+            if (!strcmp(optarg, "adc"))
+                mode = PSDRX_CAPTURE_ADC;
+            else if (!strcmp(optarg, "linear"))
+                mode = PSDRX_CAPTURE_LINEAR;
+            else if (!strcmp(optarg, "rms"))
+                mode = PSDRX_CAPTURE_RMS;
+            else {
+                fprintf(stderr, "psdrx calibrate-electrical: --mode must be adc, linear or rms\n");
+                return PSDRX_EXIT_USAGE;
+            }
+            break;
         case 'o': out_path = optarg; break;
         case 'c': cfg_path = optarg; break;
         case 'w': wcfg = optarg; break;
@@ -313,8 +330,10 @@ int cmd_calibrate_electrical(int argc, char **argv)
         return PSDRX_EXIT_IO;
     }
     psdrx_electrical el;
+    double nvar[PSDRX_NCH];
     psdrx_status st = psdrx_electrical_from_captures(nd, (const double (*)[PSDRX_NCH])dark, nf,
-                                                     (const double (*)[PSDRX_NCH])flat, rms, &el);
+                                                     (const double (*)[PSDRX_NCH])flat, mode, &el,
+                                                     nvar);
     free(dark);
     free(flat);
     if (st != PSDRX_OK) {
@@ -330,6 +349,7 @@ int cmd_calibrate_electrical(int argc, char **argv)
     json_object_set_new(e, "noise_floor", vec_json(el.noise_floor, 4));
     json_t *res = json_object();
     json_object_set(res, "electrical", e);
+    json_object_set_new(res, "noise_var", vec_json(nvar, 4));
     json_object_set_new(res, "n_dark", json_integer((json_int_t)nd));
     json_object_set_new(res, "n_flat", json_integer((json_int_t)nf));
     int rc = emit(res, out_path, "calibrate-electrical");

@@ -12,4 +12,6 @@ set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY BOTH)
 set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
 # tests run under user-mode QEMU emulating the board's CPU; -L points the ELF loader at the
 # armhf root (the multiarch libraries are found through /etc/ld.so.conf.d)
-set(CMAKE_CROSSCOMPILING_EMULATOR qemu-arm;-cpu;cortex-a9;-L;/usr/arm-linux-gnueabihf)
+# OPENBLAS_NUM_THREADS=1: the dynamically linked tests resolve liblapack.so.3 to OpenBLAS,
+# whose worker threads crash under qemu-user (single-threaded it passes)
+set(CMAKE_CROSSCOMPILING_EMULATOR qemu-arm;-cpu;cortex-a9;-L;/usr/arm-linux-gnueabihf;-E;OPENBLAS_NUM_THREADS=1)

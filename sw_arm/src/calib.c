@@ -96,7 +96,7 @@ psdrx_status psdrx_calibrate_plane(const psdrx_lens *lens, size_t n,
         if (st != PSDRX_OK)
             goto done;
     }
-    if (spread_ratio(n, txy) < 1e-12 || spread_ratio(n, (const double (*)[2])u) < 1e-12) {
+    if (sqrt(spread_ratio(n, txy)) <= 1e-9 || sqrt(spread_ratio(n, ixy)) <= 1e-9) {
         st = PSDRX_E_DEGENERATE;
         goto done;
     }
@@ -120,7 +120,7 @@ psdrx_status psdrx_calibrate_plane(const psdrx_lens *lens, size_t n,
         st = PSDRX_E_LAPACK;
         goto done;
     }
-    if (!(s9[7] > 1e-10 * s9[0])) {
+    if (!(s9[7] > 1e-12 * s9[0])) {
         st = PSDRX_E_DEGENERATE;
         goto done;
     }
@@ -209,7 +209,7 @@ psdrx_status psdrx_calibrate_plane(const psdrx_lens *lens, size_t n,
         goto done;
 
     /* residual: re-intersect each impact ray with the plane, back into template coords */
-    double ss = 0.0, mx = 0.0;
+    double ss = 0.0, mx = 0.0, sr = 0.0;
     for (size_t i = 0; i < n; i++) {
         double P[3];
         st = psdrx_intersect(&pl, (u[i][0] - cx) / f, (u[i][1] - cy) / f, P);
@@ -222,6 +222,12 @@ psdrx_status psdrx_calibrate_plane(const psdrx_lens *lens, size_t n,
         ss += e * e;
         if (e > mx)
             mx = e;
+        /* reprojection of the eq-11 point with K */
+        double Pi[3];
+        for (int k = 0; k < 3; k++)
+            Pi[k] = R[k][0] * txy[i][0] + R[k][1] * txy[i][1] + t[k];
+        double px = cx + f * Pi[0] / Pi[2], py = cy + f * Pi[1] / Pi[2];
+        sr += (px - u[i][0]) * (px - u[i][0]) + (py - u[i][1]) * (py - u[i][1]);
     }
 
     memcpy(out->plane, pl.abcd, sizeof pl.abcd);
@@ -233,6 +239,7 @@ psdrx_status psdrx_calibrate_plane(const psdrx_lens *lens, size_t n,
             out->H[i][j] = fabs(h22) > 1e-300 ? H[i][j] / h22 : H[i][j];
     out->rms_residual_mm = sqrt(ss / (double)n);
     out->max_residual_mm = mx;
+    out->rms_reproj_mm = sqrt(sr / (double)n);
     st = PSDRX_OK;
 done:
     free(u);
@@ -243,43 +250,63 @@ done:
 
 psdrx_status psdrx_electrical_from_captures(size_t nd, const double (*dark)[PSDRX_NCH],
                                             size_t nf, const double (*flat)[PSDRX_NCH],
-                                            int rms_mode, psdrx_electrical *out)
+                                            psdrx_capture_mode mode, psdrx_electrical *out,
+                                            double noise_var[PSDRX_NCH])
 {
-    if (nd < 1 || nf < 1)
+    if (nd < 2 || nf < 2)
         return PSDRX_E_TOO_FEW;
-    double md[PSDRX_NCH] = {0}, mf[PSDRX_NCH] = {0}, F[PSDRX_NCH];
+    if ((unsigned)mode > PSDRX_CAPTURE_RMS)
+        return PSDRX_E_PARAM;
     for (size_t i = 0; i < nd; i++)
-        for (int c = 0; c < PSDRX_NCH; c++) {
-            double v = dark[i][c];
-            if (!isfinite(v))
+        for (int c = 0; c < PSDRX_NCH; c++)
+            if (!isfinite(dark[i][c]))
                 return PSDRX_E_NONFINITE;
-            md[c] += rms_mode ? v * v : v;
-        }
     for (size_t i = 0; i < nf; i++)
-        for (int c = 0; c < PSDRX_NCH; c++) {
-            double v = flat[i][c];
-            if (!isfinite(v))
+        for (int c = 0; c < PSDRX_NCH; c++)
+            if (!isfinite(flat[i][c]))
                 return PSDRX_E_NONFINITE;
-            mf[c] += rms_mode ? v * v : v;
-        }
-    double meanF = 0.0;
+    double F[PSDRX_NCH], md[PSDRX_NCH], vd[PSDRX_NCH], msd[PSDRX_NCH], meanF = 0.0;
     for (int c = 0; c < PSDRX_NCH; c++) {
-        md[c] /= (double)nd;
-        mf[c] /= (double)nf;
-        if (rms_mode) {
-            double p = mf[c] - md[c];
-            F[c] = p > 0.0 ? sqrt(p) : 0.0;
-        } else {
-            F[c] = mf[c] - md[c];
+        /* two-pass mean / variance (ddof 0, as numpy's var) */
+        double m = 0.0, v = 0.0, ms = 0.0, mf = 0.0, vf = 0.0, msf = 0.0;
+        for (size_t i = 0; i < nd; i++)
+            m += dark[i][c];
+        m /= (double)nd;
+        for (size_t i = 0; i < nd; i++) {
+            v += (dark[i][c] - m) * (dark[i][c] - m);
+            ms += dark[i][c] * dark[i][c];
         }
+        v /= (double)nd;
+        ms /= (double)nd;
+        for (size_t i = 0; i < nf; i++)
+            mf += flat[i][c];
+        mf /= (double)nf;
+        for (size_t i = 0; i < nf; i++) {
+            vf += (flat[i][c] - mf) * (flat[i][c] - mf);
+            msf += flat[i][c] * flat[i][c];
+        }
+        vf /= (double)nf;
+        msf /= (double)nf;
+        md[c] = m;
+        vd[c] = v;
+        msd[c] = ms;
+        if (mode == PSDRX_CAPTURE_ADC)
+            F[c] = vf - v > 0.0 ? sqrt(vf - v) : 0.0;
+        else if (mode == PSDRX_CAPTURE_LINEAR)
+            F[c] = mf - m;
+        else
+            F[c] = msf - ms > 0.0 ? sqrt(msf - ms) : 0.0;
         if (!(F[c] > 0.0))
             return PSDRX_E_SUM;
-        meanF += F[c] / PSDRX_NCH;
+        meanF += F[c];
     }
+    meanF /= PSDRX_NCH;
     for (int c = 0; c < PSDRX_NCH; c++) {
         out->gain[c] = meanF / F[c];
-        out->offset[c] = rms_mode ? 0.0 : md[c];
-        out->noise_floor[c] = rms_mode ? sqrt(md[c]) : 0.0;
+        out->offset[c] = mode == PSDRX_CAPTURE_RMS ? 0.0 : md[c];
+        out->noise_floor[c] = mode == PSDRX_CAPTURE_RMS ? sqrt(msd[c]) : 0.0;
+        if (noise_var)
+            noise_var[c] = vd[c];
     }
     return PSDRX_OK;
 }

@@ -118,6 +118,7 @@ typedef struct {
     double rms_residual_mm;            /* RMS distance between each template point and the
                                           re-intersected ray of its impact, in the plane */
     double max_residual_mm;
+    double rms_reproj_mm;              /* RMS sensor reprojection residual [mm] */
 } psdrx_plane_cal;
 
 #define PSDRX_PLANE_MIN_POINTS 5
@@ -128,14 +129,25 @@ psdrx_status psdrx_calibrate_plane(const psdrx_lens *lens, size_t n,
                                    const double (*template_xy)[2],
                                    const double (*impact_xy)[2], psdrx_plane_cal *out);
 
-/* Electrical calibration from captures: dark (nd x 4) records without light and flat
- * (nf x 4) records of a spot at the optical centre / uniform illumination.
- * offset = mean(dark); gain_i = mean_j(F_j) / F_i with F = mean(flat) - offset.
- * rms_mode != 0: the dark capture holds RMS values; then noise_floor = RMS(dark) per channel,
- * offset = 0 and F_i = sqrt(max(mean(flat_i^2) - n_i^2, 0)). */
+/* Electrical calibration from a dark capture (nd x 4, no light) and a flat-field capture
+ * (nf x 4, equal photocurrent on the four electrodes: spot on the centre or uniform light),
+ * in one of three modes; gains are normalised so that their reciprocals average 1:
+ *  PSDRX_CAPTURE_ADC:     raw ADC samples, modulated source (as the numpy reference
+ *                         psdrx.calib.electrical_from_captures): offset = mean(dark),
+ *                         noise_var = var(dark), rms_c = sqrt(var(flat_c) - noise_var_c),
+ *                         gain_c = mean(rms) / rms_c; noise_floor = 0.
+ *  PSDRX_CAPTURE_LINEAR:  amplitude records of a linear path (correlator peaks):
+ *                         offset = mean(dark), F = mean(flat) - offset, gain_c = mean(F)/F_c.
+ *  PSDRX_CAPTURE_RMS:     RMS amplitude records (tone path): noise_floor = RMS(dark),
+ *                         offset = 0, F_c = sqrt(mean(flat_c^2) - noise_floor_c^2),
+ *                         gain_c = mean(F) / F_c.
+ * noise_var (may be NULL) gets the per-channel dark variance. Needs nd, nf >= 2. */
+typedef enum { PSDRX_CAPTURE_ADC = 0, PSDRX_CAPTURE_LINEAR = 1, PSDRX_CAPTURE_RMS = 2 } psdrx_capture_mode;
+
 psdrx_status psdrx_electrical_from_captures(size_t nd, const double (*dark)[PSDRX_NCH],
                                             size_t nf, const double (*flat)[PSDRX_NCH],
-                                            int rms_mode, psdrx_electrical *out);
+                                            psdrx_capture_mode mode, psdrx_electrical *out,
+                                            double noise_var[PSDRX_NCH]);
 
 #ifdef __cplusplus
 }

@@ -1,0 +1,43 @@
+# sw_arm: the ARM Linux application `psdrx` (C11, CMake) — host and cross builds, tests,
+# fuzzing, benchmark and deployment. Owner: the application engineer. Docs: docs/app.md.
+SW_SRC      := $(TOP)/sw_arm
+SW_BUILD    := $(BUILD)/sw
+SW_GOLDEN   := $(SW_BUILD)/golden
+SW_CMAKE    := cmake -G Ninja -Wno-dev
+SW_ARM_TC   := $(SW_SRC)/cmake/arm-linux-gnueabihf.cmake
+SW_QEMU     := qemu-arm -cpu cortex-a9
+SW_STATIC   ?= ON
+SW_SOURCES  := $(shell find $(SW_SRC) -name '*.c' -o -name '*.h' -o -name 'CMakeLists.txt' -o -name '*.cmake' 2>/dev/null)
+
+.PHONY: sw sw-host sw-arm sw-host-asan test-sw test-sw-host test-sw-arm sw-golden
+
+sw: sw-host sw-arm ## build the psdrx application for the host and the ARM board
+
+sw-host: $(SETUP) ## build/host/psdrx (native, -O2)
+	@$(SW_CMAKE) -S $(SW_SRC) -B $(BUILD)/host -DPSDRX_GOLDEN_DIR=$(SW_GOLDEN) >/dev/null
+	@cmake --build $(BUILD)/host
+
+sw-arm: $(SETUP) ## build/arm/psdrx (arm-linux-gnueabihf, cortex-a9 NEON hard-float; SW_STATIC=ON|OFF)
+	@$(SW_CMAKE) -S $(SW_SRC) -B $(BUILD)/arm -DCMAKE_TOOLCHAIN_FILE=$(SW_ARM_TC) \
+	  -DPSDRX_STATIC=$(SW_STATIC) -DPSDRX_GOLDEN_DIR=$(SW_GOLDEN) >/dev/null
+	@cmake --build $(BUILD)/arm
+
+sw-host-asan: $(SETUP) ## build/sw/host-asan: native build with ASan + UBSan
+	@$(SW_CMAKE) -S $(SW_SRC) -B $(SW_BUILD)/host-asan -DPSDRX_SANITIZE=ON \
+	  -DCMAKE_BUILD_TYPE=Debug -DPSDRX_GOLDEN_DIR=$(SW_GOLDEN) >/dev/null
+	@cmake --build $(SW_BUILD)/host-asan
+
+sw-golden: $(SETUP) ## golden vectors from the numpy reference -> build/sw/golden
+	@$(PY) $(SW_SRC)/tests/gen_vectors.py $(SW_GOLDEN)
+
+test-sw-host: sw-host-asan sw-golden ## C unit + golden + CLI tests, native with ASan/UBSan
+	@cd $(SW_BUILD)/host-asan && ctest --output-on-failure
+	@$(PY) $(SW_SRC)/tests/check_cli.py $(SW_BUILD)/host-asan/psdrx $(SW_GOLDEN)
+
+test-sw-arm: sw-arm sw-golden ## the same tests for the ARM build under qemu-arm -cpu cortex-a9
+	@cd $(BUILD)/arm && ctest --output-on-failure
+	@$(PY) $(SW_SRC)/tests/check_cli.py $(BUILD)/arm/psdrx $(SW_GOLDEN) \
+	  --emulator "$(SW_QEMU) -L /usr/arm-linux-gnueabihf -E OPENBLAS_NUM_THREADS=1"
+
+test-sw: test-sw-host test-sw-arm ## all sw_arm tests (host ASan/UBSan and ARM under qemu)
+TEST_TARGETS += test-sw

@@ -1,0 +1,229 @@
+#!/usr/bin/env python3
+"""End-to-end CLI test of `psdrx` against the numpy golden vectors (gen_vectors.py).
+
+Usage: python sw_arm/tests/check_cli.py PSDRX_BINARY GOLDEN_DIR [--emulator "qemu-arm -cpu
+cortex-a9 -L /usr/arm-linux-gnueabihf"]
+
+Checks: solve output of every golden case (one line per input line, same order, status and
+every number within 1e-9 relative), every bad-line status, calibrate-plane and
+calibrate-electrical against the reference, --help of every command, documented exit codes.
+Exits 1 with the first difference on failure.
+"""
+
+import argparse
+import json
+import math
+import os
+import shlex
+import subprocess
+import sys
+import tempfile
+
+REL = 1e-9
+ABS = 1e-12
+
+
+class Fail(Exception):
+    pass
+
+
+def near(a, b, floor=ABS):
+    return abs(a - b) <= REL * abs(b) + floor
+
+
+def run(cmd, inp=None):
+    p = subprocess.run(cmd, input=inp, capture_output=True, text=True, timeout=300)
+    return p.returncode, p.stdout, p.stderr
+
+
+def check_solve(exe, gdir):
+    n = 0
+    for name in sorted(f[6:-9] for f in os.listdir(gdir) if f.startswith("solve_")
+                       and f.endswith(".cfg.json")):
+        base = os.path.join(gdir, "solve_" + name)
+        rc, out, err = run(exe + ["solve", "--config", base + ".cfg.json", "--input",
+                                  base + ".jsonl", "--quiet"])
+        if rc != 0:
+            raise Fail(f"solve {name}: exit {rc}: {err}")
+        got = out.splitlines()
+        exp = open(base + ".expected.jsonl").read().splitlines()
+        if len(got) != len(exp):
+            raise Fail(f"solve {name}: {len(got)} output lines for {len(exp)} input lines")
+        for i, (g, e) in enumerate(zip(got, exp)):
+            g, e = json.loads(g), json.loads(e)
+            if g["status"] != e["status"] or g["agent"] != e["agent"] or g["t"] != e["t"]:
+                raise Fail(f"solve {name}: first difference at line {i}: {g} vs {e}")
+            if e["status"] == "ok":
+                for k in ("x", "y", "z", "theta_x", "theta_y"):
+                    if not near(g[k], e[k]):
+                        raise Fail(f"solve {name}: first difference at line {i} key {k}: "
+                                   f"{g[k]!r} vs numpy {e[k]!r}")
+                for j in range(2):
+                    if not near(g["impact"][j], e["impact"][j]):
+                        raise Fail(f"solve {name}: first difference at line {i} impact[{j}]")
+            n += 1
+    if n < 100:
+        raise Fail(f"solve: only {n} golden lines checked")
+    return n
+
+
+BAD_LINES = [
+    ('{"t": 0.01, "agent": 1, "v": [0.25, 0.25, 0.25, 0.25]}', "ok"),
+    ("not json", "bad_json"),
+    ("", "bad_json"),
+    ('{"t": 1, "agent": 2, "v": [1, 1, 1]}', "bad_field"),
+    ('{"t": 1, "agent": 2, "v": [1, 1, 1, "1"]}', "bad_field"),
+    ('{"t": 1, "v": [1, 1, 1, 1]}', "missing_field"),
+    ('{"t": 1, "agent": 2, "v": [1e999, 1, 1, 1]}', "non_finite"),
+    ('{"t": 1, "agent": 2, "v": [0, 0, 0, 0]}', "sum_not_positive"),
+    ('{"t": 1, "agent": 2, "v": [-1, 1, -1, -1]}', "sum_not_positive"),
+    ('{"t": 1, "agent": 2, "v": [-0.5, 2.0, 0.0, 0.0]}', "off_sensor"),
+    ('{"t": 1, "agent": 2, "v": [0.1, 0.4, 0.3, 0.2]}', "ok"),
+]
+
+
+def check_bad_lines(exe, tmp):
+    # plane x = 0.2 Z + ... : a plane through the receiver's side, so rays miss or hit behind
+    cfg = {"psd": {"lx_mm": 9.0, "ly_mm": 9.0},
+           "lens": {"f_mm": 16.0, "cx_mm": 0.0, "cy_mm": 0.0, "k1": -2.0, "k2": 0.0},
+           "plane": [0, 0, 1, -2500], "electrical": {"gain": [1, 1, 1, 1],
+                                                     "offset": [0, 0, 0, 0]}}
+    p = os.path.join(tmp, "bad.cfg.json")
+    json.dump(cfg, open(p, "w"))
+    lines = BAD_LINES + [('{"t": 1, "agent": 2, "v": [0.0, 1.0, 0.0, 0.0]}',
+                          "not_undistortable")]
+    inp = "\n".join(l for l, _ in lines) + "\n"
+    rc, out, err = run(exe + ["solve", "--config", p], inp)
+    got = [json.loads(l)["status"] for l in out.splitlines()]
+    want = [s for _, s in lines]
+    if rc != 0 or got != want:
+        raise Fail(f"bad lines: exit {rc}, statuses {got} vs {want}")
+    nmsg = sum(1 for l in err.splitlines() if ": line " in l)
+    if nmsg != sum(1 for s in want if s != "ok"):
+        raise Fail(f"bad lines: {nmsg} stderr messages for {len(want) - 2} bad lines:\n{err}")
+    rc, _, _ = run(exe + ["solve", "--config", p, "--strict"], inp)
+    if rc != 5:
+        raise Fail(f"solve --strict with bad lines: exit {rc}, expected 5")
+    # planes: x = 500 (rays with tan_x = 0 are parallel; tan_x < 0 meet it behind)
+    cfg["plane"] = [1, 0, 0, -500]
+    cfg["lens"]["k1"] = 0.0
+    json.dump(cfg, open(p, "w"))
+    inp = ('{"t": 0, "agent": 1, "v": [0.25, 0.25, 0.25, 0.25]}\n'
+           '{"t": 0, "agent": 1, "v": [0.4, 0.1, 0.1, 0.4]}\n'
+           '{"t": 0, "agent": 1, "v": [0.1, 0.4, 0.4, 0.1]}\n')
+    rc, out, err = run(exe + ["solve", "--config", p, "--input", "-", "--output", "-"], inp)
+    got = [json.loads(l)["status"] for l in out.splitlines()]
+    if got != ["ray_misses_plane", "plane_behind_receiver", "ok"]:
+        raise Fail(f"plane statuses: {got}")
+
+
+def check_calibrate(exe, gdir, tmp):
+    for c in json.load(open(os.path.join(gdir, "plane.json")))["cases"]:
+        cfg = {"psd": {"lx_mm": 9.0, "ly_mm": 9.0}, "lens": c["lens"], "plane": [0, 0, 1, -1],
+               "electrical": {"gain": [1, 1, 1, 1], "offset": [0, 0, 0, 0]}}
+        pc = os.path.join(tmp, "p.cfg.json")
+        json.dump(cfg, open(pc, "w"))
+        pt = os.path.join(tmp, "tpl.json")
+        json.dump({"points": [{"template": t, "impact": i}
+                              for t, i in zip(c["template"], c["impact"])]}, open(pt, "w"))
+        newcfg = os.path.join(tmp, "new.cfg.json")
+        rc, out, err = run(exe + ["calibrate-plane", "--config", pc, "--template", pt,
+                                  "--write-config", newcfg])
+        if rc != 0:
+            raise Fail(f"calibrate-plane {c['name']}: exit {rc}: {err}")
+        r = json.loads(out)
+        for k in range(4):
+            if not near(r["plane"][k], c["plane"][k], 1e-12 * abs(c["plane"][3]) + ABS):
+                raise Fail(f"calibrate-plane {c['name']}: plane[{k}] {r['plane'][k]} vs "
+                           f"{c['plane'][k]}")
+        for i in range(3):
+            for j in range(3):
+                if not near(r["R"][i][j], c["R"][i][j], 1e-11):
+                    raise Fail(f"calibrate-plane {c['name']}: R[{i}][{j}]")
+            if not near(r["t"][i], c["t"][i], 1e-9):
+                raise Fail(f"calibrate-plane {c['name']}: t[{i}]")
+        if not near(r["rms_residual_mm"], c["rms_residual_mm"], 1e-9):
+            raise Fail(f"calibrate-plane {c['name']}: rms_residual_mm {r['rms_residual_mm']} vs "
+                       f"{c['rms_residual_mm']}")
+        if json.load(open(newcfg))["plane"] != r["plane"]:
+            raise Fail("calibrate-plane --write-config: plane not written")
+    # too few points -> exit 6
+    json.dump({"points": [{"template": [0, 0], "impact": [0, 0]}] * 3}, open(pt, "w"))
+    rc, _, err = run(exe + ["calibrate-plane", "--config", pc, "--template", pt])
+    if rc != 6 or "too_few_points" not in err:
+        raise Fail(f"calibrate-plane with 3 points: exit {rc} {err}")
+    json.dump({"points": [{"template": [0, 0]}]}, open(pt, "w"))
+    rc, _, err = run(exe + ["calibrate-plane", "--config", pc, "--template", pt])
+    if rc != 4 or "impact" not in err:
+        raise Fail(f"calibrate-plane malformed template: exit {rc} {err}")
+    for k, c in enumerate(json.load(open(os.path.join(gdir, "electrical.json")))["cases"]):
+        pd, pf = os.path.join(tmp, "dark.jsonl"), os.path.join(tmp, "flat.jsonl")
+        with open(pd, "w") as f:
+            f.writelines(json.dumps({"v": v}) + "\n" for v in c["dark"])
+        with open(pf, "w") as f:
+            f.writelines(json.dumps({"v": v}) + "\n" for v in c["flat"])
+        rc, out, err = run(exe + ["calibrate-electrical", "--dark", pd, "--flat", pf])
+        if rc != 0:
+            raise Fail(f"calibrate-electrical {k}: exit {rc}: {err}")
+        r = json.loads(out)
+        for i in range(4):
+            for key, ref in (("gain", c["gain"]), ("offset", c["offset"])):
+                if not near(r["electrical"][key][i], ref[i], 1e-12):
+                    raise Fail(f"calibrate-electrical {k}: {key}[{i}]")
+    rc, _, err = run(exe + ["calibrate-electrical", "--dark", pd, "--flat", pd])
+    if rc != 6:
+        raise Fail(f"calibrate-electrical dark == flat: exit {rc}, expected 6")
+
+
+def check_help_and_exits(exe, tmp):
+    rc, out, _ = run(exe + ["--help"])
+    if rc != 0 or "solve" not in out or "exit codes" not in out:
+        raise Fail("psdrx --help")
+    for cmd in ("solve", "calibrate-plane", "calibrate-electrical", "run", "probe"):
+        rc, out, _ = run(exe + [cmd, "--help"])
+        if rc != 0 or "usage: psdrx " + cmd not in out or "exit codes" not in out:
+            raise Fail(f"psdrx {cmd} --help: exit {rc}")
+    if run(exe + [])[0] != 2 or run(exe + ["nope"])[0] != 2 or \
+            run(exe + ["solve"])[0] != 2 or run(exe + ["solve", "--bogus"])[0] != 2:
+        raise Fail("usage errors must exit 2")
+    rc, _, err = run(exe + ["solve", "--config", "/nonexistent.json"])
+    if rc != 3 or "/nonexistent.json" not in err:
+        raise Fail(f"missing config: exit {rc} {err}")
+    p = os.path.join(tmp, "broken.json")
+    open(p, "w").write('{"psd": {"lx_mm": 9}}')
+    rc, _, err = run(exe + ["solve", "--config", p])
+    if rc != 3 or "psd.ly_mm" not in err:
+        raise Fail(f"malformed config: exit {rc} {err}")
+    good = os.path.join(tmp, "good.json")
+    json.dump({"psd": {"lx_mm": 9.0, "ly_mm": 9.0},
+               "lens": {"f_mm": 16.0, "cx_mm": 0.0, "cy_mm": 0.0, "k1": 0.0, "k2": 0.0},
+               "plane": [0, 0, 1, -2500],
+               "electrical": {"gain": [1, 1, 1, 1], "offset": [0, 0, 0, 0]}}, open(good, "w"))
+    rc, _, _ = run(exe + ["solve", "--config", good, "--input", "/nonexistent.jsonl"])
+    if rc != 4:
+        raise Fail(f"missing input: exit {rc}, expected 4")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("exe")
+    ap.add_argument("golden")
+    ap.add_argument("--emulator", default="")
+    a = ap.parse_args()
+    exe = shlex.split(a.emulator) + [a.exe]
+    try:
+        with tempfile.TemporaryDirectory(prefix="psdrx-cli-") as tmp:
+            n = check_solve(exe, a.golden)
+            check_bad_lines(exe, tmp)
+            check_calibrate(exe, a.golden, tmp)
+            check_help_and_exits(exe, tmp)
+    except Fail as e:
+        print(f"check_cli: FAIL: {e}", file=sys.stderr)
+        return 1
+    print(f"check_cli: OK ({n} golden solve lines, statuses, calibrations, help, exit codes)"
+          f" [{' '.join(exe)}]")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

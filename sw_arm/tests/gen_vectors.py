@@ -1,0 +1,194 @@
+#!/usr/bin/env python3
+"""Golden vectors for the C application, computed by the numpy reference (sim/psdrx).
+
+Usage: python sw_arm/tests/gen_vectors.py OUTDIR [--records N] [--seed S]
+
+Writes into OUTDIR (never committed; `make test-sw` puts it under build/sw/golden):
+  solve.json       {"cases": [{"name", "config": CONFIG.json object, "records": [
+                     {"v": [4], "status": NAME, and for "ok": "x","y","z" [mm],
+                      "theta_x","theta_y" [rad], "impact": [2] undistorted [mm],
+                      "meas": [2] measured [mm]}]}]}
+  solve_<name>.jsonl / solve_<name>.cfg.json / solve_<name>.expected.jsonl
+                   the same records as CLI input, config and expected output lines
+  plane.json       {"cases": [{"name", "lens": {...}, "template": [[Xt,Yt]...],
+                     "impact": [[x,y]...], "plane": [4], "R": [[3]x3], "t": [3],
+                     "H": [[3]x3], "rms_residual_mm", "rms_reproj_mm"}]}
+  electrical.json  {"cases": [{"dark": [[4]...], "flat": [[4]...], "gain": [4] (C convention
+                     V = gain (V_raw - offset), i.e. 1 / the model's gain), "offset": [4],
+                     "noise_var": [4]}]}
+
+Conventions (docs/architecture.md): channel order [X1, X2, Y1, Y2]; mm; rad.
+The model's electrical convention is v = (v_raw - offset) / gain_model; the app's config uses
+V = gain (V_raw - offset), so gain_config = 1 / gain_model (converted here).
+"""
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from psdrx import calib, geometry, psd
+from psdrx.geometry import Lens, Plane
+
+
+def status_of(v, cfg_m, lens, plane):
+    """Run the model stage by stage on one record; return (status, dict of outputs)."""
+    try:
+        vc = calib.electrical(v, cfg_m["gain"], cfg_m["offset"])
+    except ValueError:
+        return "non_finite", None
+    try:
+        x, y = psd.impact_point(vc, cfg_m["lx"], cfg_m["ly"])
+    except ValueError as e:
+        return ("sum_not_positive" if "sum" in str(e) else "non_finite"), None
+    x, y = float(x), float(y)
+    if not bool(psd.on_area(x, y, cfg_m["lx"], cfg_m["ly"])):
+        return "off_sensor", None
+    try:
+        xu, yu = geometry.undistort(x, y, lens)
+    except ValueError:
+        return "not_undistortable", None
+    tx, ty = geometry.aoa(xu, yu, lens)
+    try:
+        P = geometry.intersect_plane(tx, ty, plane)
+    except ValueError as e:
+        return ("ray_misses_plane" if "parallel" in str(e) else "plane_behind_receiver"), None
+    return "ok", dict(x=float(P[0]), y=float(P[1]), z=float(P[2]), theta_x=float(tx),
+                      theta_y=float(ty), impact=[float(xu), float(yu)], meas=[x, y])
+
+
+def solve_cases(rng, n):
+    cases = []
+    specs = [
+        ("axis", Lens(16.0, 0.0, 0.0, 0.0, 0.0), Plane(0, 0, 1, -2500.0), [1, 1, 1, 1],
+         [0, 0, 0, 0]),
+        ("distorted_tilted", Lens(16.0, 0.12, -0.08, -0.04, 0.006),
+         Plane.tilted(2500.0, 12.0, -7.0), [1.02, 0.97, 1.01, 0.99], [3.0, -2.0, 1.5, 0.5]),
+        ("pincushion_oblique", Lens(15.8, -0.2, 0.15, 0.09, -0.01),
+         Plane.tilted(4000.0, -25.0, 30.0), [0.9, 1.1, 1.05, 0.95], [0, 0, 0, 0]),
+        ("strong_barrel", Lens(16.0, 0.0, 0.0, -2.0, 0.0), Plane.tilted(1000.0, 40.0, 0.0),
+         [1, 1, 1, 1], [0, 0, 0, 0]),
+        ("grazing_plane", Lens(16.0, 0.0, 0.0, 0.0, 0.0), Plane.tilted(1000.0, 82.0, 0.0),
+         [1, 1, 1, 1], [0, 0, 0, 0]),
+    ]
+    for name, lens, plane, gain_m, offset in specs:
+        cfg_m = dict(gain=np.array(gain_m, float), offset=np.array(offset, float), lx=9.0, ly=9.0)
+        # spots over (and a little beyond) the sensor, amplitudes from the corner model
+        xy = rng.uniform(-4.8, 4.8, size=(n, 2))
+        recs = []
+        for i in range(n):
+            x, y = xy[i]
+            if abs(x) <= 4.5 and abs(y) <= 4.5:
+                frac = psd.electrode_split(x, y)
+            else:  # off the area: extrapolate the bilinear model (negative electrode)
+                u, w = 2 * x / 9.0, 2 * y / 9.0
+                frac = np.array([(1 - u) * (1 - w), (1 + u) * (1 + w), (1 + u) * (1 - w),
+                                 (1 - u) * (1 + w)]) / 4
+            amp = rng.uniform(0.5, 2000.0)
+            vtrue = frac * amp
+            vraw = vtrue * cfg_m["gain"] + cfg_m["offset"]
+            if i % 97 == 5:
+                vraw = np.array(offset, float) - rng.uniform(0, 1, 4)  # no signal
+            st, out = status_of(vraw, cfg_m, lens, plane)
+            rec = dict(v=[float(a) for a in vraw], status=st)
+            if out:
+                rec.update(out)
+            recs.append(rec)
+        config = {"psd": {"lx_mm": 9.0, "ly_mm": 9.0},
+                  "lens": {"f_mm": lens.f_mm, "cx_mm": lens.cx_mm, "cy_mm": lens.cy_mm,
+                           "k1": lens.k1, "k2": lens.k2},
+                  "plane": list(plane.as_tuple()),
+                  "electrical": {"gain": [1.0 / g for g in gain_m],
+                                 "offset": [float(o) for o in offset]}}
+        cases.append(dict(name=name, config=config, records=recs))
+    return cases
+
+
+def plane_cases(rng):
+    cases = []
+    specs = [
+        ("seed_like", Lens(16.0, 0.0, 0.0, 0.0, 0.0), 2500.0, 8.0, -5.0, 0.0, 5),
+        ("distorted_9pts", Lens(16.0, 0.1, -0.05, -0.03, 0.004), 2000.0, -15.0, 10.0, 0.0, 9),
+        ("noisy_12pts", Lens(16.0, 0.0, 0.0, 0.02, 0.0), 3000.0, 20.0, 20.0, 2e-4, 12),
+    ]
+    for name, lens, dist, tx_deg, ty_deg, noise, npts in specs:
+        plane = Plane.tilted(dist, tx_deg, ty_deg)
+        span = 0.18 * dist
+        if npts == 5:
+            T = np.array([[0, 0], [span, 0], [0, span], [-span, 0], [0, -span]], float)
+        else:
+            T = rng.uniform(-span, span, size=(npts, 2))
+        # a template frame on the plane: origin on the axis, axes = plane basis
+        P = plane.to_frame(T)
+        x, y = geometry.project(P, lens)
+        imp = np.c_[x, y] + rng.normal(0, noise, size=(npts, 2))
+        res = calib.calibrate_plane(T, imp, lens)
+        cases.append(dict(
+            name=name,
+            lens={"f_mm": lens.f_mm, "cx_mm": lens.cx_mm, "cy_mm": lens.cy_mm, "k1": lens.k1,
+                  "k2": lens.k2},
+            template=T.tolist(), impact=imp.tolist(), plane=list(res["plane"]),
+            R=np.asarray(res["R"]).tolist(), t=np.asarray(res["t"]).tolist(),
+            H=np.asarray(res["H"]).tolist(), rms_residual_mm=res["rms_residual_mm"],
+            rms_reproj_mm=res["rms_reproj_mm"]))
+    return cases
+
+
+def electrical_cases(rng):
+    cases = []
+    for k in range(3):
+        n = 64 + 32 * k
+        off = rng.uniform(-30, 30, 4)
+        g = rng.uniform(0.9, 1.1, 4)
+        dark = off + rng.normal(0, 2.0, (n, 4))
+        tt = np.arange(n) / 10.0
+        flat = off + g * 300 * np.sin(2 * np.pi * 0.137 * tt)[:, None] + rng.normal(0, 2.0,
+                                                                                   (n, 4))
+        dark = np.round(dark)
+        flat = np.round(flat)
+        r = calib.electrical_from_captures(dark, flat)
+        cases.append(dict(dark=dark.tolist(), flat=flat.tolist(),
+                          gain=(1.0 / np.asarray(r["gain"])).tolist(),
+                          offset=np.asarray(r["offset"]).tolist(),
+                          noise_var=np.asarray(r["noise_var"]).tolist()))
+    return cases
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("outdir")
+    ap.add_argument("--records", type=int, default=400)
+    ap.add_argument("--seed", type=int, default=20260612)
+    a = ap.parse_args(argv)
+    os.makedirs(a.outdir, exist_ok=True)
+    rng = np.random.default_rng(a.seed)
+    sc = solve_cases(rng, a.records)
+    with open(os.path.join(a.outdir, "solve.json"), "w") as f:
+        json.dump({"cases": sc}, f)
+    for c in sc:
+        base = os.path.join(a.outdir, f"solve_{c['name']}")
+        with open(base + ".cfg.json", "w") as f:
+            json.dump(c["config"], f, indent=1)
+        with open(base + ".jsonl", "w") as fi, open(base + ".expected.jsonl", "w") as fe:
+            for i, r in enumerate(c["records"]):
+                fi.write(json.dumps({"t": i * 0.01, "agent": 1 + i % 3, "v": r["v"]}) + "\n")
+                e = {"t": i * 0.01, "agent": 1 + i % 3, "status": r["status"]}
+                if r["status"] == "ok":
+                    e.update({k: r[k] for k in ("x", "y", "z", "theta_x", "theta_y", "impact")})
+                fe.write(json.dumps(e) + "\n")
+    with open(os.path.join(a.outdir, "plane.json"), "w") as f:
+        json.dump({"cases": plane_cases(rng)}, f)
+    with open(os.path.join(a.outdir, "electrical.json"), "w") as f:
+        json.dump({"cases": electrical_cases(rng)}, f)
+    counts = {}
+    for c in sc:
+        for r in c["records"]:
+            counts[r["status"]] = counts.get(r["status"], 0) + 1
+    print(f"gen_vectors: {sum(counts.values())} solve records {counts} -> {a.outdir}",
+          file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
