@@ -1,0 +1,545 @@
+/* psdrx register access: backends uio, devmem, sock, replay (+ trace recording). */
+#include "psdrx/regio.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include "psdrx_regs.h"
+
+#define SOCK_PROTO_VERSION 1u
+#define SOCK_OP_READ32 1u
+#define SOCK_OP_WRITE32 2u
+#define SOCK_OP_WAIT_IRQ 3u
+#define SOCK_OP_HELLO 4u
+
+typedef enum { K_UIO, K_DEVMEM, K_SOCK, K_REPLAY } kind_t;
+
+struct psdrx_dev {
+    kind_t kind;
+    char spec[256];
+    char err[512];
+    int fd;                 /* uio: mapped node; devmem: /dev/mem; sock: socket */
+    int irq_fd;             /* uio: interrupt node (== fd unless overridden) */
+    volatile uint32_t *regs;
+    size_t size;
+    void *map_base;
+    size_t map_len;
+    int have_count;
+    uint32_t last_count;
+    FILE *replay;
+    unsigned long replay_line;
+    FILE *record;
+};
+
+static const char *const dev_errs[] = {
+    "ok", "bus error", "timeout", "I/O error", "unsupported", "replay mismatch",
+    "replay trace exhausted", "protocol error", "MAGIC/VERSION mismatch", "bad argument"};
+
+const char *psdrx_dev_strerror(int code)
+{
+    if (code < 0 || (size_t)code >= sizeof dev_errs / sizeof dev_errs[0])
+        return "unknown error";
+    return dev_errs[code];
+}
+
+static int seterr(psdrx_dev *d, int code, const char *fmt, ...)
+{
+    va_list ap;
+    int k = snprintf(d->err, sizeof d->err, "%s: ", d->spec);
+    va_start(ap, fmt);
+    if (k > 0 && (size_t)k < sizeof d->err)
+        vsnprintf(d->err + k, sizeof d->err - (size_t)k, fmt, ap);
+    va_end(ap);
+    return code;
+}
+
+const char *psdrx_dev_error(const psdrx_dev *d) { return d ? d->err : "no device"; }
+
+const char *psdrx_dev_kind(const psdrx_dev *d)
+{
+    static const char *const k[] = {"uio", "devmem", "sock", "replay"};
+    return k[d->kind];
+}
+
+/* ---------------- uio ---------------- */
+
+static int read_small(const char *path, char *buf, size_t len)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return -1;
+    size_t n = fread(buf, 1, len - 1, f);
+    fclose(f);
+    buf[n] = '\0';
+    while (n > 0 && (buf[n - 1] == '\n' || buf[n - 1] == ' '))
+        buf[--n] = '\0';
+    return 0;
+}
+
+static int open_uio(psdrx_dev *d, const char *name, const psdrx_dev_opts *o)
+{
+    const char *sys = o->uio_sysfs ? o->uio_sysfs : getenv("PSDRX_UIO_SYSFS");
+    const char *dev = o->uio_dev ? o->uio_dev : getenv("PSDRX_UIO_DEV");
+    if (!sys)
+        sys = "/sys/class/uio";
+    if (!dev)
+        dev = "/dev";
+    DIR *dir = opendir(sys);
+    if (!dir)
+        return seterr(d, PSDRX_DEV_E_IO, "cannot list %s: %s (is the UIO driver loaded?)", sys,
+                      strerror(errno));
+    struct dirent *e;
+    char found[256] = "", path[1024], buf[128];
+    while ((e = readdir(dir)) != NULL) {
+        if (strncmp(e->d_name, "uio", 3) != 0)
+            continue;
+        snprintf(path, sizeof path, "%s/%s/name", sys, e->d_name);
+        if (read_small(path, buf, sizeof buf) == 0 && strcmp(buf, name) == 0) {
+            snprintf(found, sizeof found, "%s", e->d_name);
+            break;
+        }
+    }
+    closedir(dir);
+    if (!found[0])
+        return seterr(d, PSDRX_DEV_E_IO,
+                      "no UIO device named \"%s\" in %s (device-tree overlay loaded? "
+                      "uio_pdrv_genirq.of_id=generic-uio?)",
+                      name, sys);
+    snprintf(path, sizeof path, "%s/%s/maps/map0/size", sys, found);
+    if (read_small(path, buf, sizeof buf) != 0)
+        return seterr(d, PSDRX_DEV_E_IO, "cannot read %s", path);
+    char *end;
+    unsigned long long sz = strtoull(buf, &end, 0);
+    if (end == buf || sz < 4 || sz > (1ull << 30))
+        return seterr(d, PSDRX_DEV_E_IO, "bad map size \"%s\" in %s", buf, path);
+    snprintf(path, sizeof path, "%s/%s", dev, found);
+    d->fd = open(path, O_RDWR | O_CLOEXEC);
+    if (d->fd < 0)
+        return seterr(d, PSDRX_DEV_E_IO, "cannot open %s: %s", path, strerror(errno));
+    void *m = mmap(NULL, (size_t)sz, PROT_READ | PROT_WRITE, MAP_SHARED, d->fd, 0);
+    if (m == MAP_FAILED)
+        return seterr(d, PSDRX_DEV_E_IO, "mmap of %s (%llu bytes) failed: %s", path, sz,
+                      strerror(errno));
+    d->map_base = m;
+    d->map_len = (size_t)sz;
+    d->regs = m;
+    d->size = (size_t)sz;
+    if (o->uio_irq_node) {
+        d->irq_fd = open(o->uio_irq_node, O_RDWR | O_CLOEXEC);
+        if (d->irq_fd < 0)
+            return seterr(d, PSDRX_DEV_E_IO, "cannot open %s: %s", o->uio_irq_node,
+                          strerror(errno));
+    } else {
+        d->irq_fd = d->fd;
+    }
+    return PSDRX_DEV_OK;
+}
+
+static int uio_wait(psdrx_dev *d, int timeout_ms, uint32_t *count)
+{
+    uint32_t one = 1;
+    if (write(d->irq_fd, &one, sizeof one) != (ssize_t)sizeof one)
+        return seterr(d, PSDRX_DEV_E_IO, "re-enabling the interrupt failed: %s",
+                      strerror(errno));
+    struct pollfd p = {.fd = d->irq_fd, .events = POLLIN};
+    int r;
+    do {
+        r = poll(&p, 1, timeout_ms);
+    } while (r < 0 && errno == EINTR);
+    if (r < 0)
+        return seterr(d, PSDRX_DEV_E_IO, "poll: %s", strerror(errno));
+    if (r == 0)
+        return seterr(d, PSDRX_DEV_E_TIMEOUT, "no interrupt within %d ms", timeout_ms);
+    uint32_t c;
+    ssize_t n = read(d->irq_fd, &c, sizeof c);
+    if (n != (ssize_t)sizeof c)
+        return seterr(d, PSDRX_DEV_E_IO, "interrupt read returned %zd bytes (need 4)%s%s", n,
+                      n < 0 ? ": " : "", n < 0 ? strerror(errno) : "");
+    *count = c;
+    return PSDRX_DEV_OK;
+}
+
+/* ---------------- devmem ---------------- */
+
+static int open_devmem(psdrx_dev *d, const char *addr_s, const psdrx_dev_opts *o)
+{
+    if (!o->allow_devmem)
+        return seterr(d, PSDRX_DEV_E_ARG,
+                      "devmem access is opt-in (--allow-devmem): it bypasses the kernel and "
+                      "can hang the bus; prefer uio:NAME");
+    char *end;
+    unsigned long long addr = strtoull(addr_s, &end, 0);
+    if (end == addr_s || *end)
+        return seterr(d, PSDRX_DEV_E_ARG, "bad physical address \"%s\"", addr_s);
+    long pg = sysconf(_SC_PAGESIZE);
+    if (pg <= 0)
+        pg = 4096;
+    size_t size = o->devmem_size ? o->devmem_size : PSDRX_MAP_SIZE;
+    unsigned long long base = addr & ~(unsigned long long)(pg - 1);
+    size_t delta = (size_t)(addr - base);
+    const char *path = o->devmem_path ? o->devmem_path : "/dev/mem";
+    d->fd = open(path, O_RDWR | O_SYNC | O_CLOEXEC);
+    if (d->fd < 0)
+        return seterr(d, PSDRX_DEV_E_IO, "cannot open %s: %s", path, strerror(errno));
+    void *m = mmap(NULL, size + delta, PROT_READ | PROT_WRITE, MAP_SHARED, d->fd, (off_t)base);
+    if (m == MAP_FAILED)
+        return seterr(d, PSDRX_DEV_E_IO, "mmap of %s at 0x%llx failed: %s", path, base,
+                      strerror(errno));
+    d->map_base = m;
+    d->map_len = size + delta;
+    d->regs = (volatile uint32_t *)((char *)m + delta);
+    d->size = size;
+    return PSDRX_DEV_OK;
+}
+
+/* ---------------- sock ---------------- */
+
+static int sock_xfer(psdrx_dev *d, uint32_t op, uint32_t addr, uint32_t data, int wait_ms,
+                     int32_t *status, uint32_t *rdata)
+{
+    unsigned char q[12], r[8];
+    const uint32_t w[3] = {op, addr, data};
+    for (int i = 0; i < 3; i++)
+        for (int b = 0; b < 4; b++)
+            q[i * 4 + b] = (unsigned char)(w[i] >> (8 * b));
+    size_t off = 0;
+    while (off < sizeof q) {
+        ssize_t n = send(d->fd, q + off, sizeof q - off, MSG_NOSIGNAL);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0)
+            return seterr(d, PSDRX_DEV_E_IO, "send: %s", n < 0 ? strerror(errno) : "closed");
+        off += (size_t)n;
+    }
+    off = 0;
+    while (off < sizeof r) {
+        struct pollfd p = {.fd = d->fd, .events = POLLIN};
+        int pr = poll(&p, 1, wait_ms);
+        if (pr < 0 && errno == EINTR)
+            continue;
+        if (pr <= 0)
+            return seterr(d, PSDRX_DEV_E_IO, "no response from the simulator within %d ms",
+                          wait_ms);
+        ssize_t n = recv(d->fd, r + off, sizeof r - off, 0);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0)
+            return seterr(d, PSDRX_DEV_E_IO, "recv: %s",
+                          n < 0 ? strerror(errno) : "connection closed by the simulator");
+        off += (size_t)n;
+    }
+    uint32_t s = 0, v = 0;
+    for (int b = 0; b < 4; b++) {
+        s |= (uint32_t)r[b] << (8 * b);
+        v |= (uint32_t)r[4 + b] << (8 * b);
+    }
+    *status = (int32_t)s;
+    *rdata = v;
+    return PSDRX_DEV_OK;
+}
+
+static int sock_status(psdrx_dev *d, int32_t st, const char *what, uint32_t addr)
+{
+    switch (st) {
+    case 0: return PSDRX_DEV_OK;
+    case 1: return seterr(d, PSDRX_DEV_E_BUS, "%s 0x%04x: SLVERR (unmapped address)", what, addr);
+    case 2: return seterr(d, PSDRX_DEV_E_TIMEOUT, "%s: timeout", what);
+    case 3: return seterr(d, PSDRX_DEV_E_PROTO, "%s 0x%04x: simulator says BAD_REQUEST", what, addr);
+    default: return seterr(d, PSDRX_DEV_E_PROTO, "%s: unknown status %d", what, (int)st);
+    }
+}
+
+static int open_sock(psdrx_dev *d, const char *path)
+{
+    struct sockaddr_un sa = {.sun_family = AF_UNIX};
+    if (strlen(path) >= sizeof sa.sun_path)
+        return seterr(d, PSDRX_DEV_E_ARG, "socket path too long");
+    strcpy(sa.sun_path, path);
+    d->fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (d->fd < 0)
+        return seterr(d, PSDRX_DEV_E_IO, "socket: %s", strerror(errno));
+    if (connect(d->fd, (struct sockaddr *)&sa, sizeof sa) != 0)
+        return seterr(d, PSDRX_DEV_E_IO, "cannot connect to %s: %s (is the co-simulation "
+                                         "running?)",
+                      path, strerror(errno));
+    int32_t st;
+    uint32_t ver;
+    int rc = sock_xfer(d, SOCK_OP_HELLO, 0, SOCK_PROTO_VERSION, 5000, &st, &ver);
+    if (rc)
+        return rc;
+    if (st != 0 || ver != SOCK_PROTO_VERSION)
+        return seterr(d, PSDRX_DEV_E_PROTO,
+                      "HELLO: status %d, protocol version %u (this program speaks %u)", (int)st,
+                      ver, SOCK_PROTO_VERSION);
+    return PSDRX_DEV_OK;
+}
+
+/* ---------------- replay / record ---------------- */
+
+/* next non-comment line of the trace: op char, addr, data */
+static int replay_next(psdrx_dev *d, char *op, uint32_t *a, uint32_t *v)
+{
+    char line[256];
+    while (fgets(line, sizeof line, d->replay)) {
+        d->replay_line++;
+        char *p = line;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (*p == '#' || *p == '\n' || *p == '\0')
+            continue;
+        unsigned long x = 0, y = 0;
+        char c;
+        int n = sscanf(p, "%c %lx %lx", &c, &x, &y);
+        if (n < 1 || (c != 'R' && c != 'W' && c != 'I' && c != 'T') ||
+            ((c == 'R' || c == 'W') && n != 3) || (c == 'I' && n < 2))
+            return seterr(d, PSDRX_DEV_E_REPLAY, "trace line %lu: malformed \"%.40s\"",
+                          d->replay_line, p);
+        *op = c;
+        *a = (uint32_t)x;
+        *v = (uint32_t)y;
+        return PSDRX_DEV_OK;
+    }
+    return seterr(d, PSDRX_DEV_E_EOF, "trace exhausted after line %lu", d->replay_line);
+}
+
+static void rec(psdrx_dev *d, const char *fmt, ...)
+{
+    if (!d->record)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vfprintf(d->record, fmt, ap);
+    va_end(ap);
+}
+
+/* ---------------- API ---------------- */
+
+static int check_off(psdrx_dev *d, uint32_t off, const char *what)
+{
+    if ((off & 3u) || (size_t)off + 4 > d->size)
+        return seterr(d, PSDRX_DEV_E_BUS, "%s at offset 0x%x: outside the %zu-byte map or "
+                                          "unaligned",
+                      what, off, d->size);
+    return PSDRX_DEV_OK;
+}
+
+int psdrx_dev_read32(psdrx_dev *d, uint32_t off, uint32_t *val)
+{
+    int rc;
+    uint32_t v = 0;
+    switch (d->kind) {
+    case K_UIO:
+    case K_DEVMEM:
+        if ((rc = check_off(d, off, "read")))
+            return rc;
+        v = d->regs[off / 4];
+        break;
+    case K_SOCK: {
+        int32_t st;
+        if ((rc = sock_xfer(d, SOCK_OP_READ32, off, 0, 5000, &st, &v)))
+            return rc;
+        if ((rc = sock_status(d, st, "READ32", off)))
+            return rc;
+        break;
+    }
+    case K_REPLAY: {
+        char op;
+        uint32_t a, x;
+        if ((rc = replay_next(d, &op, &a, &x)))
+            return rc;
+        if (op != 'R' || a != off)
+            return seterr(d, PSDRX_DEV_E_REPLAY,
+                          "trace line %lu: program reads 0x%04x, trace has %c 0x%04x",
+                          d->replay_line, off, op, a);
+        v = x;
+        break;
+    }
+    }
+    rec(d, "R 0x%04x 0x%08x\n", off, v);
+    *val = v;
+    return PSDRX_DEV_OK;
+}
+
+int psdrx_dev_write32(psdrx_dev *d, uint32_t off, uint32_t val)
+{
+    int rc;
+    switch (d->kind) {
+    case K_UIO:
+    case K_DEVMEM:
+        if ((rc = check_off(d, off, "write")))
+            return rc;
+        d->regs[off / 4] = val;
+        break;
+    case K_SOCK: {
+        int32_t st;
+        uint32_t dummy;
+        if ((rc = sock_xfer(d, SOCK_OP_WRITE32, off, val, 5000, &st, &dummy)))
+            return rc;
+        if ((rc = sock_status(d, st, "WRITE32", off)))
+            return rc;
+        break;
+    }
+    case K_REPLAY: {
+        char op;
+        uint32_t a, x;
+        if ((rc = replay_next(d, &op, &a, &x)))
+            return rc;
+        if (op != 'W' || a != off || x != val)
+            return seterr(d, PSDRX_DEV_E_REPLAY,
+                          "trace line %lu: program writes 0x%08x to 0x%04x, trace has %c "
+                          "0x%04x 0x%08x",
+                          d->replay_line, val, off, op, a, x);
+        break;
+    }
+    }
+    rec(d, "W 0x%04x 0x%08x\n", off, val);
+    return PSDRX_DEV_OK;
+}
+
+int psdrx_dev_wait_irq(psdrx_dev *d, int timeout_ms, uint32_t *count, uint32_t *missed)
+{
+    int rc;
+    uint32_t c = 0;
+    switch (d->kind) {
+    case K_UIO:
+        rc = uio_wait(d, timeout_ms, &c);
+        break;
+    case K_DEVMEM:
+        return seterr(d, PSDRX_DEV_E_UNSUPPORTED, "no interrupt on devmem (poll instead)");
+    case K_SOCK: {
+        int32_t st;
+        rc = sock_xfer(d, SOCK_OP_WAIT_IRQ, 0, (uint32_t)timeout_ms, timeout_ms + 5000, &st, &c);
+        if (rc == PSDRX_DEV_OK)
+            rc = sock_status(d, st, "WAIT_IRQ", 0);
+        break;
+    }
+    case K_REPLAY: {
+        char op;
+        uint32_t a, x;
+        if ((rc = replay_next(d, &op, &a, &x)))
+            return rc;
+        if (op == 'T')
+            rc = seterr(d, PSDRX_DEV_E_TIMEOUT, "no interrupt within %d ms (trace)", timeout_ms);
+        else if (op != 'I')
+            return seterr(d, PSDRX_DEV_E_REPLAY,
+                          "trace line %lu: program waits for the interrupt, trace has %c 0x%04x",
+                          d->replay_line, op, a);
+        else
+            c = a;
+        break;
+    }
+    default:
+        rc = PSDRX_DEV_E_ARG;
+    }
+    if (rc == PSDRX_DEV_E_TIMEOUT) {
+        rec(d, "T\n");
+        return rc;
+    }
+    if (rc)
+        return rc;
+    rec(d, "I 0x%08x\n", c);
+    uint32_t m = 0;
+    if (d->have_count && c - d->last_count > 1u)
+        m = c - d->last_count - 1u;
+    d->have_count = 1;
+    d->last_count = c;
+    if (count)
+        *count = c;
+    if (missed)
+        *missed = m;
+    return PSDRX_DEV_OK;
+}
+
+void psdrx_dev_close(psdrx_dev *d)
+{
+    if (!d)
+        return;
+    if (d->map_base)
+        munmap(d->map_base, d->map_len);
+    if (d->irq_fd >= 0 && d->irq_fd != d->fd)
+        close(d->irq_fd);
+    if (d->fd >= 0)
+        close(d->fd);
+    if (d->replay)
+        fclose(d->replay);
+    if (d->record)
+        fclose(d->record);
+    free(d);
+}
+
+int psdrx_dev_open(const char *spec, const psdrx_dev_opts *opts, psdrx_dev **out, char *err,
+                   size_t errlen)
+{
+    static const psdrx_dev_opts defaults;
+    const psdrx_dev_opts *o = opts ? opts : &defaults;
+    *out = NULL;
+    psdrx_dev *d = calloc(1, sizeof *d);
+    if (!d) {
+        snprintf(err, errlen, "%s: out of memory", spec);
+        return PSDRX_DEV_E_IO;
+    }
+    d->fd = d->irq_fd = -1;
+    snprintf(d->spec, sizeof d->spec, "%s", spec);
+    const char *colon = strchr(spec, ':');
+    const char *arg = colon ? colon + 1 : "";
+    int rc;
+    if (!colon || !*arg)
+        rc = seterr(d, PSDRX_DEV_E_ARG, "device must be uio:NAME, devmem:ADDR, sock:PATH or "
+                                        "replay:FILE");
+    else if (!strncmp(spec, "uio:", 4))
+        d->kind = K_UIO, rc = open_uio(d, arg, o);
+    else if (!strncmp(spec, "devmem:", 7))
+        d->kind = K_DEVMEM, rc = open_devmem(d, arg, o);
+    else if (!strncmp(spec, "sock:", 5))
+        d->kind = K_SOCK, rc = open_sock(d, arg);
+    else if (!strncmp(spec, "replay:", 7)) {
+        d->kind = K_REPLAY;
+        d->replay = fopen(arg, "r");
+        rc = d->replay ? PSDRX_DEV_OK
+                       : seterr(d, PSDRX_DEV_E_IO, "cannot open trace: %s", strerror(errno));
+    } else
+        rc = seterr(d, PSDRX_DEV_E_ARG, "unknown backend (uio:, devmem:, sock:, replay:)");
+    if (rc == PSDRX_DEV_OK && o->record_path) {
+        d->record = fopen(o->record_path, "w");
+        if (!d->record)
+            rc = seterr(d, PSDRX_DEV_E_IO, "cannot create trace %s: %s", o->record_path,
+                        strerror(errno));
+        else
+            fprintf(d->record, "# psdrx register trace v1 (R addr data | W addr data | I count "
+                               "| T)\n");
+    }
+    if (rc == PSDRX_DEV_OK && !o->no_id_check) {
+        uint32_t magic = 0, ver = 0;
+        if ((rc = psdrx_dev_read32(d, PSDRX_MAGIC_OFFSET, &magic)) == PSDRX_DEV_OK &&
+            (rc = psdrx_dev_read32(d, PSDRX_VERSION_OFFSET, &ver)) == PSDRX_DEV_OK) {
+            if (magic != PSDRX_MAGIC_VALUE)
+                rc = seterr(d, PSDRX_DEV_E_ID,
+                            "MAGIC is 0x%08x, expected 0x%08x (\"PSDR\"): not a psdrx PL "
+                            "(wrong bitstream or address?)",
+                            magic, PSDRX_MAGIC_VALUE);
+            else if ((ver >> 16) != PSDRX_VERSION_MAJOR)
+                rc = seterr(d, PSDRX_DEV_E_ID,
+                            "VERSION is %u.%u, this program needs major %u (rebuild the "
+                            "bitstream or the app)",
+                            ver >> 16, ver & 0xffffu, PSDRX_VERSION_MAJOR);
+        }
+    }
+    if (rc != PSDRX_DEV_OK) {
+        snprintf(err, errlen, "%s", d->err);
+        psdrx_dev_close(d);
+        return rc;
+    }
+    d->err[0] = '\0';
+    *out = d;
+    return PSDRX_DEV_OK;
+}

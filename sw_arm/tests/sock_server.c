@@ -1,0 +1,150 @@
+/* In-process sock: protocol server for tests (see sock_server.h). */
+#include "sock_server.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <poll.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "psdrx_regs.h"
+
+static int io_all(int fd, unsigned char *b, size_t n, int rd)
+{
+    size_t o = 0;
+    while (o < n) {
+        ssize_t k = rd ? recv(fd, b + o, n - o, 0) : send(fd, b + o, n - o, MSG_NOSIGNAL);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0)
+            return -1;
+        o += (size_t)k;
+    }
+    return 0;
+}
+
+static uint32_t le32(const unsigned char *b)
+{
+    return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+}
+
+static void put32(unsigned char *b, uint32_t v)
+{
+    for (int i = 0; i < 4; i++)
+        b[i] = (unsigned char)(v >> (8 * i));
+}
+
+static void serve(sock_server *s, int fd)
+{
+    unsigned char q[12], r[8];
+    while (io_all(fd, q, sizeof q, 1) == 0) {
+        uint32_t op = le32(q), addr = le32(q + 4), data = le32(q + 8);
+        int32_t st = 0;
+        uint32_t out = 0;
+        pthread_mutex_lock(&s->mu);
+        s->n_requests++;
+        if (op == 4) {
+            out = (uint32_t)s->hello_version;
+        } else if (op == 1 || op == 2) {
+            if ((addr & 3u) || addr >= 0x8000u) {
+                st = 1;
+            } else if (op == 1) {
+                out = s->regs[addr / 4];
+            } else if (addr == PSDRX_IRQ_STATUS_OFFSET) {
+                s->regs[addr / 4] &= ~data; /* W1C */
+                if (!s->regs[addr / 4])
+                    s->irq_level = 0;
+            } else {
+                s->regs[addr / 4] = data;
+            }
+        } else if (op == 3) {
+            struct timespec ts;
+            clock_gettime(CLOCK_REALTIME, &ts);
+            ts.tv_sec += data / 1000;
+            ts.tv_nsec += (long)(data % 1000) * 1000000L;
+            if (ts.tv_nsec >= 1000000000L) {
+                ts.tv_sec++;
+                ts.tv_nsec -= 1000000000L;
+            }
+            while (!s->irq_level && !s->stop)
+                if (pthread_cond_timedwait(&s->cv, &s->mu, &ts) == ETIMEDOUT)
+                    break;
+            if (s->irq_level) {
+                out = s->irq_count;
+            } else {
+                st = 2;
+                out = s->irq_count;
+            }
+        } else {
+            st = 3;
+        }
+        pthread_mutex_unlock(&s->mu);
+        put32(r, (uint32_t)st);
+        put32(r + 4, out);
+        if (io_all(fd, r, sizeof r, 0) != 0)
+            break;
+    }
+    close(fd);
+}
+
+static void *loop(void *arg)
+{
+    sock_server *s = arg;
+    for (;;) {
+        struct pollfd p = {.fd = s->lfd, .events = POLLIN};
+        int r = poll(&p, 1, 50);
+        pthread_mutex_lock(&s->mu);
+        int stop = s->stop;
+        pthread_mutex_unlock(&s->mu);
+        if (stop)
+            break;
+        if (r <= 0)
+            continue;
+        int fd = accept(s->lfd, NULL, NULL);
+        if (fd >= 0)
+            serve(s, fd); /* one client at a time, like the co-simulation */
+    }
+    return NULL;
+}
+
+int sock_server_start(sock_server *s, const char *path)
+{
+    memset(s, 0, sizeof *s);
+    pthread_mutex_init(&s->mu, NULL);
+    pthread_cond_init(&s->cv, NULL);
+    s->hello_version = 1;
+    s->regs[PSDRX_MAGIC_OFFSET / 4] = PSDRX_MAGIC_VALUE;
+    s->regs[PSDRX_VERSION_OFFSET / 4] = PSDRX_VERSION_MAJOR << 16 | PSDRX_VERSION_MINOR;
+    snprintf(s->path, sizeof s->path, "%s", path);
+    unlink(path);
+    s->lfd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    struct sockaddr_un sa = {.sun_family = AF_UNIX};
+    snprintf(sa.sun_path, sizeof sa.sun_path, "%s", path);
+    if (s->lfd < 0 || bind(s->lfd, (struct sockaddr *)&sa, sizeof sa) || listen(s->lfd, 4))
+        return -1;
+    return pthread_create(&s->th, NULL, loop, s);
+}
+
+void sock_server_raise(sock_server *s, unsigned n)
+{
+    pthread_mutex_lock(&s->mu);
+    s->irq_count += n;
+    s->irq_level = 1;
+    s->regs[PSDRX_IRQ_STATUS_OFFSET / 4] |= PSDRX_IRQ_STATUS_TONE_MASK;
+    pthread_cond_broadcast(&s->cv);
+    pthread_mutex_unlock(&s->mu);
+}
+
+void sock_server_stop(sock_server *s)
+{
+    pthread_mutex_lock(&s->mu);
+    s->stop = 1;
+    pthread_cond_broadcast(&s->cv);
+    pthread_mutex_unlock(&s->mu);
+    pthread_join(s->th, NULL);
+    close(s->lfd);
+    unlink(s->path);
+}

@@ -1,0 +1,233 @@
+/* Tests of the register access layer: uio against a fake sysfs/dev tree (regular files),
+ * devmem against a regular file (never /dev/mem), sock against the in-process server,
+ * replay of a recorded trace, and the MAGIC / VERSION check of every backend. */
+#include <fcntl.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "psdrx/regio.h"
+#include "psdrx_regs.h"
+#include "sock_server.h"
+
+static char g_tmp[256];
+
+static void wfile(const char *path, const void *data, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(data, 1, n, f), n);
+    fclose(f);
+}
+
+/* fake tree: sys/uio0 (name other), sys/uio1 (name psdrx, 4 KiB map), dev/uio1 */
+static void make_uio_tree(uint32_t magic, uint32_t version)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/sys", g_tmp);
+    mkdir(p, 0755);
+    for (int i = 0; i < 2; i++) {
+        snprintf(p, sizeof p, "%s/sys/uio%d", g_tmp, i);
+        mkdir(p, 0755);
+        snprintf(p, sizeof p, "%s/sys/uio%d/maps", g_tmp, i);
+        mkdir(p, 0755);
+        snprintf(p, sizeof p, "%s/sys/uio%d/maps/map0", g_tmp, i);
+        mkdir(p, 0755);
+        snprintf(p, sizeof p, "%s/sys/uio%d/name", g_tmp, i);
+        wfile(p, i ? "psdrx\n" : "other\n", 6);
+        snprintf(p, sizeof p, "%s/sys/uio%d/maps/map0/size", g_tmp, i);
+        wfile(p, "0x00001000\n", 11);
+    }
+    snprintf(p, sizeof p, "%s/dev", g_tmp);
+    mkdir(p, 0755);
+    static uint32_t regs[1024];
+    memset(regs, 0, sizeof regs);
+    regs[PSDRX_MAGIC_OFFSET / 4] = magic;
+    regs[PSDRX_VERSION_OFFSET / 4] = version;
+    snprintf(p, sizeof p, "%s/dev/uio1", g_tmp);
+    wfile(p, regs, sizeof regs);
+    /* interrupt node: pairs (unmask slot, count) — a regular file replays 3 interrupts,
+       the third one after a lost interrupt (count 3 -> 5) */
+    uint32_t irq[6] = {0, 2, 0, 3, 0, 5};
+    snprintf(p, sizeof p, "%s/dev/irq", g_tmp);
+    wfile(p, irq, sizeof irq);
+}
+
+static psdrx_dev_opts uio_opts(char *sys, char *dev, char *irq)
+{
+    sprintf(sys, "%s/sys", g_tmp);
+    sprintf(dev, "%s/dev", g_tmp);
+    sprintf(irq, "%s/dev/irq", g_tmp);
+    psdrx_dev_opts o = {.uio_sysfs = sys, .uio_dev = dev, .uio_irq_node = irq};
+    return o;
+}
+
+static void test_uio(void **state)
+{
+    (void)state;
+    make_uio_tree(PSDRX_MAGIC_VALUE, PSDRX_VERSION_MAJOR << 16 | 7);
+    char sys[300], dev[300], irq[300], err[512], p[512];
+    psdrx_dev_opts o = uio_opts(sys, dev, irq);
+    psdrx_dev *d;
+    assert_int_equal(psdrx_dev_open("uio:psdrx", &o, &d, err, sizeof err), PSDRX_DEV_OK);
+    assert_string_equal(psdrx_dev_kind(d), "uio");
+    uint32_t v;
+    assert_int_equal(psdrx_dev_write32(d, PSDRX_SCRATCH_OFFSET, 0xdeadbeef), PSDRX_DEV_OK);
+    assert_int_equal(psdrx_dev_read32(d, PSDRX_SCRATCH_OFFSET, &v), PSDRX_DEV_OK);
+    assert_int_equal(v, 0xdeadbeef);
+    assert_int_equal(psdrx_dev_read32(d, 0x1000, &v), PSDRX_DEV_E_BUS);
+    assert_int_equal(psdrx_dev_read32(d, 0x2, &v), PSDRX_DEV_E_BUS);
+    assert_non_null(strstr(psdrx_dev_error(d), "0x1000") == NULL ? strstr(psdrx_dev_error(d), "0x2")
+                                                                 : psdrx_dev_error(d));
+    uint32_t cnt, missed;
+    assert_int_equal(psdrx_dev_wait_irq(d, 100, &cnt, &missed), PSDRX_DEV_OK);
+    assert_true(cnt == 2 && missed == 0);
+    assert_int_equal(psdrx_dev_wait_irq(d, 100, &cnt, &missed), PSDRX_DEV_OK);
+    assert_true(cnt == 3 && missed == 0);
+    assert_int_equal(psdrx_dev_wait_irq(d, 100, &cnt, &missed), PSDRX_DEV_OK);
+    assert_true(cnt == 5 && missed == 1);
+    /* the node is exhausted: a short read is an I/O error, not a silent zero */
+    assert_int_equal(psdrx_dev_wait_irq(d, 100, &cnt, &missed), PSDRX_DEV_E_IO);
+    psdrx_dev_close(d);
+    /* the write went to the shared mapping; each wait re-enabled the interrupt with 1 */
+    uint32_t regs[1024], irqf[8];
+    snprintf(p, sizeof p, "%s/dev/uio1", g_tmp);
+    FILE *f = fopen(p, "rb");
+    assert_int_equal(fread(regs, 4, 1024, f), 1024);
+    fclose(f);
+    assert_int_equal(regs[PSDRX_SCRATCH_OFFSET / 4], 0xdeadbeef);
+    f = fopen(irq, "rb");
+    assert_int_equal(fread(irqf, 4, 8, f), 7); /* the 4th unmask extended the file */
+    fclose(f);
+    assert_true(irqf[0] == 1 && irqf[2] == 1 && irqf[4] == 1 && irqf[6] == 1);
+    /* unknown name, wrong magic, wrong major version */
+    assert_int_equal(psdrx_dev_open("uio:nope", &o, &d, err, sizeof err), PSDRX_DEV_E_IO);
+    assert_non_null(strstr(err, "no UIO device named \"nope\""));
+    assert_null(d);
+    make_uio_tree(0x12345678, PSDRX_VERSION_MAJOR << 16);
+    assert_int_equal(psdrx_dev_open("uio:psdrx", &o, &d, err, sizeof err), PSDRX_DEV_E_ID);
+    assert_non_null(strstr(err, "MAGIC is 0x12345678"));
+    make_uio_tree(PSDRX_MAGIC_VALUE, (PSDRX_VERSION_MAJOR + 1) << 16);
+    assert_int_equal(psdrx_dev_open("uio:psdrx", &o, &d, err, sizeof err), PSDRX_DEV_E_ID);
+    assert_non_null(strstr(err, "VERSION"));
+    psdrx_dev_opts bad = {.uio_sysfs = "/nonexistent-sysfs"};
+    assert_int_equal(psdrx_dev_open("uio:psdrx", &bad, &d, err, sizeof err), PSDRX_DEV_E_IO);
+}
+
+static void test_devmem(void **state)
+{
+    (void)state;
+    char p[512], spec[64], err[512];
+    static uint32_t mem[2048];
+    memset(mem, 0, sizeof mem);
+    mem[1024 + PSDRX_MAGIC_OFFSET / 4] = PSDRX_MAGIC_VALUE;
+    mem[1024 + PSDRX_VERSION_OFFSET / 4] = PSDRX_VERSION_MAJOR << 16;
+    snprintf(p, sizeof p, "%s/mem", g_tmp);
+    wfile(p, mem, sizeof mem);
+    psdrx_dev *d;
+    psdrx_dev_opts o = {.devmem_path = p, .devmem_size = 4096};
+    snprintf(spec, sizeof spec, "devmem:0x1000");
+    assert_int_equal(psdrx_dev_open(spec, &o, &d, err, sizeof err), PSDRX_DEV_E_ARG);
+    assert_non_null(strstr(err, "opt-in"));
+    o.allow_devmem = 1;
+    assert_int_equal(psdrx_dev_open(spec, &o, &d, err, sizeof err), PSDRX_DEV_OK);
+    uint32_t v;
+    assert_int_equal(psdrx_dev_read32(d, PSDRX_VERSION_OFFSET, &v), PSDRX_DEV_OK);
+    assert_int_equal(v, PSDRX_VERSION_MAJOR << 16);
+    assert_int_equal(psdrx_dev_wait_irq(d, 1, NULL, NULL), PSDRX_DEV_E_UNSUPPORTED);
+    psdrx_dev_close(d);
+    assert_int_equal(psdrx_dev_open("devmem:zz", &o, &d, err, sizeof err), PSDRX_DEV_E_ARG);
+}
+
+static void test_sock_and_replay(void **state)
+{
+    (void)state;
+    char sp[300], spec[320], trace[300], rspec[320], err[512];
+    snprintf(sp, sizeof sp, "%s/pl.sock", g_tmp);
+    snprintf(trace, sizeof trace, "%s/trace.txt", g_tmp);
+    sock_server srv;
+    assert_int_equal(sock_server_start(&srv, sp), 0);
+    snprintf(spec, sizeof spec, "sock:%s", sp);
+    psdrx_dev *d;
+    psdrx_dev_opts o = {.record_path = trace};
+    assert_int_equal(psdrx_dev_open(spec, &o, &d, err, sizeof err), PSDRX_DEV_OK);
+    uint32_t v, cnt, missed;
+    assert_int_equal(psdrx_dev_write32(d, PSDRX_IRQ_EN_OFFSET, 1), PSDRX_DEV_OK);
+    assert_int_equal(psdrx_dev_read32(d, PSDRX_IRQ_EN_OFFSET, &v), PSDRX_DEV_OK);
+    assert_int_equal(v, 1);
+    assert_int_equal(psdrx_dev_read32(d, 0x8000, &v), PSDRX_DEV_E_BUS);
+    assert_non_null(strstr(psdrx_dev_error(d), "SLVERR"));
+    assert_int_equal(psdrx_dev_wait_irq(d, 30, &cnt, &missed), PSDRX_DEV_E_TIMEOUT);
+    sock_server_raise(&srv, 1);
+    assert_int_equal(psdrx_dev_wait_irq(d, 1000, &cnt, &missed), PSDRX_DEV_OK);
+    assert_true(cnt == 1 && missed == 0);
+    assert_int_equal(psdrx_dev_write32(d, PSDRX_IRQ_STATUS_OFFSET, PSDRX_IRQ_STATUS_TONE_MASK),
+                     PSDRX_DEV_OK);
+    sock_server_raise(&srv, 3); /* two lost */
+    assert_int_equal(psdrx_dev_wait_irq(d, 1000, &cnt, &missed), PSDRX_DEV_OK);
+    assert_true(cnt == 4 && missed == 2);
+    psdrx_dev_close(d);
+    /* wrong protocol version */
+    srv.hello_version = 2;
+    assert_int_equal(psdrx_dev_open(spec, NULL, &d, err, sizeof err), PSDRX_DEV_E_PROTO);
+    assert_non_null(strstr(err, "protocol version 2"));
+    sock_server_stop(&srv);
+    assert_int_equal(psdrx_dev_open(spec, NULL, &d, err, sizeof err), PSDRX_DEV_E_IO);
+    assert_non_null(strstr(err, "cannot connect"));
+
+    /* replay the recorded session: the same accesses give the same answers */
+    snprintf(rspec, sizeof rspec, "replay:%s", trace);
+    assert_int_equal(psdrx_dev_open(rspec, NULL, &d, err, sizeof err), PSDRX_DEV_OK);
+    assert_int_equal(psdrx_dev_write32(d, PSDRX_IRQ_EN_OFFSET, 1), PSDRX_DEV_OK);
+    assert_int_equal(psdrx_dev_read32(d, PSDRX_IRQ_EN_OFFSET, &v), PSDRX_DEV_OK);
+    assert_int_equal(v, 1);
+    /* the failed read was not recorded: the trace continues with the timeout */
+    assert_int_equal(psdrx_dev_wait_irq(d, 30, &cnt, &missed), PSDRX_DEV_E_TIMEOUT);
+    assert_int_equal(psdrx_dev_wait_irq(d, 30, &cnt, &missed), PSDRX_DEV_OK);
+    assert_int_equal(cnt, 1);
+    /* a different access is a mismatch naming the trace line */
+    assert_int_equal(psdrx_dev_write32(d, PSDRX_IRQ_STATUS_OFFSET, 2), PSDRX_DEV_E_REPLAY);
+    assert_non_null(strstr(psdrx_dev_error(d), "trace line"));
+    assert_int_equal(psdrx_dev_wait_irq(d, 30, &cnt, &missed), PSDRX_DEV_OK);
+    assert_true(cnt == 4 && missed == 2);
+    assert_int_equal(psdrx_dev_read32(d, 0, &v), PSDRX_DEV_E_EOF);
+    psdrx_dev_close(d);
+    assert_int_equal(psdrx_dev_open("replay:/nonexistent", NULL, &d, err, sizeof err),
+                     PSDRX_DEV_E_IO);
+}
+
+static void test_specs(void **state)
+{
+    (void)state;
+    psdrx_dev *d;
+    char err[256];
+    assert_int_equal(psdrx_dev_open("psdrx", NULL, &d, err, sizeof err), PSDRX_DEV_E_ARG);
+    assert_int_equal(psdrx_dev_open("pci:0", NULL, &d, err, sizeof err), PSDRX_DEV_E_ARG);
+    assert_int_equal(psdrx_dev_open("uio:", NULL, &d, err, sizeof err), PSDRX_DEV_E_ARG);
+    assert_string_equal(psdrx_dev_strerror(PSDRX_DEV_E_ID), "MAGIC/VERSION mismatch");
+    assert_string_equal(psdrx_dev_strerror(99), "unknown error");
+}
+
+int main(void)
+{
+    snprintf(g_tmp, sizeof g_tmp, "/tmp/psdrx-regio-XXXXXX");
+    if (!mkdtemp(g_tmp))
+        return 1;
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_uio), cmocka_unit_test(test_devmem),
+                                       cmocka_unit_test(test_sock_and_replay),
+                                       cmocka_unit_test(test_specs)};
+    int rc = cmocka_run_group_tests(tests, NULL, NULL);
+    char cmd[300];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_tmp);
+    if (system(cmd) != 0)
+        return 1;
+    return rc;
+}
