@@ -95,11 +95,11 @@ module psdrx_regs #
     output wire                    tone_coef_data_data_swmod,
     output wire                    tone_commit_commit,
     output wire [3:0]              gold_cfg_n,
-    output wire [7:0]              gold_cfg_slot_en,
+    output wire [3:0]              gold_cfg_slot_en,
     output wire [15:0]             gold_thresh_peak2,
     output wire [15:0]             gold_thresh_mean,
     output wire                    gold_apply_apply,
-    output wire [87:0]             gold_code_index,
+    output wire [43:0]             gold_code_index,
     output wire [2:0]              tsrc_ctrl_mode,
     output wire                    tsrc_ctrl_en,
     output wire [127:0]            tsrc_param_value,
@@ -112,7 +112,7 @@ module psdrx_regs #
     output wire [6:0]              tone_res_rd_addr,
     input  wire [31:0]             tone_res_rd_data,
     output wire                    gold_res_rd_en,
-    output wire [7:0]              gold_res_rd_addr,
+    output wire [6:0]              gold_res_rd_addr,
     input  wire [31:0]             gold_res_rd_data
 );
 
@@ -385,12 +385,12 @@ always @(posedge clk) begin
         gold_cfg_n_reg <= wr_gold_cfg ? ((gold_cfg_n_reg & ~wr_mask[3:0]) | (reg_wr_data[3:0] & wr_mask[3:0])) : gold_cfg_n_reg;
     end
 end
-reg [7:0] gold_cfg_slot_en_reg;
+reg [3:0] gold_cfg_slot_en_reg;
 always @(posedge clk) begin
     if (rst) begin
-        gold_cfg_slot_en_reg <= 8'd0;
+        gold_cfg_slot_en_reg <= 4'd0;
     end else begin
-        gold_cfg_slot_en_reg <= wr_gold_cfg ? ((gold_cfg_slot_en_reg & ~wr_mask[15:8]) | (reg_wr_data[15:8] & wr_mask[15:8])) : gold_cfg_slot_en_reg;
+        gold_cfg_slot_en_reg <= wr_gold_cfg ? ((gold_cfg_slot_en_reg & ~wr_mask[11:8]) | (reg_wr_data[11:8] & wr_mask[11:8])) : gold_cfg_slot_en_reg;
     end
 end
 assign gold_cfg_n = gold_cfg_n_reg;
@@ -463,43 +463,7 @@ always @(posedge clk) begin
         gold_code_3_index_reg <= wr_gold_code_3 ? ((gold_code_3_index_reg & ~wr_mask[10:0]) | (reg_wr_data[10:0] & wr_mask[10:0])) : gold_code_3_index_reg;
     end
 end
-wire wr_gold_code_4 = reg_wr_en && (wr_word == 14'h0088);
-reg [10:0] gold_code_4_index_reg;
-always @(posedge clk) begin
-    if (rst) begin
-        gold_code_4_index_reg <= 11'd0;
-    end else begin
-        gold_code_4_index_reg <= wr_gold_code_4 ? ((gold_code_4_index_reg & ~wr_mask[10:0]) | (reg_wr_data[10:0] & wr_mask[10:0])) : gold_code_4_index_reg;
-    end
-end
-wire wr_gold_code_5 = reg_wr_en && (wr_word == 14'h0089);
-reg [10:0] gold_code_5_index_reg;
-always @(posedge clk) begin
-    if (rst) begin
-        gold_code_5_index_reg <= 11'd0;
-    end else begin
-        gold_code_5_index_reg <= wr_gold_code_5 ? ((gold_code_5_index_reg & ~wr_mask[10:0]) | (reg_wr_data[10:0] & wr_mask[10:0])) : gold_code_5_index_reg;
-    end
-end
-wire wr_gold_code_6 = reg_wr_en && (wr_word == 14'h008a);
-reg [10:0] gold_code_6_index_reg;
-always @(posedge clk) begin
-    if (rst) begin
-        gold_code_6_index_reg <= 11'd0;
-    end else begin
-        gold_code_6_index_reg <= wr_gold_code_6 ? ((gold_code_6_index_reg & ~wr_mask[10:0]) | (reg_wr_data[10:0] & wr_mask[10:0])) : gold_code_6_index_reg;
-    end
-end
-wire wr_gold_code_7 = reg_wr_en && (wr_word == 14'h008b);
-reg [10:0] gold_code_7_index_reg;
-always @(posedge clk) begin
-    if (rst) begin
-        gold_code_7_index_reg <= 11'd0;
-    end else begin
-        gold_code_7_index_reg <= wr_gold_code_7 ? ((gold_code_7_index_reg & ~wr_mask[10:0]) | (reg_wr_data[10:0] & wr_mask[10:0])) : gold_code_7_index_reg;
-    end
-end
-assign gold_code_index = {gold_code_7_index_reg, gold_code_6_index_reg, gold_code_5_index_reg, gold_code_4_index_reg, gold_code_3_index_reg, gold_code_2_index_reg, gold_code_1_index_reg, gold_code_0_index_reg};
+assign gold_code_index = {gold_code_3_index_reg, gold_code_2_index_reg, gold_code_1_index_reg, gold_code_0_index_reg};
 
 wire wr_tsrc_ctrl = reg_wr_en && (wr_word == 14'h00c0);
 reg [2:0] tsrc_ctrl_mode_reg;
@@ -634,10 +598,6 @@ always @* begin
         14'h0085: wr_hit = 1'b1;
         14'h0086: wr_hit = 1'b1;
         14'h0087: wr_hit = 1'b1;
-        14'h0088: wr_hit = 1'b1;
-        14'h0089: wr_hit = 1'b1;
-        14'h008a: wr_hit = 1'b1;
-        14'h008b: wr_hit = 1'b1;
         14'h00c0: wr_hit = 1'b1;
         14'h00c1: wr_hit = 1'b1;
         14'h00c2: wr_hit = 1'b1;
@@ -689,30 +649,6 @@ always @* begin
         14'h0465: wr_hit = 1'b1;
         14'h0466: wr_hit = 1'b1;
         14'h0467: wr_hit = 1'b1;
-        14'h0468: wr_hit = 1'b1;
-        14'h0469: wr_hit = 1'b1;
-        14'h046a: wr_hit = 1'b1;
-        14'h046b: wr_hit = 1'b1;
-        14'h046c: wr_hit = 1'b1;
-        14'h046d: wr_hit = 1'b1;
-        14'h046e: wr_hit = 1'b1;
-        14'h046f: wr_hit = 1'b1;
-        14'h0470: wr_hit = 1'b1;
-        14'h0471: wr_hit = 1'b1;
-        14'h0472: wr_hit = 1'b1;
-        14'h0473: wr_hit = 1'b1;
-        14'h0474: wr_hit = 1'b1;
-        14'h0475: wr_hit = 1'b1;
-        14'h0476: wr_hit = 1'b1;
-        14'h0477: wr_hit = 1'b1;
-        14'h0478: wr_hit = 1'b1;
-        14'h0479: wr_hit = 1'b1;
-        14'h047a: wr_hit = 1'b1;
-        14'h047b: wr_hit = 1'b1;
-        14'h047c: wr_hit = 1'b1;
-        14'h047d: wr_hit = 1'b1;
-        14'h047e: wr_hit = 1'b1;
-        14'h047f: wr_hit = 1'b1;
         14'h0800: wr_hit = 1'b1;
         14'h0840: wr_hit = 1'b1;
         14'h0841: wr_hit = 1'b1;
@@ -762,54 +698,6 @@ always @* begin
         14'h0879: wr_hit = 1'b1;
         14'h087a: wr_hit = 1'b1;
         14'h087b: wr_hit = 1'b1;
-        14'h0880: wr_hit = 1'b1;
-        14'h0881: wr_hit = 1'b1;
-        14'h0882: wr_hit = 1'b1;
-        14'h0883: wr_hit = 1'b1;
-        14'h0884: wr_hit = 1'b1;
-        14'h0885: wr_hit = 1'b1;
-        14'h0886: wr_hit = 1'b1;
-        14'h0887: wr_hit = 1'b1;
-        14'h0888: wr_hit = 1'b1;
-        14'h0889: wr_hit = 1'b1;
-        14'h088a: wr_hit = 1'b1;
-        14'h088b: wr_hit = 1'b1;
-        14'h0890: wr_hit = 1'b1;
-        14'h0891: wr_hit = 1'b1;
-        14'h0892: wr_hit = 1'b1;
-        14'h0893: wr_hit = 1'b1;
-        14'h0894: wr_hit = 1'b1;
-        14'h0895: wr_hit = 1'b1;
-        14'h0896: wr_hit = 1'b1;
-        14'h0897: wr_hit = 1'b1;
-        14'h0898: wr_hit = 1'b1;
-        14'h0899: wr_hit = 1'b1;
-        14'h089a: wr_hit = 1'b1;
-        14'h089b: wr_hit = 1'b1;
-        14'h08a0: wr_hit = 1'b1;
-        14'h08a1: wr_hit = 1'b1;
-        14'h08a2: wr_hit = 1'b1;
-        14'h08a3: wr_hit = 1'b1;
-        14'h08a4: wr_hit = 1'b1;
-        14'h08a5: wr_hit = 1'b1;
-        14'h08a6: wr_hit = 1'b1;
-        14'h08a7: wr_hit = 1'b1;
-        14'h08a8: wr_hit = 1'b1;
-        14'h08a9: wr_hit = 1'b1;
-        14'h08aa: wr_hit = 1'b1;
-        14'h08ab: wr_hit = 1'b1;
-        14'h08b0: wr_hit = 1'b1;
-        14'h08b1: wr_hit = 1'b1;
-        14'h08b2: wr_hit = 1'b1;
-        14'h08b3: wr_hit = 1'b1;
-        14'h08b4: wr_hit = 1'b1;
-        14'h08b5: wr_hit = 1'b1;
-        14'h08b6: wr_hit = 1'b1;
-        14'h08b7: wr_hit = 1'b1;
-        14'h08b8: wr_hit = 1'b1;
-        14'h08b9: wr_hit = 1'b1;
-        14'h08ba: wr_hit = 1'b1;
-        14'h08bb: wr_hit = 1'b1;
         default: wr_hit = 1'b0;
     endcase
 end
@@ -852,17 +740,13 @@ always @* begin
         14'h0042: begin rd_hit = 1'b1; rd_mux[15:0] = tone_coef_addr_addr_reg; end
         14'h0043: begin rd_hit = 1'b1; rd_mux[31:0] = tone_coef_data_data_reg; end
         14'h0044: begin rd_hit = 1'b1;  end
-        14'h0080: begin rd_hit = 1'b1; rd_mux[3:0] = gold_cfg_n_reg; rd_mux[15:8] = gold_cfg_slot_en_reg; end
+        14'h0080: begin rd_hit = 1'b1; rd_mux[3:0] = gold_cfg_n_reg; rd_mux[11:8] = gold_cfg_slot_en_reg; end
         14'h0081: begin rd_hit = 1'b1; rd_mux[15:0] = gold_thresh_peak2_reg; rd_mux[31:16] = gold_thresh_mean_reg; end
         14'h0082: begin rd_hit = 1'b1;  end
         14'h0084: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_0_index_reg; end
         14'h0085: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_1_index_reg; end
         14'h0086: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_2_index_reg; end
         14'h0087: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_3_index_reg; end
-        14'h0088: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_4_index_reg; end
-        14'h0089: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_5_index_reg; end
-        14'h008a: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_6_index_reg; end
-        14'h008b: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_7_index_reg; end
         14'h00c0: begin rd_hit = 1'b1; rd_mux[2:0] = tsrc_ctrl_mode_reg; rd_mux[8] = tsrc_ctrl_en_reg; end
         14'h00c1: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_param_0_value_reg; end
         14'h00c2: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_param_1_value_reg; end
@@ -894,18 +778,6 @@ always @* begin
         14'h0462: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0464: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0466: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0468: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h046a: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h046c: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h046e: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0470: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0472: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0474: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0476: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0478: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h047a: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h047c: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h047e: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0441: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0443: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0445: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
@@ -926,18 +798,6 @@ always @* begin
         14'h0463: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0465: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0467: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0469: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h046b: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h046d: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h046f: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0471: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0473: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0475: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0477: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0479: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h047b: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h047d: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h047f: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0800: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0840: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0842: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
@@ -955,22 +815,6 @@ always @* begin
         14'h0872: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0874: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0876: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0880: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0882: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0884: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0886: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0890: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0892: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0894: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0896: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a0: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a2: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a4: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a6: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b0: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b2: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b4: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b6: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0841: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0843: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0845: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
@@ -987,54 +831,22 @@ always @* begin
         14'h0873: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0875: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0877: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0881: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0883: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0885: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0887: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0891: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0893: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0895: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0897: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a1: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a3: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a5: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a7: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b1: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b3: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b5: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b7: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0848: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0858: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0868: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0878: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0888: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0898: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a8: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b8: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0849: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0859: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0869: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0879: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0889: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0899: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08a9: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08b9: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h084a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h085a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h086a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h087a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h088a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h089a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08aa: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08ba: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h084b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h085b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h086b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h087b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h088b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h089b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08ab: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h08bb: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         default: ;
     endcase
 end
@@ -1047,7 +859,7 @@ reg [1:0] rd_ext_s1, rd_ext_s2;
 reg tone_res_rd_en_reg;
 reg [6:0] tone_res_rd_addr_reg;
 reg gold_res_rd_en_reg;
-reg [7:0] gold_res_rd_addr_reg;
+reg [6:0] gold_res_rd_addr_reg;
 always @(posedge clk) begin
     if (rst) begin
         rd_s1 <= 1'b0;
@@ -1071,7 +883,7 @@ always @(posedge clk) begin
     rd_ext_s1 <= reg_rd_en ? rd_ext : 2'd0;
     rd_ext_s2 <= rd_ext_s1;
     if (reg_rd_en) tone_res_rd_addr_reg <= reg_rd_addr[8:2];
-    if (reg_rd_en) gold_res_rd_addr_reg <= reg_rd_addr[9:2];
+    if (reg_rd_en) gold_res_rd_addr_reg <= reg_rd_addr[8:2];
     rd_data_reg <= !rd_s2 ? 32'd0 : !rd_hit_s2 ? 32'd0 : rd_ext_s2[0] ? tone_res_rd_data : (rd_ext_s2[1] ? gold_res_rd_data : (rd_int_s2));
 end
 assign tone_res_rd_en = tone_res_rd_en_reg;

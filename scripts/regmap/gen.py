@@ -4,6 +4,7 @@
 The SystemRDL source is compiled with systemrdl-compiler; this script walks the elaborated
 model and writes
   hdl/soc/psdrx_regs.v          Verilog-2005 register file (register bus -> flat field ports)
+  hdl/soc/psdrx_ctrl.v          AXI4-Lite slave + register file + snapshots + interrupt
   sw_arm/include/psdrx_regs.h   C header (offsets, field shift/mask, array offset macros)
   sim/psdrx/regs.py             Python constants and the register table used by the tests
   docs/regmap.md                the register reference
@@ -37,6 +38,7 @@ MAP_SIZE = 0x10000
 ADDR_WIDTH = 16
 
 OUT_V = "hdl/soc/psdrx_regs.v"
+OUT_CTRL = "hdl/soc/psdrx_ctrl.v"
 OUT_H = "sw_arm/include/psdrx_regs.h"
 OUT_PY = "sim/psdrx/regs.py"
 OUT_MD = "docs/regmap.md"
@@ -277,29 +279,7 @@ def gen_verilog(regs, externals):
     w("    output wire [31:0]           reg_rd_data,")
     w("    output wire                  reg_rd_ack,")
     w("    output wire                  reg_rd_err,")
-    ports = []
-    for r in regs:
-        if r.ext:
-            continue
-        n = _elem_count(r)
-        for f in r.fields:
-            base = f"{r.name.lower()}_{f.name.lower()}"
-            tw = n * f.width
-            rng = f"[{tw - 1}:0]" if tw > 1 else ""
-            if f.kind == "hwin":
-                ports.append(("input ", rng, base, f"{r.name}.{f.name}"))
-            elif f.kind == "store":
-                ports.append(("output", rng, base, f"{r.name}.{f.name}"))
-                if f.hwset:
-                    ports.append(("input ", rng, base + "_hwset", f"{r.name}.{f.name} set"))
-                if f.swmod:
-                    ports.append(("output", f"[{n - 1}:0]" if n > 1 else "", base + "_swmod",
-                                  f"{r.name}.{f.name} written"))
-    for e in externals:
-        ports.append(("output", "", f"{e.name.lower()}_rd_en", f"{e.name} read strobe"))
-        ports.append(("output", f"[{e.addr_bits - 1}:0]", f"{e.name.lower()}_rd_addr",
-                      f"{e.name} word index"))
-        ports.append(("input ", "[31:0]", f"{e.name.lower()}_rd_data", f"{e.name} read data"))
+    ports = _field_ports(regs) + _ext_ports(externals)
     w("")
     w("    /*")
     w("     * Register fields")
@@ -497,6 +477,191 @@ def gen_verilog(regs, externals):
     w("assign reg_rd_data = rd_data_reg;")
     w("assign reg_rd_ack = rd_ack_reg;")
     w("assign reg_rd_err = rd_err_reg;")
+    w("")
+    w("endmodule")
+    w("")
+    w("`resetall")
+    return "\n".join(L) + "\n"
+
+
+def _field_ports(regs):
+    """(direction, range, name, comment) of every field port of the internal registers."""
+    ports = []
+    for r in regs:
+        if r.ext:
+            continue
+        n = _elem_count(r)
+        for f in r.fields:
+            base = f"{r.name.lower()}_{f.name.lower()}"
+            tw = n * f.width
+            rng = f"[{tw - 1}:0]" if tw > 1 else ""
+            if f.kind == "hwin":
+                ports.append(("input ", rng, base, f"{r.name}.{f.name}"))
+            elif f.kind == "store":
+                ports.append(("output", rng, base, f"{r.name}.{f.name}"))
+                if f.hwset:
+                    ports.append(("input ", rng, base + "_hwset", f"{r.name}.{f.name} set"))
+                if f.swmod:
+                    ports.append(("output", f"[{n - 1}:0]" if n > 1 else "", base + "_swmod",
+                                  f"{r.name}.{f.name} written"))
+    return ports
+
+
+def _ext_ports(externals):
+    ports = []
+    for e in externals:
+        ports.append(("output", "", f"{e.name.lower()}_rd_en", f"{e.name} read strobe"))
+        ports.append(("output", f"[{e.addr_bits - 1}:0]", f"{e.name.lower()}_rd_addr",
+                      f"{e.name} word index"))
+        ports.append(("input ", "[31:0]", f"{e.name.lower()}_rd_data", f"{e.name} read data"))
+    return ports
+
+
+def gen_ctrl(regs, externals):
+    """psdrx_ctrl: AXI4-Lite slave + register file + capture-on-read snapshots + interrupt."""
+    L = []
+    w = L.append
+    irq_st = next((r for r in regs if r.name == "IRQ_STATUS"), None)
+    irq_en = next((r for r in regs if r.name == "IRQ_EN"), None)
+    if irq_st is None or irq_en is None or \
+            [f.name for f in irq_st.fields] != [f.name for f in irq_en.fields]:
+        raise RegmapError("IRQ_STATUS and IRQ_EN must exist with the same fields")
+    w(f"// {BANNER}")
+    w("//")
+    w("// psdrx_ctrl: the PS-facing control block of the PL. AXI4-Lite slave (psdrx_axil_slave)")
+    w("// -> register file (psdrx_regs) -> flat field ports; one capture-on-read buffer")
+    w("// (psdrx_snapshot) per result area, fed by <area>_set (word k at [32*k +: 32], word 0 =")
+    w("// the area's sequence counter); level interrupt irq = |(IRQ_STATUS & IRQ_EN), registered.")
+    w("")
+    w("`resetall")
+    w("`timescale 1ns / 1ps")
+    w("`default_nettype none")
+    w("")
+    w("module psdrx_ctrl #")
+    w("(")
+    w("    // byte address width of the register window (64 KiB)")
+    w(f"    parameter ADDR_WIDTH = {ADDR_WIDTH}")
+    w(")")
+    w("(")
+    w("    input  wire                  clk,")
+    w("    input  wire                  rst,")
+    w("")
+    w("    /*")
+    w("     * AXI4-Lite slave")
+    w("     */")
+    for d, rng, nm in [("input ", "[ADDR_WIDTH-1:0]", "awaddr"), ("input ", "[2:0]", "awprot"),
+                       ("input ", "", "awvalid"), ("output", "", "awready"),
+                       ("input ", "[31:0]", "wdata"), ("input ", "[3:0]", "wstrb"),
+                       ("input ", "", "wvalid"), ("output", "", "wready"),
+                       ("output", "[1:0]", "bresp"), ("output", "", "bvalid"), ("input ", "", "bready"),
+                       ("input ", "[ADDR_WIDTH-1:0]", "araddr"), ("input ", "[2:0]", "arprot"),
+                       ("input ", "", "arvalid"), ("output", "", "arready"),
+                       ("output", "[31:0]", "rdata"), ("output", "[1:0]", "rresp"),
+                       ("output", "", "rvalid"), ("input ", "", "rready")]:
+        w(f"    {d} wire {rng:<18} s_axil_{nm},")
+    w("")
+    w("    /*")
+    w("     * Interrupt (level, to IRQ_F2P[0])")
+    w("     */")
+    w("    output wire                    irq,")
+    w("")
+    w("    /*")
+    w("     * Published result sets (capture-on-read)")
+    w("     */")
+    for e in externals:
+        w(f"    input  wire [{32 * (e.size // 4) - 1}:0]          {e.name.lower()}_set,")
+    w("")
+    w("    /*")
+    w("     * Register fields")
+    w("     */")
+    ports = _field_ports(regs)
+    for i, (d, rng, name, cmt) in enumerate(ports):
+        sep = "," if i < len(ports) - 1 else ""
+        w(f"    {d} wire {rng:<18} {name}{sep}")
+    w(");")
+    w("")
+    w(f"localparam AW = {ADDR_WIDTH};")
+    w("")
+    w("initial begin")
+    w(f"    if (ADDR_WIDTH != {ADDR_WIDTH}) begin")
+    w(f"        $error(\"Error: psdrx_ctrl is generated for ADDR_WIDTH = {ADDR_WIDTH} (instance %m)\");")
+    w("        $finish;")
+    w("    end")
+    w("end")
+    w("")
+    w("wire [AW-1:0] reg_wr_addr, reg_rd_addr;")
+    w("wire [31:0]   reg_wr_data, reg_rd_data;")
+    w("wire [3:0]    reg_wr_strb;")
+    w("wire          reg_wr_en, reg_wr_ack, reg_wr_err, reg_rd_en, reg_rd_ack, reg_rd_err;")
+    w("")
+    w("psdrx_axil_slave #(")
+    w("    .ADDR_WIDTH(AW),")
+    w("    .DATA_WIDTH(32)")
+    w(")")
+    w("axil_inst (")
+    w("    .clk(clk),")
+    w("    .rst(rst),")
+    for nm in ["awaddr", "awprot", "awvalid", "awready", "wdata", "wstrb", "wvalid", "wready",
+               "bresp", "bvalid", "bready", "araddr", "arprot", "arvalid", "arready", "rdata",
+               "rresp", "rvalid", "rready"]:
+        w(f"    .s_axil_{nm}(s_axil_{nm}),")
+    for nm in ["wr_addr", "wr_data", "wr_strb", "wr_en", "wr_ack", "wr_err", "rd_addr", "rd_en",
+               "rd_data", "rd_ack"]:
+        w(f"    .reg_{nm}(reg_{nm}),")
+    w("    .reg_rd_err(reg_rd_err)")
+    w(");")
+    w("")
+    for e in externals:
+        en = e.name.lower()
+        w(f"wire             {en}_rd_en;")
+        w(f"wire [{e.addr_bits - 1}:0]      {en}_rd_addr;")
+        w(f"wire [31:0]      {en}_rd_data;")
+        w("")
+        mask = 0
+        for r in e.regs:
+            for _, a in r.elements():
+                mask |= 0xFFFFFFFF << (8 * (a - e.base))
+        nw = e.size // 4
+        w(f"// only the mapped words of {e.name} are buffered (the others read 0)")
+        w(f"localparam [{32 * nw - 1}:0] {e.name}_MAPPED = {32 * nw}'h{mask:x};")
+        w("")
+        w("psdrx_snapshot #(")
+        w(f"    .NWORDS({nw}),")
+        w(f"    .ADDR_BITS({e.addr_bits})")
+        w(")")
+        w(f"{en}_snap_inst (")
+        w("    .clk(clk),")
+        w("    .rst(rst),")
+        w(f"    .pub_set({en}_set & {e.name}_MAPPED),")
+        w(f"    .rd_en({en}_rd_en),")
+        w(f"    .rd_addr({en}_rd_addr),")
+        w(f"    .rd_data({en}_rd_data)")
+        w(");")
+        w("")
+    w("psdrx_regs #(")
+    w("    .ADDR_WIDTH(AW)")
+    w(")")
+    w("regs_inst (")
+    w("    .clk(clk),")
+    w("    .rst(rst),")
+    for nm in ["wr_addr", "wr_data", "wr_strb", "wr_en", "wr_ack", "wr_err", "rd_addr", "rd_en",
+               "rd_data", "rd_ack", "rd_err"]:
+        w(f"    .reg_{nm}(reg_{nm}),")
+    conns = [p[2] for p in ports] + [p[2] for p in _ext_ports(externals)]
+    for i, nm in enumerate(conns):
+        w(f"    .{nm}({nm})" + ("," if i < len(conns) - 1 else ""))
+    w(");")
+    w("")
+    st = " | ".join(f"(irq_status_{f.name.lower()} & irq_en_{f.name.lower()})" for f in irq_st.fields)
+    w("reg irq_reg;")
+    w("always @(posedge clk) begin")
+    w("    if (rst) begin")
+    w("        irq_reg <= 1'b0;")
+    w("    end else begin")
+    w(f"        irq_reg <= |({st});")
+    w("    end")
+    w("end")
+    w("assign irq = irq_reg;")
     w("")
     w("endmodule")
     w("")
@@ -708,6 +873,7 @@ def generate():
     top, regs, externals = load()
     return {
         OUT_V: gen_verilog(regs, externals),
+        OUT_CTRL: gen_ctrl(regs, externals),
         OUT_H: gen_c(regs, externals),
         OUT_PY: gen_py(regs, externals),
         OUT_MD: gen_md(top, regs, externals),

@@ -152,8 +152,8 @@ GOLD_CFG_N_SHIFT = 0
 GOLD_CFG_N_WIDTH = 4
 GOLD_CFG_N_MASK = 0x0000000F
 GOLD_CFG_SLOT_EN_SHIFT = 8
-GOLD_CFG_SLOT_EN_WIDTH = 8
-GOLD_CFG_SLOT_EN_MASK = 0x0000FF00
+GOLD_CFG_SLOT_EN_WIDTH = 4
+GOLD_CFG_SLOT_EN_MASK = 0x00000F00
 GOLD_THRESH = 0x0204
 GOLD_THRESH_PEAK2_SHIFT = 0
 GOLD_THRESH_PEAK2_WIDTH = 16
@@ -166,7 +166,7 @@ GOLD_APPLY_APPLY_SHIFT = 0
 GOLD_APPLY_APPLY_WIDTH = 1
 GOLD_APPLY_APPLY_MASK = 0x00000001
 GOLD_CODE = 0x0210
-GOLD_CODE_COUNT = 8
+GOLD_CODE_COUNT = 4
 GOLD_CODE_STRIDE = 0x4
 GOLD_CODE_INDEX_SHIFT = 0
 GOLD_CODE_INDEX_WIDTH = 11
@@ -209,13 +209,13 @@ TONE_RES_WINDOW_VALUE_SHIFT = 0
 TONE_RES_WINDOW_VALUE_WIDTH = 32
 TONE_RES_WINDOW_VALUE_MASK = 0xFFFFFFFF
 TONE_RES_SUMSQ_LO = 0x1100
-TONE_RES_SUMSQ_LO_COUNT = 32
+TONE_RES_SUMSQ_LO_COUNT = 20
 TONE_RES_SUMSQ_LO_STRIDE = 0x8
 TONE_RES_SUMSQ_LO_VALUE_SHIFT = 0
 TONE_RES_SUMSQ_LO_VALUE_WIDTH = 32
 TONE_RES_SUMSQ_LO_VALUE_MASK = 0xFFFFFFFF
 TONE_RES_SUMSQ_HI = 0x1104
-TONE_RES_SUMSQ_HI_COUNT = 32
+TONE_RES_SUMSQ_HI_COUNT = 20
 TONE_RES_SUMSQ_HI_STRIDE = 0x8
 TONE_RES_SUMSQ_HI_VALUE_SHIFT = 0
 TONE_RES_SUMSQ_HI_VALUE_WIDTH = 32
@@ -225,7 +225,7 @@ GOLD_RES_SEQ_SEQ_SHIFT = 0
 GOLD_RES_SEQ_SEQ_WIDTH = 32
 GOLD_RES_SEQ_SEQ_MASK = 0xFFFFFFFF
 GOLD_RES_SLOT_MAG_LO = 0x2100
-GOLD_RES_SLOT_MAG_LO_COUNT = 8
+GOLD_RES_SLOT_MAG_LO_COUNT = 4
 GOLD_RES_SLOT_MAG_LO_STRIDE = 0x40
 GOLD_RES_SLOT_MAG_LO_COUNT1 = 4
 GOLD_RES_SLOT_MAG_LO_STRIDE1 = 0x8
@@ -233,7 +233,7 @@ GOLD_RES_SLOT_MAG_LO_VALUE_SHIFT = 0
 GOLD_RES_SLOT_MAG_LO_VALUE_WIDTH = 32
 GOLD_RES_SLOT_MAG_LO_VALUE_MASK = 0xFFFFFFFF
 GOLD_RES_SLOT_MAG_HI = 0x2104
-GOLD_RES_SLOT_MAG_HI_COUNT = 8
+GOLD_RES_SLOT_MAG_HI_COUNT = 4
 GOLD_RES_SLOT_MAG_HI_STRIDE = 0x40
 GOLD_RES_SLOT_MAG_HI_COUNT1 = 4
 GOLD_RES_SLOT_MAG_HI_STRIDE1 = 0x8
@@ -241,25 +241,25 @@ GOLD_RES_SLOT_MAG_HI_VALUE_SHIFT = 0
 GOLD_RES_SLOT_MAG_HI_VALUE_WIDTH = 32
 GOLD_RES_SLOT_MAG_HI_VALUE_MASK = 0xFFFFFFFF
 GOLD_RES_SLOT_PEAK_LAG = 0x2120
-GOLD_RES_SLOT_PEAK_LAG_COUNT = 8
+GOLD_RES_SLOT_PEAK_LAG_COUNT = 4
 GOLD_RES_SLOT_PEAK_LAG_STRIDE = 0x40
 GOLD_RES_SLOT_PEAK_LAG_LAG_SHIFT = 0
 GOLD_RES_SLOT_PEAK_LAG_LAG_WIDTH = 32
 GOLD_RES_SLOT_PEAK_LAG_LAG_MASK = 0xFFFFFFFF
 GOLD_RES_SLOT_PEAK2 = 0x2124
-GOLD_RES_SLOT_PEAK2_COUNT = 8
+GOLD_RES_SLOT_PEAK2_COUNT = 4
 GOLD_RES_SLOT_PEAK2_STRIDE = 0x40
 GOLD_RES_SLOT_PEAK2_RATIO_SHIFT = 0
 GOLD_RES_SLOT_PEAK2_RATIO_WIDTH = 32
 GOLD_RES_SLOT_PEAK2_RATIO_MASK = 0xFFFFFFFF
 GOLD_RES_SLOT_PEAK_MEAN = 0x2128
-GOLD_RES_SLOT_PEAK_MEAN_COUNT = 8
+GOLD_RES_SLOT_PEAK_MEAN_COUNT = 4
 GOLD_RES_SLOT_PEAK_MEAN_STRIDE = 0x40
 GOLD_RES_SLOT_PEAK_MEAN_RATIO_SHIFT = 0
 GOLD_RES_SLOT_PEAK_MEAN_RATIO_WIDTH = 32
 GOLD_RES_SLOT_PEAK_MEAN_RATIO_MASK = 0xFFFFFFFF
 GOLD_RES_SLOT_DET = 0x212C
-GOLD_RES_SLOT_DET_COUNT = 8
+GOLD_RES_SLOT_DET_COUNT = 4
 GOLD_RES_SLOT_DET_STRIDE = 0x40
 GOLD_RES_SLOT_DET_DETECT_SHIFT = 0
 GOLD_RES_SLOT_DET_DETECT_WIDTH = 1
@@ -271,7 +271,7 @@ MAGIC_VALUE = 0x50534452
 TONE_RES_BASE = 0x1000
 TONE_RES_SIZE = 0x200
 GOLD_RES_BASE = 0x2000
-GOLD_RES_SIZE = 0x400
+GOLD_RES_SIZE = 0x200
 
 REGISTERS = {
     'MAGIC': dict(addr=0x0000, dims=[], ext=None, reset=0x50534452, fields=[dict(name='VALUE', lsb=0, width=32, kind='const', access='R', reset=1347634258, hwset=False, swmod=False)]),
@@ -290,10 +290,10 @@ REGISTERS = {
     'TONE_COEF_ADDR': dict(addr=0x0108, dims=[], ext=None, reset=0x00000000, fields=[dict(name='ADDR', lsb=0, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'TONE_COEF_DATA': dict(addr=0x010C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='DATA', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=True)]),
     'TONE_COMMIT': dict(addr=0x0110, dims=[], ext=None, reset=0x00000000, fields=[dict(name='COMMIT', lsb=0, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
-    'GOLD_CFG': dict(addr=0x0200, dims=[], ext=None, reset=0x0000000A, fields=[dict(name='N', lsb=0, width=4, kind='store', access='RW', reset=10, hwset=False, swmod=False), dict(name='SLOT_EN', lsb=8, width=8, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
+    'GOLD_CFG': dict(addr=0x0200, dims=[], ext=None, reset=0x0000000A, fields=[dict(name='N', lsb=0, width=4, kind='store', access='RW', reset=10, hwset=False, swmod=False), dict(name='SLOT_EN', lsb=8, width=4, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'GOLD_THRESH': dict(addr=0x0204, dims=[], ext=None, reset=0x00000000, fields=[dict(name='PEAK2', lsb=0, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='MEAN', lsb=16, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'GOLD_APPLY': dict(addr=0x0208, dims=[], ext=None, reset=0x00000000, fields=[dict(name='APPLY', lsb=0, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
-    'GOLD_CODE': dict(addr=0x0210, dims=[(8, 4)], ext=None, reset=0x00000000, fields=[dict(name='INDEX', lsb=0, width=11, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
+    'GOLD_CODE': dict(addr=0x0210, dims=[(4, 4)], ext=None, reset=0x00000000, fields=[dict(name='INDEX', lsb=0, width=11, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'TSRC_CTRL': dict(addr=0x0300, dims=[], ext=None, reset=0x00000000, fields=[dict(name='MODE', lsb=0, width=3, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='EN', lsb=8, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'TSRC_PARAM': dict(addr=0x0304, dims=[(4, 4)], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'REPLAY_LEN': dict(addr=0x0320, dims=[], ext=None, reset=0x00000001, fields=[dict(name='LEN', lsb=0, width=16, kind='store', access='RW', reset=1, hwset=False, swmod=False)]),
@@ -302,15 +302,15 @@ REGISTERS = {
     'REPLAY_DATA_HI': dict(addr=0x032C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='DATA', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=True)]),
     'TONE_RES_SEQ': dict(addr=0x1000, dims=[], ext='TONE_RES', reset=0x00000000, fields=[dict(name='SEQ', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'TONE_RES_WINDOW': dict(addr=0x1004, dims=[], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'TONE_RES_SUMSQ_LO': dict(addr=0x1100, dims=[(32, 8)], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'TONE_RES_SUMSQ_HI': dict(addr=0x1104, dims=[(32, 8)], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'TONE_RES_SUMSQ_LO': dict(addr=0x1100, dims=[(20, 8)], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'TONE_RES_SUMSQ_HI': dict(addr=0x1104, dims=[(20, 8)], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SEQ': dict(addr=0x2000, dims=[], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='SEQ', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_MAG_LO': dict(addr=0x2100, dims=[(8, 64), (4, 8)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_MAG_HI': dict(addr=0x2104, dims=[(8, 64), (4, 8)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_PEAK_LAG': dict(addr=0x2120, dims=[(8, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='LAG', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_PEAK2': dict(addr=0x2124, dims=[(8, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='RATIO', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_PEAK_MEAN': dict(addr=0x2128, dims=[(8, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='RATIO', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_DET': dict(addr=0x212C, dims=[(8, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='DETECT', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ENABLED', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_MAG_LO': dict(addr=0x2100, dims=[(4, 64), (4, 8)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_MAG_HI': dict(addr=0x2104, dims=[(4, 64), (4, 8)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_PEAK_LAG': dict(addr=0x2120, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='LAG', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_PEAK2': dict(addr=0x2124, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='RATIO', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_PEAK_MEAN': dict(addr=0x2128, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='RATIO', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_DET': dict(addr=0x212C, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='DETECT', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ENABLED', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
 }
 
 

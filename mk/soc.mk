@@ -1,0 +1,36 @@
+# SoC integration: register map (regs/psdrx.rdl -> Verilog/C/Python/Markdown), AXI4-Lite
+# register block, psdrx_top, device-tree overlay, Vivado bitstream for the MicroZed.
+
+SOC_CTRL_SRCS := hdl/soc/psdrx_ctrl.v hdl/soc/psdrx_regs.v hdl/soc/psdrx_axil_slave.v \
+                 hdl/soc/psdrx_snapshot.v
+REGMAP_OUT    := hdl/soc/psdrx_regs.v hdl/soc/psdrx_ctrl.v sw_arm/include/psdrx_regs.h \
+                 sim/psdrx/regs.py docs/regmap.md
+
+.PHONY: regs regs-check dtbo bitstream
+
+regs: $(SETUP) ## regenerate register file, C header, Python constants, docs/regmap.md from regs/psdrx.rdl
+	$(PY) scripts/regmap/gen.py
+
+regs-check: $(SETUP) ## fail if the generated register-map files differ from regs/psdrx.rdl
+	$(PY) scripts/regmap/gen.py --check
+
+$(eval $(call hdl_block,soc_ctrl,psdrx_ctrl,$(SOC_CTRL_SRCS),,))
+
+DTBO := $(BUILD)/dts/psdrx-overlay.dtbo
+dtbo: $(DTBO) ## compile the device-tree overlay dts/psdrx-overlay.dts -> build/dts/psdrx-overlay.dtbo
+$(DTBO): dts/psdrx-overlay.dts
+	@mkdir -p $(dir $@)
+	dtc -@ -I dts -O dtb -o $@ $<
+
+# Vivado: non-project batch build. PART=7010|7020 selects the MicroZed variant.
+MICROZED ?= 7010
+VIVADO_OUT := $(BUILD)/vivado/microzed$(MICROZED)
+bitstream: ## Vivado: block design + synth + impl + timing check -> bitstream, .bit.bin, XSA (MICROZED=7010|7020)
+	@if ! command -v vivado >/dev/null 2>&1; then \
+	  echo "bitstream: error: 'vivado' is not on PATH. Install Vivado (2022.2 or newer, with" >&2; \
+	  echo "           Zynq-7000 support), source <vivado>/settings64.sh, then run 'make bitstream'." >&2; \
+	  exit 1; \
+	fi
+	@mkdir -p $(VIVADO_OUT)
+	cd $(VIVADO_OUT) && vivado -mode batch -nojournal -nolog -notrace \
+	  -source $(TOP)/scripts/vivado/build.tcl -tclargs $(TOP) $(MICROZED) $(VIVADO_OUT)
