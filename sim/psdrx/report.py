@@ -122,16 +122,19 @@ def circle(n_points=72, radius_mm=500.0, height_mm=2500.0, snr_db=30.0, seed=1,
     scfg = rcv.SolveConfig(lens=lens, plane=cal["plane"])
     ang = 2 * np.pi * np.arange(n_points) / n_points
     uv_true = radius_mm * np.c_[np.cos(ang), np.sin(ang)]
-    est, truth, cr = [], [], []
+    est, est_tp, truth, cr = [], [], [], []
+    tcfg = rcv.SolveConfig(lens=lens, plane=true_plane.as_tuple())
     for k, uv in enumerate(uv_true):
         a, rec = measure(uv, seed * 1000 + 500 + k, None)
         est.append(rcv.solve(a, scfg))
+        est_tp.append(rcv.solve(a, tcfg))
         truth.append(rec.truth[0].pos_mm[0])
         cr.append(crlb.position_crlb(rec.truth[0].amp_lsb[0], rec.sigma_lsb, WINDOW, lens,
                                      true_plane)["sr"])
     est = np.array(est)
     truth = np.array(truth)
     err = np.linalg.norm(est - truth, axis=1)
+    rmse_tp = float(np.sqrt(np.mean(np.sum((np.array(est_tp) - truth) ** 2, axis=1))))
     e1, e2 = true_plane.basis()
     uv_est = np.c_[(est - true_plane.origin()) @ e1, (est - true_plane.origin()) @ e2]
     c, r = _fit_circle(uv_est)
@@ -141,6 +144,7 @@ def circle(n_points=72, radius_mm=500.0, height_mm=2500.0, snr_db=30.0, seed=1,
                     plane=list(cal["plane"]), rms_residual_mm=cal["rms_residual_mm"]),
                 fitted_radius_mm=r, fitted_centre_mm=c.tolist(),
                 radial_rms_mm=float(np.sqrt(np.mean(radial ** 2))), **_stats(err),
+                rmse_true_plane_mm=rmse_tp,
                 crlb_rms_mm=float(np.mean(cr)), uv_est=uv_est.tolist(), uv_true=uv_true.tolist())
 
 
@@ -293,11 +297,12 @@ def _markdown(t6, t6c, circ, g9, trials, elapsed):
              f"(400 mm pitch) measured with the same chain (calibration residual "
              f"{circ['plane_cal']['rms_residual_mm']:.3f} mm rms).\n")
     L.append("| fitted radius [mm] | radial rms about fit [mm] | RMSE vs truth [mm] | "
-             "max [mm] | avg [mm] | CRLB rms [mm] | seed RMSE / max [mm] |")
-    L.append("|---|---|---|---|---|---|---|")
+             "max [mm] | avg [mm] | RMSE, true plane [mm] | CRLB rms [mm] | "
+             "seed RMSE / max [mm] |")
+    L.append("|---|---|---|---|---|---|---|---|")
     L.append(f"| {circ['fitted_radius_mm']:.3f} | {circ['radial_rms_mm']:.3f} | "
              f"{circ['rmse']:.3f} | {circ['max']:.3f} | {circ['avg']:.3f} | "
-             f"{circ['crlb_rms_mm']:.3f} | 2.21 / 3.43 |")
+             f"{circ['rmse_true_plane_mm']:.3f} | {circ['crlb_rms_mm']:.3f} | 2.21 / 3.43 |")
     L.append("\n![circle](circle.png)\n")
     L.append("## Table 9 analogue (Gold n = 9, 81-point 200 x 200 mm grid at 1 m)\n")
     L.append("One code period (511 chips, 102,200 samples) per point, emitter clock offset "
@@ -313,37 +318,67 @@ def _markdown(t6, t6c, circ, g9, trials, elapsed):
                  f"{r['rmse']:.3f} | {r['crlb_rms_mm']:.3f} | {r['n_not_detected']}/"
                  f"{r['n_points']} | {r['n_clipped']} | {sd[0]} / {sd[1]} / {sd[2]} |")
     L.append("\n![Gold SNR sweep](gold_snr.png)\n")
-    L.append(DISCUSSION)
+    L.append(_discussion(t6, t6c, circ, g9))
     return "\n".join(L) + "\n"
 
 
-DISCUSSION = """## Why our numbers differ from the paper's
-
-* **SNR definition.** The seed never defines its SNR. Ours is per channel, per sample, at the
-  ADC input, before any filtering, with P_s the mean over the four channels of each channel's
-  AC mean square. Over a 10.22 ms window of 102,200 samples the coherent processing gain is
-  10 log10(N/2) = 47 dB, so "20 dB" here is an amplitude estimate with an effective SNR of
-  about 67 dB: sub-millimetre errors at 4 m. The seed's errors at 20/30/40 dB scale by
-  sqrt(10) per 10 dB (20.3 / 6.6 / 2.6 mm, the last one already floor-limited), which is
-  consistent with an SNR defined after some processing or on a much shorter effective record;
-  no per-sample definition reproduces 20 mm with 102,200 samples of white noise.
-* **Corner point.** At (4.5, 4.5) mm the bilinear model puts the whole photocurrent on X2; the
-  three other channels carry noise only. Their floor-removed RMS is clamped at zero and
-  otherwise positive, so the estimate is pulled towards the centre: a bias that the CRLB (a
-  bound for unbiased estimators of a linear amplitude) does not contain. That is why the
-  RMSE/CRLB ratio at the corner is above 1 and grows at low SNR.
-* **Height.** With the SNR fixed at the ADC (not the emitter power), the sensor-plane error is
-  the same at every height; the 3-D error scales as H/f. The seed's rows grow by H too.
-* **Real-world terms absent here.** The seed's measurements include calibration errors of the
-  template, mechanical placement, PSD non-linearity beyond the bilinear model, lens
-  aberrations and the analogue front end; our errors are noise plus the receiver's own
-  estimator bias only, so the static circle and the Gold sweep come out far below the
-  seed's 2.21 mm and 1.4 mm floors. Our Gold sweep keeps improving as sqrt(SNR) down to
-  the quantisation floor; the seed's flattens at about 1.4 mm (its systematic floor).
-* **Gold at -20 dB.** One period of 511 chips still gives the correlation a processing gain
-  of about 50 dB, so detection is reliable at -20 dB by our definition; the seed reports
-  8.25 mm there.
-"""
+def _discussion(t6, t6c, circ, g9):
+    """'Why our numbers differ' section, with the figures of this run."""
+    r = {(x["height_mm"], x["snr_db"]): x for x in t6}
+    c = {x["snr_db"]: x for x in t6c}
+    g = {x["snr_db"]: x for x in g9}
+    ratio = [x["rmse"] / x["crlb_rms_mm"] for x in t6]
+    ratio_c = [x["rmse"] / x["crlb_rms_mm"] for x in t6c]
+    r20 = r.get((4000.0, 20.0))
+    gain_db = 10 * np.log10(WINDOW / 2)
+    L = ["## Why our numbers differ from the paper's\n"]
+    L.append(
+        f"* **SNR definition.** The seed never defines its SNR. Ours is per channel, per "
+        f"sample, at the ADC input, before any filtering. A {WINDOW}-sample window has a "
+        f"coherent processing gain of 10 log10(N/2) = {gain_db:.1f} dB, so our \"20 dB\" is an "
+        f"amplitude estimate at about {20 + gain_db:.0f} dB: ")
+    if r20:
+        L[-1] += (f"{r20['avg']:.2f} mm average error at 4 m where the seed reports "
+                  f"{SEED_T6[(4000.0, 20.0)][1]} mm, an error ratio "
+                  "that corresponds to "
+                  f"{20 * np.log10(SEED_T6[(4000.0, 20.0)][1] / r20['avg']):.0f} dB of SNR "
+                  "(error ~ 1/sqrt(SNR)). ")
+    L[-1] += ("The seed's Table 6 errors fall by about sqrt(10) per 10 dB as ours do, so the "
+              "difference is a constant offset in what \"SNR\" means (an SNR after some "
+              "processing, or on far fewer effective samples), not a different behaviour.")
+    if -20.0 in g and -10.0 in g:
+        L.append(
+            f"* **Gold sweep.** Here the low-SNR rows agree with the seed in magnitude: "
+            f"{g[-20.0]['avg']:.2f} / {g[-10.0]['avg']:.2f} mm average at -20 / -10 dB "
+            f"against the seed's {SEED_T9[-20.0][1]} / {SEED_T9[-10.0][1]} mm, and our RMSE sits "
+            f"at the CRLB ({g[-20.0]['rmse']:.2f} vs {g[-20.0]['crlb_rms_mm']:.2f} mm at -20 dB). "
+            "So the seed's Gold test appears to use a per-sample SNR close to ours while its "
+            "tone test does not: the two tables of the paper are not on one SNR scale. Above "
+            f"0 dB the seed flattens at 1.4-1.9 mm; ours keeps falling as 1/sqrt(SNR) "
+            f"({g.get(30.0, g[-10.0])['avg']:.3f} mm at 30 dB): the seed's floor is systematic "
+            "(a moving emitter at 0.2 m/s, template calibration, mechanics) and is absent from "
+            "our static simulation.")
+    L.append(
+        f"* **The corner point.** At (4.5, 4.5) mm the bilinear model puts the whole photocurrent "
+        "on X2; X1, Y1 and Y2 carry noise only. Their floor-removed RMS is rectified noise "
+        "(clamped at zero, otherwise positive), which pulls the estimate towards the centre and "
+        f"costs a constant factor over the CRLB: RMSE/CRLB = {min(ratio):.2f} ... "
+        f"{max(ratio):.2f} at the corner against {min(ratio_c):.2f} ... {max(ratio_c):.2f} for "
+        "the same chain at the centre, where the band-pass + RMS receiver is efficient. The "
+        "CRLB is a bound for unbiased estimators of the signed amplitude; an RMS estimator "
+        "cannot be one on a channel without signal.")
+    L.append(
+        "* **Height.** With the SNR fixed at the ADC (not the emitter power) the sensor-plane "
+        "error is the same at every height and the 3-D error scales as H/f, as in the seed.")
+    L.append(
+        f"* **Static circle.** The radius comes out at {circ['fitted_radius_mm']:.3f} mm with a "
+        f"radial scatter of {circ['radial_rms_mm']:.3f} mm about the fit (the CRLB is "
+        f"{circ['crlb_rms_mm']:.3f} mm); the RMSE against the truth is {circ['rmse']:.3f} mm with "
+        f"the calibrated plane and {circ['rmse_true_plane_mm']:.3f} mm with the true plane, so "
+        "the difference is the common error of the plane calibrated from the noisy 9-point "
+        "template. The seed's 2.21 mm RMSE is a real measurement with the systematic errors "
+        "listed above.")
+    return "\n".join(L) + "\n"
 
 
 def main(argv=None):

@@ -2,9 +2,12 @@
 
 import json
 
+import pytest
+
 from psdrx import report
 
 
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_report_quick(tmp_path):
     assert report.main(["--quick", "--out", str(tmp_path)]) == 0
     md = (tmp_path / "model_report.md").read_text()
