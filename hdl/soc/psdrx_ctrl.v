@@ -65,6 +65,7 @@ module psdrx_ctrl #
     input  wire [7:0]              caps1_gold_mag_bits,
     input  wire [7:0]              caps1_replay_log2,
     input  wire                    caps2_noise_band,
+    input  wire [3:0]              caps2_nsec,
     input  wire [7:0]              caps2_coefs_per_band,
     input  wire [15:0]             caps2_decim,
     output wire                    ctrl_tone_en,
@@ -75,6 +76,8 @@ module psdrx_ctrl #
     input  wire                    status_gold_valid,
     input  wire                    status_src_active,
     input  wire                    status_flags_any,
+    input  wire                    status_tone_coef_pending,
+    input  wire                    status_gold_cfg_pending,
     output wire                    irq_en_tone,
     output wire                    irq_en_gold,
     output wire                    irq_en_flags,
@@ -102,14 +105,17 @@ module psdrx_ctrl #
     output wire                    flags_stream_drop,
     input  wire                    flags_stream_drop_hwset,
     output wire                    flags_stream_drop_swmod,
-    output wire [31:0]             tone_window_samples,
-    output wire [31:0]             tone_hop_samples,
+    input  wire [31:0]             tone_flags_value,
+    input  wire [7:0]              gold_flags_value,
+    output wire [5:0]              tone_window_hops,
+    output wire [11:0]             tone_hop_samples,
     output wire [15:0]             tone_coef_addr_addr,
     output wire [31:0]             tone_coef_data_data,
     output wire                    tone_coef_data_data_swmod,
     output wire                    tone_commit_commit,
     output wire [3:0]              gold_cfg_n,
     output wire [3:0]              gold_cfg_slot_en,
+    output wire [3:0]              gold_cfg_acq_shift,
     output wire [15:0]             gold_thresh_peak2,
     output wire [15:0]             gold_thresh_mean,
     output wire                    gold_apply_apply,
@@ -182,7 +188,7 @@ wire [6:0]      tone_res_rd_addr;
 wire [31:0]      tone_res_rd_data;
 
 // only the mapped words of TONE_RES are buffered (the others read 0)
-localparam [4095:0] TONE_RES_MAPPED = 4096'hffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff0000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000ffffffffffffffff;
+localparam [4095:0] TONE_RES_MAPPED = 4096'hffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000ffffffff;
 
 psdrx_snapshot #(
     .NWORDS(128),
@@ -202,7 +208,7 @@ wire [6:0]      gold_res_rd_addr;
 wire [31:0]      gold_res_rd_data;
 
 // only the mapped words of GOLD_RES are buffered (the others read 0)
-localparam [4095:0] GOLD_RES_MAPPED = 4096'hffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff00000000000000000000000000000000ffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff00000000000000000000000000000000ffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff00000000000000000000000000000000ffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000ffffffff;
+localparam [4095:0] GOLD_RES_MAPPED = 4096'hffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff000000000000000000000000ffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff000000000000000000000000ffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff000000000000000000000000ffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff0000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000ffffffffffffffff;
 
 psdrx_snapshot #(
     .NWORDS(128),
@@ -244,6 +250,7 @@ regs_inst (
     .caps1_gold_mag_bits(caps1_gold_mag_bits),
     .caps1_replay_log2(caps1_replay_log2),
     .caps2_noise_band(caps2_noise_band),
+    .caps2_nsec(caps2_nsec),
     .caps2_coefs_per_band(caps2_coefs_per_band),
     .caps2_decim(caps2_decim),
     .ctrl_tone_en(ctrl_tone_en),
@@ -254,6 +261,8 @@ regs_inst (
     .status_gold_valid(status_gold_valid),
     .status_src_active(status_src_active),
     .status_flags_any(status_flags_any),
+    .status_tone_coef_pending(status_tone_coef_pending),
+    .status_gold_cfg_pending(status_gold_cfg_pending),
     .irq_en_tone(irq_en_tone),
     .irq_en_gold(irq_en_gold),
     .irq_en_flags(irq_en_flags),
@@ -281,7 +290,9 @@ regs_inst (
     .flags_stream_drop(flags_stream_drop),
     .flags_stream_drop_hwset(flags_stream_drop_hwset),
     .flags_stream_drop_swmod(flags_stream_drop_swmod),
-    .tone_window_samples(tone_window_samples),
+    .tone_flags_value(tone_flags_value),
+    .gold_flags_value(gold_flags_value),
+    .tone_window_hops(tone_window_hops),
     .tone_hop_samples(tone_hop_samples),
     .tone_coef_addr_addr(tone_coef_addr_addr),
     .tone_coef_data_data(tone_coef_data_data),
@@ -289,6 +300,7 @@ regs_inst (
     .tone_commit_commit(tone_commit_commit),
     .gold_cfg_n(gold_cfg_n),
     .gold_cfg_slot_en(gold_cfg_slot_en),
+    .gold_cfg_acq_shift(gold_cfg_acq_shift),
     .gold_thresh_peak2(gold_thresh_peak2),
     .gold_thresh_mean(gold_thresh_mean),
     .gold_apply_apply(gold_apply_apply),

@@ -51,6 +51,7 @@ module psdrx_regs #
     input  wire [7:0]              caps1_gold_mag_bits,
     input  wire [7:0]              caps1_replay_log2,
     input  wire                    caps2_noise_band,
+    input  wire [3:0]              caps2_nsec,
     input  wire [7:0]              caps2_coefs_per_band,
     input  wire [15:0]             caps2_decim,
     output wire                    ctrl_tone_en,
@@ -61,6 +62,8 @@ module psdrx_regs #
     input  wire                    status_gold_valid,
     input  wire                    status_src_active,
     input  wire                    status_flags_any,
+    input  wire                    status_tone_coef_pending,
+    input  wire                    status_gold_cfg_pending,
     output wire                    irq_en_tone,
     output wire                    irq_en_gold,
     output wire                    irq_en_flags,
@@ -88,14 +91,17 @@ module psdrx_regs #
     output wire                    flags_stream_drop,
     input  wire                    flags_stream_drop_hwset,
     output wire                    flags_stream_drop_swmod,
-    output wire [31:0]             tone_window_samples,
-    output wire [31:0]             tone_hop_samples,
+    input  wire [31:0]             tone_flags_value,
+    input  wire [7:0]              gold_flags_value,
+    output wire [5:0]              tone_window_hops,
+    output wire [11:0]             tone_hop_samples,
     output wire [15:0]             tone_coef_addr_addr,
     output wire [31:0]             tone_coef_data_data,
     output wire                    tone_coef_data_data_swmod,
     output wire                    tone_commit_commit,
     output wire [3:0]              gold_cfg_n,
     output wire [3:0]              gold_cfg_slot_en,
+    output wire [3:0]              gold_cfg_acq_shift,
     output wire [15:0]             gold_thresh_peak2,
     output wire [15:0]             gold_thresh_mean,
     output wire                    gold_apply_apply,
@@ -318,23 +324,23 @@ assign flags_stream_drop = flags_stream_drop_reg;
 assign flags_stream_drop_swmod = flags_stream_drop_swmod_reg;
 
 wire wr_tone_window = reg_wr_en && (wr_word == 14'h0040);
-reg [31:0] tone_window_samples_reg;
+reg [5:0] tone_window_hops_reg;
 always @(posedge clk) begin
     if (rst) begin
-        tone_window_samples_reg <= 32'd100000;
+        tone_window_hops_reg <= 6'd10;
     end else begin
-        tone_window_samples_reg <= wr_tone_window ? ((tone_window_samples_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tone_window_samples_reg;
+        tone_window_hops_reg <= wr_tone_window ? ((tone_window_hops_reg & ~wr_mask[5:0]) | (reg_wr_data[5:0] & wr_mask[5:0])) : tone_window_hops_reg;
     end
 end
-assign tone_window_samples = tone_window_samples_reg;
+assign tone_window_hops = tone_window_hops_reg;
 
 wire wr_tone_hop = reg_wr_en && (wr_word == 14'h0041);
-reg [31:0] tone_hop_samples_reg;
+reg [11:0] tone_hop_samples_reg;
 always @(posedge clk) begin
     if (rst) begin
-        tone_hop_samples_reg <= 32'd10000;
+        tone_hop_samples_reg <= 12'd400;
     end else begin
-        tone_hop_samples_reg <= wr_tone_hop ? ((tone_hop_samples_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tone_hop_samples_reg;
+        tone_hop_samples_reg <= wr_tone_hop ? ((tone_hop_samples_reg & ~wr_mask[11:0]) | (reg_wr_data[11:0] & wr_mask[11:0])) : tone_hop_samples_reg;
     end
 end
 assign tone_hop_samples = tone_hop_samples_reg;
@@ -393,8 +399,17 @@ always @(posedge clk) begin
         gold_cfg_slot_en_reg <= wr_gold_cfg ? ((gold_cfg_slot_en_reg & ~wr_mask[11:8]) | (reg_wr_data[11:8] & wr_mask[11:8])) : gold_cfg_slot_en_reg;
     end
 end
+reg [3:0] gold_cfg_acq_shift_reg;
+always @(posedge clk) begin
+    if (rst) begin
+        gold_cfg_acq_shift_reg <= 4'd0;
+    end else begin
+        gold_cfg_acq_shift_reg <= wr_gold_cfg ? ((gold_cfg_acq_shift_reg & ~wr_mask[19:16]) | (reg_wr_data[19:16] & wr_mask[19:16])) : gold_cfg_acq_shift_reg;
+    end
+end
 assign gold_cfg_n = gold_cfg_n_reg;
 assign gold_cfg_slot_en = gold_cfg_slot_en_reg;
+assign gold_cfg_acq_shift = gold_cfg_acq_shift_reg;
 
 wire wr_gold_thresh = reg_wr_en && (wr_word == 14'h0081);
 reg [15:0] gold_thresh_peak2_reg;
@@ -586,6 +601,8 @@ always @* begin
         14'h000a: wr_hit = 1'b1;
         14'h000b: wr_hit = 1'b1;
         14'h000c: wr_hit = 1'b1;
+        14'h000d: wr_hit = 1'b1;
+        14'h000e: wr_hit = 1'b1;
         14'h0040: wr_hit = 1'b1;
         14'h0041: wr_hit = 1'b1;
         14'h0042: wr_hit = 1'b1;
@@ -608,7 +625,6 @@ always @* begin
         14'h00ca: wr_hit = 1'b1;
         14'h00cb: wr_hit = 1'b1;
         14'h0400: wr_hit = 1'b1;
-        14'h0401: wr_hit = 1'b1;
         14'h0440: wr_hit = 1'b1;
         14'h0441: wr_hit = 1'b1;
         14'h0442: wr_hit = 1'b1;
@@ -650,6 +666,7 @@ always @* begin
         14'h0466: wr_hit = 1'b1;
         14'h0467: wr_hit = 1'b1;
         14'h0800: wr_hit = 1'b1;
+        14'h0801: wr_hit = 1'b1;
         14'h0840: wr_hit = 1'b1;
         14'h0841: wr_hit = 1'b1;
         14'h0842: wr_hit = 1'b1;
@@ -662,6 +679,7 @@ always @* begin
         14'h0849: wr_hit = 1'b1;
         14'h084a: wr_hit = 1'b1;
         14'h084b: wr_hit = 1'b1;
+        14'h084c: wr_hit = 1'b1;
         14'h0850: wr_hit = 1'b1;
         14'h0851: wr_hit = 1'b1;
         14'h0852: wr_hit = 1'b1;
@@ -674,6 +692,7 @@ always @* begin
         14'h0859: wr_hit = 1'b1;
         14'h085a: wr_hit = 1'b1;
         14'h085b: wr_hit = 1'b1;
+        14'h085c: wr_hit = 1'b1;
         14'h0860: wr_hit = 1'b1;
         14'h0861: wr_hit = 1'b1;
         14'h0862: wr_hit = 1'b1;
@@ -686,6 +705,7 @@ always @* begin
         14'h0869: wr_hit = 1'b1;
         14'h086a: wr_hit = 1'b1;
         14'h086b: wr_hit = 1'b1;
+        14'h086c: wr_hit = 1'b1;
         14'h0870: wr_hit = 1'b1;
         14'h0871: wr_hit = 1'b1;
         14'h0872: wr_hit = 1'b1;
@@ -698,6 +718,7 @@ always @* begin
         14'h0879: wr_hit = 1'b1;
         14'h087a: wr_hit = 1'b1;
         14'h087b: wr_hit = 1'b1;
+        14'h087c: wr_hit = 1'b1;
         default: wr_hit = 1'b0;
     endcase
 end
@@ -725,22 +746,24 @@ always @* begin
     rd_ext = 2'd0;
     case (rd_word)
         14'h0000: begin rd_hit = 1'b1; rd_mux[31:0] = 32'h50534452; end
-        14'h0001: begin rd_hit = 1'b1; rd_mux[15:0] = 16'h1; rd_mux[31:16] = 16'h1; end
+        14'h0001: begin rd_hit = 1'b1; rd_mux[15:0] = 16'h2; rd_mux[31:16] = 16'h1; end
         14'h0002: begin rd_hit = 1'b1; rd_mux[31:0] = scratch_value_reg; end
         14'h0003: begin rd_hit = 1'b1; rd_mux[7:0] = caps0_nch; rd_mux[15:8] = caps0_nbands; rd_mux[23:16] = caps0_nslots; rd_mux[31:24] = caps0_adc_bits; end
         14'h0004: begin rd_hit = 1'b1; rd_mux[7:0] = caps1_sumsq_bits; rd_mux[15:8] = caps1_coef_bits; rd_mux[23:16] = caps1_gold_mag_bits; rd_mux[31:24] = caps1_replay_log2; end
-        14'h0005: begin rd_hit = 1'b1; rd_mux[0] = caps2_noise_band; rd_mux[15:8] = caps2_coefs_per_band; rd_mux[31:16] = caps2_decim; end
+        14'h0005: begin rd_hit = 1'b1; rd_mux[0] = caps2_noise_band; rd_mux[7:4] = caps2_nsec; rd_mux[15:8] = caps2_coefs_per_band; rd_mux[31:16] = caps2_decim; end
         14'h0008: begin rd_hit = 1'b1; rd_mux[0] = ctrl_tone_en_reg; rd_mux[1] = ctrl_gold_en_reg; rd_mux[4] = ctrl_src_sel_reg; end
-        14'h0009: begin rd_hit = 1'b1; rd_mux[0] = status_tone_valid; rd_mux[1] = status_gold_valid; rd_mux[2] = status_src_active; rd_mux[3] = status_flags_any; end
+        14'h0009: begin rd_hit = 1'b1; rd_mux[0] = status_tone_valid; rd_mux[1] = status_gold_valid; rd_mux[2] = status_src_active; rd_mux[3] = status_flags_any; rd_mux[4] = status_tone_coef_pending; rd_mux[5] = status_gold_cfg_pending; end
         14'h000a: begin rd_hit = 1'b1; rd_mux[0] = irq_en_tone_reg; rd_mux[1] = irq_en_gold_reg; rd_mux[2] = irq_en_flags_reg; end
         14'h000b: begin rd_hit = 1'b1; rd_mux[0] = irq_status_tone_reg; rd_mux[1] = irq_status_gold_reg; rd_mux[2] = irq_status_flags_reg; end
         14'h000c: begin rd_hit = 1'b1; rd_mux[0] = flags_adc_sat_reg; rd_mux[1] = flags_adc_ovf_reg; rd_mux[2] = flags_tone_ovf_reg; rd_mux[3] = flags_gold_ovf_reg; rd_mux[4] = flags_cfg_err_reg; rd_mux[5] = flags_stream_drop_reg; end
-        14'h0040: begin rd_hit = 1'b1; rd_mux[31:0] = tone_window_samples_reg; end
-        14'h0041: begin rd_hit = 1'b1; rd_mux[31:0] = tone_hop_samples_reg; end
+        14'h000d: begin rd_hit = 1'b1; rd_mux[31:0] = tone_flags_value; end
+        14'h000e: begin rd_hit = 1'b1; rd_mux[7:0] = gold_flags_value; end
+        14'h0040: begin rd_hit = 1'b1; rd_mux[5:0] = tone_window_hops_reg; end
+        14'h0041: begin rd_hit = 1'b1; rd_mux[11:0] = tone_hop_samples_reg; end
         14'h0042: begin rd_hit = 1'b1; rd_mux[15:0] = tone_coef_addr_addr_reg; end
         14'h0043: begin rd_hit = 1'b1; rd_mux[31:0] = tone_coef_data_data_reg; end
         14'h0044: begin rd_hit = 1'b1;  end
-        14'h0080: begin rd_hit = 1'b1; rd_mux[3:0] = gold_cfg_n_reg; rd_mux[11:8] = gold_cfg_slot_en_reg; end
+        14'h0080: begin rd_hit = 1'b1; rd_mux[3:0] = gold_cfg_n_reg; rd_mux[11:8] = gold_cfg_slot_en_reg; rd_mux[19:16] = gold_cfg_acq_shift_reg; end
         14'h0081: begin rd_hit = 1'b1; rd_mux[15:0] = gold_thresh_peak2_reg; rd_mux[31:16] = gold_thresh_mean_reg; end
         14'h0082: begin rd_hit = 1'b1;  end
         14'h0084: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_0_index_reg; end
@@ -757,7 +780,6 @@ always @* begin
         14'h00ca: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_lo_data_reg; end
         14'h00cb: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_hi_data_reg; end
         14'h0400: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0401: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0440: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0442: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0444: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
@@ -799,6 +821,7 @@ always @* begin
         14'h0465: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0467: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
         14'h0800: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
+        14'h0801: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0840: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0842: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h0844: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
@@ -847,6 +870,10 @@ always @* begin
         14'h085b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h086b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         14'h087b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
+        14'h084c: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
+        14'h085c: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
+        14'h086c: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
+        14'h087c: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         default: ;
     endcase
 end

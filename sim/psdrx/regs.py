@@ -56,6 +56,9 @@ CAPS2 = 0x0014
 CAPS2_NOISE_BAND_SHIFT = 0
 CAPS2_NOISE_BAND_WIDTH = 1
 CAPS2_NOISE_BAND_MASK = 0x00000001
+CAPS2_NSEC_SHIFT = 4
+CAPS2_NSEC_WIDTH = 4
+CAPS2_NSEC_MASK = 0x000000F0
 CAPS2_COEFS_PER_BAND_SHIFT = 8
 CAPS2_COEFS_PER_BAND_WIDTH = 8
 CAPS2_COEFS_PER_BAND_MASK = 0x0000FF00
@@ -88,6 +91,12 @@ STATUS_SRC_ACTIVE_MASK = 0x00000004
 STATUS_FLAGS_ANY_SHIFT = 3
 STATUS_FLAGS_ANY_WIDTH = 1
 STATUS_FLAGS_ANY_MASK = 0x00000008
+STATUS_TONE_COEF_PENDING_SHIFT = 4
+STATUS_TONE_COEF_PENDING_WIDTH = 1
+STATUS_TONE_COEF_PENDING_MASK = 0x00000010
+STATUS_GOLD_CFG_PENDING_SHIFT = 5
+STATUS_GOLD_CFG_PENDING_WIDTH = 1
+STATUS_GOLD_CFG_PENDING_MASK = 0x00000020
 IRQ_EN = 0x0028
 IRQ_EN_TONE_SHIFT = 0
 IRQ_EN_TONE_WIDTH = 1
@@ -127,14 +136,22 @@ FLAGS_CFG_ERR_MASK = 0x00000010
 FLAGS_STREAM_DROP_SHIFT = 5
 FLAGS_STREAM_DROP_WIDTH = 1
 FLAGS_STREAM_DROP_MASK = 0x00000020
+TONE_FLAGS = 0x0034
+TONE_FLAGS_VALUE_SHIFT = 0
+TONE_FLAGS_VALUE_WIDTH = 32
+TONE_FLAGS_VALUE_MASK = 0xFFFFFFFF
+GOLD_FLAGS = 0x0038
+GOLD_FLAGS_VALUE_SHIFT = 0
+GOLD_FLAGS_VALUE_WIDTH = 8
+GOLD_FLAGS_VALUE_MASK = 0x000000FF
 TONE_WINDOW = 0x0100
-TONE_WINDOW_SAMPLES_SHIFT = 0
-TONE_WINDOW_SAMPLES_WIDTH = 32
-TONE_WINDOW_SAMPLES_MASK = 0xFFFFFFFF
+TONE_WINDOW_HOPS_SHIFT = 0
+TONE_WINDOW_HOPS_WIDTH = 6
+TONE_WINDOW_HOPS_MASK = 0x0000003F
 TONE_HOP = 0x0104
 TONE_HOP_SAMPLES_SHIFT = 0
-TONE_HOP_SAMPLES_WIDTH = 32
-TONE_HOP_SAMPLES_MASK = 0xFFFFFFFF
+TONE_HOP_SAMPLES_WIDTH = 12
+TONE_HOP_SAMPLES_MASK = 0x00000FFF
 TONE_COEF_ADDR = 0x0108
 TONE_COEF_ADDR_ADDR_SHIFT = 0
 TONE_COEF_ADDR_ADDR_WIDTH = 16
@@ -154,6 +171,9 @@ GOLD_CFG_N_MASK = 0x0000000F
 GOLD_CFG_SLOT_EN_SHIFT = 8
 GOLD_CFG_SLOT_EN_WIDTH = 4
 GOLD_CFG_SLOT_EN_MASK = 0x00000F00
+GOLD_CFG_ACQ_SHIFT_SHIFT = 16
+GOLD_CFG_ACQ_SHIFT_WIDTH = 4
+GOLD_CFG_ACQ_SHIFT_MASK = 0x000F0000
 GOLD_THRESH = 0x0204
 GOLD_THRESH_PEAK2_SHIFT = 0
 GOLD_THRESH_PEAK2_WIDTH = 16
@@ -204,10 +224,6 @@ TONE_RES_SEQ = 0x1000
 TONE_RES_SEQ_SEQ_SHIFT = 0
 TONE_RES_SEQ_SEQ_WIDTH = 32
 TONE_RES_SEQ_SEQ_MASK = 0xFFFFFFFF
-TONE_RES_WINDOW = 0x1004
-TONE_RES_WINDOW_VALUE_SHIFT = 0
-TONE_RES_WINDOW_VALUE_WIDTH = 32
-TONE_RES_WINDOW_VALUE_MASK = 0xFFFFFFFF
 TONE_RES_SUMSQ_LO = 0x1100
 TONE_RES_SUMSQ_LO_COUNT = 20
 TONE_RES_SUMSQ_LO_STRIDE = 0x8
@@ -224,6 +240,13 @@ GOLD_RES_SEQ = 0x2000
 GOLD_RES_SEQ_SEQ_SHIFT = 0
 GOLD_RES_SEQ_SEQ_WIDTH = 32
 GOLD_RES_SEQ_SEQ_MASK = 0xFFFFFFFF
+GOLD_RES_INFO = 0x2004
+GOLD_RES_INFO_N_SHIFT = 0
+GOLD_RES_INFO_N_WIDTH = 4
+GOLD_RES_INFO_N_MASK = 0x0000000F
+GOLD_RES_INFO_FLAGS_SHIFT = 8
+GOLD_RES_INFO_FLAGS_WIDTH = 8
+GOLD_RES_INFO_FLAGS_MASK = 0x0000FF00
 GOLD_RES_SLOT_MAG_LO = 0x2100
 GOLD_RES_SLOT_MAG_LO_COUNT = 4
 GOLD_RES_SLOT_MAG_LO_STRIDE = 0x40
@@ -267,6 +290,12 @@ GOLD_RES_SLOT_DET_DETECT_MASK = 0x00000001
 GOLD_RES_SLOT_DET_ENABLED_SHIFT = 1
 GOLD_RES_SLOT_DET_ENABLED_WIDTH = 1
 GOLD_RES_SLOT_DET_ENABLED_MASK = 0x00000002
+GOLD_RES_SLOT_CODE = 0x2130
+GOLD_RES_SLOT_CODE_COUNT = 4
+GOLD_RES_SLOT_CODE_STRIDE = 0x40
+GOLD_RES_SLOT_CODE_INDEX_SHIFT = 0
+GOLD_RES_SLOT_CODE_INDEX_WIDTH = 11
+GOLD_RES_SLOT_CODE_INDEX_MASK = 0x000007FF
 MAGIC_VALUE = 0x50534452
 TONE_RES_BASE = 0x1000
 TONE_RES_SIZE = 0x200
@@ -275,22 +304,24 @@ GOLD_RES_SIZE = 0x200
 
 REGISTERS = {
     'MAGIC': dict(addr=0x0000, dims=[], ext=None, reset=0x50534452, fields=[dict(name='VALUE', lsb=0, width=32, kind='const', access='R', reset=1347634258, hwset=False, swmod=False)]),
-    'VERSION': dict(addr=0x0004, dims=[], ext=None, reset=0x00010001, fields=[dict(name='MINOR', lsb=0, width=16, kind='const', access='R', reset=1, hwset=False, swmod=False), dict(name='MAJOR', lsb=16, width=16, kind='const', access='R', reset=1, hwset=False, swmod=False)]),
+    'VERSION': dict(addr=0x0004, dims=[], ext=None, reset=0x00010002, fields=[dict(name='MINOR', lsb=0, width=16, kind='const', access='R', reset=2, hwset=False, swmod=False), dict(name='MAJOR', lsb=16, width=16, kind='const', access='R', reset=1, hwset=False, swmod=False)]),
     'SCRATCH': dict(addr=0x0008, dims=[], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'CAPS0': dict(addr=0x000C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='NCH', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NBANDS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NSLOTS', lsb=16, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ADC_BITS', lsb=24, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'CAPS1': dict(addr=0x0010, dims=[], ext=None, reset=0x00000000, fields=[dict(name='SUMSQ_BITS', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='COEF_BITS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_MAG_BITS', lsb=16, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='REPLAY_LOG2', lsb=24, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'CAPS2': dict(addr=0x0014, dims=[], ext=None, reset=0x00000000, fields=[dict(name='NOISE_BAND', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='COEFS_PER_BAND', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='DECIM', lsb=16, width=16, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'CAPS2': dict(addr=0x0014, dims=[], ext=None, reset=0x00000000, fields=[dict(name='NOISE_BAND', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NSEC', lsb=4, width=4, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='COEFS_PER_BAND', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='DECIM', lsb=16, width=16, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'CTRL': dict(addr=0x0020, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE_EN', lsb=0, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='GOLD_EN', lsb=1, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='SRC_SEL', lsb=4, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='SOFT_RST', lsb=8, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
-    'STATUS': dict(addr=0x0024, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE_VALID', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_VALID', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='SRC_ACTIVE', lsb=2, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='FLAGS_ANY', lsb=3, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'STATUS': dict(addr=0x0024, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE_VALID', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_VALID', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='SRC_ACTIVE', lsb=2, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='FLAGS_ANY', lsb=3, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='TONE_COEF_PENDING', lsb=4, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_CFG_PENDING', lsb=5, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'IRQ_EN': dict(addr=0x0028, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE', lsb=0, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='GOLD', lsb=1, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='FLAGS', lsb=2, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'IRQ_STATUS': dict(addr=0x002C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE', lsb=0, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=False), dict(name='GOLD', lsb=1, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=False), dict(name='FLAGS', lsb=2, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=False)]),
     'FLAGS': dict(addr=0x0030, dims=[], ext=None, reset=0x00000000, fields=[dict(name='ADC_SAT', lsb=0, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='ADC_OVF', lsb=1, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='TONE_OVF', lsb=2, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='GOLD_OVF', lsb=3, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='CFG_ERR', lsb=4, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='STREAM_DROP', lsb=5, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True)]),
-    'TONE_WINDOW': dict(addr=0x0100, dims=[], ext=None, reset=0x000186A0, fields=[dict(name='SAMPLES', lsb=0, width=32, kind='store', access='RW', reset=100000, hwset=False, swmod=False)]),
-    'TONE_HOP': dict(addr=0x0104, dims=[], ext=None, reset=0x00002710, fields=[dict(name='SAMPLES', lsb=0, width=32, kind='store', access='RW', reset=10000, hwset=False, swmod=False)]),
+    'TONE_FLAGS': dict(addr=0x0034, dims=[], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_FLAGS': dict(addr=0x0038, dims=[], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'TONE_WINDOW': dict(addr=0x0100, dims=[], ext=None, reset=0x0000000A, fields=[dict(name='HOPS', lsb=0, width=6, kind='store', access='RW', reset=10, hwset=False, swmod=False)]),
+    'TONE_HOP': dict(addr=0x0104, dims=[], ext=None, reset=0x00000190, fields=[dict(name='SAMPLES', lsb=0, width=12, kind='store', access='RW', reset=400, hwset=False, swmod=False)]),
     'TONE_COEF_ADDR': dict(addr=0x0108, dims=[], ext=None, reset=0x00000000, fields=[dict(name='ADDR', lsb=0, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'TONE_COEF_DATA': dict(addr=0x010C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='DATA', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=True)]),
     'TONE_COMMIT': dict(addr=0x0110, dims=[], ext=None, reset=0x00000000, fields=[dict(name='COMMIT', lsb=0, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
-    'GOLD_CFG': dict(addr=0x0200, dims=[], ext=None, reset=0x0000000A, fields=[dict(name='N', lsb=0, width=4, kind='store', access='RW', reset=10, hwset=False, swmod=False), dict(name='SLOT_EN', lsb=8, width=4, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
+    'GOLD_CFG': dict(addr=0x0200, dims=[], ext=None, reset=0x0000000A, fields=[dict(name='N', lsb=0, width=4, kind='store', access='RW', reset=10, hwset=False, swmod=False), dict(name='SLOT_EN', lsb=8, width=4, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='ACQ_SHIFT', lsb=16, width=4, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'GOLD_THRESH': dict(addr=0x0204, dims=[], ext=None, reset=0x00000000, fields=[dict(name='PEAK2', lsb=0, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='MEAN', lsb=16, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'GOLD_APPLY': dict(addr=0x0208, dims=[], ext=None, reset=0x00000000, fields=[dict(name='APPLY', lsb=0, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
     'GOLD_CODE': dict(addr=0x0210, dims=[(4, 4)], ext=None, reset=0x00000000, fields=[dict(name='INDEX', lsb=0, width=11, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
@@ -301,16 +332,17 @@ REGISTERS = {
     'REPLAY_DATA_LO': dict(addr=0x0328, dims=[], ext=None, reset=0x00000000, fields=[dict(name='DATA', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'REPLAY_DATA_HI': dict(addr=0x032C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='DATA', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=True)]),
     'TONE_RES_SEQ': dict(addr=0x1000, dims=[], ext='TONE_RES', reset=0x00000000, fields=[dict(name='SEQ', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'TONE_RES_WINDOW': dict(addr=0x1004, dims=[], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'TONE_RES_SUMSQ_LO': dict(addr=0x1100, dims=[(20, 8)], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'TONE_RES_SUMSQ_HI': dict(addr=0x1104, dims=[(20, 8)], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SEQ': dict(addr=0x2000, dims=[], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='SEQ', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_INFO': dict(addr=0x2004, dims=[], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='N', lsb=0, width=4, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='FLAGS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_MAG_LO': dict(addr=0x2100, dims=[(4, 64), (4, 8)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_MAG_HI': dict(addr=0x2104, dims=[(4, 64), (4, 8)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_PEAK_LAG': dict(addr=0x2120, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='LAG', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_PEAK2': dict(addr=0x2124, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='RATIO', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_PEAK_MEAN': dict(addr=0x2128, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='RATIO', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_DET': dict(addr=0x212C, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='DETECT', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ENABLED', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_CODE': dict(addr=0x2130, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='INDEX', lsb=0, width=11, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
 }
 
 
