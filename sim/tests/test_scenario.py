@@ -181,3 +181,16 @@ def test_speed_one_second_in_a_few_seconds():
     dt = time.perf_counter() - t0
     assert rec.adc.shape == (2_500_000, 4)
     assert dt < 4.0, f"0.25 s of samples took {dt:.2f} s"
+
+
+def test_chunking_does_not_change_the_record():
+    sc = s.Scenario(agents=(s.Agent(trajectory=s.Circle(radius_mm=300, period_s=0.003)),
+                            s.Agent(emission=s.gold(9, 3))),
+                    ambient=s.Ambient(dc_lsb=(5, 6, 7, 8), flicker_lsb=(3, 3, 3, 3)),
+                    noise=s.Noise(10.0))
+    a = s.simulate(sc, n_samples=30_000, seed=9)
+    b = s.simulate(sc, n_samples=30_000, seed=9, chunk=7_001)
+    np.testing.assert_array_equal(a.adc, b.adc)
+    streamed = [q for item in s.simulate_chunks(sc, 30_000, seed=9, chunk=4096)
+                if item[0] != "truth" for q in [item[1]]]
+    np.testing.assert_array_equal(np.concatenate(streamed), a.adc)
