@@ -14,7 +14,8 @@ SW_SOURCES  := $(shell find $(SW_SRC) -name '*.c' -o -name '*.h' -o -name 'CMake
 sw: sw-host sw-arm ## build the psdrx application for the host and the ARM board
 
 sw-host: $(SETUP) ## build/host/psdrx (native, -O2)
-	@$(SW_CMAKE) -S $(SW_SRC) -B $(BUILD)/host -DPSDRX_GOLDEN_DIR=$(SW_GOLDEN) >/dev/null
+	@$(SW_CMAKE) -S $(SW_SRC) -B $(BUILD)/host -DPSDRX_SANITIZE=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DPSDRX_GOLDEN_DIR=$(SW_GOLDEN) >/dev/null
 	@cmake --build $(BUILD)/host
 
 sw-arm: $(SETUP) ## build/arm/psdrx (arm-linux-gnueabihf, cortex-a9 NEON hard-float; SW_STATIC=ON|OFF)
@@ -37,7 +38,7 @@ test-sw-host: sw-host-asan sw-golden ## C unit + golden + CLI tests, native with
 test-sw-arm: sw-arm sw-golden ## the same tests for the ARM build under qemu-arm -cpu cortex-a9
 	@cd $(BUILD)/arm && ctest --output-on-failure
 	@$(PY) $(SW_SRC)/tests/check_cli.py $(BUILD)/arm/psdrx $(SW_GOLDEN) \
-	  --emulator "$(SW_QEMU) -L /usr/arm-linux-gnueabihf -E OPENBLAS_NUM_THREADS=1"
+	  --emulator "$(SW_QEMU)"
 
 test-sw: test-sw-host test-sw-arm ## all sw_arm tests (host ASan/UBSan and ARM under qemu)
 TEST_TARGETS += test-sw

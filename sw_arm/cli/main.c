@@ -21,6 +21,8 @@ static void usage(FILE *o)
             "  calibrate-plane       plane of motion from a >= 5 LED template (seed eq 6-12)\n"
             "  calibrate-electrical  per-channel gain / offset / noise floor from dark and\n"
             "                        flat-field captures\n"
+            "  run                   configure the PL, wait for results, stream positions\n"
+            "  probe                 open a device, check MAGIC / VERSION, print ID registers\n"
             "\n"
             "  psdrx <command> --help   options of one command\n"
             "  psdrx --version          program version\n"
@@ -51,6 +53,10 @@ int main(int argc, char **argv)
         return cmd_calibrate_plane(argc - 1, argv + 1);
     if (!strcmp(c, "calibrate-electrical"))
         return cmd_calibrate_electrical(argc - 1, argv + 1);
+    if (!strcmp(c, "run"))
+        return cmd_run(argc - 1, argv + 1);
+    if (!strcmp(c, "probe"))
+        return cmd_probe(argc - 1, argv + 1);
     fprintf(stderr, "psdrx: unknown command \"%s\" (see psdrx --help)\n", c);
     return PSDRX_EXIT_USAGE;
 }

@@ -10,8 +10,7 @@ set(CMAKE_FIND_ROOT_PATH /usr/lib/arm-linux-gnueabihf /usr/arm-linux-gnueabihf)
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY BOTH)
 set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
-# tests run under user-mode QEMU emulating the board's CPU; -L points the ELF loader at the
-# armhf root (the multiarch libraries are found through /etc/ld.so.conf.d)
-# OPENBLAS_NUM_THREADS=1: the dynamically linked tests resolve liblapack.so.3 to OpenBLAS,
-# whose worker threads crash under qemu-user (single-threaded it passes)
-set(CMAKE_CROSSCOMPILING_EMULATOR qemu-arm;-cpu;cortex-a9;-L;/usr/arm-linux-gnueabihf;-E;OPENBLAS_NUM_THREADS=1)
+# tests run under user-mode QEMU emulating the board's CPU. No -L: the dynamic tests use the
+# multiarch armhf loader and libraries (libc6:armhf); -L /usr/arm-linux-gnueabihf would mix in
+# the cross toolchain's libc and crash in pthread_create.
+set(CMAKE_CROSSCOMPILING_EMULATOR qemu-arm;-cpu;cortex-a9)

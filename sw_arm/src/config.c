@@ -3,6 +3,7 @@
 
 #include <jansson.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -102,23 +103,81 @@ static json_t *get_section(ctx_t *c, json_t *root, const char *sect, int require
     return s;
 }
 
+static int get_uint(ctx_t *c, json_t *obj, const char *sect, const char *key, unsigned *out,
+                    int required, unsigned dflt, unsigned max)
+{
+    json_t *v = json_object_get(obj, key);
+    if (!v) {
+        if (required)
+            return fail(c, "missing key \"%s.%s\"", sect, key);
+        *out = dflt;
+        return 0;
+    }
+    if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > (json_int_t)max)
+        return fail(c, "key \"%s.%s\" must be an integer in 0 .. %u", sect, key, max);
+    *out = (unsigned)json_integer_value(v);
+    return 0;
+}
+
 static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
 {
-    static const char *const keys[] = {"agents", "window_ms", "hop_ms", "gold_n", NULL};
+    static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "gold_n",
+                                       "gold_thresh", "tone_coefs", NULL};
     if (check_keys(c, run, "run", keys))
         return -1;
     r->present = 1;
     if (get_num(c, run, "run", "window_ms", &r->window_ms, 0, 10.0) ||
-        get_num(c, run, "run", "hop_ms", &r->hop_ms, 0, 10.0))
+        get_num(c, run, "run", "hop_ms", &r->hop_ms, 0, 1.0))
         return -1;
-    double gn;
-    if (get_num(c, run, "run", "gold_n", &gn, 0, 9.0))
+    if (!(r->window_ms > 0.0) || !(r->hop_ms > 0.0) || r->window_ms > 60000.0)
+        return fail(c, "keys \"run.window_ms\" and \"run.hop_ms\" must be in (0, 60000]");
+    double k = r->window_ms / r->hop_ms;
+    if (fabs(k - floor(k + 0.5)) > 1e-9 || k < 1.0)
+        return fail(c, "\"run.window_ms\" must be a whole multiple of \"run.hop_ms\"");
+    json_t *nb = json_object_get(run, "noise_band");
+    if (nb && !json_is_boolean(nb))
+        return fail(c, "key \"run.noise_band\" must be true or false");
+    r->noise_band = nb ? json_is_true(nb) : 1;
+    unsigned gn;
+    if (get_uint(c, run, "run", "gold_n", &gn, 0, 10, 10))
         return -1;
-    if (gn != 9.0 && gn != 10.0)
+    if (gn != 9 && gn != 10)
         return fail(c, "key \"run.gold_n\" must be 9 or 10");
     r->gold_n = (int)gn;
-    if (!(r->window_ms > 0.0) || !(r->hop_ms > 0.0))
-        return fail(c, "keys \"run.window_ms\" and \"run.hop_ms\" must be positive");
+    json_t *th = json_object_get(run, "gold_thresh");
+    if (th) {
+        static const char *const tk[] = {"peak2", "mean", NULL};
+        if (!json_is_object(th) || check_keys(c, th, "run.gold_thresh", tk) ||
+            get_uint(c, th, "run.gold_thresh", "peak2", &r->gold_thresh_peak2, 1, 0, 0xffff) ||
+            get_uint(c, th, "run.gold_thresh", "mean", &r->gold_thresh_mean, 1, 0, 0xffff))
+            return th && !json_is_object(th) ? fail(c, "\"run.gold_thresh\" must be an object")
+                                              : -1;
+    }
+    json_t *tc = json_object_get(run, "tone_coefs");
+    if (tc) {
+        if (!json_is_array(tc) || json_array_size(tc) == 0 ||
+            json_array_size(tc) > PSDRX_MAX_BANDS)
+            return fail(c, "key \"run.tone_coefs\" must be an array of 1 .. %d bands",
+                        PSDRX_MAX_BANDS);
+        r->n_coef_bands = (unsigned)json_array_size(tc);
+        for (size_t b = 0; b < json_array_size(tc); b++) {
+            json_t *band = json_array_get(tc, b);
+            size_t n = json_is_array(band) ? json_array_size(band) : 0;
+            if (n == 0 || n > PSDRX_MAX_COEFS || (b > 0 && n != r->n_coefs))
+                return fail(c, "\"run.tone_coefs\"[%zu] must be an array of 1 .. %d words, the "
+                               "same count for every band",
+                            b, PSDRX_MAX_COEFS);
+            r->n_coefs = (unsigned)n;
+            for (size_t i = 0; i < n; i++) {
+                json_t *w = json_array_get(band, i);
+                if (!json_is_integer(w) || json_integer_value(w) < -2147483648LL ||
+                    json_integer_value(w) > 4294967295LL)
+                    return fail(c, "\"run.tone_coefs\"[%zu][%zu] must be a 32-bit integer", b,
+                                i);
+                r->coefs[b][i] = (unsigned)(uint32_t)json_integer_value(w);
+            }
+        }
+    }
     json_t *ag = json_object_get(run, "agents");
     if (!ag || !json_is_array(ag) || json_array_size(ag) == 0)
         return fail(c, "key \"run.agents\" must be a non-empty array");
@@ -127,7 +186,7 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
     r->n_agents = (unsigned)json_array_size(ag);
     for (size_t i = 0; i < json_array_size(ag); i++) {
         json_t *a = json_array_get(ag, i);
-        static const char *const akeys[] = {"id", "tone_hz", "gold_code", NULL};
+        static const char *const akeys[] = {"id", "band", "gold_slot", "gold_code", NULL};
         char sect[48];
         snprintf(sect, sizeof sect, "run.agents[%zu]", i);
         if (!json_is_object(a))
@@ -138,24 +197,30 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
         if (!json_is_integer(id))
             return fail(c, "key \"%s.id\" must be an integer", sect);
         r->agent[i].id = (int)json_integer_value(id);
-        json_t *tone = json_object_get(a, "tone_hz"), *gold = json_object_get(a, "gold_code");
-        if ((tone != NULL) == (gold != NULL))
-            return fail(c, "\"%s\" needs exactly one of \"tone_hz\" or \"gold_code\"", sect);
-        if (tone) {
+        json_t *band = json_object_get(a, "band"), *slot = json_object_get(a, "gold_slot");
+        if ((band != NULL) == (slot != NULL))
+            return fail(c, "\"%s\" needs exactly one of \"band\" (tone) or \"gold_slot\" "
+                           "(Gold code)",
+                        sect);
+        if (band) {
             r->agent[i].kind = 0;
-            if (get_num(c, a, sect, "tone_hz", &r->agent[i].freq_hz, 1, 0.0))
+            if (get_uint(c, a, sect, "band", &r->agent[i].band, 1, 0, PSDRX_MAX_BANDS - 1))
                 return -1;
-            if (!(r->agent[i].freq_hz > 0.0))
-                return fail(c, "key \"%s.tone_hz\" must be positive", sect);
+            if (json_object_get(a, "gold_code"))
+                return fail(c, "\"%s\": \"gold_code\" needs \"gold_slot\"", sect);
         } else {
             r->agent[i].kind = 1;
-            if (!json_is_integer(gold) || json_integer_value(gold) < 0)
-                return fail(c, "key \"%s.gold_code\" must be a non-negative integer", sect);
-            r->agent[i].code = (int)json_integer_value(gold);
-            if (r->agent[i].code >= (1 << r->gold_n) + 1)
-                return fail(c, "key \"%s.gold_code\" beyond the n=%d family (N+2 codes)", sect,
-                            r->gold_n);
+            unsigned ncodes = (1u << r->gold_n) + 1u; /* N + 2 codes: 0 .. 2^n */
+            if (get_uint(c, a, sect, "gold_slot", &r->agent[i].slot, 1, 0, 7) ||
+                get_uint(c, a, sect, "gold_code", &r->agent[i].code, 1, 0, ncodes - 1))
+                return -1;
         }
+        for (size_t j = 0; j < i; j++)
+            if (r->agent[j].kind == r->agent[i].kind &&
+                (r->agent[i].kind ? r->agent[j].slot == r->agent[i].slot
+                                  : r->agent[j].band == r->agent[i].band))
+                return fail(c, "\"%s\" uses the same %s as run.agents[%zu]", sect,
+                            r->agent[i].kind ? "gold_slot" : "band", j);
     }
     return 0;
 }

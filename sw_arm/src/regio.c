@@ -419,7 +419,9 @@ int psdrx_dev_wait_irq(psdrx_dev *d, int timeout_ms, uint32_t *count, uint32_t *
     case K_SOCK: {
         int32_t st;
         rc = sock_xfer(d, SOCK_OP_WAIT_IRQ, 0, (uint32_t)timeout_ms, timeout_ms + 5000, &st, &c);
-        if (rc == PSDRX_DEV_OK)
+        if (rc == PSDRX_DEV_OK && st == 2)
+            rc = seterr(d, PSDRX_DEV_E_TIMEOUT, "no interrupt within %d ms", timeout_ms);
+        else if (rc == PSDRX_DEV_OK)
             rc = sock_status(d, st, "WAIT_IRQ", 0);
         break;
     }

@@ -192,8 +192,14 @@ def check_help_and_exits(exe, tmp):
     p = os.path.join(tmp, "broken.json")
     open(p, "w").write('{"psd": {"lx_mm": 9}}')
     rc, _, err = run(exe + ["solve", "--config", p])
-    if rc != 3 or "psd.ly_mm" not in err:
+    if rc != 3 or 'missing section "lens"' not in err:
         raise Fail(f"malformed config: exit {rc} {err}")
+    open(p, "w").write('{"psd": {"lx_mm": 9}, "lens": {"f_mm": 16, "cx_mm": 0, "cy_mm": 0, '
+                       '"k1": 0, "k2": 0}, "plane": [0, 0, 1, -1], '
+                       '"electrical": {"gain": [1, 1, 1, 1], "offset": [0, 0, 0, 0]}}')
+    rc, _, err = run(exe + ["solve", "--config", p])
+    if rc != 3 or "psd.ly_mm" not in err:
+        raise Fail(f"config without psd.ly_mm: exit {rc} {err}")
     good = os.path.join(tmp, "good.json")
     json.dump({"psd": {"lx_mm": 9.0, "ly_mm": 9.0},
                "lens": {"f_mm": 16.0, "cx_mm": 0.0, "cy_mm": 0.0, "k1": 0.0, "k2": 0.0},

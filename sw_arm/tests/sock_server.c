@@ -52,6 +52,16 @@ static void serve(sock_server *s, int fd)
             if ((addr & 3u) || addr >= 0x8000u) {
                 st = 1;
             } else if (op == 1) {
+                if (addr == PSDRX_TONE_RES_SEQ_OFFSET)
+                    s->tone_unread = 0;
+                if (addr == PSDRX_GOLD_RES_SEQ_OFFSET)
+                    s->gold_unread = 0;
+                if (addr == PSDRX_TONE_RES_SEQ_OFFSET)
+                    memcpy(&s->regs[PSDRX_TONE_RES_BASE / 4], &s->pub[PSDRX_TONE_RES_BASE / 4],
+                           PSDRX_TONE_RES_SIZE);
+                if (addr == PSDRX_GOLD_RES_SEQ_OFFSET)
+                    memcpy(&s->regs[PSDRX_GOLD_RES_BASE / 4], &s->pub[PSDRX_GOLD_RES_BASE / 4],
+                           PSDRX_GOLD_RES_SIZE);
                 out = s->regs[addr / 4];
             } else if (addr == PSDRX_IRQ_STATUS_OFFSET) {
                 s->regs[addr / 4] &= ~data; /* W1C */
@@ -147,4 +157,65 @@ void sock_server_stop(sock_server *s)
     pthread_join(s->th, NULL);
     close(s->lfd);
     unlink(s->path);
+}
+
+/* wait until the interrupt is cleared and the previous sets were read (deterministic tests) */
+static void wait_cleared(sock_server *s)
+{
+    for (int i = 0; i < 2000; i++) {
+        pthread_mutex_lock(&s->mu);
+        int busy = s->irq_level || s->tone_unread || s->gold_unread;
+        pthread_mutex_unlock(&s->mu);
+        if (!busy)
+            return;
+        usleep(1000);
+    }
+}
+
+void sock_server_publish_tone(sock_server *s, uint32_t seq, const uint64_t *sumsq, unsigned n,
+                              int no_wait)
+{
+    if (!no_wait)
+        wait_cleared(s);
+    pthread_mutex_lock(&s->mu);
+    s->tone_unread = !no_wait;
+    s->pub[PSDRX_TONE_RES_SEQ_OFFSET / 4] = seq;
+    for (unsigned i = 0; i < n; i++) {
+        s->pub[PSDRX_TONE_RES_SUMSQ_LO_OFFSET(i) / 4] = (uint32_t)sumsq[i];
+        s->pub[PSDRX_TONE_RES_SUMSQ_HI_OFFSET(i) / 4] = (uint32_t)(sumsq[i] >> 32);
+    }
+    pthread_mutex_unlock(&s->mu);
+    sock_server_raise(s, 1);
+}
+
+void sock_server_publish_gold(sock_server *s, uint32_t seq, const uint64_t *mag,
+                              unsigned nslots, uint32_t det_bits)
+{
+    wait_cleared(s);
+    pthread_mutex_lock(&s->mu);
+    s->gold_unread = 1;
+    s->pub[PSDRX_GOLD_RES_SEQ_OFFSET / 4] = seq;
+    for (unsigned sl = 0; sl < nslots; sl++) {
+        for (unsigned c = 0; c < 4; c++) {
+            s->pub[PSDRX_GOLD_RES_SLOT_MAG_LO_OFFSET(sl, c) / 4] = (uint32_t)mag[sl * 4 + c];
+            s->pub[PSDRX_GOLD_RES_SLOT_MAG_HI_OFFSET(sl, c) / 4] =
+                (uint32_t)(mag[sl * 4 + c] >> 32);
+        }
+        s->pub[PSDRX_GOLD_RES_SLOT_DET_OFFSET(sl) / 4] =
+            ((det_bits >> sl) & 1u) | PSDRX_GOLD_RES_SLOT_DET_ENABLED_MASK;
+    }
+    s->irq_count++;
+    s->irq_level = 1;
+    s->regs[PSDRX_IRQ_STATUS_OFFSET / 4] |= PSDRX_IRQ_STATUS_GOLD_MASK;
+    pthread_cond_broadcast(&s->cv);
+    pthread_mutex_unlock(&s->mu);
+}
+
+void sock_server_set_caps(sock_server *s, unsigned nbands, unsigned noise_band, unsigned nslots,
+                          unsigned coefs_per_band)
+{
+    pthread_mutex_lock(&s->mu);
+    s->regs[PSDRX_CAPS0_OFFSET / 4] = 4u | nbands << 8 | nslots << 16 | 12u << 24;
+    s->regs[PSDRX_CAPS2_OFFSET / 4] = (noise_band & 1u) | coefs_per_band << 8 | 25u << 16;
+    pthread_mutex_unlock(&s->mu);
 }

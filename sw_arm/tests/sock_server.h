@@ -1,6 +1,7 @@
 /* Small in-process server of the sock: co-simulation protocol (docs/cosim_protocol.md) for
  * the transport tests: a 64 KiB register array (MAGIC / VERSION preset), SLVERR at and above
- * 0x8000, an interrupt raised by the test (level, cleared by W1C at IRQ_STATUS). */
+ * 0x8000, an interrupt raised by the test (level, cleared by W1C at IRQ_STATUS), result
+ * areas capture-on-read as the PL (docs/regmap.md). */
 #ifndef PSDRX_TEST_SOCK_SERVER_H
 #define PSDRX_TEST_SOCK_SERVER_H
 
@@ -14,15 +15,27 @@ typedef struct {
     pthread_mutex_t mu;
     pthread_cond_t cv;
     uint32_t regs[0x4000];
+    uint32_t pub[0x4000];   /* published result areas; reading an area's SEQ latches them */
     uint32_t irq_count;
     int irq_level;
     int hello_version;      /* version answered to HELLO */
     int stop;
+    int tone_unread, gold_unread; /* a published set whose SEQ was not read yet */
     unsigned n_requests;
 } sock_server;
 
 int sock_server_start(sock_server *s, const char *path);
 void sock_server_raise(sock_server *s, unsigned n);  /* n interrupts (count += n, level 1) */
 void sock_server_stop(sock_server *s);
+/* publish a tone result set: SEQ, WINDOW and n 64-bit sums of squares, then raise the
+ * interrupt; waits (up to 2 s) until the client cleared the previous one unless no_wait */
+void sock_server_publish_tone(sock_server *s, uint32_t seq, const uint64_t *sumsq, unsigned n,
+                              int no_wait);
+/* publish a Gold result set: magnitudes mag[slot*4 + ch] and detect bits per slot */
+void sock_server_publish_gold(sock_server *s, uint32_t seq, const uint64_t *mag,
+                              unsigned nslots, uint32_t det_bits);
+/* capabilities as a PL with 4 channels, nbands tone bands (+ noise band), nslots slots */
+void sock_server_set_caps(sock_server *s, unsigned nbands, unsigned noise_band, unsigned nslots,
+                          unsigned coefs_per_band);
 
 #endif

@@ -35,14 +35,36 @@ static void test_run_section(void **state)
         "\"cy_mm\": 0, \"k1\": 0, \"k2\": 0}, \"plane\": [0, 0, 1, -1000], \"electrical\": "
         "{\"gain\": [1, 1, 1, 1], \"offset\": [0, 0, 0, 0], \"noise_floor\": [1, 2, 3, 4]}, "
         "\"run\": {\"window_ms\": 10, \"hop_ms\": 1, \"gold_n\": 10, \"agents\": "
-        "[{\"id\": 1, \"tone_hz\": 40000}, {\"id\": 7, \"gold_code\": 3}]}}";
+        "[{\"id\": 1, \"band\": 2}, {\"id\": 7, \"gold_slot\": 1, \"gold_code\": 1024}],"
+        " \"tone_coefs\": [[1, 2, -1], [3, 4, 4294967295]], \"noise_band\": false}}";
     psdrx_config c;
     char err[256];
     assert_int_equal(psdrx_config_parse(txt, "run", &c, err, sizeof err), 0);
     assert_true(c.run.present && c.run.n_agents == 2 && c.run.gold_n == 10);
-    assert_true(c.run.agent[0].kind == 0 && c.run.agent[0].freq_hz == 40000.0);
-    assert_true(c.run.agent[1].kind == 1 && c.run.agent[1].code == 3 && c.run.agent[1].id == 7);
+    assert_true(c.run.agent[0].kind == 0 && c.run.agent[0].band == 2);
+    assert_true(c.run.agent[1].kind == 1 && c.run.agent[1].code == 1024 &&
+                c.run.agent[1].slot == 1 && c.run.agent[1].id == 7);
     assert_true(c.model.elec.noise_floor[3] == 4.0 && c.run.hop_ms == 1.0);
+    assert_true(c.run.n_coef_bands == 2 && c.run.n_coefs == 3 && c.run.coefs[0][2] == 0xffffffffu);
+    assert_true(c.run.coefs[1][2] == 0xffffffffu && !c.run.noise_band);
+    /* errors inside the run section */
+    const char *bad[][2] = {
+        {"\"gold_code\": 1024", "\"gold_code\": 1025"},
+        {"\"window_ms\": 10", "\"window_ms\": 10.5"},
+        {"{\"id\": 1, \"band\": 2}", "{\"id\": 1}"},
+        {"{\"id\": 1, \"band\": 2}", "{\"id\": 1, \"band\": 2, \"tone_hz\": 4}"},
+        {"[3, 4, 4294967295]", "[3, 4]"},
+        {"\"noise_band\": false", "\"noise_band\": 0"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        char t2[1200];
+        const char *p = strstr(txt, bad[i][0]);
+        assert_non_null(p);
+        snprintf(t2, sizeof t2, "%.*s%s%s", (int)(p - txt), txt, bad[i][1], p + strlen(bad[i][0]));
+        if (psdrx_config_parse(t2, "run", &c, err, sizeof err) == 0)
+            fail_msg("accepted bad run section %zu", i);
+        assert_non_null(strstr(err, "run"));
+    }
 }
 
 /* replace the first occurrence of `from` in GOOD by `to` and expect an error containing msg */

@@ -16,18 +16,26 @@ extern "C" {
 
 #define PSDRX_MAX_AGENTS 16
 
+#define PSDRX_MAX_COEFS 64
+#define PSDRX_MAX_BANDS 8
+
 typedef struct {
     int present;                      /* 1 when the optional "run" section exists */
     unsigned n_agents;
     struct {
         int id;                       /* agent id echoed in the output "agent" field */
         int kind;                     /* 0 tone, 1 gold */
-        double freq_hz;               /* tone frequency [Hz] (kind 0) */
-        int code;                     /* Gold code index (kind 1) */
+        unsigned band;                /* tone band index in the PL (kind 0) */
+        unsigned slot;                /* Gold code slot in the PL (kind 1) */
+        unsigned code;                /* Gold code index in the family (kind 1) */
     } agent[PSDRX_MAX_AGENTS];
-    double window_ms;                 /* tone integration window [ms] */
-    double hop_ms;                    /* hop between result snapshots [ms] */
+    double window_ms;                 /* tone sum-of-squares window [ms], default 10 */
+    double hop_ms;                    /* hop between tone result sets [ms], default 1 */
+    int noise_band;                   /* 1: subtract the PL's noise-reference band (default) */
     int gold_n;                       /* 9 or 10 */
+    unsigned gold_thresh_peak2, gold_thresh_mean;   /* GOLD_THRESH fields (docs/gold_path.md) */
+    unsigned n_coef_bands, n_coefs;   /* tone_coefs: bands x words (0: keep the PL's) */
+    unsigned coefs[PSDRX_MAX_BANDS][PSDRX_MAX_COEFS];
 } psdrx_run_config;
 
 typedef struct {

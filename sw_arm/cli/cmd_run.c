@@ -1,0 +1,284 @@
+/* psdrx run / probe: talk to the PL through a register backend. */
+#include <errno.h>
+#include <getopt.h>
+#include <netdb.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include "cli.h"
+#include "psdrx/config.h"
+#include "psdrx/records.h"
+#include "psdrx/regio.h"
+#include "psdrx/run.h"
+#include "psdrx_regs.h"
+
+static volatile int g_stop;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    g_stop = 1;
+}
+
+typedef struct {
+    FILE *out;
+    int udp;
+    int err;
+} emit_ctx;
+
+static int emit_line(void *vctx, double t, int agent, const char *status,
+                     const psdrx_position *pos)
+{
+    emit_ctx *c = vctx;
+    psdrx_record rec = {.t = t, .agent = agent, .has_t = 1, .has_agent = 1};
+    char buf[512];
+    size_t n = psdrx_format_result(buf, sizeof buf, &rec, status, pos);
+    if (c->out && (fwrite(buf, 1, n, c->out) != n || fflush(c->out) != 0)) {
+        fprintf(stderr, "psdrx run: write error: %s\n", strerror(errno));
+        c->err = 1;
+        return 1;
+    }
+    if (c->udp >= 0 && send(c->udp, buf, n, 0) < 0 && errno != ECONNREFUSED)
+        fprintf(stderr, "psdrx run: UDP send: %s\n", strerror(errno));
+    return 0;
+}
+
+static int open_udp(const char *hostport)
+{
+    char host[256];
+    const char *colon = strrchr(hostport, ':');
+    if (!colon || colon == hostport || !colon[1] || (size_t)(colon - hostport) >= sizeof host) {
+        fprintf(stderr, "psdrx run: --udp needs HOST:PORT, got \"%s\"\n", hostport);
+        return -2;
+    }
+    memcpy(host, hostport, (size_t)(colon - hostport));
+    host[colon - hostport] = '\0';
+    struct addrinfo hints = {.ai_family = AF_UNSPEC, .ai_socktype = SOCK_DGRAM}, *res;
+    int rc = getaddrinfo(host, colon + 1, &hints, &res);
+    if (rc) {
+        fprintf(stderr, "psdrx run: --udp %s: %s\n", hostport, gai_strerror(rc));
+        return -2;
+    }
+    int fd = socket(res->ai_family, res->ai_socktype | SOCK_CLOEXEC, res->ai_protocol);
+    if (fd < 0 || connect(fd, res->ai_addr, res->ai_addrlen) != 0) {
+        fprintf(stderr, "psdrx run: --udp %s: %s\n", hostport, strerror(errno));
+        if (fd >= 0)
+            close(fd);
+        fd = -2;
+    }
+    freeaddrinfo(res);
+    return fd;
+}
+
+static void run_usage(FILE *o)
+{
+    fprintf(o,
+            "usage: psdrx run --device SPEC --config CONFIG.json [--output FILE|-] "
+            "[--udp HOST:PORT]\n"
+            "                 [--count N] [--timeout-ms MS] [--no-configure] [--record TRACE]\n"
+            "                 [--allow-devmem]\n"
+            "\n"
+            "Configures the PL from the config's \"run\" section (tone window/hop and band\n"
+            "coefficients, Gold family, slots, codes and thresholds), enables the result\n"
+            "interrupts, then for every result set: waits for the interrupt (missed interrupts\n"
+            "are reported), reads the snapshot (SEQ first; lost sets are reported), computes\n"
+            "every agent's position and writes one JSON line per agent and set, the same\n"
+            "format as `psdrx solve` (t = PL time of the set in s).\n"
+            "\n"
+            "  -d, --device SPEC    uio:NAME (board, e.g. uio:psdrx), sock:PATH (co-simulation),\n"
+            "                       replay:TRACE (recorded session), devmem:ADDR (opt-in)\n"
+            "  -c, --config FILE    configuration with a \"run\" section (docs/app.md)\n"
+            "  -o, --output FILE    JSON lines (default - = stdout; --output none with --udp)\n"
+            "  -u, --udp HOST:PORT  also send every line as one UDP datagram\n"
+            "  -n, --count N        stop after N result sets (default: until SIGINT/SIGTERM)\n"
+            "  -t, --timeout-ms MS  error if no interrupt within MS (default 2000)\n"
+            "      --no-configure   do not program the PL (it is already running)\n"
+            "      --record TRACE   record every register access (replay with replay:TRACE)\n"
+            "      --allow-devmem   permit the devmem: backend (/dev/mem, bypasses the kernel)\n"
+            "  -h, --help           this text\n"
+            "exit codes: 0 ok, 2 usage, 3 config, 4 output, 7 device (open, MAGIC/VERSION,\n"
+            "            bus error, timeout)\n");
+}
+
+int cmd_run(int argc, char **argv)
+{
+    static const struct option opts[] = {{"device", required_argument, NULL, 'd'},
+                                         {"config", required_argument, NULL, 'c'},
+                                         {"output", required_argument, NULL, 'o'},
+                                         {"udp", required_argument, NULL, 'u'},
+                                         {"count", required_argument, NULL, 'n'},
+                                         {"timeout-ms", required_argument, NULL, 't'},
+                                         {"no-configure", no_argument, NULL, 'N'},
+                                         {"record", required_argument, NULL, 'R'},
+                                         {"allow-devmem", no_argument, NULL, 'M'},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {NULL, 0, NULL, 0}};
+    const char *spec = NULL, *cfg_path = NULL, *out_path = "-", *udp = NULL, *record = NULL;
+    unsigned long long count = 0;
+    int timeout_ms = 2000, configure = 1, allow_devmem = 0, o;
+    char *end;
+    optind = 1;
+    while ((o = getopt_long(argc, argv, "d:c:o:u:n:t:h", opts, NULL)) != -1) {
+        switch (o) {
+        case 'd': spec = optarg; break;
+        case 'c': cfg_path = optarg; break;
+        case 'o': out_path = optarg; break;
+        case 'u': udp = optarg; break;
+        case 'n':
+            count = strtoull(optarg, &end, 10);
+            if (*end || !*optarg) {
+                fprintf(stderr, "psdrx run: --count needs a number\n");
+                return PSDRX_EXIT_USAGE;
+            }
+            break;
+        case 't':
+            timeout_ms = (int)strtol(optarg, &end, 10);
+            if (*end || timeout_ms <= 0) {
+                fprintf(stderr, "psdrx run: --timeout-ms needs a positive number\n");
+                return PSDRX_EXIT_USAGE;
+            }
+            break;
+        case 'N': configure = 0; break;
+        case 'R': record = optarg; break;
+        case 'M': allow_devmem = 1; break;
+        case 'h': run_usage(stdout); return PSDRX_EXIT_OK;
+        default: run_usage(stderr); return PSDRX_EXIT_USAGE;
+        }
+    }
+    if (optind != argc || !spec || !cfg_path) {
+        fprintf(stderr, "psdrx run: --device and --config are required\n");
+        run_usage(stderr);
+        return PSDRX_EXIT_USAGE;
+    }
+    psdrx_config cfg;
+    char err[640];
+    if (psdrx_config_load(cfg_path, &cfg, err, sizeof err)) {
+        fprintf(stderr, "psdrx run: config error: %s\n", err);
+        return PSDRX_EXIT_CONFIG;
+    }
+    if (!cfg.run.present) {
+        fprintf(stderr, "psdrx run: config error: %s: missing section \"run\" (agents, "
+                        "window; docs/app.md)\n",
+                cfg_path);
+        return PSDRX_EXIT_CONFIG;
+    }
+    emit_ctx ec = {.out = NULL, .udp = -1};
+    if (strcmp(out_path, "none") != 0) {
+        ec.out = cli_open(out_path, "w", "output");
+        if (!ec.out)
+            return PSDRX_EXIT_IO;
+    }
+    if (udp) {
+        ec.udp = open_udp(udp);
+        if (ec.udp < 0) {
+            cli_close(ec.out);
+            return PSDRX_EXIT_USAGE;
+        }
+    }
+    psdrx_dev_opts dopts = {.allow_devmem = allow_devmem, .record_path = record};
+    psdrx_dev *d;
+    int rc = PSDRX_EXIT_OK;
+    if (psdrx_dev_open(spec, &dopts, &d, err, sizeof err)) {
+        fprintf(stderr, "psdrx run: %s\n", err);
+        rc = PSDRX_EXIT_DEVICE;
+        goto out;
+    }
+    psdrx_pl_caps caps;
+    if (psdrx_pl_read_caps(d, &caps, err, sizeof err) ||
+        (configure && psdrx_pl_configure(d, &cfg, &caps, err, sizeof err))) {
+        fprintf(stderr, "psdrx run: %s\n", err);
+        rc = PSDRX_EXIT_DEVICE;
+        goto close;
+    }
+    struct sigaction sa = {.sa_handler = on_signal};
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    psdrx_run_opts ro = {.max_snapshots = count, .timeout_ms = timeout_ms, .stop = &g_stop};
+    psdrx_run_stats st;
+    if (psdrx_run_loop(d, &cfg, &caps, &ro, emit_line, &ec, &st, err, sizeof err)) {
+        fprintf(stderr, "psdrx run: %s\n", err);
+        rc = PSDRX_EXIT_DEVICE;
+    } else if (ec.err) {
+        rc = PSDRX_EXIT_IO;
+    }
+    fprintf(stderr,
+            "psdrx run: %llu result sets, %llu positions, %llu sets lost, %llu interrupts "
+            "missed, %llu spurious\n",
+            st.snapshots, st.positions, st.lost_sets, st.missed_irqs, st.spurious);
+close:
+    psdrx_dev_close(d);
+out:
+    if (ec.udp >= 0)
+        close(ec.udp);
+    if (ec.out && ec.out != stdout)
+        fclose(ec.out);
+    return rc;
+}
+
+static void probe_usage(FILE *o)
+{
+    fprintf(o, "usage: psdrx probe --device SPEC [--allow-devmem]\n"
+               "\n"
+               "Opens the device (checks MAGIC and VERSION) and prints the identification and\n"
+               "capability registers as one JSON object.\n"
+               "  -d, --device SPEC   uio:NAME | sock:PATH | replay:TRACE | devmem:ADDR\n"
+               "      --allow-devmem  permit devmem:\n"
+               "  -h, --help          this text\n"
+               "exit codes: 0 ok, 2 usage, 7 device error\n");
+}
+
+int cmd_probe(int argc, char **argv)
+{
+    static const struct option opts[] = {{"device", required_argument, NULL, 'd'},
+                                         {"allow-devmem", no_argument, NULL, 'M'},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {NULL, 0, NULL, 0}};
+    const char *spec = NULL;
+    int allow = 0, o;
+    optind = 1;
+    while ((o = getopt_long(argc, argv, "d:h", opts, NULL)) != -1) {
+        switch (o) {
+        case 'd': spec = optarg; break;
+        case 'M': allow = 1; break;
+        case 'h': probe_usage(stdout); return PSDRX_EXIT_OK;
+        default: probe_usage(stderr); return PSDRX_EXIT_USAGE;
+        }
+    }
+    if (!spec || optind != argc) {
+        probe_usage(stderr);
+        return PSDRX_EXIT_USAGE;
+    }
+    psdrx_dev_opts dopts = {.allow_devmem = allow};
+    psdrx_dev *d;
+    char err[640];
+    if (psdrx_dev_open(spec, &dopts, &d, err, sizeof err)) {
+        fprintf(stderr, "psdrx probe: %s\n", err);
+        return PSDRX_EXIT_DEVICE;
+    }
+    static const struct {
+        const char *name;
+        uint32_t off;
+    } regs[] = {{"magic", PSDRX_MAGIC_OFFSET}, {"version", PSDRX_VERSION_OFFSET},
+                {"caps0", PSDRX_CAPS0_OFFSET}, {"caps1", PSDRX_CAPS1_OFFSET},
+                {"caps2", PSDRX_CAPS2_OFFSET}, {"ctrl", PSDRX_CTRL_OFFSET},
+                {"status", PSDRX_STATUS_OFFSET}, {"flags", PSDRX_FLAGS_OFFSET}};
+    printf("{\"device\": \"%s\", \"backend\": \"%s\"", spec, psdrx_dev_kind(d));
+    for (size_t i = 0; i < sizeof regs / sizeof regs[0]; i++) {
+        uint32_t v;
+        if (psdrx_dev_read32(d, regs[i].off, &v)) {
+            printf("}\n");
+            fprintf(stderr, "psdrx probe: %s\n", psdrx_dev_error(d));
+            psdrx_dev_close(d);
+            return PSDRX_EXIT_DEVICE;
+        }
+        printf(", \"%s\": \"0x%08x\"", regs[i].name, v);
+    }
+    printf("}\n");
+    psdrx_dev_close(d);
+    return PSDRX_EXIT_OK;
+}

@@ -1,0 +1,316 @@
+/* psdrx run loop (see include/psdrx/run.h). */
+#include "psdrx/run.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#include "psdrx_regs.h"
+
+#define RD(off, var)                                                                           \
+    do {                                                                                       \
+        int rc_ = psdrx_dev_read32(d, (off), &(var));                                          \
+        if (rc_) {                                                                             \
+            snprintf(err, errlen, "%s", psdrx_dev_error(d));                                   \
+            return rc_;                                                                        \
+        }                                                                                      \
+    } while (0)
+#define WR(off, val)                                                                           \
+    do {                                                                                       \
+        int rc_ = psdrx_dev_write32(d, (off), (val));                                          \
+        if (rc_) {                                                                             \
+            snprintf(err, errlen, "%s", psdrx_dev_error(d));                                   \
+            return rc_;                                                                        \
+        }                                                                                      \
+    } while (0)
+
+static unsigned field(uint32_t v, uint32_t mask)
+{
+    while (mask && !(mask & 1u)) {
+        mask >>= 1;
+        v >>= 1;
+    }
+    return (unsigned)(v & mask);
+}
+
+int psdrx_pl_read_caps(psdrx_dev *d, psdrx_pl_caps *c, char *err, size_t errlen)
+{
+    uint32_t c0, c2;
+    RD(PSDRX_CAPS0_OFFSET, c0);
+    RD(PSDRX_CAPS2_OFFSET, c2);
+    c->nch = field(c0, PSDRX_CAPS0_NCH_MASK);
+    c->nbands = field(c0, PSDRX_CAPS0_NBANDS_MASK);
+    c->nslots = field(c0, PSDRX_CAPS0_NSLOTS_MASK);
+    c->adc_bits = field(c0, PSDRX_CAPS0_ADC_BITS_MASK);
+    c->noise_band = field(c2, PSDRX_CAPS2_NOISE_BAND_MASK);
+    c->coefs_per_band = field(c2, PSDRX_CAPS2_COEFS_PER_BAND_MASK);
+    c->decim = field(c2, PSDRX_CAPS2_DECIM_MASK);
+    if (c->nch != 4) {
+        snprintf(err, errlen, "PL reports %u channels (CAPS0 0x%08x); the app needs 4", c->nch,
+                 c0);
+        return PSDRX_DEV_E_ID;
+    }
+    if ((c->nbands + c->noise_band) * 4 > PSDRX_TONE_RES_SUMSQ_LO_COUNT ||
+        c->nslots > PSDRX_GOLD_CODE_COUNT) {
+        snprintf(err, errlen, "PL capabilities (%u bands, %u slots) exceed this register map",
+                 c->nbands, c->nslots);
+        return PSDRX_DEV_E_ID;
+    }
+    return PSDRX_DEV_OK;
+}
+
+int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c,
+                       char *err, size_t errlen)
+{
+    const psdrx_run_config *r = &cfg->run;
+    int tone = 0, gold = 0;
+    unsigned slot_en = 0;
+    for (unsigned i = 0; i < r->n_agents; i++) {
+        if (r->agent[i].kind == 0) {
+            tone = 1;
+            if (r->agent[i].band >= c->nbands) {
+                snprintf(err, errlen, "run.agents[%u]: band %u but the PL has %u tone bands", i,
+                         r->agent[i].band, c->nbands);
+                return PSDRX_DEV_E_ARG;
+            }
+        } else {
+            gold = 1;
+            if (r->agent[i].slot >= c->nslots) {
+                snprintf(err, errlen, "run.agents[%u]: gold_slot %u but the PL has %u slots", i,
+                         r->agent[i].slot, c->nslots);
+                return PSDRX_DEV_E_ARG;
+            }
+            slot_en |= 1u << r->agent[i].slot;
+        }
+    }
+    if (r->n_coef_bands &&
+        (r->n_coefs != c->coefs_per_band || r->n_coef_bands > c->nbands + c->noise_band)) {
+        snprintf(err, errlen,
+                 "run.tone_coefs: %u bands x %u words, the PL takes up to %u bands x %u words",
+                 r->n_coef_bands, r->n_coefs, c->nbands + c->noise_band, c->coefs_per_band);
+        return PSDRX_DEV_E_ARG;
+    }
+    /* TONE_HOP in decimated samples, TONE_WINDOW in hops (register map v1.2) */
+    double hop_adc = r->hop_ms * 1e-3 * PSDRX_FS_HZ;
+    double hop_dec = c->decim ? hop_adc / c->decim : 0.0;
+    double hops = r->window_ms / r->hop_ms;
+    uint32_t hop_max = PSDRX_TONE_HOP_SAMPLES_MASK >> PSDRX_TONE_HOP_SAMPLES_SHIFT;
+    uint32_t hops_max = PSDRX_TONE_WINDOW_HOPS_MASK >> PSDRX_TONE_WINDOW_HOPS_SHIFT;
+    if (tone && (c->decim == 0 || fabs(hop_dec - floor(hop_dec + 0.5)) > 1e-9 || hop_dec < 1.0 ||
+                 hop_dec > hop_max || llround(hops) < 1 || llround(hops) > (long long)hops_max)) {
+        snprintf(err, errlen,
+                 "run.hop_ms %.6g ms = %.6g decimated samples (DECIM %u) must be a whole number "
+                 "in 1 .. %u, and window_ms / hop_ms = %.6g in 1 .. %u",
+                 r->hop_ms, hop_dec, c->decim, hop_max, hops, hops_max);
+        return PSDRX_DEV_E_ARG;
+    }
+    WR(PSDRX_CTRL_OFFSET, 0);
+    WR(PSDRX_IRQ_EN_OFFSET, 0);
+    if (tone) {
+        WR(PSDRX_TONE_WINDOW_OFFSET, (uint32_t)llround(hops));
+        WR(PSDRX_TONE_HOP_OFFSET, (uint32_t)llround(hop_dec));
+    }
+    for (unsigned b = 0; b < r->n_coef_bands; b++)
+        for (unsigned k = 0; k < r->n_coefs; k++) {
+            WR(PSDRX_TONE_COEF_ADDR_OFFSET, b * c->coefs_per_band + k);
+            WR(PSDRX_TONE_COEF_DATA_OFFSET, r->coefs[b][k]);
+        }
+    WR(PSDRX_TONE_COMMIT_OFFSET, PSDRX_TONE_COMMIT_COMMIT_MASK);
+    if (gold) {
+        for (unsigned i = 0; i < r->n_agents; i++)
+            if (r->agent[i].kind == 1)
+                WR(PSDRX_GOLD_CODE_OFFSET(r->agent[i].slot), r->agent[i].code);
+        WR(PSDRX_GOLD_THRESH_OFFSET, (r->gold_thresh_mean << 16) | r->gold_thresh_peak2);
+        WR(PSDRX_GOLD_CFG_OFFSET, (uint32_t)r->gold_n | (slot_en << 8));
+        WR(PSDRX_GOLD_APPLY_OFFSET, PSDRX_GOLD_APPLY_APPLY_MASK);
+    }
+    WR(PSDRX_FLAGS_OFFSET, 0xffffffffu);
+    WR(PSDRX_IRQ_STATUS_OFFSET, 0xffffffffu);
+    WR(PSDRX_IRQ_EN_OFFSET, (tone ? PSDRX_IRQ_EN_TONE_MASK : 0u) |
+                                (gold ? PSDRX_IRQ_EN_GOLD_MASK : 0u));
+    WR(PSDRX_CTRL_OFFSET, (tone ? PSDRX_CTRL_TONE_EN_MASK : 0u) |
+                              (gold ? PSDRX_CTRL_GOLD_EN_MASK : 0u));
+    return PSDRX_DEV_OK;
+}
+
+static int read64(psdrx_dev *d, uint32_t lo_off, uint32_t hi_off, double *out, char *err,
+                  size_t errlen)
+{
+    uint32_t lo, hi;
+    RD(lo_off, lo);
+    RD(hi_off, hi);
+    *out = (double)(((uint64_t)hi << 32) | lo);
+    return PSDRX_DEV_OK;
+}
+
+/* check a SEQ value against the previous one; returns 1 if it is a new set */
+static int seq_step(uint32_t seq, int *have, uint32_t *last, psdrx_run_stats *st,
+                    const char *area)
+{
+    if (seq == 0 || (*have && seq == *last))
+        return 0;
+    if (*have && seq - *last > 1u) {
+        st->lost_sets += seq - *last - 1u;
+        fprintf(stderr, "psdrx run: %s result sets %u .. %u lost (read too slowly)\n", area,
+                *last + 1u, seq - 1u);
+    }
+    *have = 1;
+    *last = seq;
+    return 1;
+}
+
+static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c,
+                   psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st, int *have, uint32_t *last,
+                   int *stop_req, char *err, size_t errlen)
+{
+    const psdrx_run_config *r = &cfg->run;
+    uint32_t seq;
+    RD(PSDRX_TONE_RES_SEQ_OFFSET, seq); /* latches the set */
+    if (!seq_step(seq, have, last, st, "tone"))
+        return PSDRX_DEV_OK;
+    st->snapshots++;
+    double t = (double)seq * (double)llround(r->hop_ms * 1e-3 * PSDRX_FS_HZ) / PSDRX_FS_HZ;
+    double noise[4] = {0, 0, 0, 0};
+    if (r->noise_band && c->noise_band)
+        for (unsigned ch = 0; ch < 4; ch++) {
+            unsigned i = c->nbands * 4 + ch;
+            int rc = read64(d, PSDRX_TONE_RES_SUMSQ_LO_OFFSET(i), PSDRX_TONE_RES_SUMSQ_HI_OFFSET(i),
+                            &noise[ch], err, errlen);
+            if (rc)
+                return rc;
+        }
+    for (unsigned a = 0; a < r->n_agents && !*stop_req; a++) {
+        if (r->agent[a].kind != 0)
+            continue;
+        double v[4];
+        for (unsigned ch = 0; ch < 4; ch++) {
+            unsigned i = r->agent[a].band * 4 + ch;
+            double ss;
+            int rc = read64(d, PSDRX_TONE_RES_SUMSQ_LO_OFFSET(i),
+                            PSDRX_TONE_RES_SUMSQ_HI_OFFSET(i), &ss, err, errlen);
+            if (rc)
+                return rc;
+            double net = ss - noise[ch];
+            v[ch] = net > 0.0 ? sqrt(net) : 0.0;
+        }
+        psdrx_position pos;
+        psdrx_status s = psdrx_solve(&cfg->model, v, &pos);
+        st->positions++;
+        if (emit(ctx, t, r->agent[a].id, psdrx_status_name(s), &pos))
+            *stop_req = 1;
+    }
+    return PSDRX_DEV_OK;
+}
+
+static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, void *ctx,
+                   psdrx_run_stats *st, int *have, uint32_t *last, int *stop_req, char *err,
+                   size_t errlen)
+{
+    const psdrx_run_config *r = &cfg->run;
+    uint32_t seq;
+    RD(PSDRX_GOLD_RES_SEQ_OFFSET, seq);
+    if (!seq_step(seq, have, last, st, "Gold"))
+        return PSDRX_DEV_OK;
+    st->snapshots++;
+    double t = (double)seq * (double)((1u << r->gold_n) - 1u) * 200.0 / PSDRX_FS_HZ;
+    for (unsigned a = 0; a < r->n_agents && !*stop_req; a++) {
+        if (r->agent[a].kind != 1)
+            continue;
+        unsigned s = r->agent[a].slot;
+        uint32_t det;
+        RD(PSDRX_GOLD_RES_SLOT_DET_OFFSET(s), det);
+        psdrx_position pos;
+        const char *status;
+        if (!(det & PSDRX_GOLD_RES_SLOT_DET_DETECT_MASK)) {
+            status = "not_detected";
+        } else {
+            double v[4];
+            for (unsigned ch = 0; ch < 4; ch++) {
+                int rc = read64(d, PSDRX_GOLD_RES_SLOT_MAG_LO_OFFSET(s, ch),
+                                PSDRX_GOLD_RES_SLOT_MAG_HI_OFFSET(s, ch), &v[ch], err, errlen);
+                if (rc)
+                    return rc;
+            }
+            status = psdrx_status_name(psdrx_solve(&cfg->model, v, &pos));
+        }
+        st->positions++;
+        if (emit(ctx, t, r->agent[a].id, status, &pos))
+            *stop_req = 1;
+    }
+    return PSDRX_DEV_OK;
+}
+
+int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *caps,
+                   const psdrx_run_opts *o, psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st,
+                   char *err, size_t errlen)
+{
+    memset(st, 0, sizeof *st);
+    int have_t = 0, have_g = 0, stop_req = 0, polling = 0;
+    uint32_t last_t = 0, last_g = 0;
+    int tone = 0, gold = 0;
+    for (unsigned i = 0; i < cfg->run.n_agents; i++)
+        cfg->run.agent[i].kind ? (gold = 1) : (tone = 1);
+    while (!stop_req && !(o->stop && *o->stop)) {
+        if (o->max_snapshots && st->snapshots >= o->max_snapshots)
+            break;
+        uint32_t cnt = 0, missed = 0, irq = 0;
+        if (!polling) {
+            int rc = psdrx_dev_wait_irq(d, o->timeout_ms, &cnt, &missed);
+            if (rc == PSDRX_DEV_E_UNSUPPORTED) {
+                polling = 1; /* devmem: poll the sequence counters */
+                fprintf(stderr, "psdrx run: no interrupt on this backend, polling SEQ\n");
+                continue;
+            }
+            if (rc == PSDRX_DEV_E_EOF)
+                return PSDRX_DEV_OK;
+            if (rc == PSDRX_DEV_E_TIMEOUT && o->stop && *o->stop)
+                break;
+            if (rc) {
+                snprintf(err, errlen, "%s%s", psdrx_dev_error(d),
+                         rc == PSDRX_DEV_E_TIMEOUT ? " (PL clocked and enabled? source active?)"
+                                                   : "");
+                return rc;
+            }
+            if (missed) {
+                st->missed_irqs += missed;
+                fprintf(stderr, "psdrx run: %u interrupt(s) missed (count %u)\n", missed, cnt);
+            }
+            uint32_t fl;
+            int rc2 = psdrx_dev_read32(d, PSDRX_IRQ_STATUS_OFFSET, &irq);
+            if (rc2 == PSDRX_DEV_OK)
+                rc2 = psdrx_dev_write32(d, PSDRX_IRQ_STATUS_OFFSET, irq); /* W1C */
+            if (rc2 == PSDRX_DEV_OK && (irq & PSDRX_IRQ_STATUS_FLAGS_MASK)) {
+                rc2 = psdrx_dev_read32(d, PSDRX_FLAGS_OFFSET, &fl);
+                if (rc2 == PSDRX_DEV_OK) {
+                    st->flags_seen |= fl;
+                    fprintf(stderr, "psdrx run: PL FLAGS 0x%08x (docs/regmap.md)\n", fl);
+                    rc2 = psdrx_dev_write32(d, PSDRX_FLAGS_OFFSET, fl);
+                }
+            }
+            if (rc2 == PSDRX_DEV_E_EOF)
+                return PSDRX_DEV_OK;
+            if (rc2) {
+                snprintf(err, errlen, "%s", psdrx_dev_error(d));
+                return rc2;
+            }
+        } else {
+            struct timespec ts = {0, 1000000L};
+            nanosleep(&ts, NULL);
+            irq = PSDRX_IRQ_STATUS_TONE_MASK | PSDRX_IRQ_STATUS_GOLD_MASK;
+        }
+        unsigned long long before = st->snapshots;
+        int rc = PSDRX_DEV_OK;
+        if (tone && (irq & PSDRX_IRQ_STATUS_TONE_MASK))
+            rc = do_tone(d, cfg, caps, emit, ctx, st, &have_t, &last_t, &stop_req, err, errlen);
+        if (rc == PSDRX_DEV_OK && gold && (irq & PSDRX_IRQ_STATUS_GOLD_MASK))
+            rc = do_gold(d, cfg, emit, ctx, st, &have_g, &last_g, &stop_req, err, errlen);
+        if (rc == PSDRX_DEV_E_EOF)
+            return PSDRX_DEV_OK;
+        if (rc)
+            return rc;
+        if (!polling && st->snapshots == before)
+            st->spurious++;
+    }
+    return PSDRX_DEV_OK;
+}
