@@ -1,0 +1,9 @@
+"""Bit-exact integer models of the psdrx RTL blocks (one module per HDL area).
+
+tone   psdrx_tone_path: input clamp, CIC decimator, IIR band-pass bank, sliding sum of squares,
+       plus the coefficient designer used by software to program the bands
+adc    psdrx_test_source patterns (constant, ramp, PRBS, replay)
+
+All functions take and return integer numpy arrays (int64) with time on axis 0; the cocotb
+testbenches in sim/tb/ compare every RTL output word with them.
+"""
