@@ -42,3 +42,8 @@ test-sw-arm: sw-arm sw-golden ## the same tests for the ARM build under qemu-arm
 
 test-sw: test-sw-host test-sw-arm ## all sw_arm tests (host ASan/UBSan and ARM under qemu)
 TEST_TARGETS += test-sw
+
+.PHONY: bench-app
+bench-app: sw-host ## psdrx solve vs numpy on 1e6 records + valgrind instructions/position -> build/bench/app/app.json
+	@$(PY) $(SW_SRC)/bench/bench_app.py $(BUILD)/host $(BUILD)/bench/app
+BENCH_TARGETS += bench-app

@@ -62,6 +62,9 @@ if(PSDRX_STATIC)
 endif()
 install(TARGETS psdrx RUNTIME DESTINATION bin)
 
+add_executable(bench_solve bench/bench_solve.c)
+target_link_libraries(bench_solve PRIVATE psdrx_core)
+
 if(PSDRX_TESTS)
   enable_testing()
   find_library(CMOCKA_LIB cmocka REQUIRED)

@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""make bench-app: throughput of `psdrx solve` versus the numpy reference on the same records,
+and instructions per position under valgrind (Cortex-A9 cost proxy).
+
+Usage: python sw_arm/bench/bench_app.py HOST_BUILD_DIR OUTDIR [--records N] [--vg-records M]
+
+Measures (one host core, `taskset -c 0` when available):
+  numpy:        psdrx.receiver.solve on the (N, 4) array (vectorised, compute only)
+  c_library:    bench_solve: psdrx_solve() in a loop over the same records (compute only)
+  c_cli:        `psdrx solve --input records.jsonl --output /dev/null` (JSON parse + solve +
+                format, end to end)
+  instructions per position: valgrind --tool=callgrind total Ir for M and 2M records, the
+                difference divided by M (start-up cost cancels), for the library and the CLI.
+Writes OUTDIR/app.json and prints a table. Targets: >= 1e6 positions/s, <= 2000 instr/pos.
+"""
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from psdrx import psd, receiver
+from psdrx.geometry import Lens, Plane
+
+TARGET_PPS = 1e6
+TARGET_INSTR = 2000
+
+
+def make_records(n, seed=7):
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-4.4, 4.4, size=(n, 2))
+    frac = psd.electrode_split(xy[:, 0], xy[:, 1])
+    amp = rng.uniform(10.0, 3000.0, size=(n, 1))
+    return frac * amp
+
+
+def pin():
+    return ["taskset", "-c", "0"] if shutil.which("taskset") else []
+
+
+def callgrind_ir(cmd):
+    out = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"]
+                         + cmd, capture_output=True, text=True)
+    m = re.search(r"Collected : (\d+)", out.stderr) or re.search(r"refs:\s+([\d,]+)", out.stderr)
+    if out.returncode != 0 or not m:
+        raise RuntimeError(f"valgrind failed: {out.stderr[-500:]}")
+    return int(m.group(1).replace(",", ""))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("build")
+    ap.add_argument("outdir")
+    ap.add_argument("--records", type=int, default=1_000_000)
+    ap.add_argument("--vg-records", type=int, default=20_000)
+    a = ap.parse_args()
+    os.makedirs(a.outdir, exist_ok=True)
+    exe = os.path.join(a.build, "psdrx")
+    bench = os.path.join(a.build, "bench_solve")
+    lens = Lens(16.0, 0.05, -0.03, -0.02, 0.003)
+    plane = Plane.tilted(2500.0, 10.0, -5.0)
+    cfg = {"psd": {"lx_mm": 9.0, "ly_mm": 9.0},
+           "lens": {"f_mm": lens.f_mm, "cx_mm": lens.cx_mm, "cy_mm": lens.cy_mm,
+                    "k1": lens.k1, "k2": lens.k2},
+           "plane": list(plane.as_tuple()),
+           "electrical": {"gain": [1.0, 1.0, 1.0, 1.0], "offset": [0.0, 0.0, 0.0, 0.0]}}
+    cfg_path = os.path.join(a.outdir, "bench.cfg.json")
+    json.dump(cfg, open(cfg_path, "w"))
+    v = make_records(a.records)
+    f64 = os.path.join(a.outdir, "records.f64")
+    v.astype("<f8").tofile(f64)
+    jl = os.path.join(a.outdir, "records.jsonl")
+    with open(jl, "w") as f:
+        for i, row in enumerate(v.tolist()):
+            f.write('{"t": %r, "agent": 1, "v": [%r, %r, %r, %r]}\n'
+                    % (i * 1e-3, row[0], row[1], row[2], row[3]))
+    jl_vg = os.path.join(a.outdir, "records_vg.jsonl")
+    with open(jl) as fi, open(jl_vg, "w") as fo:
+        for i, line in enumerate(fi):
+            if i >= 2 * a.vg_records:
+                break
+            fo.write(line)
+
+    sc = receiver.SolveConfig(lens=lens, plane=plane.as_tuple())
+    t0 = time.perf_counter()
+    pos_np = receiver.solve(v, sc)
+    t_np = time.perf_counter() - t0
+
+    r = subprocess.run(pin() + [bench, cfg_path, f64], capture_output=True, text=True, check=True)
+    lib = json.loads(r.stdout)
+    if abs(lib["checksum"] - float(pos_np.sum())) > 1e-9 * abs(float(pos_np.sum())) * 10:
+        raise SystemExit(f"bench: C checksum {lib['checksum']} != numpy {pos_np.sum()}")
+
+    t0 = time.perf_counter()
+    # --strict: exit 5 if any line is not ok (every record is on the sensor)
+    subprocess.run(pin() + [exe, "solve", "--config", cfg_path, "--input", jl, "--output",
+                            "/dev/null", "--strict"], check=True)
+    t_cli = time.perf_counter() - t0
+
+    m = a.vg_records
+    ir_lib = (callgrind_ir([bench, cfg_path, f64, str(2 * m)])
+              - callgrind_ir([bench, cfg_path, f64, str(m)])) / m
+    head = os.path.join(a.outdir, "records_vg_half.jsonl")
+    with open(jl_vg) as fi, open(head, "w") as fo:
+        for i, line in enumerate(fi):
+            if i >= m:
+                break
+            fo.write(line)
+    ir_cli = (callgrind_ir([exe, "solve", "--config", cfg_path, "--input", jl_vg, "--output",
+                            "/dev/null"])
+              - callgrind_ir([exe, "solve", "--config", cfg_path, "--input", head, "--output",
+                              "/dev/null"])) / m
+    res = {
+        "records": a.records,
+        "host_cpu": next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo")
+                          if l.startswith("model name")), "unknown"),
+        "numpy_positions_per_s": a.records / t_np,
+        "c_library_positions_per_s": lib["positions_per_s"],
+        "c_cli_positions_per_s": a.records / t_cli,
+        "c_library_instructions_per_position": ir_lib,
+        "c_cli_instructions_per_position": ir_cli,
+        "valgrind_records": m,
+        "targets": {"positions_per_s": TARGET_PPS, "instructions_per_position": TARGET_INSTR},
+        "command": "make bench-app",
+    }
+    json.dump(res, open(os.path.join(a.outdir, "app.json"), "w"), indent=2)
+    print(f"psdrx bench-app ({a.records} records, one core, {res['host_cpu']})")
+    print(f"  {'path':<34}{'positions/s':>14}{'instr/position':>16}")
+    print(f"  {'numpy reference (vectorised)':<34}{res['numpy_positions_per_s']:>14.3g}{'-':>16}")
+    print(f"  {'C library psdrx_solve()':<34}{res['c_library_positions_per_s']:>14.3g}"
+          f"{ir_lib:>16.0f}")
+    print(f"  {'C CLI psdrx solve (JSON in/out)':<34}{res['c_cli_positions_per_s']:>14.3g}"
+          f"{ir_cli:>16.0f}")
+    print(f"  targets: >= {TARGET_PPS:.0e} positions/s, <= {TARGET_INSTR} instructions/position"
+          f" -> {os.path.join(a.outdir, 'app.json')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
