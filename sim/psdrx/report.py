@@ -219,20 +219,29 @@ def _plots(out, t6, circ, g9):
     fig.savefig(out / "table6.png", dpi=120)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(5, 5))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.5))
     ut = np.array(circ["uv_true"])
     ue = np.array(circ["uv_est"])
-    ax.plot(ut[:, 0], ut[:, 1], "k.", label="truth")
     d = ue - ut
-    scale = 50.0
+    scale = 500.0
+    ax.plot(ut[:, 0], ut[:, 1], "k.", ms=3, label="truth")
     ax.quiver(ut[:, 0], ut[:, 1], d[:, 0] * scale, d[:, 1] * scale, angles="xy",
               scale_units="xy", scale=1, color="C3", width=0.004,
-              label=f"error x {scale:g}")
+              label=f"in-plane error x {scale:g}")
     ax.set_aspect("equal")
     ax.set_xlabel("u [mm]")
     ax.set_ylabel("v [mm]")
     ax.set_title(f"static circle r = {circ['radius_mm']:g} mm at {circ['height_mm'] / 1e3} m")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper right")
+    ang = np.degrees(np.arctan2(ut[:, 1], ut[:, 0]))
+    o = np.argsort(ang)
+    ax2.plot(ang[o], d[o, 0], ".-", label="error u")
+    ax2.plot(ang[o], d[o, 1], ".-", label="error v")
+    ax2.plot(ang[o], np.hypot(d[o, 0], d[o, 1]), "k.-", label="|error| in plane")
+    ax2.set_xlabel("angle on the circle [deg]")
+    ax2.set_ylabel("error [mm]")
+    ax2.grid(True, alpha=0.3)
+    ax2.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "circle.png", dpi=120)
     plt.close(fig)
