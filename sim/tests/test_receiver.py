@@ -130,3 +130,25 @@ def test_bad_inputs():
         r.solve(np.ones(4), r.SolveConfig(gain=(1, 1, 0, 1)))
     g = r.gold_correlate(adc[:102_200], r.GoldConfig(codes=((9, 1),)))
     assert not g["detected"][0]
+
+
+def test_sliding_windows_track_a_moving_agent():
+    """Hop < window: 1000 updates/s-style tracking of an agent moving at 0.2 m/s; each
+    window's position matches the truth at the window centre within the band-pass group
+    delay (~ 1/(pi bw) = 160 us, i.e. ~ 32 um at 0.2 m/s)."""
+    pl = Plane.tilted(1000.0)
+    ag = s.Agent(trajectory=s.Line((-40.0, 0.0), (40.0, 20.0), 0.4))
+    sc = s.Scenario(receiver=s.Receiver(quantize=False), plane=pl, agents=(ag,),
+                    noise=s.Noise(None))
+    rec = s.simulate(sc, n_samples=1_000_000, truth_step=100)
+    cfg = r.ToneConfig(freqs_hz=(50e3,), window=100_000, hop=25_000, skip=20_000)
+    out = r.tone_amplitudes(rec.adc, cfg)
+    assert out["amp"].shape == (36, 1, 4)
+    np.testing.assert_allclose(np.diff(out["t_s"]), 2.5e-3)
+    pos = r.solve(out["amp"][:, 0, :], r.SolveConfig(plane=pl.as_tuple()))
+    tr = rec.truth[0]
+    truth = np.stack([np.interp(out["t_s"], tr.t_s, tr.pos_mm[:, k]) for k in range(3)], -1)
+    err = np.linalg.norm(pos - truth, axis=1)
+    assert err.max() < 0.1, err.max()
+    # The agent moves 0.5 mm per hop: the estimates do follow it.
+    assert np.ptp(pos[:, 0]) > 60.0
