@@ -40,10 +40,27 @@ test-sw-arm: sw-arm sw-golden ## the same tests for the ARM build under qemu-arm
 	@$(PY) $(SW_SRC)/tests/check_cli.py $(BUILD)/arm/psdrx $(SW_GOLDEN) \
 	  --emulator "$(SW_QEMU)"
 
-test-sw: test-sw-host test-sw-arm ## all sw_arm tests (host ASan/UBSan and ARM under qemu)
+test-sw: test-sw-host test-sw-arm test-sw-fuzz ## all sw_arm tests (host ASan/UBSan, ARM under qemu, 15 s fuzz)
 TEST_TARGETS += test-sw
 
 .PHONY: bench-app
 bench-app: sw-host ## psdrx solve vs numpy on 1e6 records + valgrind instructions/position -> build/bench/app/app.json
 	@$(PY) $(SW_SRC)/bench/bench_app.py $(BUILD)/host $(BUILD)/bench/app
 BENCH_TARGETS += bench-app
+
+# Bounded libFuzzer run of the JSON input path (record parser + solve + formatter + config).
+FUZZ_SECONDS ?= 60
+.PHONY: fuzz
+fuzz: $(SETUP) sw-golden ## libFuzzer (clang, ASan/UBSan) on the JSON input for FUZZ_SECONDS (default 60)
+	@CC=clang $(SW_CMAKE) -S $(SW_SRC) -B $(SW_BUILD)/fuzz -DPSDRX_FUZZ=ON -DPSDRX_TESTS=OFF \
+	  -DCMAKE_BUILD_TYPE=Debug >/dev/null
+	@cmake --build $(SW_BUILD)/fuzz --target fuzz_records
+	@mkdir -p $(SW_BUILD)/fuzz/corpus
+	@cat $(SW_GOLDEN)/solve_*.jsonl | head -200 | split -l 1 - $(SW_BUILD)/fuzz/corpus/line-
+	@cp $(SW_GOLDEN)/solve_*.cfg.json $(SW_BUILD)/fuzz/corpus/
+	@cd $(SW_BUILD)/fuzz && set -o pipefail && ./fuzz_records -max_total_time=$(FUZZ_SECONDS) \
+	  -max_len=4096 -print_final_stats=1 corpus 2>&1 | tail -n 6
+
+.PHONY: test-sw-fuzz
+test-sw-fuzz: ## short bounded fuzz run (15 s) for make test
+	@$(MAKE) --no-print-directory fuzz FUZZ_SECONDS=15
