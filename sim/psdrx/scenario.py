@@ -341,8 +341,8 @@ def _validate(sc):
             raise ValueError(f"Agent {a.name!r}: power_lsb must be finite and >= 0")
         if abs(a.clock_ppm) > 1000:
             raise ValueError(f"Agent {a.name!r}: clock_ppm {a.clock_ppm} out of range")
-        if not (0 <= a.mod_depth <= 1):
-            raise ValueError(f"Agent {a.name!r}: mod_depth must be in [0, 1]")
+        if not (0 < a.mod_depth <= 1):
+            raise ValueError(f"Agent {a.name!r}: mod_depth must be in (0, 1]")
     if sc.noise.snr_db is not None:
         if not np.isfinite(sc.noise.snr_db):
             raise ValueError("Noise: snr_db must be finite (or None for no noise)")
@@ -428,8 +428,7 @@ def simulate_chunks(sc, n_samples, seed=0, chunk=1 << 18, truth_step=1000):
                 if not np.any(amp):
                     continue
                 e = _emission(a, (t - delay) * scale, ph, co, chips[ai])
-                dcfac = 1.0 / a.mod_depth if a.mod_depth > 0 else 0.0
-                v += amp * (dcfac + e)[:, None]
+                v += amp * (1.0 / a.mod_depth + e)[:, None]
         if sigma > 0:
             v += sigma * rng.standard_normal((m_, 4))
         if rx.quantize:

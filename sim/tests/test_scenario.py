@@ -169,6 +169,8 @@ def test_bad_scenarios():
         s.simulate(_sc(agents=()), n_samples=10)
     with pytest.raises(ValueError):
         s.Gold(11, 0)
+    with pytest.raises(ValueError, match="mod_depth"):
+        s.simulate(_sc(agents=(s.Agent(mod_depth=0.0),)), n_samples=10)
     with pytest.raises(ValueError):
         s.simulate(_sc(receiver=s.Receiver(imbalance=(-1.0, 0, 0, 0))), n_samples=10)
 
