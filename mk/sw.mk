@@ -64,3 +64,18 @@ fuzz: $(SETUP) sw-golden ## libFuzzer (clang, ASan/UBSan) on the JSON input for 
 .PHONY: test-sw-fuzz
 test-sw-fuzz: ## short bounded fuzz run (15 s) for make test
 	@$(MAKE) --no-print-directory fuzz FUZZ_SECONDS=15
+
+# Deployment to a MicroZed (docs/deploy.md).
+BOARD       ?=
+CONFIG      ?=
+DEPLOY_ARGS ?=
+.PHONY: deploy test-deploy
+deploy: sw-arm sw-host ## copy psdrx, bitstream, overlay, config, units to BOARD=user@host and start (DEPLOY_ARGS=--prefix DIR ...)
+	@test -n "$(BOARD)" || { echo "deploy: set BOARD=user@host (e.g. make deploy BOARD=root@microzed)" >&2; exit 2; }
+	@$(SW_SRC)/deploy/deploy.sh $(BOARD) $(if $(CONFIG),--config $(CONFIG)) \
+	  --bitstream $(BUILD)/vivado/microzed$(or $(MICROZED),7010)/psdrx.bit.bin \
+	  --overlay $(BUILD)/dts/psdrx-overlay.dtbo $(DEPLOY_ARGS)
+
+test-deploy: sw-arm sw-host ## deploy over ssh to a loopback sshd into a staging root; check files and systemd-analyze verify
+	@$(SW_SRC)/deploy/test_deploy.sh $(BUILD)
+TEST_TARGETS += test-deploy
