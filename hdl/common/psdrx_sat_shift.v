@@ -31,8 +31,11 @@ module psdrx_sat_shift #
     output wire             sat
 );
 
-// extended width: room for the rounding bias and for OUT_W > IN_W - SHIFT
-localparam EW = IN_W + OUT_W + 2;
+// working width: the input plus one carry bit for the rounding bias, and at least
+// OUT_W + SHIFT + 1 bits so that the result always has a sign bit above OUT_W
+localparam EW = (IN_W + 1 > OUT_W + SHIFT + 1) ? IN_W + 1 : OUT_W + SHIFT + 1;
+// bits above the output that must all equal its sign bit
+localparam HW = EW - SHIFT - OUT_W;
 
 initial begin
     if (IN_W < 2 || OUT_W < 2) begin
@@ -50,7 +53,9 @@ initial begin
 end
 
 wire signed [EW-1:0] in_ext = {{(EW-IN_W){in[IN_W-1]}}, in};
+/* verilator lint_off UNUSEDSIGNAL */
 wire signed [EW-1:0] one = {{(EW-1){1'b0}}, 1'b1};
+/* verilator lint_on UNUSEDSIGNAL */
 wire signed [EW-1:0] bias;
 
 generate
@@ -65,14 +70,19 @@ generate
 endgenerate
 
 wire signed [EW-1:0] sum = in_ext + bias;
+/* verilator lint_off UNUSEDSIGNAL */
 wire signed [EW-1:0] shifted = sum >>> SHIFT;
-wire signed [EW-1:0] max_v = (one <<< (OUT_W-1)) - one;
-wire signed [EW-1:0] min_v = -(one <<< (OUT_W-1));
+/* verilator lint_on UNUSEDSIGNAL */
 
-wire over  = shifted > max_v;
-wire under = shifted < min_v;
+// overflow: the bits above the output are not a sign extension of it
+wire             sign = shifted[EW-SHIFT-1];
+wire [HW:0]      upper = shifted[EW-SHIFT-1:OUT_W-1];
+wire             over = !sign && (|upper);
+wire             under = sign && !(&upper);
+wire [OUT_W-1:0] max_v = {1'b0, {(OUT_W-1){1'b1}}};
+wire [OUT_W-1:0] min_v = {1'b1, {(OUT_W-1){1'b0}}};
 
-assign out = over ? max_v[OUT_W-1:0] : (under ? min_v[OUT_W-1:0] : shifted[OUT_W-1:0]);
+assign out = over ? max_v : (under ? min_v : shifted[OUT_W-1:0]);
 assign sat = over | under;
 
 endmodule

@@ -68,6 +68,8 @@ module psdrx_iir_bank #
     input  wire                  in_valid,
     input  wire [NCH*DW-1:0]     in_data,
     output wire                  in_ready,
+    // a decimated sample is on its way (CIC comb pipeline busy): do not start a copy
+    input  wire                  in_pending,
 
     // last-section outputs, one beat per band
     output wire                  out_valid,
@@ -109,38 +111,62 @@ initial begin
 end
 
 // ---------------- coefficients ----------------
-reg [NCOEF*CW-1:0] coef_shadow_reg;
-reg [NCOEF*CW-1:0] coef_act_reg;
-reg                commit_pending_reg;
-reg                coef_addr_err_reg;
+// shadow and active sets live in LUT-RAM; a commit copies the shadow set word by word
+// into the active set (ST_COPY, NCOEF cycles) while the MAC pipeline is idle.
+reg [CW-1:0]   shadow_mem [0:NCOEF-1];
+reg [CW-1:0]   act_mem [0:NCOEF-1];
+reg            commit_pending_reg;
+reg            coef_addr_err_reg;
+reg            coef_clr_reg;
+reg [CA_W-1:0] copy_addr_reg;
+
+localparam [2:0] ST_CLEAR = 3'd0, ST_IDLE = 3'd1, ST_RUN = 3'd2, ST_WAIT = 3'd3, ST_COPY = 3'd4;
+reg [2:0] state_reg;
+
+wire copy_start = state_reg == ST_IDLE && commit_pending_reg && !in_valid && !in_pending;
+wire copy_last;
 
 assign coef_pending = commit_pending_reg;
 assign coef_addr_err = coef_addr_err_reg;
 
-localparam [1:0] ST_CLEAR = 2'd0, ST_IDLE = 2'd1, ST_RUN = 2'd2, ST_WAIT = 2'd3;
-reg [1:0] state_reg;
+always @(posedge clk) begin
+    if (cfg_coef_we && {{(32-CA_W){1'b0}}, cfg_coef_addr} < NCOEF) begin
+        shadow_mem[cfg_coef_addr] <= cfg_coef_data;
+    end
+end
+
+always @(posedge clk) begin
+    if (state_reg == ST_COPY) begin
+        act_mem[copy_addr_reg] <= shadow_mem[copy_addr_reg];
+    end else if (state_reg == ST_CLEAR && coef_clr_reg && {{(32-MA_W){1'b0}}, clr_addr_reg} < NCOEF) begin
+        act_mem[clr_addr_reg[CA_W-1:0]] <= {CW{1'b0}};
+    end
+end
+
+reg recommit_reg;
+assign copy_last = state_reg == ST_COPY && {{(32-CA_W){1'b0}}, copy_addr_reg} == NCOEF - 1;
 
 always @(posedge clk) begin
     if (rst) begin
-        coef_shadow_reg <= {NCOEF*CW{1'b0}};
-        coef_act_reg <= {NCOEF*CW{1'b0}};
         commit_pending_reg <= 1'b0;
+        recommit_reg <= 1'b0;
         coef_addr_err_reg <= 1'b0;
+        coef_clr_reg <= 1'b1;
     end else begin
-        coef_addr_err_reg <= 1'b0;
-        if (cfg_coef_we) begin
-            if ({{(32-CA_W){1'b0}}, cfg_coef_addr} < NCOEF) begin
-                coef_shadow_reg[cfg_coef_addr*CW +: CW] <= cfg_coef_data;
-            end else begin
-                coef_addr_err_reg <= 1'b1;
-            end
+        if (!srst && state_reg == ST_CLEAR && {{(32-MA_W){1'b0}}, clr_addr_reg} == MD - 1) begin
+            coef_clr_reg <= 1'b0;
         end
-        if (state_reg == ST_IDLE && commit_pending_reg) begin
-            coef_act_reg <= coef_shadow_reg;
-            commit_pending_reg <= 1'b0;
-        end
-        if (cfg_commit) begin
+        coef_addr_err_reg <= cfg_coef_we && {{(32-CA_W){1'b0}}, cfg_coef_addr} >= NCOEF;
+        // a commit stays pending until a copy has completed after it (a soft reset
+        // aborts a copy, which then restarts)
+        if (copy_last && !srst) begin
+            commit_pending_reg <= recommit_reg || cfg_commit;
+            recommit_reg <= 1'b0;
+        end else if (cfg_commit) begin
             commit_pending_reg <= 1'b1;
+            if (state_reg == ST_COPY) begin
+                recommit_reg <= 1'b1;
+            end
         end
     end
 end
@@ -153,7 +179,8 @@ reg [2:0]      wait_reg;
 reg            ph_reg;
 reg [MA_W-1:0] clr_addr_reg;
 
-assign in_ready = state_reg == ST_IDLE;
+// ready for the next decimated sample: idle and no coefficient copy about to start
+assign in_ready = state_reg == ST_IDLE && !commit_pending_reg;
 wire x_wr = in_valid && state_reg == ST_IDLE;
 
 // address of state word comp (0: s1, 1: s2) of section (band, level) in parity slot
@@ -203,6 +230,7 @@ always @(posedge clk) begin
     if (srst) begin
         state_reg <= ST_CLEAR;
         clr_addr_reg <= {MA_W{1'b0}};
+        copy_addr_reg <= {CA_W{1'b0}};
         lvl_reg <= {LW{1'b0}};
         band_reg <= {BW{1'b0}};
         k_reg <= 3'd0;
@@ -218,8 +246,17 @@ always @(posedge clk) begin
                     state_reg <= ST_IDLE;
                 end
             end
+            ST_COPY: begin
+                copy_addr_reg <= copy_addr_reg + 1'b1;
+                if ({{(32-CA_W){1'b0}}, copy_addr_reg} == NCOEF - 1) begin
+                    copy_addr_reg <= {CA_W{1'b0}};
+                    state_reg <= ST_IDLE;
+                end
+            end
             ST_IDLE: begin
-                if (in_valid) begin
+                if (copy_start) begin
+                    state_reg <= ST_COPY;
+                end else if (in_valid) begin
                     state_reg <= ST_RUN;
                     lvl_reg <= {LW{1'b0}};
                     band_reg <= {BW{1'b0}};
@@ -245,7 +282,7 @@ always @(posedge clk) begin
                     k_reg <= k_reg + 1'b1;
                 end
             end
-            default: begin // ST_WAIT: let the last writes land before the next sample
+            ST_WAIT: begin // let the last writes land before the next sample
                 if (wait_reg == 3'd0) begin
                     state_reg <= ST_IDLE;
                     lvl_reg <= {LW{1'b0}};
@@ -253,6 +290,9 @@ always @(posedge clk) begin
                 end else begin
                     wait_reg <= wait_reg - 1'b1;
                 end
+            end
+            default: begin
+                state_reg <= ST_IDLE;
             end
         endcase
     end
@@ -293,7 +333,7 @@ always @(posedge clk) begin
         s3_valid_reg <= s2_valid_reg && s2_last_reg;
         out_valid_reg <= s1_valid_reg && s1_emit_reg;
     end
-    s1_coef_reg <= coef_act_reg[i_cidx_reg*CW +: CW];
+    s1_coef_reg <= act_mem[i_cidx_reg];
     s1_first_reg <= i_first_reg;
     s1_last_reg <= i_last_reg;
     s1_sub_reg <= i_sub_reg;

@@ -166,7 +166,7 @@ psdrx_iir_bank #(
     .clk(clk), .rst(rst), .srst(srst_reg),
     .cfg_coef_we(cfg_coef_we), .cfg_coef_addr(cfg_coef_addr), .cfg_coef_data(cfg_coef_data),
     .cfg_commit(cfg_commit), .coef_pending(coef_pending), .coef_addr_err(coef_addr_err),
-    .in_valid(cic_valid), .in_data(cic_data), .in_ready(iir_ready),
+    .in_valid(cic_valid), .in_data(cic_data), .in_ready(iir_ready), .in_pending(cic_busy),
     .out_valid(iir_valid), .out_band(iir_band), .out_last(iir_last),
     .out_data(iir_data), .out_ovf(iir_ovf)
 );

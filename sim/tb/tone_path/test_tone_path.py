@@ -348,7 +348,9 @@ async def run_commit_mid_window(dut):
     dut.cfg_commit.value = 1
     await RisingEdge(dut.clk)
     dut.cfg_commit.value = 0
-    await tb.cycles(3)
+    await tb.cycles(2)
+    assert int(dut.coef_pending.value) == 1
+    await tb.cycles(p.nbt * p.nsec * 4 + 4)
     assert int(dut.coef_pending.value) == 0, "commit not applied while idle"
     await tb.send(x[split + 2 * p.decim:])
     await tb.drain()
