@@ -152,3 +152,25 @@ def test_sliding_windows_track_a_moving_agent():
     assert err.max() < 0.1, err.max()
     # The agent moves 0.5 mm per hop: the estimates do follow it.
     assert np.ptp(pos[:, 0]) > 15.0
+
+
+def test_gold_non_coherent_periods_improve_detection():
+    """Two code periods integrated non-coherently: same code phase, larger deflection
+    (peak - off-peak mean) / off-peak std, larger peak / second peak."""
+    ag = s.Agent(emission=s.gold(9, 11), trajectory=s.Static((100.0, -60.0)), clock_ppm=40,
+                 code_offset_chips=300.0)
+    sc = _scenario([ag], snr=-25.0, quantize=True)
+    rec = s.simulate(sc, n_samples=2 * 511 * 200, seed=8)
+    one = r.gold_correlate(rec.adc, r.GoldConfig(codes=((9, 11),)))
+    two = r.gold_correlate(rec.adc, r.GoldConfig(codes=((9, 11),), periods=2))
+    assert two["lag_half"][0] == 2 * (511 - 300)
+
+    def deflection(out):
+        c, l0 = out["corr"][0], out["lag_half"][0]
+        off = np.ones(c.size, bool)
+        off[(l0 + np.arange(-4, 5)) % c.size] = False
+        return (c[l0] - c[off].mean()) / c[off].std()
+
+    assert deflection(two) > 1.15 * deflection(one)
+    assert two["peak_to_second"][0] > one["peak_to_second"][0]
+    assert len(two["corr"][0]) == 1022

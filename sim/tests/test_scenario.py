@@ -178,11 +178,11 @@ def test_bad_scenarios():
 def test_speed_one_second_in_a_few_seconds():
     sc = s.Scenario(agents=(s.Agent(), s.Agent(emission=s.tone(60e3),
                                                trajectory=s.Circle(radius_mm=200))))
-    t0 = time.perf_counter()
+    t0 = time.process_time()          # CPU time: the machine is shared
     rec = s.simulate(sc, duration_s=0.25, seed=2)
-    dt = time.perf_counter() - t0
+    dt = time.process_time() - t0
     assert rec.adc.shape == (2_500_000, 4)
-    assert dt < 4.0, f"0.25 s of samples took {dt:.2f} s"
+    assert dt < 4.0, f"0.25 s of samples took {dt:.2f} s of CPU"
 
 
 def test_chunking_does_not_change_the_record():
@@ -196,3 +196,17 @@ def test_chunking_does_not_change_the_record():
     streamed = [q for item in s.simulate_chunks(sc, 30_000, seed=9, chunk=4096)
                 if item[0] != "truth" for q in [item[1]]]
     np.testing.assert_array_equal(np.concatenate(streamed), a.adc)
+
+
+def test_snr_reference_agent():
+    """With several agents sigma follows the named reference agent's P_s."""
+    a0 = s.Agent(trajectory=s.Static((0.0, 0.0)), power_lsb=1000.0)
+    a1 = s.Agent(emission=s.tone(60e3), trajectory=s.Static((200.0, 0.0)), power_lsb=250.0)
+    r0 = s.simulate(_sc(agents=(a0, a1), noise=s.Noise(20.0, ref_agent=0)), n_samples=10)
+    r1 = s.simulate(_sc(agents=(a0, a1), noise=s.Noise(20.0, ref_agent=1)), n_samples=10)
+    for rec, k in ((r0, 0), (r1, 1)):
+        ps = np.mean(rec.truth[k].amp_lsb[0] ** 2) / 2
+        assert rec.sigma_lsb == pytest.approx(np.sqrt(ps / 100.0), rel=1e-12)
+    assert r1.sigma_lsb < r0.sigma_lsb
+    with pytest.raises(ValueError):
+        s.simulate(_sc(agents=(a0,), noise=s.Noise(20.0, ref_agent=1)), n_samples=10)
