@@ -174,3 +174,17 @@ def test_gold_non_coherent_periods_improve_detection():
     assert deflection(two) > 1.15 * deflection(one)
     assert two["peak_to_second"][0] > one["peak_to_second"][0]
     assert len(two["corr"][0]) == 1022
+
+
+def test_gain_error_moves_the_spot_by_l_eps_over_8_and_calibration_removes_it():
+    eps = 1e-3
+    rx = s.Receiver(imbalance=(0.0, eps, 0.0, 0.0), quantize=False)
+    sc = s.Scenario(receiver=rx, plane=Plane.tilted(2500.0),
+                    agents=(s.Agent(trajectory=s.Static((0.0, 0.0))),), noise=s.Noise(None))
+    rec = s.simulate(sc, n_samples=120_000)
+    amp = r.tone_amplitudes(rec.adc, r.ToneConfig(freqs_hz=(50e3,), skip=20_000))["amp"][0, 0]
+    raw = r.solve_full(amp, r.SolveConfig())
+    assert raw["impact"][0] == pytest.approx(9.0 * eps / 8, rel=1e-3)
+    assert raw["impact"][1] == pytest.approx(9.0 * eps / 8, rel=1e-3)
+    cal = r.solve_full(amp, r.SolveConfig(gain=rx.gains()))
+    assert np.abs(cal["impact"]).max() < 1e-9
