@@ -188,3 +188,20 @@ def test_gain_error_moves_the_spot_by_l_eps_over_8_and_calibration_removes_it():
     assert raw["impact"][1] == pytest.approx(9.0 * eps / 8, rel=1e-3)
     cal = r.solve_full(amp, r.SolveConfig(gain=rx.gains()))
     assert np.abs(cal["impact"]).max() < 1e-9
+
+
+def test_quick_record_puts_the_spots_where_asked():
+    from psdrx import psd
+    adc = s.quick_record("tone", 220_000, snr_db=30.0, seed=2, freqs=(40e3, 60e3),
+                         impact_mm=((1.0, -0.5), (-2.5, 3.0)), clock_ppm=(80.0, -60.0))
+    out = r.tone_amplitudes(adc, r.ToneConfig(freqs_hz=(40e3, 60e3), skip=20_000,
+                                              noise_hz=50e3))
+    for b, want in enumerate(((1.0, -0.5), (-2.5, 3.0))):
+        x, y = psd.impact_point(out["amp"][:, b, :])
+        np.testing.assert_allclose(x, want[0], atol=0.01)
+        np.testing.assert_allclose(y, want[1], atol=0.01)
+    g = s.quick_record("gold", 1023 * 200, snr_db=0.0, seed=3, codes=((10, 3),),
+                       impact_mm=((2.0, 1.0),))
+    o = r.gold_correlate(g, r.GoldConfig(codes=((10, 3),)))
+    x, y = psd.impact_point(o["amp"][0])
+    assert o["detected"][0] and abs(x - 2.0) < 0.02 and abs(y - 1.0) < 0.02
