@@ -33,12 +33,13 @@ sw-golden: $(SETUP) ## golden vectors from the numpy reference -> build/sw/golde
 
 test-sw-host: sw-host-asan sw-golden ## C unit + golden + CLI tests, native with ASan/UBSan
 	@cd $(SW_BUILD)/host-asan && ctest --output-on-failure
-	@$(PY) $(SW_SRC)/tests/check_cli.py $(SW_BUILD)/host-asan/psdrx $(SW_GOLDEN)
+	@$(PY) $(SW_SRC)/tests/check_cli.py $(SW_BUILD)/host-asan/psdrx $(SW_GOLDEN) \
+	  --fake-pl $(SW_BUILD)/host-asan/fake_pl
 
-test-sw-arm: sw-arm sw-golden ## the same tests for the ARM build under qemu-arm -cpu cortex-a9
+test-sw-arm: sw-arm sw-host-asan sw-golden ## the same tests for the ARM build under qemu-arm -cpu cortex-a9
 	@cd $(BUILD)/arm && ctest --output-on-failure
 	@$(PY) $(SW_SRC)/tests/check_cli.py $(BUILD)/arm/psdrx $(SW_GOLDEN) \
-	  --emulator "$(SW_QEMU)"
+	  --emulator "$(SW_QEMU)" --fake-pl $(SW_BUILD)/host-asan/fake_pl
 
 test-sw: test-sw-host test-sw-arm test-sw-fuzz ## all sw_arm tests (host ASan/UBSan, ARM under qemu, 15 s fuzz)
 TEST_TARGETS += test-sw

@@ -28,15 +28,29 @@ typedef struct {
     FILE *out;
     int udp;
     int err;
+    int raw;
 } emit_ctx;
 
 static int emit_line(void *vctx, double t, int agent, const char *status,
-                     const psdrx_position *pos)
+                     const psdrx_position *pos, const double *v)
 {
     emit_ctx *c = vctx;
     psdrx_record rec = {.t = t, .agent = agent, .has_t = 1, .has_agent = 1};
     char buf[512];
-    size_t n = psdrx_format_result(buf, sizeof buf, &rec, status, pos);
+    size_t n;
+    if (c->raw) {
+        /* raw amplitudes: input of psdrx solve and calibrate-electrical */
+        int k;
+        if (v)
+            k = snprintf(buf, sizeof buf, "{\"t\": %.17g, \"agent\": %d, \"v\": [%.17g, %.17g, "
+                         "%.17g, %.17g]}\n", t, agent, v[0], v[1], v[2], v[3]);
+        else
+            k = snprintf(buf, sizeof buf, "{\"t\": %.17g, \"agent\": %d, \"status\": \"%s\"}\n",
+                         t, agent, status);
+        n = k > 0 && (size_t)k < sizeof buf ? (size_t)k : 0;
+    } else {
+        n = psdrx_format_result(buf, sizeof buf, &rec, status, pos);
+    }
     if (c->out && (fwrite(buf, 1, n, c->out) != n || fflush(c->out) != 0)) {
         fprintf(stderr, "psdrx run: write error: %s\n", strerror(errno));
         c->err = 1;
@@ -80,7 +94,7 @@ static void run_usage(FILE *o)
             "usage: psdrx run --device SPEC --config CONFIG.json [--output FILE|-] "
             "[--udp HOST:PORT]\n"
             "                 [--count N] [--timeout-ms MS] [--no-configure] [--record TRACE]\n"
-            "                 [--allow-devmem]\n"
+            "                 [--allow-devmem] [--raw]\n"
             "\n"
             "Configures the PL from the config's \"run\" section (tone window/hop and band\n"
             "coefficients, Gold family, slots, codes and thresholds), enables the result\n"
@@ -99,6 +113,8 @@ static void run_usage(FILE *o)
             "      --no-configure   do not program the PL (it is already running)\n"
             "      --record TRACE   record every register access (replay with replay:TRACE)\n"
             "      --allow-devmem   permit the devmem: backend (/dev/mem, bypasses the kernel)\n"
+            "      --raw            write the raw amplitudes {\"t\", \"agent\", \"v\": [X1,X2,Y1,Y2]}\n"
+            "                       instead of positions (input of solve / calibrate-electrical)\n"
             "  -h, --help           this text\n"
             "exit codes: 0 ok, 2 usage, 3 config, 4 output, 7 device (open, MAGIC/VERSION,\n"
             "            bus error, timeout)\n");
@@ -115,9 +131,11 @@ int cmd_run(int argc, char **argv)
                                          {"no-configure", no_argument, NULL, 'N'},
                                          {"record", required_argument, NULL, 'R'},
                                          {"allow-devmem", no_argument, NULL, 'M'},
+                                         {"raw", no_argument, NULL, 'W'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     const char *spec = NULL, *cfg_path = NULL, *out_path = "-", *udp = NULL, *record = NULL;
+    int raw = 0;
     unsigned long long count = 0;
     int timeout_ms = 2000, configure = 1, allow_devmem = 0, o;
     char *end;
@@ -145,6 +163,7 @@ int cmd_run(int argc, char **argv)
         case 'N': configure = 0; break;
         case 'R': record = optarg; break;
         case 'M': allow_devmem = 1; break;
+        case 'W': raw = 1; break;
         case 'h': run_usage(stdout); return PSDRX_EXIT_OK;
         default: run_usage(stderr); return PSDRX_EXIT_USAGE;
         }
@@ -166,7 +185,7 @@ int cmd_run(int argc, char **argv)
                 cfg_path);
         return PSDRX_EXIT_CONFIG;
     }
-    emit_ctx ec = {.out = NULL, .udp = -1};
+    emit_ctx ec = {.out = NULL, .udp = -1, .raw = raw};
     if (strcmp(out_path, "none") != 0) {
         ec.out = cli_open(out_path, "w", "output");
         if (!ec.out)

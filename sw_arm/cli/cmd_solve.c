@@ -12,7 +12,7 @@ static void solve_usage(FILE *o)
 {
     fprintf(o,
             "usage: psdrx solve --config CONFIG.json [--input FILE|-] [--output FILE|-] "
-            "[--strict] [--quiet]\n"
+            "[--strict] [--quiet] [--meas]\n"
             "\n"
             "Reads one JSON object per line: {\"t\": 0.01, \"agent\": 1, \"v\": [VX1, VX2, VY1, "
             "VY2]}\n"
@@ -31,6 +31,8 @@ static void solve_usage(FILE *o)
             "  -i, --input FILE    input JSON lines (default - = stdin)\n"
             "  -o, --output FILE   output JSON lines (default - = stdout)\n"
             "      --strict        exit 5 if any line's status is not ok (default: exit 0)\n"
+            "      --meas          add \"meas\": [x, y], the measured impact point (eq 1-2, before\n"
+            "                      undistortion) to ok lines: the input of calibrate-plane\n"
             "  -q, --quiet         no per-line messages on stderr (only a summary)\n"
             "  -h, --help          this text\n"
             "exit codes: 0 ok, 2 usage, 3 config, 4 input/output, 5 bad lines with --strict\n");
@@ -43,10 +45,11 @@ int cmd_solve(int argc, char **argv)
                                          {"output", required_argument, NULL, 'o'},
                                          {"strict", no_argument, NULL, 's'},
                                          {"quiet", no_argument, NULL, 'q'},
+                                         {"meas", no_argument, NULL, 'm'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     const char *cfg_path = NULL, *in_path = "-", *out_path = "-";
-    int strict = 0, quiet = 0, o;
+    int strict = 0, quiet = 0, meas = 0, o;
     optind = 1;
     while ((o = getopt_long(argc, argv, "c:i:o:qh", opts, NULL)) != -1) {
         switch (o) {
@@ -55,6 +58,7 @@ int cmd_solve(int argc, char **argv)
         case 'o': out_path = optarg; break;
         case 's': strict = 1; break;
         case 'q': quiet = 1; break;
+        case 'm': meas = 1; break;
         case 'h': solve_usage(stdout); return PSDRX_EXIT_OK;
         default: solve_usage(stderr); return PSDRX_EXIT_USAGE;
         }
@@ -109,7 +113,7 @@ int cmd_solve(int argc, char **argv)
             if (!quiet)
                 fprintf(stderr, "psdrx solve: line %llu: %s: %s\n", lineno, status, msg);
         }
-        size_t n = psdrx_format_result(res, sizeof res, &rec, status, &pos);
+        size_t n = psdrx_format_result_ex(res, sizeof res, &rec, status, &pos, meas);
         if (n == 0 || fwrite(res, 1, n, out) != n) {
             fprintf(stderr, "psdrx solve: write error on output \"%s\"\n", out_path);
             rc = PSDRX_EXIT_IO;

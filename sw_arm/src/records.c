@@ -91,6 +91,12 @@ out:
 size_t psdrx_format_result(char *buf, size_t buflen, const psdrx_record *rec,
                            const char *status, const psdrx_position *pos)
 {
+    return psdrx_format_result_ex(buf, buflen, rec, status, pos, 0);
+}
+
+size_t psdrx_format_result_ex(char *buf, size_t buflen, const psdrx_record *rec,
+                              const char *status, const psdrx_position *pos, int with_meas)
+{
     int n = 0;
     char tbuf[32], abuf[32];
     if (rec && rec->has_t)
@@ -101,7 +107,14 @@ size_t psdrx_format_result(char *buf, size_t buflen, const psdrx_record *rec,
         snprintf(abuf, sizeof abuf, "%lld", rec->agent);
     else
         strcpy(abuf, "null");
-    if (strcmp(status, "ok") == 0 && pos) {
+    if (strcmp(status, "ok") == 0 && pos && with_meas) {
+        n = snprintf(buf, buflen,
+                     "{\"t\": %s, \"agent\": %s, \"x\": %.17g, \"y\": %.17g, \"z\": %.17g, "
+                     "\"theta_x\": %.17g, \"theta_y\": %.17g, \"impact\": [%.17g, %.17g], "
+                     "\"meas\": [%.17g, %.17g], \"status\": \"ok\"}\n",
+                     tbuf, abuf, pos->x, pos->y, pos->z, pos->theta_x, pos->theta_y,
+                     pos->impact_x, pos->impact_y, pos->meas_x, pos->meas_y);
+    } else if (strcmp(status, "ok") == 0 && pos) {
         n = snprintf(buf, buflen,
                      "{\"t\": %s, \"agent\": %s, \"x\": %.17g, \"y\": %.17g, \"z\": %.17g, "
                      "\"theta_x\": %.17g, \"theta_y\": %.17g, \"impact\": [%.17g, %.17g], "

@@ -197,7 +197,7 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         psdrx_position pos;
         psdrx_status s = psdrx_solve(&cfg->model, v, &pos);
         st->positions++;
-        if (emit(ctx, t, r->agent[a].id, psdrx_status_name(s), &pos))
+        if (emit(ctx, t, r->agent[a].id, psdrx_status_name(s), &pos, v))
             *stop_req = 1;
     }
     return PSDRX_DEV_OK;
@@ -222,10 +222,12 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, vo
         RD(PSDRX_GOLD_RES_SLOT_DET_OFFSET(s), det);
         psdrx_position pos;
         const char *status;
+        double v[4];
+        int have_v = 0;
         if (!(det & PSDRX_GOLD_RES_SLOT_DET_DETECT_MASK)) {
             status = "not_detected";
         } else {
-            double v[4];
+            have_v = 1;
             for (unsigned ch = 0; ch < 4; ch++) {
                 int rc = read64(d, PSDRX_GOLD_RES_SLOT_MAG_LO_OFFSET(s, ch),
                                 PSDRX_GOLD_RES_SLOT_MAG_HI_OFFSET(s, ch), &v[ch], err, errlen);
@@ -235,7 +237,7 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, vo
             status = psdrx_status_name(psdrx_solve(&cfg->model, v, &pos));
         }
         st->positions++;
-        if (emit(ctx, t, r->agent[a].id, status, &pos))
+        if (emit(ctx, t, r->agent[a].id, status, &pos, have_v ? v : NULL))
             *stop_req = 1;
     }
     return PSDRX_DEV_OK;

@@ -210,11 +210,108 @@ def check_help_and_exits(exe, tmp):
         raise Fail(f"missing input: exit {rc}, expected 4")
 
 
+def check_run(exe, fake_pl, tmp, native):
+    """psdrx run against the fake PL (sock:), --record / replay:, --raw | solve, --udp."""
+    import socket
+    import numpy as np
+    from psdrx import receiver
+    from psdrx.geometry import Lens, Plane
+    nsets = 25
+    cfg = {"psd": {"lx_mm": 9.0, "ly_mm": 9.0},
+           "lens": {"f_mm": 16.0, "cx_mm": 0.05, "cy_mm": -0.02, "k1": -0.01, "k2": 0.001},
+           "plane": [0.1, -0.05, 1.0, -2400.0],
+           "electrical": {"gain": [1.0, 1.0, 1.0, 1.0], "offset": [0, 0, 0, 0]},
+           "run": {"window_ms": 10, "hop_ms": 1, "noise_band": True,
+                   "agents": [{"id": 10 + b, "band": b} for b in range(4)]}}
+    pc = os.path.join(tmp, "run.cfg.json")
+    json.dump(cfg, open(pc, "w"))
+    sock = os.path.join(tmp, "pl.sock")
+    trace = os.path.join(tmp, "trace.txt")
+    us = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    us.bind(("127.0.0.1", 0))
+    us.settimeout(5)
+    port = us.getsockname()[1]
+    srv = subprocess.Popen([fake_pl, sock, str(nsets)], stdout=subprocess.PIPE, text=True)
+    try:
+        import time
+        for _ in range(100):
+            if os.path.exists(sock):
+                break
+            time.sleep(0.05)
+        rc, out, err = run(exe + ["run", "--device", "sock:" + sock, "--config", pc, "--count",
+                                  str(nsets), "--record", trace, "--udp", f"127.0.0.1:{port}"])
+        pub = srv.communicate(timeout=30)[0]
+    finally:
+        if srv.poll() is None:
+            srv.kill()
+    if rc != 0:
+        raise Fail(f"run: exit {rc}: {err}")
+    sets = [json.loads(l) for l in pub.splitlines()]
+    lines = [json.loads(l) for l in out.splitlines()]
+    if len(sets) != nsets or len(lines) != 4 * nsets:
+        raise Fail(f"run: {len(lines)} lines for {len(sets)} sets")
+    ss = np.array([s["sumsq"] for s in sets], float).reshape(nsets, 5, 4)
+    v = np.sqrt(np.maximum(ss[:, :4, :] - ss[:, 4:5, :], 0))
+    sc = receiver.SolveConfig(lens=Lens(16.0, 0.05, -0.02, -0.01, 0.001),
+                              plane=tuple(cfg["plane"]))
+    ref = receiver.solve_full(v, sc)
+    for i, ln in enumerate(lines):
+        k, b = divmod(i, 4)
+        if ln["agent"] != 10 + b or not near(ln["t"], sets[k]["seq"] * 1e-3) or \
+                ln["status"] != "ok":
+            raise Fail(f"run: line {i}: {ln}")
+        for j, key in enumerate(("x", "y", "z")):
+            if not near(ln[key], ref["pos"][k, b, j]):
+                raise Fail(f"run: first difference at line {i} {key}: {ln[key]!r} vs numpy "
+                           f"{ref['pos'][k, b, j]!r}")
+        for j, key in enumerate(("theta_x", "theta_y")):
+            if not near(ln[key], ref["theta"][k, b, j]):
+                raise Fail(f"run: first difference at line {i} {key}")
+    for i in range(4 * nsets):
+        d = json.loads(us.recv(1024).decode())
+        if d != lines[i]:
+            raise Fail(f"run --udp: datagram {i} differs: {d} vs {lines[i]}")
+    # replay of the recorded session reproduces the output bit for bit
+    rc, out2, err = run(exe + ["run", "--device", "replay:" + trace, "--config", pc])
+    if rc != 0 or out2 != out:
+        raise Fail(f"run replay: exit {rc}, output {'differs' if out2 != out else 'same'}: {err}")
+    # --raw output through `psdrx solve` gives the same positions
+    rc, raw, err = run(exe + ["run", "--device", "replay:" + trace, "--config", pc, "--raw"])
+    rc2, out3, _ = run(exe + ["solve", "--config", pc], raw)
+    if rc or rc2 or out3 != out:
+        raise Fail("run --raw | solve differs from run")
+    # a trace that does not match the program is a device error (exit 7) naming the line
+    bad = os.path.join(tmp, "bad.txt")
+    open(bad, "w").write(open(trace).read().replace("W 0x0104 0x00000190", "W 0x0104 0x00000191"))
+    rc, _, err = run(exe + ["run", "--device", "replay:" + bad, "--config", pc])
+    if rc != 7 or "trace line" not in err:
+        raise Fail(f"run with a mismatching trace: exit {rc}: {err}")
+    rc, _, err = run(exe + ["run", "--device", "sock:" + sock, "--config", pc])
+    if rc != 7 or "cannot connect" not in err:
+        raise Fail(f"run without a server: exit {rc}: {err}")
+    rc, _, err = run(exe + ["run", "--device", "devmem:0x43c00000", "--config", pc])
+    if rc != 7 or "opt-in" not in err:
+        raise Fail(f"run devmem without --allow-devmem: exit {rc}: {err}")
+    rc, _, err = run(exe + ["run", "--device", "replay:" + trace, "--config", good_cfg(tmp)])
+    if rc != 3 or '"run"' not in err:
+        raise Fail(f"run without a run section: exit {rc}: {err}")
+
+
+def good_cfg(tmp):
+    p = os.path.join(tmp, "good.json")
+    json.dump({"psd": {"lx_mm": 9.0, "ly_mm": 9.0},
+               "lens": {"f_mm": 16.0, "cx_mm": 0.0, "cy_mm": 0.0, "k1": 0.0, "k2": 0.0},
+               "plane": [0, 0, 1, -2500],
+               "electrical": {"gain": [1, 1, 1, 1], "offset": [0, 0, 0, 0]}}, open(p, "w"))
+    return p
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("exe")
     ap.add_argument("golden")
     ap.add_argument("--emulator", default="")
+    ap.add_argument("--fake-pl", default="", help="fake_pl server binary (enables run tests)")
     a = ap.parse_args()
     exe = shlex.split(a.emulator) + [a.exe]
     try:
@@ -223,10 +320,13 @@ def main():
             check_bad_lines(exe, tmp)
             check_calibrate(exe, a.golden, tmp)
             check_help_and_exits(exe, tmp)
+            if a.fake_pl:
+                check_run(exe, a.fake_pl, tmp, not a.emulator)
     except Fail as e:
         print(f"check_cli: FAIL: {e}", file=sys.stderr)
         return 1
-    print(f"check_cli: OK ({n} golden solve lines, statuses, calibrations, help, exit codes)"
+    print(f"check_cli: OK ({n} golden solve lines, statuses, calibrations, help, exit codes"
+          f"{', run over sock/replay/udp' if a.fake_pl else ''})"
           f" [{' '.join(exe)}]")
     return 0
 

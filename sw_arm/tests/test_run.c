@@ -40,8 +40,13 @@ typedef struct {
     unsigned n;
 } sink_t;
 
-static int sink(void *ctx, double t, int agent, const char *status, const psdrx_position *pos)
+static int sink(void *ctx, double t, int agent, const char *status, const psdrx_position *pos,
+                const double *v)
 {
+    if (!strcmp(status, "not_detected"))
+        assert_null(v);
+    else
+        assert_non_null(v);
     sink_t *s = ctx;
     if (s->n < 256) {
         line_t *l = &s->l[s->n++];

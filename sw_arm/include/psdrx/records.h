@@ -39,6 +39,10 @@ psdrx_rec_status psdrx_record_parse(const char *line, size_t len, psdrx_record *
  * (>= 512 bytes always suffices). */
 size_t psdrx_format_result(char *buf, size_t buflen, const psdrx_record *rec,
                            const char *status, const psdrx_position *pos);
+/* Same, with "meas": [x, y] (measured impact point of eq 1-2, before undistortion) added to
+ * "ok" lines when with_meas != 0. */
+size_t psdrx_format_result_ex(char *buf, size_t buflen, const psdrx_record *rec,
+                              const char *status, const psdrx_position *pos, int with_meas);
 
 #ifdef __cplusplus
 }

@@ -38,9 +38,10 @@ typedef struct {
     uint32_t flags_seen;              /* OR of FLAGS read */
 } psdrx_run_stats;
 
-/* called for every agent of every snapshot; return non-zero to stop */
+/* called for every agent of every snapshot with its raw amplitudes v (before electrical
+ * calibration; NULL for an undetected Gold code); return non-zero to stop */
 typedef int (*psdrx_emit_fn)(void *ctx, double t, int agent, const char *status,
-                             const psdrx_position *pos);
+                             const psdrx_position *pos, const double *v);
 
 typedef struct {
     unsigned long long max_snapshots; /* 0: until stopped */
