@@ -292,6 +292,15 @@ def check_run(exe, fake_pl, tmp, native):
     rc, _, err = run(exe + ["run", "--device", "devmem:0x43c00000", "--config", pc])
     if rc != 7 or "opt-in" not in err:
         raise Fail(f"run devmem without --allow-devmem: exit {rc}: {err}")
+    # coefficient words from the bit-exact tone model load as run.tone_coefs
+    tc = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools", "tone_coefs.py")
+    pcoef = os.path.join(tmp, "coef.cfg.json")
+    subprocess.run([sys.executable, tc, pc, "-o", pcoef], check=True, capture_output=True)
+    if len(json.load(open(pcoef))["run"]["tone_coefs"]) != 5:
+        raise Fail("tone_coefs.py: expected 5 bands")
+    rc, _, err = run(exe + ["solve", "--config", pcoef], "")
+    if rc != 0:
+        raise Fail(f"config with tone_coefs does not load: {err}")
     rc, _, err = run(exe + ["run", "--device", "replay:" + trace, "--config", good_cfg(tmp)])
     if rc != 3 or '"run"' not in err:
         raise Fail(f"run without a run section: exit {rc}: {err}")
