@@ -71,7 +71,7 @@ BOARD       ?=
 CONFIG      ?=
 DEPLOY_ARGS ?=
 .PHONY: deploy test-deploy
-deploy: sw-arm sw-host ## copy psdrx, bitstream, overlay, config, units to BOARD=user@host and start (DEPLOY_ARGS=--prefix DIR ...)
+deploy: sw-arm sw-host $(DTBO) ## copy psdrx, bitstream, overlay, config, units to BOARD=user@host and start (DEPLOY_ARGS=--prefix DIR ...)
 	@test -n "$(BOARD)" || { echo "deploy: set BOARD=user@host (e.g. make deploy BOARD=root@microzed)" >&2; exit 2; }
 	@$(SW_SRC)/deploy/deploy.sh $(BOARD) $(if $(CONFIG),--config $(CONFIG)) \
 	  --bitstream $(BUILD)/vivado/microzed$(or $(MICROZED),7010)/psdrx.bit.bin \

@@ -152,10 +152,10 @@ static int uio_wait(psdrx_dev *d, int timeout_ms, uint32_t *count)
         return seterr(d, PSDRX_DEV_E_IO, "re-enabling the interrupt failed: %s",
                       strerror(errno));
     struct pollfd p = {.fd = d->irq_fd, .events = POLLIN};
-    int r;
-    do {
-        r = poll(&p, 1, timeout_ms);
-    } while (r < 0 && errno == EINTR);
+    int r = poll(&p, 1, timeout_ms);
+    /* a signal (SIGINT/SIGTERM) ends the wait like a timeout so that the caller can stop */
+    if (r < 0 && errno == EINTR)
+        return seterr(d, PSDRX_DEV_E_TIMEOUT, "wait interrupted by a signal");
     if (r < 0)
         return seterr(d, PSDRX_DEV_E_IO, "poll: %s", strerror(errno));
     if (r == 0)
