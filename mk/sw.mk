@@ -51,20 +51,22 @@ BENCH_TARGETS += bench-app
 
 # Bounded libFuzzer run of the JSON input path (record parser + solve + formatter + config).
 FUZZ_SECONDS ?= 60
-.PHONY: fuzz
-fuzz: $(SETUP) sw-golden ## libFuzzer (clang, ASan/UBSan) on the JSON input for FUZZ_SECONDS (default 60)
+define SW_FUZZ_RUN
 	@CC=clang $(SW_CMAKE) -S $(SW_SRC) -B $(SW_BUILD)/fuzz -DPSDRX_FUZZ=ON -DPSDRX_TESTS=OFF \
 	  -DCMAKE_BUILD_TYPE=Debug >/dev/null
 	@cmake --build $(SW_BUILD)/fuzz --target fuzz_records
-	@mkdir -p $(SW_BUILD)/fuzz/corpus
+	@rm -rf $(SW_BUILD)/fuzz/corpus && mkdir -p $(SW_BUILD)/fuzz/corpus
 	@cat $(SW_GOLDEN)/solve_*.jsonl | head -200 | split -l 1 - $(SW_BUILD)/fuzz/corpus/line-
 	@cp $(SW_GOLDEN)/solve_*.cfg.json $(SW_BUILD)/fuzz/corpus/
-	@cd $(SW_BUILD)/fuzz && set -o pipefail && ./fuzz_records -max_total_time=$(FUZZ_SECONDS) \
+	@cd $(SW_BUILD)/fuzz && set -o pipefail && ./fuzz_records -max_total_time=$(1) \
 	  -max_len=4096 -print_final_stats=1 corpus 2>&1 | tail -n 6
+endef
+.PHONY: fuzz test-sw-fuzz
+fuzz: $(SETUP) sw-golden ## libFuzzer (clang, ASan/UBSan) on the JSON input for FUZZ_SECONDS (default 60)
+	$(call SW_FUZZ_RUN,$(FUZZ_SECONDS))
 
-.PHONY: test-sw-fuzz
-test-sw-fuzz: ## short bounded fuzz run (15 s) for make test
-	@$(MAKE) --no-print-directory fuzz FUZZ_SECONDS=15
+test-sw-fuzz: $(SETUP) sw-golden ## short bounded fuzz run (15 s) for make test
+	$(call SW_FUZZ_RUN,15)
 
 # Deployment to a MicroZed (docs/deploy.md).
 BOARD       ?=
