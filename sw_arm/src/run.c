@@ -107,6 +107,7 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
     }
     WR(PSDRX_CTRL_OFFSET, 0);
     WR(PSDRX_IRQ_EN_OFFSET, 0);
+    WR(PSDRX_FLAGS_OFFSET, 0xffffffffu); /* W1C: start from clean sticky flags */
     if (tone) {
         WR(PSDRX_TONE_WINDOW_OFFSET, (uint32_t)llround(hops));
         WR(PSDRX_TONE_HOP_OFFSET, (uint32_t)llround(hop_dec));
@@ -125,7 +126,19 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
         WR(PSDRX_GOLD_CFG_OFFSET, (uint32_t)r->gold_n | (slot_en << 8));
         WR(PSDRX_GOLD_APPLY_OFFSET, PSDRX_GOLD_APPLY_APPLY_MASK);
     }
-    WR(PSDRX_FLAGS_OFFSET, 0xffffffffu);
+    /* the PL rejects out-of-range words, windows, codes with FLAGS.CFG_ERR */
+    uint32_t fl;
+    RD(PSDRX_FLAGS_OFFSET, fl);
+    if (fl & PSDRX_FLAGS_CFG_ERR_MASK) {
+        uint32_t tf, gf;
+        RD(PSDRX_TONE_FLAGS_OFFSET, tf);
+        RD(PSDRX_GOLD_FLAGS_OFFSET, gf);
+        snprintf(err, errlen,
+                 "the PL rejected the configuration: FLAGS 0x%08x (CFG_ERR), TONE_FLAGS 0x%08x, "
+                 "GOLD_FLAGS 0x%08x (docs/regmap.md; check run.tone_coefs, window/hop, codes)",
+                 fl, tf, gf);
+        return PSDRX_DEV_E_ARG;
+    }
     WR(PSDRX_IRQ_STATUS_OFFSET, 0xffffffffu);
     WR(PSDRX_IRQ_EN_OFFSET, (tone ? PSDRX_IRQ_EN_TONE_MASK : 0u) |
                                 (gold ? PSDRX_IRQ_EN_GOLD_MASK : 0u));

@@ -63,6 +63,11 @@ static void serve(sock_server *s, int fd)
                     memcpy(&s->regs[PSDRX_GOLD_RES_BASE / 4], &s->pub[PSDRX_GOLD_RES_BASE / 4],
                            PSDRX_GOLD_RES_SIZE);
                 out = s->regs[addr / 4];
+            } else if (addr == PSDRX_FLAGS_OFFSET) {
+                s->regs[addr / 4] &= ~data; /* W1C */
+            } else if (addr == PSDRX_TONE_COMMIT_OFFSET && s->reject_commit) {
+                s->regs[PSDRX_FLAGS_OFFSET / 4] |= PSDRX_FLAGS_CFG_ERR_MASK;
+                s->regs[PSDRX_TONE_FLAGS_OFFSET / 4] = 1;
             } else if (addr == PSDRX_IRQ_STATUS_OFFSET) {
                 s->regs[addr / 4] &= ~data; /* W1C */
                 if (!s->regs[addr / 4])

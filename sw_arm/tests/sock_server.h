@@ -20,6 +20,7 @@ typedef struct {
     int irq_level;
     int hello_version;      /* version answered to HELLO */
     int stop;
+    int reject_commit;      /* test hook: TONE_COMMIT sets FLAGS.CFG_ERR, TONE_FLAGS = 1 */
     int tone_unread, gold_unread; /* a published set whose SEQ was not read yet */
     unsigned n_requests;
 } sock_server;

@@ -226,6 +226,17 @@ static void test_run_sock_and_replay(void **state)
     assert_int_equal(psdrx_pl_read_caps(d, &caps, err, sizeof err), 0);
     assert_int_equal(psdrx_pl_configure(d, &cfg, &caps, err, sizeof err), PSDRX_DEV_E_ARG);
     assert_non_null(strstr(err, "band 2"));
+    /* the PL rejects the coefficients: a clear configuration error */
+    srv.reject_commit = 1;
+    sock_server_set_caps(&srv, 4, 1, 1, 3);
+    cfg.run.n_agents = 2;
+    assert_int_equal(psdrx_pl_read_caps(d, &caps, err, sizeof err), 0);
+    assert_int_equal(psdrx_pl_configure(d, &cfg, &caps, err, sizeof err), PSDRX_DEV_E_ARG);
+    assert_non_null(strstr(err, "CFG_ERR"));
+    assert_non_null(strstr(err, "TONE_FLAGS 0x00000001"));
+    srv.reject_commit = 0;
+    sock_server_set_caps(&srv, 2, 0, 1, 3);
+    assert_int_equal(psdrx_pl_read_caps(d, &caps, err, sizeof err), 0);
     /* no interrupt: timeout is an error naming the cause */
     ro.max_snapshots = 1;
     ro.timeout_ms = 50;
