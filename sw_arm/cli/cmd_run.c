@@ -71,8 +71,15 @@ static int open_udp(const char *hostport)
     }
     memcpy(host, hostport, (size_t)(colon - hostport));
     host[colon - hostport] = '\0';
-    struct addrinfo hints = {.ai_family = AF_UNSPEC, .ai_socktype = SOCK_DGRAM}, *res;
+    /* numeric addresses first: no NSS needed (the static ARM binary cannot load the board's
+       NSS modules reliably); host names fall back to the resolver */
+    struct addrinfo hints = {.ai_family = AF_UNSPEC, .ai_socktype = SOCK_DGRAM,
+                             .ai_flags = AI_NUMERICHOST | AI_NUMERICSERV}, *res;
     int rc = getaddrinfo(host, colon + 1, &hints, &res);
+    if (rc == EAI_NONAME) {
+        hints.ai_flags = AI_NUMERICSERV;
+        rc = getaddrinfo(host, colon + 1, &hints, &res);
+    }
     if (rc) {
         fprintf(stderr, "psdrx run: --udp %s: %s\n", hostport, gai_strerror(rc));
         return -2;
@@ -107,7 +114,8 @@ static void run_usage(FILE *o)
             "                       replay:TRACE (recorded session), devmem:ADDR (opt-in)\n"
             "  -c, --config FILE    configuration with a \"run\" section (docs/app.md)\n"
             "  -o, --output FILE    JSON lines (default - = stdout; --output none with --udp)\n"
-            "  -u, --udp HOST:PORT  also send every line as one UDP datagram\n"
+            "  -u, --udp HOST:PORT  also send every line as one UDP datagram (numeric address\n"
+            "                       recommended with the static binary; PORT numeric)\n"
             "  -n, --count N        stop after N result sets (default: until SIGINT/SIGTERM)\n"
             "  -t, --timeout-ms MS  error if no interrupt within MS (default 2000)\n"
             "      --no-configure   do not program the PL (it is already running)\n"

@@ -138,7 +138,7 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
     if (nb && !json_is_boolean(nb))
         return fail(c, "key \"run.noise_band\" must be true or false");
     r->noise_band = nb ? json_is_true(nb) : 1;
-    unsigned gn;
+    unsigned gn = 0;
     if (get_uint(c, run, "run", "gold_n", &gn, 0, 10, 10))
         return -1;
     if (gn != 9 && gn != 10)

@@ -353,8 +353,8 @@ int psdrx_dev_read32(psdrx_dev *d, uint32_t off, uint32_t *val)
         break;
     }
     case K_REPLAY: {
-        char op;
-        uint32_t a, x;
+        char op = 0;
+        uint32_t a = 0, x = 0;
         if ((rc = replay_next(d, &op, &a, &x)))
             return rc;
         if (op != 'R' || a != off)
@@ -390,8 +390,8 @@ int psdrx_dev_write32(psdrx_dev *d, uint32_t off, uint32_t val)
         break;
     }
     case K_REPLAY: {
-        char op;
-        uint32_t a, x;
+        char op = 0;
+        uint32_t a = 0, x = 0;
         if ((rc = replay_next(d, &op, &a, &x)))
             return rc;
         if (op != 'W' || a != off || x != val)
@@ -426,8 +426,8 @@ int psdrx_dev_wait_irq(psdrx_dev *d, int timeout_ms, uint32_t *count, uint32_t *
         break;
     }
     case K_REPLAY: {
-        char op;
-        uint32_t a, x;
+        char op = 0;
+        uint32_t a = 0, x = 0;
         if ((rc = replay_next(d, &op, &a, &x)))
             return rc;
         if (op == 'T')
