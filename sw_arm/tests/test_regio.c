@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include <cmocka.h>
@@ -122,6 +123,51 @@ static void test_uio(void **state)
     assert_int_equal(psdrx_dev_open("uio:psdrx", &bad, &d, err, sizeof err), PSDRX_DEV_E_IO);
 }
 
+/* The interrupt node as a raw pty: the backend's writes (re-enable) arrive at the master,
+ * the slave becomes readable only when the test "raises" an interrupt by writing a count to
+ * the master — poll() behaves as on /dev/uioN, so timeouts are real. */
+static void test_uio_irq_pty(void **state)
+{
+    (void)state;
+    make_uio_tree(PSDRX_MAGIC_VALUE, PSDRX_VERSION_MAJOR << 16);
+    int m = posix_openpt(O_RDWR | O_NOCTTY);
+    assert_true(m >= 0);
+    assert_int_equal(grantpt(m), 0);
+    assert_int_equal(unlockpt(m), 0);
+    char slave[128];
+    assert_int_equal(ptsname_r(m, slave, sizeof slave), 0);
+    struct termios t;
+    int sfd = open(slave, O_RDWR | O_NOCTTY); /* keep the slave open: raw mode */
+    assert_true(sfd >= 0);
+    assert_int_equal(tcgetattr(sfd, &t), 0);
+    cfmakeraw(&t);
+    assert_int_equal(tcsetattr(sfd, TCSANOW, &t), 0);
+    char sys[300], dev[300], irq[300], err[512];
+    psdrx_dev_opts o = uio_opts(sys, dev, irq);
+    o.uio_irq_node = slave;
+    psdrx_dev *d;
+    assert_int_equal(psdrx_dev_open("uio:psdrx", &o, &d, err, sizeof err), PSDRX_DEV_OK);
+    uint32_t cnt = 0, missed = 0, unmask = 0;
+    /* nothing pending: a real timeout */
+    assert_int_equal(psdrx_dev_wait_irq(d, 50, &cnt, &missed), PSDRX_DEV_E_TIMEOUT);
+    assert_non_null(strstr(psdrx_dev_error(d), "within 50 ms"));
+    assert_int_equal(read(m, &unmask, 4), 4);
+    assert_int_equal(unmask, 1); /* the wait re-enabled the interrupt first */
+    const uint32_t counts[] = {7, 8, 11};
+    const uint32_t want_missed[] = {0, 0, 2};
+    for (int i = 0; i < 3; i++) {
+        assert_int_equal(write(m, &counts[i], 4), 4);
+        assert_int_equal(psdrx_dev_wait_irq(d, 1000, &cnt, &missed), PSDRX_DEV_OK);
+        assert_int_equal(cnt, counts[i]);
+        assert_int_equal(missed, want_missed[i]);
+        assert_int_equal(read(m, &unmask, 4), 4);
+        assert_int_equal(unmask, 1);
+    }
+    psdrx_dev_close(d);
+    close(sfd);
+    close(m);
+}
+
 static void test_devmem(void **state)
 {
     (void)state;
@@ -221,7 +267,8 @@ int main(void)
     snprintf(g_tmp, sizeof g_tmp, "/tmp/psdrx-regio-XXXXXX");
     if (!mkdtemp(g_tmp))
         return 1;
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_uio), cmocka_unit_test(test_devmem),
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_uio), cmocka_unit_test(test_uio_irq_pty),
+                                       cmocka_unit_test(test_devmem),
                                        cmocka_unit_test(test_sock_and_replay),
                                        cmocka_unit_test(test_specs)};
     int rc = cmocka_run_group_tests(tests, NULL, NULL);
