@@ -1,0 +1,20 @@
+# PCPA front end (seed 000): 16-photodiode circular array -- model, bench, 16-channel tone path.
+# Owner: PCPA engineer. Python: sim/psdrx/pcpa, tests: sim/tests/test_pcpa*.py, sim/tb/pcpa_*;
+# C: sw_arm/src/pcpa*.c (built by sw_arm/cmake/pcpa.cmake), docs/pcpa.md.
+
+# The same tone-path RTL built for the array: 16 channels, 1 MS/s per channel (DECIM = 5 ->
+# 200 kS/s filter rate), four tone bands.
+PCPA_TONE_SRC := $(if $(TONE_SRC),$(TONE_SRC),hdl/tone/psdrx_tone_path.v hdl/tone/psdrx_cic_decim.v \
+                 hdl/tone/psdrx_iir_bank.v hdl/tone/psdrx_sumsq.v hdl/common/psdrx_sat_shift.v)
+PCPA_TONE_G   := -GNCH=16 -GNBANDS=4 -GDECIM=5
+PCPA_TONE_CH  := -chparam NCH 16 -chparam NBANDS 4 -chparam DECIM 5
+$(eval $(call hdl_block,tone_path_16ch,psdrx_tone_path,$(PCPA_TONE_SRC),$(PCPA_TONE_G),$(PCPA_TONE_CH)))
+
+.PHONY: test-pcpa bench-pcpa test-pcpa-c
+test-pcpa: $(SETUP) ## PCPA model tests and the 16-channel tone-path cocotb test (Icarus + Verilator)
+	$(PY) -m pytest -n $(PYTEST_JOBS) sim/tests/test_pcpa.py $(wildcard sim/tests/test_pcpa_*.py) $(wildcard sim/tb/pcpa_*)
+
+bench-pcpa: $(SETUP) ## PCPA bearing (LS/FD vs noise, reflection, tilt) and room localisation -> build/bench/pcpa.json
+	@mkdir -p $(BUILD)/bench
+	$(PY) -m psdrx.pcpa.bench --out $(BUILD)/bench/pcpa.json
+BENCH_TARGETS += bench-pcpa
