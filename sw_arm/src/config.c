@@ -121,8 +121,8 @@ static int get_uint(ctx_t *c, json_t *obj, const char *sect, const char *key, un
 
 static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
 {
-    static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "gold_n",
-                                       "gold_thresh", "tone_coefs", NULL};
+    static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
+                                       "gold_n", "gold_thresh", "tone_coefs", NULL};
     if (check_keys(c, run, "run", keys))
         return -1;
     r->present = 1;
@@ -138,6 +138,22 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
     if (nb && !json_is_boolean(nb))
         return fail(c, "key \"run.noise_band\" must be true or false");
     r->noise_band = nb ? json_is_true(nb) : 1;
+    for (int b = 0; b < PSDRX_MAX_BANDS; b++)
+        r->noise_k[b] = 1.0;
+    json_t *nk = json_object_get(run, "noise_k");
+    if (nk) {
+        if (!json_is_array(nk) || json_array_size(nk) < 1 || json_array_size(nk) > PSDRX_MAX_BANDS)
+            return fail(c, "key \"run.noise_k\" must be an array of 1 .. %d numbers (one per "
+                           "band)",
+                        PSDRX_MAX_BANDS);
+        for (size_t b = 0; b < json_array_size(nk); b++) {
+            json_t *v = json_array_get(nk, b);
+            if (!json_is_number(v) || !(json_number_value(v) >= 0.0) ||
+                !isfinite(json_number_value(v)))
+                return fail(c, "key \"run.noise_k\"[%zu] must be a finite number >= 0", b);
+            r->noise_k[b] = json_number_value(v);
+        }
+    }
     unsigned gn = 0;
     if (get_uint(c, run, "run", "gold_n", &gn, 0, 10, 10))
         return -1;

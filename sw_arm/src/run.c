@@ -204,7 +204,7 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
                             PSDRX_TONE_RES_SUMSQ_HI_OFFSET(i), &ss, err, errlen);
             if (rc)
                 return rc;
-            double net = ss - noise[ch];
+            double net = ss - r->noise_k[r->agent[a].band] * noise[ch];
             v[ch] = net > 0.0 ? sqrt(net) : 0.0;
         }
         psdrx_position pos;

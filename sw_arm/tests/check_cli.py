@@ -222,6 +222,7 @@ def check_run(exe, fake_pl, tmp, native):
            "plane": [0.1, -0.05, 1.0, -2400.0],
            "electrical": {"gain": [1.0, 1.0, 1.0, 1.0], "offset": [0, 0, 0, 0]},
            "run": {"window_ms": 10, "hop_ms": 1, "noise_band": True,
+                   "noise_k": [1.0, 0.9, 1.1, 1.25],
                    "agents": [{"id": 10 + b, "band": b} for b in range(4)]}}
     pc = os.path.join(tmp, "run.cfg.json")
     json.dump(cfg, open(pc, "w"))
@@ -251,7 +252,8 @@ def check_run(exe, fake_pl, tmp, native):
     if len(sets) != nsets or len(lines) != 4 * nsets:
         raise Fail(f"run: {len(lines)} lines for {len(sets)} sets")
     ss = np.array([s["sumsq"] for s in sets], float).reshape(nsets, 5, 4)
-    v = np.sqrt(np.maximum(ss[:, :4, :] - ss[:, 4:5, :], 0))
+    k = np.array(cfg["run"]["noise_k"])[None, :, None]
+    v = np.sqrt(np.maximum(ss[:, :4, :] - k * ss[:, 4:5, :], 0))
     sc = receiver.SolveConfig(lens=Lens(16.0, 0.05, -0.02, -0.01, 0.001),
                               plane=tuple(cfg["plane"]))
     ref = receiver.solve_full(v, sc)
@@ -296,8 +298,10 @@ def check_run(exe, fake_pl, tmp, native):
     tc = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools", "tone_coefs.py")
     pcoef = os.path.join(tmp, "coef.cfg.json")
     subprocess.run([sys.executable, tc, pc, "-o", pcoef], check=True, capture_output=True)
-    if len(json.load(open(pcoef))["run"]["tone_coefs"]) != 5:
-        raise Fail("tone_coefs.py: expected 5 bands")
+    cc = json.load(open(pcoef))["run"]
+    if len(cc["tone_coefs"]) != 5 or len(cc["noise_k"]) != 4 or \
+            not all(0.5 < k < 2.0 for k in cc["noise_k"]):
+        raise Fail(f"tone_coefs.py: expected 5 bands and 4 noise_k near 1, got {cc['noise_k']}")
     rc, _, err = run(exe + ["solve", "--config", pcoef], "")
     if rc != 0:
         raise Fail(f"config with tone_coefs does not load: {err}")

@@ -36,7 +36,8 @@ static void test_run_section(void **state)
         "{\"gain\": [1, 1, 1, 1], \"offset\": [0, 0, 0, 0], \"noise_floor\": [1, 2, 3, 4]}, "
         "\"run\": {\"window_ms\": 10, \"hop_ms\": 1, \"gold_n\": 10, \"agents\": "
         "[{\"id\": 1, \"band\": 2}, {\"id\": 7, \"gold_slot\": 1, \"gold_code\": 1024}],"
-        " \"tone_coefs\": [[1, 2, -1], [3, 4, 4294967295]], \"noise_band\": false}}";
+        " \"tone_coefs\": [[1, 2, -1], [3, 4, 4294967295]], \"noise_band\": false, "
+        "\"noise_k\": [1.5, 0.5]}}";
     psdrx_config c;
     char err[256];
     assert_int_equal(psdrx_config_parse(txt, "run", &c, err, sizeof err), 0);
@@ -47,6 +48,7 @@ static void test_run_section(void **state)
     assert_true(c.model.elec.noise_floor[3] == 4.0 && c.run.hop_ms == 1.0);
     assert_true(c.run.n_coef_bands == 2 && c.run.n_coefs == 3 && c.run.coefs[0][2] == 0xffffffffu);
     assert_true(c.run.coefs[1][2] == 0xffffffffu && !c.run.noise_band);
+    assert_true(c.run.noise_k[0] == 1.5 && c.run.noise_k[1] == 0.5 && c.run.noise_k[2] == 1.0);
     /* errors inside the run section */
     const char *bad[][2] = {
         {"\"gold_code\": 1024", "\"gold_code\": 1025"},
@@ -55,6 +57,7 @@ static void test_run_section(void **state)
         {"{\"id\": 1, \"band\": 2}", "{\"id\": 1, \"band\": 2, \"tone_hz\": 4}"},
         {"[3, 4, 4294967295]", "[3, 4]"},
         {"\"noise_band\": false", "\"noise_band\": 0"},
+        {"[1.5, 0.5]", "[1.5, -0.5]"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         char t2[1200];

@@ -8,12 +8,16 @@ Usage (on the host, from the repository root):
       [-o OUT.json]
 Band b of the PL gets tones[b]; the last band is the noise reference (CAPS2.NOISE_BAND). The
 words are written in TONE_COEF_ADDR order b * COEFS_PER_BAND + (s * 4 + k), k = alpha, beta,
-g1, g2 (docs/tone_path.md), as unsigned CW-bit integers.
+g1, g2 (docs/tone_path.md), as unsigned CW-bit integers. Also writes run.noise_k: each tone
+band's noise-power gain relative to the noise-reference band.
 """
 
 import argparse
 import json
 import sys
+
+import numpy as np
+from scipy import signal
 
 from psdrx.hw import tone
 
@@ -35,6 +39,13 @@ def main(argv=None):
     per_band = p.nsec * 4
     cfg.setdefault("run", {})["tone_coefs"] = [words[b * per_band:(b + 1) * per_band]
                                                 for b in range(p.nbt)]
+    # noise-power gain of each tone band relative to the noise-reference band (white input),
+    # the factor applied to the reference band's sum of squares before it is subtracted
+    def enbw(b):
+        _, h = signal.sosfreqz(tone.words_to_sos(coefs[b], p.cfrac), worN=1 << 16)
+        return float(np.mean(np.abs(h) ** 2))
+    ref = enbw(p.nbands)
+    cfg["run"]["noise_k"] = [enbw(b) / ref for b in range(p.nbands)]
     with open(a.output or a.config, "w") as f:
         json.dump(cfg, f, indent=2)
         f.write("\n")

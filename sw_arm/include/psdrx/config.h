@@ -32,6 +32,8 @@ typedef struct {
     double window_ms;                 /* tone sum-of-squares window [ms], default 10 */
     double hop_ms;                    /* hop between tone result sets [ms], default 1 */
     int noise_band;                   /* 1: subtract the PL's noise-reference band (default) */
+    double noise_k[PSDRX_MAX_BANDS];  /* noise-power gain of band b relative to the reference
+                                         band (default 1): V^2 = SUMSQ_b - noise_k[b] SUMSQ_ref */
     int gold_n;                       /* 9 or 10 */
     unsigned gold_thresh_peak2, gold_thresh_mean;   /* GOLD_THRESH fields (docs/gold_path.md) */
     unsigned n_coef_bands, n_coefs;   /* tone_coefs: bands x words (0: keep the PL's) */

@@ -3,8 +3,9 @@
  * for result interrupts, read each snapshot (capture-on-read, sequence counter checked) and
  * turn every agent's four electrode amplitudes into a position with psdrx_solve().
  *
- * Amplitudes: tone agent on band b: V_c = sqrt(max(SUMSQ[b][c] - SUMSQ[noise][c], 0)) (the
- * noise-reference band is subtracted when CAPS2.NOISE_BAND and run.noise_band); Gold agent on
+ * Amplitudes: tone agent on band b: V_c = sqrt(max(SUMSQ[b][c] - k_b SUMSQ[noise][c], 0)) (the
+ * noise-reference band is subtracted when CAPS2.NOISE_BAND and run.noise_band; k_b = run.noise_k[b],
+ * default 1); Gold agent on
  * slot s: V_c = MAG[s][c] (already sqrt(I^2 + Q^2)); then the config's electrical calibration.
  * Time stamps: t = SEQ * hop / fs (tone), SEQ * (2^n - 1) * 200 / fs (Gold), fs = 10 MS/s.
  * Register map v1.2: TONE_HOP = hop in decimated samples (hop_ms * fs / CAPS2.DECIM, whole),
