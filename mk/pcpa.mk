@@ -18,3 +18,28 @@ bench-pcpa: $(SETUP) ## PCPA bearing (LS/FD vs noise, reflection, tilt) and room
 	@mkdir -p $(BUILD)/bench
 	$(PY) -m psdrx.pcpa.bench --out $(BUILD)/bench/pcpa.json
 BENCH_TARGETS += bench-pcpa
+
+# C: until sw_arm/CMakeLists.txt includes cmake/pcpa.cmake, build the application with it
+# from a wrapper project in build/pcpa-dev (host, ASan + UBSan) and run the PCPA ctest.
+PCPA_DEV := $(BUILD)/pcpa-dev
+test-pcpa-c: $(SETUP) ## PCPA C estimators/locate/CLI vs numpy golden vectors (cmocka, ASan/UBSan, ARM under qemu)
+	@mkdir -p $(PCPA_DEV)/src
+	@printf '%s\n' 'cmake_minimum_required(VERSION 3.18)' 'project(pcpa_dev C)' \
+	  'add_subdirectory($(TOP)/sw_arm sw)' 'enable_testing()' 'set(CMAKE_C_STANDARD 11)' \
+	  'set(CMAKE_C_EXTENSIONS OFF)' 'add_compile_definitions(_GNU_SOURCE)' \
+	  'add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wno-missing-field-initializers -Werror)' \
+	  'if(PSDRX_SANITIZE)' '  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)' \
+	  '  add_link_options(-fsanitize=address,undefined)' 'endif()' \
+	  'if(NOT TARGET test_pcpa)' '  include($(TOP)/sw_arm/cmake/pcpa.cmake)' 'endif()' \
+	  > $(PCPA_DEV)/src/CMakeLists.txt.new
+	@cmp -s $(PCPA_DEV)/src/CMakeLists.txt.new $(PCPA_DEV)/src/CMakeLists.txt || \
+	  mv $(PCPA_DEV)/src/CMakeLists.txt.new $(PCPA_DEV)/src/CMakeLists.txt
+	@cmake -G Ninja -Wno-dev -S $(PCPA_DEV)/src -B $(PCPA_DEV)/host -DPSDRX_SANITIZE=ON \
+	  -DCMAKE_BUILD_TYPE=Debug >/dev/null
+	@cmake --build $(PCPA_DEV)/host --target test_pcpa psdrx
+	@cd $(PCPA_DEV)/host && ctest --output-on-failure -R '^pcpa'
+	@cmake -G Ninja -Wno-dev -S $(PCPA_DEV)/src -B $(PCPA_DEV)/arm \
+	  -DCMAKE_TOOLCHAIN_FILE=$(TOP)/sw_arm/cmake/arm-linux-gnueabihf.cmake -DPSDRX_STATIC=ON >/dev/null
+	@cmake --build $(PCPA_DEV)/arm --target test_pcpa
+	@cd $(PCPA_DEV)/arm && ctest --output-on-failure -R '^pcpa'
+TEST_TARGETS += test-pcpa-c

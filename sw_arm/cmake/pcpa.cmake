@@ -1,0 +1,32 @@
+# PCPA front end (docs/pcpa.md): bearing estimators, locate, calibration builder and the
+# `psdrx bearing` / `psdrx locate` / `psdrx pcpa-calibrate` subcommands, plus their test.
+# Include from sw_arm/CMakeLists.txt after the psdrx_core and psdrx targets are defined:
+#   include(cmake/pcpa.cmake)
+# The golden vectors are generated at test time by the numpy reference (ctest fixture
+# pcpa_vectors: python -m psdrx.pcpa.vectors <build>/pcpa_golden), so `ctest` needs the
+# project's Python (PSDRX_PYTHON, default: the repository's .venv).
+set(PSDRX_PCPA_DIR ${CMAKE_CURRENT_LIST_DIR}/..)
+
+target_sources(psdrx_core PRIVATE ${PSDRX_PCPA_DIR}/src/pcpa.c)
+if(TARGET psdrx)
+  target_sources(psdrx PRIVATE ${PSDRX_PCPA_DIR}/src/pcpa_cli.c)
+endif()
+
+if(PSDRX_TESTS)
+  add_executable(test_pcpa ${PSDRX_PCPA_DIR}/tests/test_pcpa.c ${PSDRX_PCPA_DIR}/src/pcpa_cli.c)
+  target_include_directories(test_pcpa PRIVATE ${CMOCKA_INCLUDE})
+  target_link_libraries(test_pcpa PRIVATE psdrx_core ${CMOCKA_LIB})
+  if(EXISTS ${PSDRX_PCPA_DIR}/../.venv/bin/python)
+    set(_pcpa_py ${PSDRX_PCPA_DIR}/../.venv/bin/python)
+  else()
+    find_program(_pcpa_py python3)
+  endif()
+  set(PSDRX_PYTHON ${_pcpa_py} CACHE FILEPATH "Python with numpy for the PCPA golden vectors")
+  set(PSDRX_PCPA_VECTORS ${CMAKE_BINARY_DIR}/pcpa_golden)
+  add_test(NAME pcpa_vectors
+           COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PSDRX_PCPA_DIR}/../sim
+                   ${PSDRX_PYTHON} -m psdrx.pcpa.vectors ${PSDRX_PCPA_VECTORS})
+  set_tests_properties(pcpa_vectors PROPERTIES FIXTURES_SETUP pcpa_vectors)
+  add_test(NAME pcpa COMMAND test_pcpa ${PSDRX_PCPA_VECTORS})
+  set_tests_properties(pcpa PROPERTIES FIXTURES_REQUIRED pcpa_vectors)
+endif()

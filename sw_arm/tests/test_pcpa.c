@@ -1,0 +1,494 @@
+/* PCPA golden-vector and CLI tests: every output of src/pcpa.c and src/pcpa_cli.c against the
+ * numpy reference (vectors from `python -m psdrx.pcpa.vectors DIR`, DIR = argv[1]).
+ * Tolerance: |c - ref| <= 1e-9 |ref| + 1e-9 (angles in deg, positions in m); statuses, grid
+ * indices and inlier sets exactly. The first differing index is printed. */
+#include <jansson.h>
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "psdrx/pcpa.h"
+
+#define REL 1e-9
+#define ABS 1e-9
+
+static const char *g_dir;
+static json_t *g_root;
+
+static json_t *load_path(const char *p)
+{
+    json_error_t je;
+    json_t *r = json_load_file(p, 0, &je);
+    if (!r)
+        fail_msg("cannot load %s: %s", p, je.text);
+    return r;
+}
+
+static void path_of(char *buf, size_t n, const char *name)
+{
+    snprintf(buf, n, "%s/%s", g_dir, name);
+}
+
+static int group_setup(void **state)
+{
+    (void)state;
+    char p[4096];
+    path_of(p, sizeof p, "pcpa.json");
+    json_error_t je;
+    g_root = json_load_file(p, 0, &je);
+    if (!g_root) {
+        fprintf(stderr, "cannot load %s: %s (generate with python -m psdrx.pcpa.vectors)\n", p,
+                je.text);
+        return -1;
+    }
+    return 0;
+}
+
+static int group_teardown(void **state)
+{
+    (void)state;
+    json_decref(g_root);
+    return 0;
+}
+
+static double num(json_t *o, const char *k)
+{
+    json_t *v = json_object_get(o, k);
+    if (!json_is_number(v))
+        fail_msg("golden: key %s is not a number", k);
+    return json_number_value(v);
+}
+
+static void vec(json_t *a, double *out, size_t n)
+{
+    if (json_array_size(a) != n)
+        fail_msg("golden: array of %zu, expected %zu", json_array_size(a), n);
+    for (size_t i = 0; i < n; i++)
+        out[i] = json_number_value(json_array_get(a, i));
+}
+
+static void check(const char *what, size_t idx, double c, double ref)
+{
+    if (!(fabs(c - ref) <= REL * fabs(ref) + ABS))
+        fail_msg("%s: first difference at index %zu: C %.17g vs numpy %.17g", what, idx, c, ref);
+}
+
+static void check_angle(const char *what, size_t idx, double c, double ref)
+{
+    double d = psdrx_pcpa_wrap_deg(c - ref);
+    if (!(fabs(d) <= ABS + REL * fabs(ref)))
+        fail_msg("%s: first difference at index %zu: C %.17g vs numpy %.17g deg", what, idx, c,
+                 ref);
+}
+
+static void check_status(const char *what, size_t idx, psdrx_pcpa_status st, json_t *o)
+{
+    const char *ref = json_string_value(json_object_get(o, "status"));
+    if (!ref || strcmp(ref, psdrx_pcpa_status_name(st)))
+        fail_msg("%s: first difference at index %zu: status C %s vs numpy %s", what, idx,
+                 psdrx_pcpa_status_name(st), ref ? ref : "?");
+}
+
+/* ---------------------------------------------------------------- estimators */
+static void test_fd(void **state)
+{
+    (void)state;
+    size_t i;
+    json_t *c;
+    json_array_foreach(json_object_get(g_root, "fd"), i, c)
+    {
+        double psi[16];
+        vec(json_object_get(c, "psi"), psi, 16);
+        psdrx_pcpa_fd_result r;
+        psdrx_pcpa_status st = psdrx_pcpa_bearing_fd(16, psi, &r);
+        check_status("fd status", i, st, c);
+        if (st != PSDRX_PCPA_OK)
+            continue;
+        check_angle("fd bearing_deg", i, r.bearing_deg, num(c, "bearing_deg"));
+        check("fd s1_re", i, r.s1_re, num(c, "s1_re"));
+        check("fd s1_im", i, r.s1_im, num(c, "s1_im"));
+        check("fd quality", i, r.quality, num(c, "quality"));
+    }
+    assert_true(i > 50);
+}
+
+static void load_cal(psdrx_pcpa_cal *cal)
+{
+    json_t *rj = json_object_get(json_object_get(g_root, "ls"), "R");
+    size_t n = json_array_size(rj), m = json_array_size(json_array_get(rj, 0));
+    double *r = malloc(n * m * sizeof(double));
+    assert_non_null(r);
+    for (size_t k = 0; k < n; k++)
+        vec(json_array_get(rj, k), r + k * m, m);
+    assert_int_equal(psdrx_pcpa_cal_init(cal, n, m, r), PSDRX_PCPA_OK);
+    free(r);
+}
+
+static void test_ls(void **state)
+{
+    (void)state;
+    psdrx_pcpa_cal cal;
+    load_cal(&cal);
+    size_t i;
+    json_t *c;
+    json_array_foreach(json_object_get(json_object_get(g_root, "ls"), "cases"), i, c)
+    {
+        double psi[16];
+        vec(json_object_get(c, "psi"), psi, 16);
+        psdrx_pcpa_ls_result r;
+        psdrx_pcpa_status st = psdrx_pcpa_bearing_ls(&cal, psi, &r);
+        check_status("ls status", i, st, c);
+        if (st != PSDRX_PCPA_OK)
+            continue;
+        if ((double)r.m0 != num(c, "m0"))
+            fail_msg("ls m0: first difference at index %zu: C %zu vs numpy %g", i, r.m0,
+                     num(c, "m0"));
+        check_angle("ls bearing_deg", i, r.bearing_deg, num(c, "bearing_deg"));
+        check("ls lambda", i, r.lambda, num(c, "lambda"));
+        check("ls residual", i, r.residual, num(c, "residual"));
+    }
+    assert_true(i > 50);
+    psdrx_pcpa_cal_free(&cal);
+}
+
+static void test_calibration_builder(void **state)
+{
+    (void)state;
+    size_t i;
+    json_t *c;
+    json_array_foreach(json_object_get(g_root, "calib"), i, c)
+    {
+        size_t n = (size_t)num(c, "n"), m = (size_t)num(c, "m");
+        json_t *bj = json_object_get(c, "bearings"), *vj = json_object_get(c, "vectors");
+        size_t j = json_array_size(bj);
+        double *b = malloc(j * sizeof(double)), *v = malloc(j * n * sizeof(double));
+        double *r = malloc(n * m * sizeof(double));
+        assert_true(b && v && r);
+        vec(bj, b, j);
+        for (size_t k = 0; k < j; k++)
+            vec(json_array_get(vj, k), v + k * n, n);
+        double gap = 0.0;
+        psdrx_pcpa_status st =
+            psdrx_pcpa_build_calibration(n, j, b, v, m, num(c, "max_gap_deg"), r, &gap);
+        check_status(json_string_value(json_object_get(c, "name")), i, st, c);
+        if (st == PSDRX_PCPA_OK) {
+            json_t *rj = json_object_get(c, "R");
+            for (size_t a = 0; a < n; a++)
+                for (size_t q = 0; q < m; q++)
+                    check("calibration R (row*m + col)", a * m + q, r[a * m + q],
+                          json_number_value(json_array_get(json_array_get(rj, a), q)));
+        }
+        free(b);
+        free(v);
+        free(r);
+    }
+    assert_int_equal(i, 7);
+}
+
+/* ---------------------------------------------------------------- locate */
+static void run_locate_cases(const char *key, int ransac)
+{
+    size_t i;
+    json_t *c;
+    json_array_foreach(json_object_get(g_root, key), i, c)
+    {
+        double bx[PSDRX_PCPA_MAX_BEACONS], by[PSDRX_PCPA_MAX_BEACONS], be[PSDRX_PCPA_MAX_BEACONS];
+        size_t k = json_array_size(json_object_get(c, "bx"));
+        vec(json_object_get(c, "bx"), bx, k);
+        vec(json_object_get(c, "by"), by, k);
+        vec(json_object_get(c, "bearings"), be, k);
+        psdrx_pcpa_pose p;
+        unsigned char inl[PSDRX_PCPA_MAX_BEACONS];
+        psdrx_pcpa_status st =
+            ransac ? psdrx_pcpa_locate_ransac(k, bx, by, be, num(c, "inlier_deg"), &p, inl)
+                   : psdrx_pcpa_locate(k, bx, by, be, &p);
+        check_status(key, i, st, c);
+        if (st != PSDRX_PCPA_OK)
+            continue;
+        check("x", i, p.x, num(c, "x"));
+        check("y", i, p.y, num(c, "y"));
+        check_angle("heading_deg", i, p.heading_deg, num(c, "heading_deg"));
+        check("rms_deg", i, p.rms_deg, num(c, "rms_deg"));
+        if (ransac) {
+            json_t *ij = json_object_get(c, "inliers");
+            for (size_t q = 0; q < k; q++)
+                if ((int)inl[q] != (int)json_is_true(json_array_get(ij, q)))
+                    fail_msg("ransac inliers: case %zu differs at beacon %zu", i, q);
+        }
+    }
+    assert_true(i >= 40);
+}
+
+static void test_locate(void **state)
+{
+    (void)state;
+    run_locate_cases("locate", 0);
+}
+
+static void test_ransac(void **state)
+{
+    (void)state;
+    run_locate_cases("ransac", 1);
+}
+
+static void test_bad_input(void **state)
+{
+    (void)state;
+    double psi[16] = {0}, nanv[16] = {1, 2, 3};
+    nanv[4] = NAN;
+    psdrx_pcpa_fd_result f;
+    assert_int_equal(psdrx_pcpa_bearing_fd(2, psi, &f), PSDRX_PCPA_E_INPUT);
+    assert_int_equal(psdrx_pcpa_bearing_fd(16, NULL, &f), PSDRX_PCPA_E_INPUT);
+    assert_int_equal(psdrx_pcpa_bearing_fd(16, nanv, &f), PSDRX_PCPA_E_INPUT);
+    assert_int_equal(psdrx_pcpa_bearing_fd(16, psi, &f), PSDRX_PCPA_E_NO_SIGNAL);
+    psdrx_pcpa_cal cal;
+    double r[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    assert_int_equal(psdrx_pcpa_cal_init(&cal, 2, 3, r), PSDRX_PCPA_E_INPUT);
+    double rz[9] = {0, 0, 0, 0, 1, 0, 0, 0, 1};
+    assert_int_equal(psdrx_pcpa_cal_init(&cal, 3, 3, rz), PSDRX_PCPA_E_NO_SIGNAL);
+    assert_int_equal(psdrx_pcpa_cal_init(&cal, 3, 3, r), PSDRX_PCPA_OK);
+    psdrx_pcpa_ls_result l;
+    assert_int_equal(psdrx_pcpa_bearing_ls(&cal, psi, &l), PSDRX_PCPA_E_NO_SIGNAL);
+    double nan3[3] = {1.0, NAN, 2.0};
+    assert_int_equal(psdrx_pcpa_bearing_ls(&cal, nan3, &l), PSDRX_PCPA_E_INPUT);
+    psdrx_pcpa_cal_free(&cal);
+    double bx[4] = {0, 1, 2, 3}, by[4] = {0, 0, 1, 3}, be[4] = {0, 10, 20, NAN};
+    psdrx_pcpa_pose p;
+    assert_int_equal(psdrx_pcpa_locate(2, bx, by, be, &p), PSDRX_PCPA_E_TOO_FEW);
+    assert_int_equal(psdrx_pcpa_locate(4, bx, by, be, &p), PSDRX_PCPA_E_INPUT);
+    assert_int_equal(psdrx_pcpa_locate_ransac(3, bx, by, be, 0.0, &p, NULL), PSDRX_PCPA_E_INPUT);
+    assert_int_equal(psdrx_pcpa_locate(33, bx, by, be, &p), PSDRX_PCPA_E_INPUT);
+    assert_string_equal(psdrx_pcpa_status_name(PSDRX_PCPA_E_DEGENERATE), "degenerate");
+    assert_string_equal(psdrx_pcpa_status_name((psdrx_pcpa_status)99), "unknown");
+    assert_true(psdrx_pcpa_ops_ls(16, 360) > 50 * psdrx_pcpa_ops_fd(16));
+}
+
+/* ---------------------------------------------------------------- CLI */
+static int run_cmd(int (*fn)(int, char **), const char *name, ...)
+{
+    char *argv[32];
+    int argc = 0;
+    argv[argc++] = (char *)name;
+    va_list ap;
+    va_start(ap, name);
+    const char *a;
+    while ((a = va_arg(ap, const char *)) != NULL && argc < 31)
+        argv[argc++] = (char *)a;
+    va_end(ap);
+    argv[argc] = NULL;
+    return fn(argc, argv);
+}
+
+/* read JSON lines of a file into an array */
+static json_t *read_lines(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        fail_msg("cannot open %s", path);
+    json_t *arr = json_array();
+    char *line = NULL;
+    size_t cap = 0;
+    ssize_t len;
+    while ((len = getline(&line, &cap, f)) > 0) {
+        json_error_t je;
+        json_t *o = json_loadb(line, (size_t)len, 0, &je);
+        if (!o)
+            fail_msg("%s: output line is not JSON: %s", path, je.text);
+        json_array_append_new(arr, o);
+    }
+    free(line);
+    fclose(f);
+    return arr;
+}
+
+static void cmp_field(const char *what, size_t i, json_t *got, json_t *exp, const char *k,
+                      int angle)
+{
+    json_t *g = json_object_get(got, k), *e = json_object_get(exp, k);
+    if (!g)
+        fail_msg("%s line %zu: field %s missing", what, i, k);
+    if (json_is_null(e) || !e) {
+        if (!json_is_null(g))
+            fail_msg("%s line %zu: %s should be null", what, i, k);
+        return;
+    }
+    if (json_is_string(e)) {
+        if (!json_is_string(g) || strcmp(json_string_value(g), json_string_value(e)))
+            fail_msg("%s line %zu: %s C %s vs numpy %s", what, i, k,
+                     json_is_string(g) ? json_string_value(g) : "?", json_string_value(e));
+        return;
+    }
+    if (!json_is_number(g))
+        fail_msg("%s line %zu: %s not a number", what, i, k);
+    if (angle)
+        check_angle(k, i, json_number_value(g), json_number_value(e));
+    else
+        check(k, i, json_number_value(g), json_number_value(e));
+}
+
+static void test_cli_bearing(void **state)
+{
+    (void)state;
+    char cfg[4096], in[4096], out[4096];
+    path_of(cfg, sizeof cfg, "pcpa_config.json");
+    path_of(in, sizeof in, "bearing_in.jsonl");
+    path_of(out, sizeof out, "bearing_out.jsonl");
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--input", in,
+                             "--output", out, "--quiet", NULL),
+                     0);
+    json_t *got = read_lines(out);
+    json_t *exp = json_object_get(json_object_get(g_root, "cli"), "bearing_expected");
+    assert_int_equal(json_array_size(got), json_array_size(exp));
+    size_t i;
+    json_t *e;
+    json_array_foreach(exp, i, e)
+    {
+        json_t *g = json_array_get(got, i);
+        cmp_field("bearing", i, g, e, "t", 0);
+        cmp_field("bearing", i, g, e, "beacon", 0);
+        cmp_field("bearing", i, g, e, "bearing_deg", 1);
+        cmp_field("bearing", i, g, e, "method", 0);
+        cmp_field("bearing", i, g, e, "status", 0);
+    }
+    json_decref(got);
+    /* --strict: the bad lines make it exit 5; --method fd works without calibration */
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--input", in,
+                             "--output", out, "--quiet", "--strict", NULL),
+                     5);
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "-c", cfg, "-m", "fd", "-i", in, "-o",
+                             out, "-q", NULL),
+                     0);
+    got = read_lines(out);
+    json_t *fd0 = json_array_get(json_object_get(g_root, "fd"), 0);
+    check_angle("cli fd bearing", 0,
+                json_number_value(json_object_get(json_array_get(got, 0), "bearing_deg")),
+                num(fd0, "bearing_deg"));
+    json_decref(got);
+}
+
+static void test_cli_locate(void **state)
+{
+    (void)state;
+    char cfg[4096], in[4096], out[4096];
+    path_of(cfg, sizeof cfg, "pcpa_config.json");
+    path_of(in, sizeof in, "locate_in.jsonl");
+    path_of(out, sizeof out, "locate_out.jsonl");
+    assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", cfg, "--input", in,
+                             "--output", out, "--quiet", NULL),
+                     0);
+    json_t *got = read_lines(out);
+    json_t *exp = json_object_get(json_object_get(g_root, "cli"), "locate_expected");
+    assert_int_equal(json_array_size(got), json_array_size(exp));
+    size_t i;
+    json_t *e;
+    json_array_foreach(exp, i, e)
+    {
+        json_t *g = json_array_get(got, i);
+        cmp_field("locate", i, g, e, "t", 0);
+        cmp_field("locate", i, g, e, "x", 0);
+        cmp_field("locate", i, g, e, "y", 0);
+        cmp_field("locate", i, g, e, "heading_deg", 1);
+        cmp_field("locate", i, g, e, "status", 0);
+        if (!json_equal(json_object_get(g, "outliers"), json_object_get(e, "outliers")))
+            fail_msg("locate line %zu: outliers differ", i);
+    }
+    json_decref(got);
+}
+
+static void test_cli_calibrate(void **state)
+{
+    (void)state;
+    char cfg[4096], in[4096], out[4096];
+    path_of(cfg, sizeof cfg, "pcpa_config.json");
+    path_of(in, sizeof in, "calib_in.jsonl");
+    path_of(out, sizeof out, "calib_out.json");
+    assert_int_equal(run_cmd(psdrx_cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg,
+                             "--input", in, "--output", out, "--m", "72", "--beacon-deg", "30",
+                             NULL),
+                     0);
+    json_t *got = load_path(out);
+    json_t *exp = json_object_get(json_object_get(g_root, "cli"), "calib_expected");
+    json_t *r = json_object_get(got, "R");
+    assert_int_equal(json_array_size(r), 16);
+    for (size_t a = 0; a < 16; a++) {
+        json_t *row = json_array_get(r, a), *er = json_array_get(exp, a);
+        assert_int_equal(json_array_size(row), 72);
+        for (size_t q = 0; q < 72; q++)
+            check("cli calibration R (row*72 + col)", a * 72 + q,
+                  json_number_value(json_array_get(row, q)),
+                  json_number_value(json_array_get(er, q)));
+    }
+    json_decref(got);
+    /* too coarse for a 1 deg gap limit: exit 6 */
+    assert_int_equal(run_cmd(psdrx_cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg,
+                             "--input", in, "--output", out, "--max-gap-deg", "1", NULL),
+                     6);
+}
+
+static void test_cli_errors(void **state)
+{
+    (void)state;
+    char cfg[4096], in[4096], bad[4096], out[4096];
+    path_of(cfg, sizeof cfg, "pcpa_config.json");
+    path_of(in, sizeof in, "bearing_in.jsonl");
+    path_of(out, sizeof out, "err_out.jsonl");
+    path_of(bad, sizeof bad, "bad_config.json");
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", NULL), 2);
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--bogus", NULL), 2);
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--method", "xx",
+                             "--input", in, NULL),
+                     2);
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", "/nonexistent.json", NULL),
+                     3);
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--input",
+                             "/nonexistent/in.jsonl", NULL),
+                     4);
+    FILE *f = fopen(bad, "w");
+    assert_non_null(f);
+    fputs("{\"n_channels\": 16, \"method\": \"ls\", \"beacons\": []}", f);
+    fclose(f);
+    /* LS without calibration; locate with no beacons */
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", bad, "--input", in,
+                             "--output", out, NULL),
+                     3);
+    assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", bad, "--input", in,
+                             "--output", out, NULL),
+                     3);
+    assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", cfg, "--inlier-deg", "-1",
+                             NULL),
+                     2);
+    f = fopen(bad, "w");
+    assert_non_null(f);
+    fputs("{\"n_channels\": 2}", f);
+    fclose(f);
+    assert_int_equal(run_cmd(psdrx_cmd_pcpa_calibrate, "pcpa-calibrate", "--config", bad, NULL),
+                     3);
+    assert_int_equal(run_cmd(psdrx_cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg, "--m",
+                             "2", NULL),
+                     2);
+    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--help", NULL), 0);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fprintf(stderr, "usage: %s VECTOR_DIR (from python -m psdrx.pcpa.vectors)\n", argv[0]);
+        return 2;
+    }
+    g_dir = argv[1];
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_fd),          cmocka_unit_test(test_ls),
+        cmocka_unit_test(test_calibration_builder), cmocka_unit_test(test_locate),
+        cmocka_unit_test(test_ransac),      cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_cli_bearing), cmocka_unit_test(test_cli_locate),
+        cmocka_unit_test(test_cli_calibrate), cmocka_unit_test(test_cli_errors),
+    };
+    return cmocka_run_group_tests(tests, group_setup, group_teardown);
+}
