@@ -1,0 +1,125 @@
+"""Unit tests of the integer tone-path model (psdrx.hw.tone) and its coefficient designer.
+
+The float comparisons here are the documented tolerances of docs/tone_path.md:
+quantised response within 0.01 dB of the designed one in the pass band and within 0.05 dB
+wherever the designed response is above -80 dB; the normal-form design within 0.5 dB of
+scipy's Butterworth band-pass over f0 +- bw; the whole integer chain within 0.05 % of the
+float reference receiver's amplitudes.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from scipy import signal
+
+from psdrx.hw import tone
+
+P = tone.ToneHwParams()
+FS_DEC = P.fs_dec()
+BANDS = list(tone.DEFAULT_TONES_HZ) + [tone.DEFAULT_NOISE_HZ]
+
+
+@pytest.mark.parametrize("f0", BANDS)
+def test_quantised_response_matches_design(f0):
+    w = tone.design_bandpass(f0, 2000.0, 4, FS_DEC, P.cw, P.cfrac, P.lct_w)
+    e = tone.response_error_db(w, f0, 2000.0, FS_DEC, 4, P.cfrac)
+    assert e["passband_db"] < 0.01, e
+    assert e["above_m80_db"] < 0.05, e
+    assert abs(e["peak_db"]) < 0.01, e
+    assert tone.state_headroom(w, P.cfrac) < 1.05   # states never exceed the output peak
+
+
+@pytest.mark.parametrize("f0", BANDS)
+def test_design_close_to_butterworth(f0):
+    w = tone.design_bandpass(f0, 2000.0, 4, FS_DEC, P.cw, P.cfrac, P.lct_w)
+    sos_b = signal.butter(2, [f0 - 1000, f0 + 1000], btype="bandpass", fs=FS_DEC, output="sos")
+    f = np.linspace(f0 - 2000, f0 + 2000, 201)
+    _, hb = signal.sosfreqz(sos_b, worN=f, fs=FS_DEC)
+    _, hq = signal.sosfreqz(tone.words_to_sos(w, P.cfrac), worN=f, fs=FS_DEC)
+    assert np.max(np.abs(20 * np.log10(np.abs(hq) / np.abs(hb)))) < 0.5
+
+
+def test_design_rejects_bad_bands():
+    with pytest.raises(ValueError):
+        tone.design_bandpass(199e3, 4000.0, 4, FS_DEC)          # above fs/2
+    with pytest.raises(ValueError):
+        tone.design_bandpass(50e3, 2000.0, 3, FS_DEC)           # odd order
+    with pytest.raises(ValueError):
+        tone.design_bandpass(50e3, 5.0, 4, FS_DEC, lct_w=12)    # too narrow for LCT_W
+    with pytest.raises(ValueError):
+        tone.coef_writes(P, np.zeros((P.nbt, P.nsec, 4), dtype=np.int64) + (1 << 20))
+
+
+def test_quant_state_against_python_ints():
+    rng = np.random.default_rng(0)
+    acc = np.concatenate([rng.integers(-(1 << 40), 1 << 40, 5000),
+                          rng.integers(-(1 << 29), 1 << 29, 5000), np.arange(-70000, 70000, 7)])
+    q = tone.quant_state(acc, 16, 12)
+    for a, v in zip(acc.tolist(), q.tolist()):
+        if -(1 << 28) <= a < (1 << 28):
+            exp = int(a / 65536)                        # truncation toward zero
+        else:
+            exp = int(np.sign(a)) * ((abs(a) + 32768) >> 16)
+        assert v == exp, (a, v, exp)
+
+
+def test_cic_matches_convolution():
+    rng = np.random.default_rng(1)
+    p = tone.ToneHwParams(decim=7, cic_order=4)
+    x = rng.integers(-2048, 2048, size=(700, 3))
+    y, sat = tone.cic_decimate(x, p)
+    h = np.ones(p.decim, dtype=np.int64)
+    for _ in range(p.cic_order - 1):
+        h = np.convolve(h, np.ones(p.decim, dtype=np.int64))
+    h = np.concatenate([np.zeros(p.cic_order - 1, dtype=np.int64), h])   # registered chain delay
+    full = np.stack([np.convolve(x[:, c], h)[:len(x)] for c in range(3)], axis=1)
+    ref = full[p.decim - 1::p.decim] >> p.cic_shift
+    assert np.array_equal(y, ref) and not sat.any()
+
+
+def test_sumsq_windows_brute_force():
+    rng = np.random.default_rng(2)
+    y = rng.integers(-1000, 1000, size=(53, 2, 3))
+    res, m_end = tone.sumsq_windows(y, 4, 3)
+    for s, m in enumerate(m_end):
+        assert np.array_equal(res[s], (y[m - 11:m + 1] ** 2).sum(axis=0))
+    assert len(res) == 53 // 4 - 3 + 1
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2 ** 31), bw=st.floats(1000.0, 20000.0), f0=st.floats(15e3, 150e3),
+       nsec=st.integers(1, 3))
+def test_zero_input_decays_to_exactly_zero(seed, bw, f0, nsec):
+    """Property: any state (up to full scale) with zero input reaches exactly 0."""
+    p = tone.ToneHwParams(nbands=1, nch=2, nsec=nsec)
+    rng = np.random.default_rng(seed)
+    c = np.stack([tone.design_bandpass(f, bw, 2 * nsec, FS_DEC, p.cw, p.cfrac, p.lct_w)
+                  for f in (f0, f0 * 1.1)])
+    lim = 1 << (p.sw - 2)
+    st_ = tone.IirState([rng.integers(-lim, lim, size=(2, 2)) for _ in range(nsec)],
+                        [rng.integers(-lim, lim, size=(2, 2)) for _ in range(nsec)])
+    xd = np.zeros((5000, 2), dtype=np.int64)
+    y, _, st_ = tone.iir_bank(xd, p, c, state=st_)
+    assert all(np.all(v == 0) for v in st_.s1 + st_.s2), "state did not decay to zero"
+    assert np.all(y[-1] == 0)
+
+
+def test_chain_matches_float_receiver():
+    """Integer chain amplitudes vs the float reference (boxcar + scipy Butterworth): the
+    ratio between channels agrees to 0.05 % (common gains cancel in the impact point)."""
+    from psdrx import receiver, scenario
+
+    x = scenario.quick_record("tone", n_samples=110_000, snr_db=None, seed=1, freqs=(50e3,),
+                              impact_mm=((2.0, -1.0),))
+    coefs = tone.bank_coefs(P)
+    out = tone.run_tone_path(np.asarray(x, dtype=np.int64), P, coefs, 400, 10)
+    ms = out["res"][1, 1].astype(float)                     # band 50 kHz, second window
+    cfg = receiver.ToneConfig(window=100_000, hop=10_000)
+    ref = receiver.tone_amplitudes(x, cfg)["amp_raw"][1, 1]
+    a = np.sqrt(ms)
+    assert np.max(np.abs((a / a.sum()) / (ref / ref.sum()) - 1)) < 5e-4
+
+
+def test_latency_and_schedule_budget():
+    assert P.latency_cycles <= 100
+    assert P.cycles_per_dec_sample <= 10 * P.decim      # keeps up with 10 MS/s at 100 MHz
