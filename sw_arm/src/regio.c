@@ -21,6 +21,8 @@
 #define SOCK_OP_WRITE32 2u
 #define SOCK_OP_WAIT_IRQ 3u
 #define SOCK_OP_HELLO 4u
+/* wall-clock limit for one WAIT_IRQ answer (the simulated PL may be 1000x slower than real time) */
+#define SOCK_WAIT_GUARD_MS (30 * 60 * 1000)
 
 typedef enum { K_UIO, K_DEVMEM, K_SOCK, K_REPLAY } kind_t;
 
@@ -255,6 +257,7 @@ static int sock_status(psdrx_dev *d, int32_t st, const char *what, uint32_t addr
     case 1: return seterr(d, PSDRX_DEV_E_BUS, "%s 0x%04x: SLVERR (unmapped address)", what, addr);
     case 2: return seterr(d, PSDRX_DEV_E_TIMEOUT, "%s: timeout", what);
     case 3: return seterr(d, PSDRX_DEV_E_PROTO, "%s 0x%04x: simulator says BAD_REQUEST", what, addr);
+    case 4: return seterr(d, PSDRX_DEV_E_EOF, "%s: the simulated PL's sample record ended", what);
     default: return seterr(d, PSDRX_DEV_E_PROTO, "%s: unknown status %d", what, (int)st);
     }
 }
@@ -418,7 +421,9 @@ int psdrx_dev_wait_irq(psdrx_dev *d, int timeout_ms, uint32_t *count, uint32_t *
         return seterr(d, PSDRX_DEV_E_UNSUPPORTED, "no interrupt on devmem (poll instead)");
     case K_SOCK: {
         int32_t st;
-        rc = sock_xfer(d, SOCK_OP_WAIT_IRQ, 0, (uint32_t)timeout_ms, timeout_ms + 5000, &st, &c);
+        /* The server counts the timeout in PL (simulated) time, which runs far slower than
+         * real time: the wall-clock guard only catches a server that hangs. */
+        rc = sock_xfer(d, SOCK_OP_WAIT_IRQ, 0, (uint32_t)timeout_ms, SOCK_WAIT_GUARD_MS, &st, &c);
         if (rc == PSDRX_DEV_OK && st == 2)
             rc = seterr(d, PSDRX_DEV_E_TIMEOUT, "no interrupt within %d ms", timeout_ms);
         else if (rc == PSDRX_DEV_OK)
