@@ -56,6 +56,7 @@ module psdrx_regs #
     input  wire [15:0]             caps2_decim,
     output wire                    ctrl_tone_en,
     output wire                    ctrl_gold_en,
+    output wire                    ctrl_adc_en,
     output wire                    ctrl_src_sel,
     output wire                    ctrl_soft_rst,
     input  wire                    status_tone_valid,
@@ -88,9 +89,6 @@ module psdrx_regs #
     output wire                    flags_cfg_err,
     input  wire                    flags_cfg_err_hwset,
     output wire                    flags_cfg_err_swmod,
-    output wire                    flags_stream_drop,
-    input  wire                    flags_stream_drop_hwset,
-    output wire                    flags_stream_drop_swmod,
     input  wire [31:0]             tone_flags_value,
     input  wire [7:0]              gold_flags_value,
     output wire [5:0]              tone_window_hops,
@@ -107,9 +105,10 @@ module psdrx_regs #
     output wire                    gold_apply_apply,
     output wire [43:0]             gold_code_index,
     output wire [2:0]              tsrc_ctrl_mode,
-    output wire                    tsrc_ctrl_en,
-    output wire [127:0]            tsrc_param_value,
-    output wire [15:0]             replay_len_len,
+    output wire [15:0]             tsrc_rate_cycles,
+    output wire [31:0]             tsrc_value_lo_value,
+    output wire [31:0]             tsrc_value_hi_value,
+    output wire [16:0]             replay_len_len,
     output wire [15:0]             replay_addr_addr,
     output wire [31:0]             replay_data_lo_data,
     output wire [31:0]             replay_data_hi_data,
@@ -164,6 +163,14 @@ always @(posedge clk) begin
         ctrl_gold_en_reg <= wr_ctrl ? ((ctrl_gold_en_reg & ~wr_mask[1]) | (reg_wr_data[1] & wr_mask[1])) : ctrl_gold_en_reg;
     end
 end
+reg ctrl_adc_en_reg;
+always @(posedge clk) begin
+    if (rst) begin
+        ctrl_adc_en_reg <= 1'd0;
+    end else begin
+        ctrl_adc_en_reg <= wr_ctrl ? ((ctrl_adc_en_reg & ~wr_mask[2]) | (reg_wr_data[2] & wr_mask[2])) : ctrl_adc_en_reg;
+    end
+end
 reg ctrl_src_sel_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -182,6 +189,7 @@ always @(posedge clk) begin
 end
 assign ctrl_tone_en = ctrl_tone_en_reg;
 assign ctrl_gold_en = ctrl_gold_en_reg;
+assign ctrl_adc_en = ctrl_adc_en_reg;
 assign ctrl_src_sel = ctrl_src_sel_reg;
 assign ctrl_soft_rst = ctrl_soft_rst_reg;
 
@@ -299,17 +307,6 @@ always @(posedge clk) begin
         flags_cfg_err_swmod_reg <= wr_flags && (|wr_mask[4]);
     end
 end
-reg flags_stream_drop_reg;
-reg flags_stream_drop_swmod_reg;
-always @(posedge clk) begin
-    if (rst) begin
-        flags_stream_drop_reg <= 1'd0;
-        flags_stream_drop_swmod_reg <= 1'b0;
-    end else begin
-        flags_stream_drop_reg <= (wr_flags ? (flags_stream_drop_reg & ~(reg_wr_data[5] & wr_mask[5])) : flags_stream_drop_reg) | flags_stream_drop_hwset;
-        flags_stream_drop_swmod_reg <= wr_flags && (|wr_mask[5]);
-    end
-end
 assign flags_adc_sat = flags_adc_sat_reg;
 assign flags_adc_sat_swmod = flags_adc_sat_swmod_reg;
 assign flags_adc_ovf = flags_adc_ovf_reg;
@@ -320,8 +317,6 @@ assign flags_gold_ovf = flags_gold_ovf_reg;
 assign flags_gold_ovf_swmod = flags_gold_ovf_swmod_reg;
 assign flags_cfg_err = flags_cfg_err_reg;
 assign flags_cfg_err_swmod = flags_cfg_err_swmod_reg;
-assign flags_stream_drop = flags_stream_drop_reg;
-assign flags_stream_drop_swmod = flags_stream_drop_swmod_reg;
 
 wire wr_tone_window = reg_wr_en && (wr_word == 14'h0040);
 reg [5:0] tone_window_hops_reg;
@@ -489,62 +484,48 @@ always @(posedge clk) begin
         tsrc_ctrl_mode_reg <= wr_tsrc_ctrl ? ((tsrc_ctrl_mode_reg & ~wr_mask[2:0]) | (reg_wr_data[2:0] & wr_mask[2:0])) : tsrc_ctrl_mode_reg;
     end
 end
-reg tsrc_ctrl_en_reg;
-always @(posedge clk) begin
-    if (rst) begin
-        tsrc_ctrl_en_reg <= 1'd0;
-    end else begin
-        tsrc_ctrl_en_reg <= wr_tsrc_ctrl ? ((tsrc_ctrl_en_reg & ~wr_mask[8]) | (reg_wr_data[8] & wr_mask[8])) : tsrc_ctrl_en_reg;
-    end
-end
 assign tsrc_ctrl_mode = tsrc_ctrl_mode_reg;
-assign tsrc_ctrl_en = tsrc_ctrl_en_reg;
 
-wire wr_tsrc_param_0 = reg_wr_en && (wr_word == 14'h00c1);
-reg [31:0] tsrc_param_0_value_reg;
+wire wr_tsrc_rate = reg_wr_en && (wr_word == 14'h00c1);
+reg [15:0] tsrc_rate_cycles_reg;
 always @(posedge clk) begin
     if (rst) begin
-        tsrc_param_0_value_reg <= 32'd0;
+        tsrc_rate_cycles_reg <= 16'd10;
     end else begin
-        tsrc_param_0_value_reg <= wr_tsrc_param_0 ? ((tsrc_param_0_value_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tsrc_param_0_value_reg;
+        tsrc_rate_cycles_reg <= wr_tsrc_rate ? ((tsrc_rate_cycles_reg & ~wr_mask[15:0]) | (reg_wr_data[15:0] & wr_mask[15:0])) : tsrc_rate_cycles_reg;
     end
 end
-wire wr_tsrc_param_1 = reg_wr_en && (wr_word == 14'h00c2);
-reg [31:0] tsrc_param_1_value_reg;
+assign tsrc_rate_cycles = tsrc_rate_cycles_reg;
+
+wire wr_tsrc_value_lo = reg_wr_en && (wr_word == 14'h00c2);
+reg [31:0] tsrc_value_lo_value_reg;
 always @(posedge clk) begin
     if (rst) begin
-        tsrc_param_1_value_reg <= 32'd0;
+        tsrc_value_lo_value_reg <= 32'd0;
     end else begin
-        tsrc_param_1_value_reg <= wr_tsrc_param_1 ? ((tsrc_param_1_value_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tsrc_param_1_value_reg;
+        tsrc_value_lo_value_reg <= wr_tsrc_value_lo ? ((tsrc_value_lo_value_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tsrc_value_lo_value_reg;
     end
 end
-wire wr_tsrc_param_2 = reg_wr_en && (wr_word == 14'h00c3);
-reg [31:0] tsrc_param_2_value_reg;
+assign tsrc_value_lo_value = tsrc_value_lo_value_reg;
+
+wire wr_tsrc_value_hi = reg_wr_en && (wr_word == 14'h00c3);
+reg [31:0] tsrc_value_hi_value_reg;
 always @(posedge clk) begin
     if (rst) begin
-        tsrc_param_2_value_reg <= 32'd0;
+        tsrc_value_hi_value_reg <= 32'd0;
     end else begin
-        tsrc_param_2_value_reg <= wr_tsrc_param_2 ? ((tsrc_param_2_value_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tsrc_param_2_value_reg;
+        tsrc_value_hi_value_reg <= wr_tsrc_value_hi ? ((tsrc_value_hi_value_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tsrc_value_hi_value_reg;
     end
 end
-wire wr_tsrc_param_3 = reg_wr_en && (wr_word == 14'h00c4);
-reg [31:0] tsrc_param_3_value_reg;
-always @(posedge clk) begin
-    if (rst) begin
-        tsrc_param_3_value_reg <= 32'd0;
-    end else begin
-        tsrc_param_3_value_reg <= wr_tsrc_param_3 ? ((tsrc_param_3_value_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tsrc_param_3_value_reg;
-    end
-end
-assign tsrc_param_value = {tsrc_param_3_value_reg, tsrc_param_2_value_reg, tsrc_param_1_value_reg, tsrc_param_0_value_reg};
+assign tsrc_value_hi_value = tsrc_value_hi_value_reg;
 
 wire wr_replay_len = reg_wr_en && (wr_word == 14'h00c8);
-reg [15:0] replay_len_len_reg;
+reg [16:0] replay_len_len_reg;
 always @(posedge clk) begin
     if (rst) begin
-        replay_len_len_reg <= 16'd1;
+        replay_len_len_reg <= 17'd1;
     end else begin
-        replay_len_len_reg <= wr_replay_len ? ((replay_len_len_reg & ~wr_mask[15:0]) | (reg_wr_data[15:0] & wr_mask[15:0])) : replay_len_len_reg;
+        replay_len_len_reg <= wr_replay_len ? ((replay_len_len_reg & ~wr_mask[16:0]) | (reg_wr_data[16:0] & wr_mask[16:0])) : replay_len_len_reg;
     end
 end
 assign replay_len_len = replay_len_len_reg;
@@ -619,7 +600,6 @@ always @* begin
         14'h00c1: wr_hit = 1'b1;
         14'h00c2: wr_hit = 1'b1;
         14'h00c3: wr_hit = 1'b1;
-        14'h00c4: wr_hit = 1'b1;
         14'h00c8: wr_hit = 1'b1;
         14'h00c9: wr_hit = 1'b1;
         14'h00ca: wr_hit = 1'b1;
@@ -751,11 +731,11 @@ always @* begin
         14'h0003: begin rd_hit = 1'b1; rd_mux[7:0] = caps0_nch; rd_mux[15:8] = caps0_nbands; rd_mux[23:16] = caps0_nslots; rd_mux[31:24] = caps0_adc_bits; end
         14'h0004: begin rd_hit = 1'b1; rd_mux[7:0] = caps1_sumsq_bits; rd_mux[15:8] = caps1_coef_bits; rd_mux[23:16] = caps1_gold_mag_bits; rd_mux[31:24] = caps1_replay_log2; end
         14'h0005: begin rd_hit = 1'b1; rd_mux[0] = caps2_noise_band; rd_mux[7:4] = caps2_nsec; rd_mux[15:8] = caps2_coefs_per_band; rd_mux[31:16] = caps2_decim; end
-        14'h0008: begin rd_hit = 1'b1; rd_mux[0] = ctrl_tone_en_reg; rd_mux[1] = ctrl_gold_en_reg; rd_mux[4] = ctrl_src_sel_reg; end
+        14'h0008: begin rd_hit = 1'b1; rd_mux[0] = ctrl_tone_en_reg; rd_mux[1] = ctrl_gold_en_reg; rd_mux[2] = ctrl_adc_en_reg; rd_mux[4] = ctrl_src_sel_reg; end
         14'h0009: begin rd_hit = 1'b1; rd_mux[0] = status_tone_valid; rd_mux[1] = status_gold_valid; rd_mux[2] = status_src_active; rd_mux[3] = status_flags_any; rd_mux[4] = status_tone_coef_pending; rd_mux[5] = status_gold_cfg_pending; end
         14'h000a: begin rd_hit = 1'b1; rd_mux[0] = irq_en_tone_reg; rd_mux[1] = irq_en_gold_reg; rd_mux[2] = irq_en_flags_reg; end
         14'h000b: begin rd_hit = 1'b1; rd_mux[0] = irq_status_tone_reg; rd_mux[1] = irq_status_gold_reg; rd_mux[2] = irq_status_flags_reg; end
-        14'h000c: begin rd_hit = 1'b1; rd_mux[0] = flags_adc_sat_reg; rd_mux[1] = flags_adc_ovf_reg; rd_mux[2] = flags_tone_ovf_reg; rd_mux[3] = flags_gold_ovf_reg; rd_mux[4] = flags_cfg_err_reg; rd_mux[5] = flags_stream_drop_reg; end
+        14'h000c: begin rd_hit = 1'b1; rd_mux[0] = flags_adc_sat_reg; rd_mux[1] = flags_adc_ovf_reg; rd_mux[2] = flags_tone_ovf_reg; rd_mux[3] = flags_gold_ovf_reg; rd_mux[4] = flags_cfg_err_reg; end
         14'h000d: begin rd_hit = 1'b1; rd_mux[31:0] = tone_flags_value; end
         14'h000e: begin rd_hit = 1'b1; rd_mux[7:0] = gold_flags_value; end
         14'h0040: begin rd_hit = 1'b1; rd_mux[5:0] = tone_window_hops_reg; end
@@ -770,12 +750,11 @@ always @* begin
         14'h0085: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_1_index_reg; end
         14'h0086: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_2_index_reg; end
         14'h0087: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_3_index_reg; end
-        14'h00c0: begin rd_hit = 1'b1; rd_mux[2:0] = tsrc_ctrl_mode_reg; rd_mux[8] = tsrc_ctrl_en_reg; end
-        14'h00c1: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_param_0_value_reg; end
-        14'h00c2: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_param_1_value_reg; end
-        14'h00c3: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_param_2_value_reg; end
-        14'h00c4: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_param_3_value_reg; end
-        14'h00c8: begin rd_hit = 1'b1; rd_mux[15:0] = replay_len_len_reg; end
+        14'h00c0: begin rd_hit = 1'b1; rd_mux[2:0] = tsrc_ctrl_mode_reg; end
+        14'h00c1: begin rd_hit = 1'b1; rd_mux[15:0] = tsrc_rate_cycles_reg; end
+        14'h00c2: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_value_lo_value_reg; end
+        14'h00c3: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_value_hi_value_reg; end
+        14'h00c8: begin rd_hit = 1'b1; rd_mux[16:0] = replay_len_len_reg; end
         14'h00c9: begin rd_hit = 1'b1; rd_mux[15:0] = replay_addr_addr_reg; end
         14'h00ca: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_lo_data_reg; end
         14'h00cb: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_hi_data_reg; end

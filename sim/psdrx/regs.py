@@ -72,6 +72,9 @@ CTRL_TONE_EN_MASK = 0x00000001
 CTRL_GOLD_EN_SHIFT = 1
 CTRL_GOLD_EN_WIDTH = 1
 CTRL_GOLD_EN_MASK = 0x00000002
+CTRL_ADC_EN_SHIFT = 2
+CTRL_ADC_EN_WIDTH = 1
+CTRL_ADC_EN_MASK = 0x00000004
 CTRL_SRC_SEL_SHIFT = 4
 CTRL_SRC_SEL_WIDTH = 1
 CTRL_SRC_SEL_MASK = 0x00000010
@@ -133,9 +136,6 @@ FLAGS_GOLD_OVF_MASK = 0x00000008
 FLAGS_CFG_ERR_SHIFT = 4
 FLAGS_CFG_ERR_WIDTH = 1
 FLAGS_CFG_ERR_MASK = 0x00000010
-FLAGS_STREAM_DROP_SHIFT = 5
-FLAGS_STREAM_DROP_WIDTH = 1
-FLAGS_STREAM_DROP_MASK = 0x00000020
 TONE_FLAGS = 0x0034
 TONE_FLAGS_VALUE_SHIFT = 0
 TONE_FLAGS_VALUE_WIDTH = 32
@@ -195,19 +195,22 @@ TSRC_CTRL = 0x0300
 TSRC_CTRL_MODE_SHIFT = 0
 TSRC_CTRL_MODE_WIDTH = 3
 TSRC_CTRL_MODE_MASK = 0x00000007
-TSRC_CTRL_EN_SHIFT = 8
-TSRC_CTRL_EN_WIDTH = 1
-TSRC_CTRL_EN_MASK = 0x00000100
-TSRC_PARAM = 0x0304
-TSRC_PARAM_COUNT = 4
-TSRC_PARAM_STRIDE = 0x4
-TSRC_PARAM_VALUE_SHIFT = 0
-TSRC_PARAM_VALUE_WIDTH = 32
-TSRC_PARAM_VALUE_MASK = 0xFFFFFFFF
+TSRC_RATE = 0x0304
+TSRC_RATE_CYCLES_SHIFT = 0
+TSRC_RATE_CYCLES_WIDTH = 16
+TSRC_RATE_CYCLES_MASK = 0x0000FFFF
+TSRC_VALUE_LO = 0x0308
+TSRC_VALUE_LO_VALUE_SHIFT = 0
+TSRC_VALUE_LO_VALUE_WIDTH = 32
+TSRC_VALUE_LO_VALUE_MASK = 0xFFFFFFFF
+TSRC_VALUE_HI = 0x030C
+TSRC_VALUE_HI_VALUE_SHIFT = 0
+TSRC_VALUE_HI_VALUE_WIDTH = 32
+TSRC_VALUE_HI_VALUE_MASK = 0xFFFFFFFF
 REPLAY_LEN = 0x0320
 REPLAY_LEN_LEN_SHIFT = 0
-REPLAY_LEN_LEN_WIDTH = 16
-REPLAY_LEN_LEN_MASK = 0x0000FFFF
+REPLAY_LEN_LEN_WIDTH = 17
+REPLAY_LEN_LEN_MASK = 0x0001FFFF
 REPLAY_ADDR = 0x0324
 REPLAY_ADDR_ADDR_SHIFT = 0
 REPLAY_ADDR_ADDR_WIDTH = 16
@@ -309,11 +312,11 @@ REGISTERS = {
     'CAPS0': dict(addr=0x000C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='NCH', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NBANDS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NSLOTS', lsb=16, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ADC_BITS', lsb=24, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'CAPS1': dict(addr=0x0010, dims=[], ext=None, reset=0x00000000, fields=[dict(name='SUMSQ_BITS', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='COEF_BITS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_MAG_BITS', lsb=16, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='REPLAY_LOG2', lsb=24, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'CAPS2': dict(addr=0x0014, dims=[], ext=None, reset=0x00000000, fields=[dict(name='NOISE_BAND', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NSEC', lsb=4, width=4, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='COEFS_PER_BAND', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='DECIM', lsb=16, width=16, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'CTRL': dict(addr=0x0020, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE_EN', lsb=0, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='GOLD_EN', lsb=1, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='SRC_SEL', lsb=4, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='SOFT_RST', lsb=8, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
+    'CTRL': dict(addr=0x0020, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE_EN', lsb=0, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='GOLD_EN', lsb=1, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='ADC_EN', lsb=2, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='SRC_SEL', lsb=4, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='SOFT_RST', lsb=8, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
     'STATUS': dict(addr=0x0024, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE_VALID', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_VALID', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='SRC_ACTIVE', lsb=2, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='FLAGS_ANY', lsb=3, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='TONE_COEF_PENDING', lsb=4, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_CFG_PENDING', lsb=5, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'IRQ_EN': dict(addr=0x0028, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE', lsb=0, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='GOLD', lsb=1, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='FLAGS', lsb=2, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'IRQ_STATUS': dict(addr=0x002C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE', lsb=0, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=False), dict(name='GOLD', lsb=1, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=False), dict(name='FLAGS', lsb=2, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=False)]),
-    'FLAGS': dict(addr=0x0030, dims=[], ext=None, reset=0x00000000, fields=[dict(name='ADC_SAT', lsb=0, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='ADC_OVF', lsb=1, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='TONE_OVF', lsb=2, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='GOLD_OVF', lsb=3, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='CFG_ERR', lsb=4, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='STREAM_DROP', lsb=5, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True)]),
+    'FLAGS': dict(addr=0x0030, dims=[], ext=None, reset=0x00000000, fields=[dict(name='ADC_SAT', lsb=0, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='ADC_OVF', lsb=1, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='TONE_OVF', lsb=2, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='GOLD_OVF', lsb=3, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True), dict(name='CFG_ERR', lsb=4, width=1, kind='store', access='W1C', reset=0, hwset=True, swmod=True)]),
     'TONE_FLAGS': dict(addr=0x0034, dims=[], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_FLAGS': dict(addr=0x0038, dims=[], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'TONE_WINDOW': dict(addr=0x0100, dims=[], ext=None, reset=0x0000000A, fields=[dict(name='HOPS', lsb=0, width=6, kind='store', access='RW', reset=10, hwset=False, swmod=False)]),
@@ -325,9 +328,11 @@ REGISTERS = {
     'GOLD_THRESH': dict(addr=0x0204, dims=[], ext=None, reset=0x00000000, fields=[dict(name='PEAK2', lsb=0, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='MEAN', lsb=16, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'GOLD_APPLY': dict(addr=0x0208, dims=[], ext=None, reset=0x00000000, fields=[dict(name='APPLY', lsb=0, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
     'GOLD_CODE': dict(addr=0x0210, dims=[(4, 4)], ext=None, reset=0x00000000, fields=[dict(name='INDEX', lsb=0, width=11, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
-    'TSRC_CTRL': dict(addr=0x0300, dims=[], ext=None, reset=0x00000000, fields=[dict(name='MODE', lsb=0, width=3, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='EN', lsb=8, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
-    'TSRC_PARAM': dict(addr=0x0304, dims=[(4, 4)], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
-    'REPLAY_LEN': dict(addr=0x0320, dims=[], ext=None, reset=0x00000001, fields=[dict(name='LEN', lsb=0, width=16, kind='store', access='RW', reset=1, hwset=False, swmod=False)]),
+    'TSRC_CTRL': dict(addr=0x0300, dims=[], ext=None, reset=0x00000000, fields=[dict(name='MODE', lsb=0, width=3, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
+    'TSRC_RATE': dict(addr=0x0304, dims=[], ext=None, reset=0x0000000A, fields=[dict(name='CYCLES', lsb=0, width=16, kind='store', access='RW', reset=10, hwset=False, swmod=False)]),
+    'TSRC_VALUE_LO': dict(addr=0x0308, dims=[], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
+    'TSRC_VALUE_HI': dict(addr=0x030C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
+    'REPLAY_LEN': dict(addr=0x0320, dims=[], ext=None, reset=0x00000001, fields=[dict(name='LEN', lsb=0, width=17, kind='store', access='RW', reset=1, hwset=False, swmod=False)]),
     'REPLAY_ADDR': dict(addr=0x0324, dims=[], ext=None, reset=0x00000000, fields=[dict(name='ADDR', lsb=0, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'REPLAY_DATA_LO': dict(addr=0x0328, dims=[], ext=None, reset=0x00000000, fields=[dict(name='DATA', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'REPLAY_DATA_HI': dict(addr=0x032C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='DATA', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=True)]),

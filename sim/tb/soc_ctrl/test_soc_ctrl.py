@@ -352,7 +352,7 @@ async def test_concurrent(dut):
     tb = TB(dut, seed=55)
     tb.set_pauses(0.5)
     await tb.reset()
-    targets = [R.SCRATCH] + [R.offset("TSRC_PARAM", i) for i in range(4)] + [R.TONE_WINDOW, R.TONE_HOP]
+    targets = [R.SCRATCH, R.TSRC_RATE, R.TSRC_VALUE_LO, R.TSRC_VALUE_HI] + [R.offset("GOLD_CODE", i) for i in range(4)] + [R.TONE_WINDOW, R.TONE_HOP]
     vals = {}
     tasks = []
     for a in targets:

@@ -1,0 +1,237 @@
+"""cocotb test of psdrx_core (register block + tone path + Gold path) driven like the board:
+scenario samples from psdrx.scenario on the sample stream, configuration and result reads over
+AXI4-Lite exactly as the ARM application does (coefficients, window, enable, wait for the
+interrupt, read SEQ then the set, clear IRQ_STATUS). Every result word read over the bus is
+compared with the bit-exact integer model (psdrx.hw.tone)."""
+import json
+import logging
+import os
+import random
+import sys
+from pathlib import Path
+
+import cocotb
+import numpy as np
+import pytest
+from cocotb.clock import Clock
+from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge, with_timeout
+from cocotbext.axi import AxiLiteBus, AxiLiteMaster
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
+
+from psdrx import regs as R  # noqa: E402
+from psdrx import scenario  # noqa: E402
+from psdrx.hw import tone  # noqa: E402
+
+CORE_PARAMS = dict(DECIM=25, HOP_W=12, KW=5, NSLOTS=4, NMAX=10, SPH=100, DC_LOG2=14, FE_SHIFT=9)
+
+
+def pause_gen(rng, p):
+    while True:
+        yield rng.random() < p
+
+
+class TB:
+    def __init__(self, dut, seed=1):
+        self.dut = dut
+        self.rng = random.Random(seed)
+        cocotb.start_soon(Clock(dut.clk, 10, unit="ns").start())
+        self.axil = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axil"), dut.clk, dut.rst)
+        for obj in (self.axil.write_if, self.axil.read_if, self.axil.write_if.aw_channel,
+                    self.axil.write_if.w_channel, self.axil.write_if.b_channel,
+                    self.axil.read_if.ar_channel, self.axil.read_if.r_channel):
+            obj.log.setLevel(logging.WARNING)
+        dut.s_axis_tvalid.value = 0
+        dut.s_axis_tdata.value = 0
+        dut.adc_sat.value = 0
+        dut.adc_ovf.value = 0
+        dut.replay_addr_err.value = 0
+        self.beats = 0
+
+    def set_pauses(self, p):
+        for ch in (self.axil.write_if.aw_channel, self.axil.write_if.w_channel,
+                   self.axil.write_if.b_channel, self.axil.read_if.ar_channel,
+                   self.axil.read_if.r_channel):
+            ch.set_pause_generator(pause_gen(random.Random(self.rng.random()), p) if p else None)
+
+    async def reset(self):
+        self.dut.rst.value = 1
+        await ClockCycles(self.dut.clk, 5)
+        self.dut.rst.value = 0
+        await ClockCycles(self.dut.clk, 5)
+
+    async def wr(self, addr, value):
+        resp = await self.axil.write(addr, int(value & 0xFFFFFFFF).to_bytes(4, "little"))
+        assert int(resp.resp) == 0, f"write 0x{addr:04x}: resp {int(resp.resp)}"
+
+    async def rd(self, addr):
+        resp = await self.axil.read(addr, 4)
+        assert int(resp.resp) == 0, f"read 0x{addr:04x}: resp {int(resp.resp)}"
+        return int.from_bytes(resp.data, "little")
+
+    async def feed(self, samples, gap=0):
+        """Drive the (N, 4) int16 samples on s_axis, one beat per accepted cycle (+gap)."""
+        dut = self.dut
+        for row in np.asarray(samples, dtype=np.int64):
+            word = 0
+            for ch, v in enumerate(row):
+                word |= (int(v) & 0xFFFF) << (16 * ch)
+            await FallingEdge(dut.clk)
+            dut.s_axis_tdata.value = word
+            dut.s_axis_tvalid.value = 1
+            while True:
+                await RisingEdge(dut.clk)
+                if int(dut.s_axis_tready.value):
+                    break
+            self.beats += 1
+            if gap:
+                await FallingEdge(dut.clk)
+                dut.s_axis_tvalid.value = 0
+                await ClockCycles(dut.clk, gap)
+        await FallingEdge(dut.clk)
+        dut.s_axis_tvalid.value = 0
+
+    async def read_tone_set(self, nbt, nch):
+        """Read TONE_RES as the ARM app does: SEQ first (latches), then every LO/HI word."""
+        seq = await self.rd(R.TONE_RES_SEQ)
+        vals = np.zeros((nbt, nch), dtype=object)
+        for b in range(nbt):
+            for c in range(nch):
+                e = b * 4 + c
+                lo = await self.rd(R.offset("TONE_RES_SUMSQ_LO", e))
+                hi = await self.rd(R.offset("TONE_RES_SUMSQ_HI", e))
+                vals[b, c] = lo | (hi << 32)
+        return seq, vals
+
+
+def first_diff(got, exp):
+    g = np.asarray(got, dtype=object).reshape(-1)
+    e = np.asarray(exp, dtype=object).reshape(-1)
+    for i, (a, b) in enumerate(zip(g, e)):
+        if a != b:
+            return i, a, b
+    return None
+
+
+@cocotb.test()
+async def test_ids_and_caps(dut):
+    """MAGIC, VERSION and CAPS as the application checks them on open."""
+    tb = TB(dut)
+    await tb.reset()
+    p = tone.ToneHwParams(decim=CORE_PARAMS["DECIM"], hop_w=CORE_PARAMS["HOP_W"], kw=CORE_PARAMS["KW"])
+    assert await tb.rd(R.MAGIC) == R.MAGIC_VALUE
+    caps0 = await tb.rd(R.CAPS0)
+    assert (caps0 >> R.CAPS0_NCH_SHIFT) & 0xFF == 4
+    assert (caps0 >> R.CAPS0_NBANDS_SHIFT) & 0xFF == p.nbands
+    assert (caps0 >> R.CAPS0_NSLOTS_SHIFT) & 0xFF == CORE_PARAMS["NSLOTS"]
+    assert (caps0 >> R.CAPS0_ADC_BITS_SHIFT) & 0xFF == 12
+    caps1 = await tb.rd(R.CAPS1)
+    assert (caps1 >> R.CAPS1_SUMSQ_BITS_SHIFT) & 0xFF == p.res_w
+    assert (caps1 >> R.CAPS1_COEF_BITS_SHIFT) & 0xFF == p.cw
+    caps2 = await tb.rd(R.CAPS2)
+    assert (caps2 >> R.CAPS2_DECIM_SHIFT) & 0xFFFF == p.decim
+    assert (caps2 >> R.CAPS2_COEFS_PER_BAND_SHIFT) & 0xFF == p.nsec * 4
+    assert (caps2 >> R.CAPS2_NOISE_BAND_SHIFT) & 1 == 1
+    # an unmapped read answers SLVERR
+    resp = await tb.axil.read(0x0FF0, 4)
+    assert int(resp.resp) == 2
+
+
+@cocotb.test()
+async def test_tone_scenario(dut):
+    """Four agents (40/50/60/80 kHz) from the scenario simulator: configure over AXI, stream
+    the samples, take every interrupt, read each set over AXI, compare with the model."""
+    tb = TB(dut, seed=5)
+    await tb.reset()
+    p = tone.ToneHwParams(decim=CORE_PARAMS["DECIM"], hop_w=CORE_PARAMS["HOP_W"], kw=CORE_PARAMS["KW"])
+    hop, k = 40, 3                      # 1000 ADC samples per hop, 3000 per window
+    n = hop * p.decim * (k + 3)         # 4 result sets
+    x = np.asarray(scenario.quick_record("tone", n_samples=n, snr_db=30.0, seed=7,
+                                         freqs=(40e3, 50e3, 60e3, 80e3),
+                                         impact_mm=((1.0, -0.5), (-2.0, 1.0), (0.5, 2.5), (-1.5, -1.5))),
+                   dtype=np.int64)
+    coefs = tone.bank_coefs(p)
+    model = tone.run_tone_path(x, p, coefs, hop, k)
+    exp = model["res"]
+    assert exp.shape[0] == 4
+
+    # configuration, as psdrx run does it
+    for addr, word in tone.coef_writes(p, coefs):
+        await tb.wr(R.TONE_COEF_ADDR, addr)
+        await tb.wr(R.TONE_COEF_DATA, word)
+    await tb.wr(R.TONE_COMMIT, 1)
+    await tb.wr(R.TONE_HOP, hop)
+    await tb.wr(R.TONE_WINDOW, k)
+    await tb.wr(R.IRQ_EN, R.IRQ_EN_TONE_MASK)
+    # the commit stays pending while the path is disabled and is copied before the first
+    # decimated sample once enabled
+    assert (await tb.rd(R.STATUS)) & R.STATUS_TONE_COEF_PENDING_MASK
+    await tb.wr(R.CTRL, R.CTRL_TONE_EN_MASK)
+    for _ in range(20):
+        if not (await tb.rd(R.STATUS)) & R.STATUS_TONE_COEF_PENDING_MASK:
+            break
+    else:
+        raise AssertionError("coefficient commit still pending after enable")
+    assert await tb.rd(R.FLAGS) == 0
+
+    got = {}
+    feeder = cocotb.start_soon(tb.feed(x))
+    tb.set_pauses(0.3)
+    while len(got) < exp.shape[0]:
+        await with_timeout(RisingEdge(dut.irq), 2, "ms")
+        st = await tb.rd(R.IRQ_STATUS)
+        assert st & R.IRQ_STATUS_TONE_MASK
+        await tb.wr(R.IRQ_STATUS, R.IRQ_STATUS_TONE_MASK)
+        seq, vals = await tb.read_tone_set(p.nbt, p.nch)
+        assert 1 <= seq <= exp.shape[0], f"SEQ {seq} outside 1..{exp.shape[0]}"
+        d = first_diff(vals, exp[seq - 1])
+        assert d is None, f"set {seq}: first difference at flat index {d[0]} (band*4+ch): RTL {d[1]} model {d[2]}"
+        got[seq] = vals
+        dut._log.info("tone set %d matches the model (%s)", seq, vals[1].tolist())
+    await feeder
+    assert sorted(got) == list(range(1, exp.shape[0] + 1)), f"sets read: {sorted(got)}"
+    flags = await tb.rd(R.FLAGS)
+    assert flags == 0, f"unexpected FLAGS 0x{flags:x}"
+    st = await tb.rd(R.STATUS)
+    assert st & R.STATUS_TONE_VALID_MASK
+
+
+@cocotb.test()
+async def test_tone_cfg_errors(dut):
+    """Bad input gets a defined status: an out-of-range coefficient address or value is not
+    written and sets FLAGS.CFG_ERR (and IRQ_STATUS.FLAGS); W1C clears it."""
+    tb = TB(dut, seed=9)
+    await tb.reset()
+    p = tone.ToneHwParams()
+    await tb.wr(R.IRQ_EN, R.IRQ_EN_FLAGS_MASK)
+    await tb.wr(R.TONE_COEF_ADDR, p.nbt * p.nsec * 4)          # one past the set
+    await tb.wr(R.TONE_COEF_DATA, 5)
+    await ClockCycles(dut.clk, 4)
+    assert (await tb.rd(R.FLAGS)) & R.FLAGS_CFG_ERR_MASK
+    assert int(dut.irq.value) == 1
+    await tb.wr(R.FLAGS, R.FLAGS_CFG_ERR_MASK)
+    await tb.wr(R.IRQ_STATUS, R.IRQ_STATUS_FLAGS_MASK)
+    assert await tb.rd(R.FLAGS) == 0
+    assert int(dut.irq.value) == 0
+    await tb.wr(R.TONE_COEF_ADDR, 0)
+    await tb.wr(R.TONE_COEF_DATA, 0x0200_0000)                 # not a 25-bit word
+    await ClockCycles(dut.clk, 4)
+    assert (await tb.rd(R.FLAGS)) & R.FLAGS_CFG_ERR_MASK
+    await tb.wr(R.FLAGS, R.FLAGS_CFG_ERR_MASK)
+    await tb.wr(R.TONE_COEF_DATA, 0xFFFF_FFFF)                 # -1 sign-extended: fine
+    await tb.wr(R.TONE_COEF_DATA, 0x01FF_FFFF)                 # -1 zero-extended: fine
+    await ClockCycles(dut.clk, 4)
+    assert await tb.rd(R.FLAGS) == 0
+
+
+SOURCES = (["hdl/soc/psdrx_core.v", "hdl/soc/psdrx_tone_mirror.v", "hdl/soc/psdrx_ctrl.v",
+            "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v", "hdl/soc/psdrx_snapshot.v"]
+           + sorted(str(p.relative_to(Path(__file__).resolve().parents[3]))
+                    for d in ("hdl/tone", "hdl/gold", "hdl/common")
+                    for p in (Path(__file__).resolve().parents[3] / d).glob("*.v")))
+
+
+@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+def test_soc_core(simulator):
+    from simrun import run
+    run(simulator, "psdrx_core", SOURCES, "test_soc_core", "soc_core", parameters=CORE_PARAMS)
