@@ -12,6 +12,10 @@
  *   ROUND = 1: toward zero (magnitude truncation; used on IIR feedback so that
  *              zero input decays to exactly zero)
  *   ROUND = 2: round half up (floor(x + 2**(SHIFT-1)))
+ *   ROUND = 3: round half away from zero (symmetric rounding)
+ * TZ_BELOW > 0: inputs with -2**(SHIFT+TZ_BELOW) <= in < 2**(SHIFT+TZ_BELOW) are
+ *   truncated toward zero whatever ROUND says (the limit-cycle-free quantiser of
+ *   psdrx_iir_bank: unbiased rounding for large values, magnitude truncation near 0).
  * sat is 1 when the clamp was applied.
  */
 module psdrx_sat_shift #
@@ -22,8 +26,10 @@ module psdrx_sat_shift #
     parameter OUT_W = 18,
     // right shift in bits (>= 0)
     parameter SHIFT = 22,
-    // rounding mode: 0 floor, 1 toward zero, 2 half up
-    parameter ROUND = 0
+    // rounding mode: 0 floor, 1 toward zero, 2 half up, 3 half away from zero
+    parameter ROUND = 0,
+    // truncate toward zero below 2**(SHIFT+TZ_BELOW) in magnitude (0: off)
+    parameter TZ_BELOW = 0
 )
 (
     input  wire [IN_W-1:0]  in,
@@ -46,8 +52,12 @@ initial begin
         $error("psdrx_sat_shift: SHIFT must be in [0, IN_W)");
         $finish;
     end
-    if (ROUND < 0 || ROUND > 2) begin
-        $error("psdrx_sat_shift: ROUND must be 0, 1 or 2");
+    if (ROUND < 0 || ROUND > 3) begin
+        $error("psdrx_sat_shift: ROUND must be 0, 1, 2 or 3");
+        $finish;
+    end
+    if (TZ_BELOW < 0 || SHIFT + TZ_BELOW >= IN_W) begin
+        $error("psdrx_sat_shift: TZ_BELOW must be >= 0 and SHIFT+TZ_BELOW < IN_W");
         $finish;
     end
 end
@@ -58,16 +68,36 @@ wire signed [EW-1:0] one = {{(EW-1){1'b0}}, 1'b1};
 /* verilator lint_on UNUSEDSIGNAL */
 wire signed [EW-1:0] bias;
 
+// magnitude below the toward-zero threshold: bits from SHIFT+TZ_BELOW up are a sign extension
+wire neg = in[IN_W-1];
+wire in_small;
 generate
-    if (SHIFT == 0 || ROUND == 0) begin : g_floor
-        assign bias = {EW{1'b0}};
-    end else if (ROUND == 1) begin : g_tz
-        // add 2**SHIFT - 1 to negative values: floor becomes truncation toward zero
-        assign bias = in[IN_W-1] ? ((one <<< SHIFT) - one) : {EW{1'b0}};
-    end else begin : g_half
-        assign bias = one <<< (SHIFT-1);
+    if (TZ_BELOW > 0) begin : g_small
+        wire [IN_W-SHIFT-TZ_BELOW-1:0] top = in[IN_W-1:SHIFT+TZ_BELOW];
+        assign in_small = neg ? (&top) : !(|top);
+    end else begin : g_nosmall
+        assign in_small = 1'b0;
     end
 endgenerate
+
+wire signed [EW-1:0] bias_tz = neg ? ((one <<< SHIFT) - one) : {EW{1'b0}};
+wire signed [EW-1:0] bias_mode;
+
+generate
+    if (SHIFT == 0 || ROUND == 0) begin : g_floor
+        assign bias_mode = {EW{1'b0}};
+    end else if (ROUND == 1) begin : g_tz
+        // add 2**SHIFT - 1 to negative values: floor becomes truncation toward zero
+        assign bias_mode = bias_tz;
+    end else if (ROUND == 2) begin : g_half
+        assign bias_mode = one <<< (SHIFT-1);
+    end else begin : g_away
+        // half away from zero: + 2**(SHIFT-1) for positive, + 2**(SHIFT-1) - 1 for negative
+        assign bias_mode = neg ? ((one <<< (SHIFT-1)) - one) : (one <<< (SHIFT-1));
+    end
+endgenerate
+
+assign bias = (in_small && SHIFT > 0) ? bias_tz : bias_mode;
 
 wire signed [EW-1:0] sum = in_ext + bias;
 /* verilator lint_off UNUSEDSIGNAL */

@@ -12,15 +12,21 @@
  *   s1' = Q(alpha*s1 - beta*s2 + g1*x)      s2' = Q(beta*s1 + alpha*s2 + g2*x)
  *   y   = s1                                 (output = old state: one sample delay)
  * with poles r*exp(+-j*theta), alpha = r*cos(theta), beta = r*sin(theta), and Q the one
- * quantiser per state word: truncation toward zero of acc / 2**CFRAC, then the single
- * clamp to DW bits (sticky overflow). The state matrix is r times a rotation, so
- * ||A s|| = r ||s|| < ||s|| and magnitude truncation and clamping only shrink each
- * component: with zero input the state norm strictly decreases on the integer lattice
- * and reaches exactly zero in finite time (no zero-input limit cycles, tested).
+ * quantiser per state word (SW bits): acc / 2**CFRAC rounded half away from zero, but
+ * truncated toward zero when |acc / 2**CFRAC| < T = 2**LCT_W, then the single clamp to
+ * SW bits (sticky overflow). The state matrix is r times a rotation (normal), so
+ * ||A s|| = r ||s||. For ||s|| > sqrt(2)/(1-r) the quantisation error (<= 1 per word)
+ * cannot stop ||Q(A s)|| < ||s||; below that every word of A s is under T as long as
+ * T >= sqrt(2)/(1-r) (checked by the coefficient designer), so it is truncated toward
+ * zero and ||Q(A s)|| <= r ||s||. With zero input the state norm strictly decreases on
+ * the integer lattice and reaches exactly zero (no zero-input limit cycles, tested),
+ * while large signals see unbiased rounding (no truncation damping).
+ * The band output is the old s1 of the last section rounded (half away from zero) to
+ * DW bits (SW-DW fraction bits dropped) and clamped.
  * Section s of band b feeds section s+1 (x = old s1). States are double-buffered by
  * sample parity in a per-lane LUT-RAM, so there is no read-after-write hazard.
  *
- * Coefficients are signed CW-bit words with CFRAC fraction bits (Q2.22 by default):
+ * Coefficients are signed CW-bit words with CFRAC fraction bits (Q2.16 by default):
  * address (b*NSEC + s)*4 + k, k = 0..3 -> alpha, beta, g1, g2. A shadow set is written
  * word by word; cfg_commit copies the whole shadow set into the active set at the next
  * idle cycle, i.e. between two decimated samples.
@@ -38,12 +44,16 @@ module psdrx_iir_bank #
     parameter NBT = 5,
     // sections per band (filter order = 2*NSEC)
     parameter NSEC = 2,
-    // data / state width (signed)
+    // output width (signed)
     parameter DW = 18,
+    // input and state width (signed)
+    parameter SW = 25,
     // coefficient width (signed)
-    parameter CW = 25,
+    parameter CW = 18,
     // coefficient fraction bits
-    parameter CFRAC = 22,
+    parameter CFRAC = 16,
+    // log2 of the magnitude below which the state quantiser truncates toward zero
+    parameter LCT_W = 12,
     // band index width
     parameter BW = 3,
     // coefficient address width
@@ -66,7 +76,7 @@ module psdrx_iir_bank #
 
     // decimated input sample (accepted when in_valid && in_ready)
     input  wire                  in_valid,
-    input  wire [NCH*DW-1:0]     in_data,
+    input  wire [NCH*SW-1:0]     in_data,
     output wire                  in_ready,
     // a decimated sample is on its way (CIC comb pipeline busy): do not start a copy
     input  wire                  in_pending,
@@ -82,8 +92,8 @@ module psdrx_iir_bank #
 localparam NCOEF = NBT*NSEC*4;
 localparam MD = 1 + NBT*NSEC*4;
 localparam MA_W = $clog2(MD);
-localparam ACC_W = CW + DW + 3;
-localparam PW = CW + DW;
+localparam ACC_W = CW + SW + 2;
+localparam PW = CW + SW;
 localparam LW = NSEC < 2 ? 1 : $clog2(NSEC);
 localparam WAIT_CYC = 3;
 
@@ -92,8 +102,12 @@ initial begin
         $error("psdrx_iir_bank: NCH, NBT and NSEC must be >= 1");
         $finish;
     end
-    if (DW < 4 || DW > 25 || CW < 4 || CW > 30) begin
-        $error("psdrx_iir_bank: DW must be in 4..25 and CW in 4..30");
+    if (SW < 4 || SW > 30 || CW < 4 || CW > 25 || DW < 2 || DW > SW) begin
+        $error("psdrx_iir_bank: SW must be in 4..30, CW in 4..25, DW in 2..SW");
+        $finish;
+    end
+    if (LCT_W < 1 || LCT_W > SW - 2) begin
+        $error("psdrx_iir_bank: LCT_W must be in 1..SW-2");
         $finish;
     end
     if (CFRAC < 1 || CFRAC > CW - 2) begin
@@ -361,17 +375,18 @@ wire [MA_W-1:0] wr_addr = wr_clear ? clr_addr_reg : (x_wr ? {MA_W{1'b0}} : s3_wa
 genvar ch;
 generate
     for (ch = 0; ch < NCH; ch = ch + 1) begin : g_lane
-        reg  [DW-1:0]    st_mem [0:MD-1];
-        reg  [DW-1:0]    s1_data_reg;
+        reg  [SW-1:0]    st_mem [0:MD-1];
+        reg  [SW-1:0]    s1_data_reg;
         reg  [PW-1:0]    s2_prod_reg;
         reg  [ACC_W-1:0] s3_acc_reg;
         reg  [DW-1:0]    y_reg;
         reg              ovf_reg;
-        wire [DW-1:0]    q;
+        wire [SW-1:0]    q;
         wire             q_sat;
+        wire [DW-1:0]    y_round;
         wire [ACC_W-1:0] prod_ext = {{(ACC_W-PW){s2_prod_reg[PW-1]}}, s2_prod_reg};
         wire [ACC_W-1:0] acc_base = s2_first_reg ? {ACC_W{1'b0}} : s3_acc_reg;
-        wire [DW-1:0]    wr_data = wr_clear ? {DW{1'b0}} : (x_wr ? in_data[ch*DW +: DW] : q);
+        wire [SW-1:0]    wr_data = wr_clear ? {SW{1'b0}} : (x_wr ? in_data[ch*SW +: SW] : q);
 
         always @(posedge clk) begin
             if (wr_clear || x_wr || wr_st) begin
@@ -388,9 +403,19 @@ generate
         end
 
         psdrx_sat_shift #(
-            .IN_W(ACC_W), .OUT_W(DW), .SHIFT(CFRAC), .ROUND(1)
+            .IN_W(ACC_W), .OUT_W(SW), .SHIFT(CFRAC), .ROUND(3), .TZ_BELOW(LCT_W)
         ) quant_inst (
             .in(s3_acc_reg), .out(q), .sat(q_sat)
+        );
+
+        // band output: old s1 of the last section, SW-DW fraction bits rounded off
+        /* verilator lint_off UNUSEDSIGNAL */
+        wire y_round_sat;
+        /* verilator lint_on UNUSEDSIGNAL */
+        psdrx_sat_shift #(
+            .IN_W(SW), .OUT_W(DW), .SHIFT(SW-DW), .ROUND(3)
+        ) out_round_inst (
+            .in(s1_data_reg), .out(y_round), .sat(y_round_sat)
         );
 
         always @(posedge clk) begin
@@ -400,7 +425,7 @@ generate
             end else begin
                 ovf_reg <= wr_st && q_sat;
                 if (s1_valid_reg && s1_emit_reg) begin
-                    y_reg <= s1_data_reg;
+                    y_reg <= y_round;
                 end
             end
         end

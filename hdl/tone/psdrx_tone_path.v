@@ -7,7 +7,7 @@
  * psdrx_tone_path: tone amplitude path for NCH channels and NBANDS tones.
  *
  *   AXI4-Stream samples (16-bit lanes, 12-bit values) -> clamp to 12 bits
- *   -> CIC decimator (ORDER, DECIM) -> 18-bit
+ *   -> CIC decimator (ORDER, DECIM) -> SW-bit (25)
  *   -> IIR band-pass bank: NBANDS tone bands + 1 noise-reference band
  *      (band index NBANDS), NSEC normal-form second-order sections each
  *   -> sum of squares per band per channel over a sliding window of
@@ -32,12 +32,16 @@ module psdrx_tone_path #
     parameter CIC_ORDER = 3,
     // ADC sample width carried in the 16-bit lanes
     parameter ADC_W = 12,
-    // filter data width
+    // band output width (the sum of squares input)
     parameter DW = 18,
+    // filter input and state width
+    parameter SW = 25,
     // coefficient width
-    parameter CW = 25,
+    parameter CW = 18,
     // coefficient fraction bits
-    parameter CFRAC = 22,
+    parameter CFRAC = 16,
+    // log2 of the state magnitude below which the quantiser truncates toward zero
+    parameter LCT_W = 12,
     // hop register width (hop <= 2**HOP_W-1 decimated samples)
     parameter HOP_W = 12,
     // log2 of the maximum number of hops per window
@@ -119,7 +123,7 @@ end
 
 // ---------------- input clamp and CIC ----------------
 wire             cic_period_last, cic_busy, cic_valid;
-wire [NCH*DW-1:0] cic_data;
+wire [NCH*SW-1:0] cic_data;
 wire [NCH-1:0]    cic_sat;
 wire             iir_ready;
 
@@ -144,7 +148,7 @@ generate
 endgenerate
 
 psdrx_cic_decim #(
-    .NCH(NCH), .IN_W(ADC_W), .ORDER(CIC_ORDER), .DECIM(DECIM), .OUT_W(DW)
+    .NCH(NCH), .IN_W(ADC_W), .ORDER(CIC_ORDER), .DECIM(DECIM), .OUT_W(SW)
 ) cic_inst (
     .clk(clk), .rst(srst_reg),
     .in_valid(beat), .in_data(lane_clamped),
@@ -160,8 +164,8 @@ wire [NCH-1:0]    iir_ovf;
 wire              coef_addr_err;
 
 psdrx_iir_bank #(
-    .NCH(NCH), .NBT(NBT), .NSEC(NSEC), .DW(DW), .CW(CW), .CFRAC(CFRAC),
-    .BW(BW), .CA_W(CA_W)
+    .NCH(NCH), .NBT(NBT), .NSEC(NSEC), .DW(DW), .SW(SW), .CW(CW), .CFRAC(CFRAC),
+    .LCT_W(LCT_W), .BW(BW), .CA_W(CA_W)
 ) iir_inst (
     .clk(clk), .rst(rst), .srst(srst_reg),
     .cfg_coef_we(cfg_coef_we), .cfg_coef_addr(cfg_coef_addr), .cfg_coef_data(cfg_coef_data),

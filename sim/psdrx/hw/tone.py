@@ -5,8 +5,8 @@ Data flow (one call per stage, time on axis 0, channels on the last axis):
     clamp_input   16-bit lanes -> ADC_W-bit (two's complement), clip flags
     cic_decimate  order-N CIC, ratio R, registered integrator chain, floor >> shift, clamp DW
     iir_bank      NBT bands x NSEC normal-form (coupled) second-order sections,
-                  Q(CW-CFRAC).CFRAC coefficients [alpha, beta, g1, g2], one quantiser per state
-                  word: truncation toward zero of acc / 2**CFRAC, then the clamp to DW bits
+                  Q(CW-CFRAC).CFRAC coefficients [alpha, beta, g1, g2], one quantiser per SW-bit
+                  state word (round half away, toward zero near 0), then the clamp
     sumsq_windows sum of y**2 per hop, window = last K hops, one result set per hop once K hops
                   have been seen
 
@@ -43,8 +43,10 @@ class ToneHwParams:
     cic_order: int = 3
     adc_w: int = 12
     dw: int = 18
-    cw: int = 25
-    cfrac: int = 22
+    sw: int = 25
+    cw: int = 18
+    cfrac: int = 16
+    lct_w: int = 12
     hop_w: int = 12
     kw: int = 5
 
@@ -87,7 +89,7 @@ class ToneHwParams:
 
     @property
     def cic_shift(self) -> int:
-        return max(0, _clog2(self.decim ** self.cic_order) + self.adc_w - self.dw + 1)
+        return max(0, _clog2(self.decim ** self.cic_order) + self.adc_w - self.sw + 1)
 
     @property
     def cycles_per_dec_sample(self) -> int:
@@ -112,8 +114,9 @@ class ToneHwParams:
     def verilog_params(self) -> dict:
         """Parameter overrides for the runner (only the independent ones)."""
         return {"NCH": self.nch, "NBANDS": self.nbands, "NSEC": self.nsec, "DECIM": self.decim,
-                "CIC_ORDER": self.cic_order, "ADC_W": self.adc_w, "DW": self.dw, "CW": self.cw,
-                "CFRAC": self.cfrac, "HOP_W": self.hop_w, "KW": self.kw}
+                "CIC_ORDER": self.cic_order, "ADC_W": self.adc_w, "DW": self.dw, "SW": self.sw,
+                "CW": self.cw, "CFRAC": self.cfrac, "LCT_W": self.lct_w, "HOP_W": self.hop_w,
+                "KW": self.kw}
 
 
 # --------------------------------------------------------------------------- coefficients
@@ -172,7 +175,7 @@ def design_bandpass_float(f0_hz: float, bw_hz: float, fs_dec_hz: float, order: i
     return np.column_stack([alpha, beta, g1, g2])
 
 
-def quantise_coefs(coefs: np.ndarray, cw: int = 25, cfrac: int = 22) -> np.ndarray:
+def quantise_coefs(coefs: np.ndarray, cw: int = 18, cfrac: int = 16) -> np.ndarray:
     """Round float coefficients (nsec, 4) to integer words (nsec, 4) = round(c * 2**cfrac).
 
     Raises ValueError if a coefficient does not fit in cw signed bits.
@@ -185,21 +188,38 @@ def quantise_coefs(coefs: np.ndarray, cw: int = 25, cfrac: int = 22) -> np.ndarr
 
 
 def design_bandpass(f0_hz: float, bw_hz: float, order: int, fs_dec_hz: float,
-                    cw: int = 25, cfrac: int = 22) -> np.ndarray:
+                    cw: int = 18, cfrac: int = 16, lct_w: int = 12) -> np.ndarray:
     """Integer coefficient words (order/2, 4) = [alpha, beta, g1, g2] for one band.
 
     (f0, bw, order, fs_dec) -> words for cfg_coef_data; see design_bandpass_float.
+    Raises ValueError if a quantised pole radius r does not satisfy the limit-cycle-free
+    condition sqrt(2) / (1 - r) <= 2**lct_w of psdrx_iir_bank (band too narrow for LCT_W).
     """
-    return quantise_coefs(design_bandpass_float(f0_hz, bw_hz, fs_dec_hz, order), cw, cfrac)
+    words = quantise_coefs(design_bandpass_float(f0_hz, bw_hz, fs_dec_hz, order), cw, cfrac)
+    check_limit_cycle_free(words, cfrac, lct_w)
+    return words
 
 
-def words_to_sos(words: np.ndarray, cfrac: int = 22) -> np.ndarray:
+def check_limit_cycle_free(words: np.ndarray, cfrac: int = 16, lct_w: int = 12) -> float:
+    """Largest sqrt(2)/(1 - r) over the sections of `words`; ValueError if above 2**lct_w."""
+    w = np.asarray(words, dtype=np.float64).reshape(-1, 4) / (1 << cfrac)
+    r = np.hypot(w[:, 0], w[:, 1])
+    if np.any(r >= 1):
+        raise ValueError(f"unstable section: pole radius {r.max():.6f} >= 1")
+    bound = float(np.max(np.sqrt(2) / (1 - r)))
+    if bound > (1 << lct_w):
+        raise ValueError(f"band too narrow for LCT_W={lct_w}: sqrt(2)/(1-r) = {bound:.0f} > "
+                         f"{1 << lct_w}")
+    return bound
+
+
+def words_to_sos(words: np.ndarray, cfrac: int = 16) -> np.ndarray:
     """Integer words (nsec, 4) to the float sos (nsec, 6) they realise (frequency checks)."""
     w = np.asarray(words, dtype=np.float64) / (1 << cfrac)
     return _section_sos(w[:, 0], w[:, 1], w[:, 2], w[:, 3])
 
 
-def state_headroom(words: np.ndarray, cfrac: int = 22) -> float:
+def state_headroom(words: np.ndarray, cfrac: int = 16) -> float:
     """Largest peak gain from the band input to any state word (s1 or s2) of any section."""
     from scipy import signal
 
@@ -223,7 +243,7 @@ def bank_coefs(p: ToneHwParams, tones_hz: Sequence[float] = DEFAULT_TONES_HZ,
     if len(tones_hz) != p.nbands:
         raise ValueError(f"need {p.nbands} tone frequencies, got {len(tones_hz)}")
     freqs = list(tones_hz) + [noise_hz]
-    return np.stack([design_bandpass(f, bw_hz, 2 * p.nsec, p.fs_dec(fs), p.cw, p.cfrac)
+    return np.stack([design_bandpass(f, bw_hz, 2 * p.nsec, p.fs_dec(fs), p.cw, p.cfrac, p.lct_w)
                      for f in freqs])
 
 
@@ -274,12 +294,28 @@ def cic_decimate(x: np.ndarray, p: ToneHwParams) -> Tuple[np.ndarray, np.ndarray
     d = acc[p.decim - 1:n:p.decim]
     for _ in range(p.cic_order):
         d = np.diff(d, axis=0, prepend=np.zeros_like(d[:1]))
-    return _clamp(d >> p.cic_shift, p.dw)
+    return _clamp(d >> p.cic_shift, p.sw)
 
 
 def _trunc_shift(acc: np.ndarray, s: int) -> np.ndarray:
     """acc / 2**s truncated toward zero (magnitude truncation)."""
     return np.where(acc < 0, -((-acc) >> s), acc >> s)
+
+
+def _round_away(acc: np.ndarray, s: int) -> np.ndarray:
+    """acc / 2**s rounded to nearest, ties away from zero."""
+    if s == 0:
+        return acc
+    h = 1 << (s - 1)
+    return np.where(acc < 0, -(((-acc) + h) >> s), (acc + h) >> s)
+
+
+def quant_state(acc: np.ndarray, cfrac: int, lct_w: int) -> np.ndarray:
+    """State quantiser of psdrx_iir_bank (before the clamp): rounding half away from zero,
+    truncation toward zero when -2**(cfrac+lct_w) <= acc < 2**(cfrac+lct_w)."""
+    lim = 1 << (cfrac + lct_w)
+    small = (acc >= -lim) & (acc < lim)
+    return np.where(small, _trunc_shift(acc, cfrac), _round_away(acc, cfrac))
 
 
 @dataclass
@@ -295,8 +331,8 @@ def iir_bank(xd: np.ndarray, p: ToneHwParams, coefs, commit_at: Optional[Sequenc
 
     Per sample, for every section (input x: the sample for section 0, else the OLD s1 of the
     previous section): s1' = Q(alpha s1 - beta s2 + g1 x), s2' = Q(beta s1 + alpha s2 + g2 x),
-    Q = truncation toward zero of acc / 2**cfrac then clamp to dw bits; the band output is the
-    old s1 of the last section. coefs: words (nbt, nsec, 4), or a list of such sets with
+    Q = quant_state (round half away, toward zero near 0) then clamp to sw bits; the band
+    output is the old s1 of the last section rounded (half away) to dw bits and clamped. coefs: words (nbt, nsec, 4), or a list of such sets with
     commit_at the decimated index from which each applies (commit_at[0] = 0). ovf (M, ..., nch)
     is True where any state word of that lane clamped. state carries on across calls.
     """
@@ -313,7 +349,8 @@ def iir_bank(xd: np.ndarray, p: ToneHwParams, coefs, commit_at: Optional[Sequenc
     m_total = xd.shape[0]
     rest = xd.shape[1:]
     bshape = (p.nbt,) + (1,) * len(rest)
-    lo, hi = -(1 << (p.dw - 1)), (1 << (p.dw - 1)) - 1
+    lo, hi = -(1 << (p.sw - 1)), (1 << (p.sw - 1)) - 1
+    olo, ohi = -(1 << (p.dw - 1)), (1 << (p.dw - 1)) - 1
     if state is None:
         z = np.zeros((p.nbt,) + rest, dtype=np.int64)
         state = IirState([z.copy() for _ in range(p.nsec)], [z.copy() for _ in range(p.nsec)])
@@ -324,14 +361,14 @@ def iir_bank(xd: np.ndarray, p: ToneHwParams, coefs, commit_at: Optional[Sequenc
     for c, m0, m1 in zip(sets, starts, seg_ends):
         cb = [[c[:, s, k].reshape(bshape) for k in range(4)] for s in range(p.nsec)]
         for m in range(m0, min(m1, m_total)):
-            y[m] = s1[-1]
+            y[m] = np.clip(_round_away(s1[-1], p.sw - p.dw), olo, ohi)
             o = np.zeros((p.nbt,) + rest, dtype=bool)
             new1, new2 = [], []
             for s in range(p.nsec):
                 al, be, g1, g2 = cb[s]
                 x = xd[m] if s == 0 else s1[s - 1]
-                q1 = _trunc_shift(al * s1[s] - be * s2[s] + g1 * x, p.cfrac)
-                q2 = _trunc_shift(be * s1[s] + al * s2[s] + g2 * x, p.cfrac)
+                q1 = quant_state(al * s1[s] - be * s2[s] + g1 * x, p.cfrac, p.lct_w)
+                q2 = quant_state(be * s1[s] + al * s2[s] + g2 * x, p.cfrac, p.lct_w)
                 o |= (q1 < lo) | (q1 > hi) | (q2 < lo) | (q2 > hi)
                 new1.append(np.clip(q1, lo, hi))
                 new2.append(np.clip(q2, lo, hi))
@@ -386,7 +423,7 @@ def run_tone_path(samples: np.ndarray, p: ToneHwParams, coefs, hop: int, k: int,
 
 # --------------------------------------------------------------------------- float checks
 def response_error_db(words: np.ndarray, f0_hz: float, bw_hz: float, fs_dec_hz: float,
-                      order: int = 4, cfrac: int = 22, n: int = 4096) -> dict:
+                      order: int = 4, cfrac: int = 16, n: int = 4096) -> dict:
     """Quantised versus designed float response of one band.
 
     Returns max |dB difference| inside the pass band (f0 +- bw/2), and over the whole band
@@ -409,7 +446,7 @@ def response_error_db(words: np.ndarray, f0_hz: float, bw_hz: float, fs_dec_hz: 
             "peak_db": float(dq.max())}
 
 
-def noise_gain(words: np.ndarray, cfrac: int = 22, n: int = 20000) -> float:
+def noise_gain(words: np.ndarray, cfrac: int = 16, n: int = 20000) -> float:
     """Sum of the squared impulse response of the quantised band (white-noise power gain)."""
     from scipy import signal
 
@@ -417,3 +454,26 @@ def noise_gain(words: np.ndarray, cfrac: int = 22, n: int = 20000) -> float:
     imp[0] = 1.0
     h = signal.sosfilt(words_to_sos(words, cfrac), imp)
     return float(np.sum(h * h))
+
+
+def report(p: ToneHwParams = ToneHwParams(), fs: float = FS_ADC) -> str:
+    """Markdown table of the default bank: words, quantisation error, noise gain, LC bound."""
+    coefs = bank_coefs(p, fs=fs)
+    freqs = list(DEFAULT_TONES_HZ) + [DEFAULT_NOISE_HZ]
+    lines = [f"fs_dec = {p.fs_dec(fs):.0f} Hz, bw = {DEFAULT_BW_HZ:.0f} Hz, order {2 * p.nsec}, "
+             f"coefficients Q{p.cw - p.cfrac}.{p.cfrac} in {p.cw} bits, state {p.sw} bits",
+             "",
+             "| band Hz | section words [alpha, beta, g1, g2] | pass-band dB err | >-80 dB err "
+             "| peak dB | noise gain | sqrt(2)/(1-r) |",
+             "|---:|---|---:|---:|---:|---:|---:|"]
+    for b, f in enumerate(freqs):
+        e = response_error_db(coefs[b], f, DEFAULT_BW_HZ, p.fs_dec(fs), 2 * p.nsec, p.cfrac)
+        words = "; ".join(str(list(map(int, w))) for w in coefs[b])
+        lines.append(f"| {f:.0f} | {words} | {e['passband_db']:.2e} | {e['above_m80_db']:.2e} | "
+                     f"{e['peak_db']:+.4f} | {noise_gain(coefs[b], p.cfrac):.6f} | "
+                     f"{check_limit_cycle_free(coefs[b], p.cfrac, p.lct_w):.0f} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(report())

@@ -418,7 +418,7 @@ async def run_zero_input(dut):
     hop, k = 8, 2
     await tb.start(hop, k)
     loud = tone_mix(10 * p.decim, p, rng, amp=1800.0, noise=100.0)
-    n_zero = 700 * p.decim
+    n_zero = 1600 * p.decim
     x = np.concatenate([loud, np.zeros((n_zero, p.nch), dtype=np.int64)])
     m = tone.run_tone_path(x, p, coefs, hop, k)
     y = m["y"]
