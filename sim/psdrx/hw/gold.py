@@ -1,0 +1,343 @@
+"""Bit-exact integer model of the Gold-code path (hdl/gold/psdrx_gold_path.v).
+
+Everything here is plain integer numpy and mirrors the RTL word for word; docs/gold_path.md
+describes the algorithm, the formats and the timing.  Units: ADC codes (LSB) in, integer
+words out.  Shapes are given in each docstring; G = number of half chips, N = 2^n - 1.
+
+Chain (per ADC sample i, channel c):
+  x      = clamp(adc, -2048, 2047)                               12 bit (sticky flag)
+  x_dc   = x - mean of the previous 2^DC_LOG2-sample block        13 bit (first block: 0)
+  I, Q   = sum over a half chip (SPH samples) of x_dc*LO_cos, x_dc*LO_sin
+           LO = integer parabola table of period 2*SPH (amplitude 127), index i mod 2*SPH
+  h      = sat16(acc >> FE_SHIFT)                                 16 bit per half chip
+  w[g]   = h[g-1] + h[g]   (one full carrier period, DC cancels)  17 bit
+  y[g]   = sat8((sum_c w_c[g]) >> acq_shift)                      8 bit, acquisition input
+Period r = half chips [G_r, G_r + 2N).  Window g = G_r + 2m + phi (m < N chips, phi = 0/1):
+  A_phi[l] = sum_m c[(m - l) mod N] * y[G_r + 2m + phi]           18 bit, I and Q
+  P[tau]   = A_I^2 + A_Q^2 at tau = 2l + phi                      36 bit, 2N half-chip lags
+  tau1 = first argmax P; S = max P over circular |tau - tau1| > 2; SUM = sum P
+  E_c  = sum_m c[(m - l1) mod N] * w_c[G_r + 2m + phi1]          27 bit, I and Q per channel
+  mag_c = isqrt(E_cI^2 + E_cQ^2)                                 27 bit
+  ratio_ps = min(floor(16 M1 / S), 65535), ratio_pm = min(floor(16 M1 2N / SUM), 65535)
+             (u12.4; both 0 when M1 = 0; ratio_ps = 65535 when S = 0)
+  detect   = enabled and ratio_ps >= thr_ps and ratio_pm >= thr_pm
+"""
+
+from dataclasses import dataclass, field
+from math import isqrt
+from typing import Optional, Tuple
+
+import numpy as np
+
+# Exponents j < n with c_j = 1 (j = 0 always) of the preferred pair (p1, p2) for every n the
+# RTL supports.  n = 9, 10 are the product's (docs/architecture.md, identical to psdrx.gold);
+# n = 5, 6 are the short families used by the fast testbench configurations.
+TAPS = {
+    5: ((0, 2), (0, 2, 3, 4)),
+    6: ((0, 1), (0, 1, 2, 5)),
+    9: ((0, 4), (0, 3, 4, 6)),
+    10: ((0, 3), (0, 2, 3, 6, 8, 9)),
+}
+
+ADC_MIN, ADC_MAX = -2048, 2047
+LO_AMP = 127
+HW = 16          # half-chip word width
+WW = 17          # window word width
+YW = 8           # acquisition input width
+AW = 18          # acquisition accumulator width
+EW = 27          # electrode accumulator width
+RATIO_MAX = 0xFFFF
+
+# sticky status bits (res/stat_flags of the RTL)
+FLAG_IN_RANGE = 1 << 0   # an input lane was outside the 12-bit range (clamped)
+FLAG_FE_SAT = 1 << 1     # a half-chip word saturated
+FLAG_ACQ_SAT = 1 << 2    # an acquisition input word saturated
+
+
+def length(n):
+    """Code length N = 2^n - 1 [chips] for a supported n."""
+    if n not in TAPS:
+        raise ValueError(f"gold path: n must be one of {sorted(TAPS)}, got {n!r}")
+    return (1 << n) - 1
+
+
+def mseq(n, which):
+    """m-sequence of p1 (which=1) or p2 (which=2): uint8 (N,) of 0/1, a[0..n-1] = 1."""
+    N = length(n)
+    taps = TAPS[n][which - 1]
+    a = np.zeros(N + n, dtype=np.uint8)
+    a[:n] = 1
+    for k in range(N):
+        b = 0
+        for j in taps:
+            b ^= a[k + j]
+        a[k + n] = b
+    return a[:N].copy()
+
+
+def code_bits(n, index):
+    """Code `index` of the family (0 <= index < N+2): uint8 (N,) bits (architecture.md)."""
+    N = length(n)
+    if not (isinstance(index, (int, np.integer)) and 0 <= index < N + 2):
+        raise ValueError(f"gold path: code index must be in [0, {N + 2}), got {index!r}")
+    u = mseq(n, 1)
+    v = mseq(n, 2)
+    if index == N:
+        return u
+    if index == N + 1:
+        return v
+    return u ^ np.roll(v, -int(index))
+
+
+def code_symbols(n, index):
+    """BPSK symbols 1 - 2b of code `index`: int64 (N,) of +-1."""
+    return 1 - 2 * code_bits(n, index).astype(np.int64)
+
+
+def family(n):
+    """All N + 2 codes: uint8 (N+2, N)."""
+    return np.stack([code_bits(n, k) for k in range(length(n) + 2)])
+
+
+def lo_table(sph, amp=LO_AMP):
+    """Sine-like LO of period 2*sph samples: int64 (2*sph,). Parabola on each half period:
+    T[p] = (4 amp p (sph-p) + sph^2/2) // sph^2 for p < sph, T[p] = -T[p-sph] above."""
+    p = np.arange(sph, dtype=np.int64)
+    half = (4 * amp * p * (sph - p) + (sph * sph) // 2) // (sph * sph)
+    return np.concatenate([half, -half])
+
+
+@dataclass(frozen=True)
+class Params:
+    """Synthesis parameters of psdrx_gold_path (same names as the Verilog)."""
+    nch: int = 4          # channels
+    nslots: int = 4       # code slots
+    nmax: int = 10        # largest supported n (memory depth)
+    sph: int = 100        # ADC samples per half chip (100 at 10 MS/s, 50 kHz chips)
+    dc_log2: int = 14     # DC estimate block = 2^dc_log2 samples
+    fe_shift: int = 9     # right shift of the half-chip integrator
+
+    def __post_init__(self):
+        if self.sph < 4 or self.sph % 2:
+            raise ValueError("gold path: SPH must be even and >= 4")
+        if self.nmax not in TAPS:
+            raise ValueError(f"gold path: NMAX must be one of {sorted(TAPS)}")
+
+
+@dataclass(frozen=True)
+class Config:
+    """Run-time configuration (cfg_* ports, committed at a period boundary)."""
+    n: int = 10
+    codes: Tuple[int, ...] = (0, 1, 2, 3)
+    enable: Tuple[bool, ...] = (True, True, True, True)
+    acq_shift: int = 8
+    thr_ps: int = 0x20     # u12.4: 2.0
+    thr_pm: int = 0x100    # u12.4: 16.0
+
+    def check(self, p: Params):
+        if self.n not in TAPS or self.n > p.nmax:
+            raise ValueError(f"gold path: n={self.n} not supported with NMAX={p.nmax}")
+        if len(self.codes) != p.nslots or len(self.enable) != p.nslots:
+            raise ValueError("gold path: one code index and one enable per slot")
+        N = length(self.n)
+        for k in self.codes:
+            if not 0 <= k < N + 2:
+                raise ValueError(f"gold path: code index {k} outside [0, {N + 2})")
+        if not 0 <= self.acq_shift < 16:
+            raise ValueError("gold path: acq_shift must be in [0, 16)")
+
+
+@dataclass
+class FrontEnd:
+    """Half-chip words h (G, nch, 2) [I, Q] int64 and per half chip (G,) the flags
+    FLAG_IN_RANGE (a sample of that half chip was clamped) | FLAG_FE_SAT (h saturated)."""
+    h: np.ndarray
+    hc_flags: np.ndarray
+
+
+def front_end(adc, p: Params):
+    """ADC samples (n, nch) (any int dtype; values are clamped to 12 bit like the RTL) ->
+    FrontEnd with G = n // sph complete half chips (samples after the last one are ignored)."""
+    x = np.asarray(adc, dtype=np.int64)
+    if x.ndim != 2 or x.shape[1] != p.nch:
+        raise ValueError(f"gold path: adc must be (n, {p.nch}), got {x.shape}")
+    n = x.shape[0]
+    G = n // p.sph
+    bad = ((x < ADC_MIN) | (x > ADC_MAX))[: G * p.sph].reshape(G, p.sph * p.nch).any(axis=1)
+    x = np.clip(x, ADC_MIN, ADC_MAX)
+    B = 1 << p.dc_log2
+    nb = -(-n // B)
+    xp = np.zeros((nb * B, p.nch), dtype=np.int64)
+    xp[:n] = x
+    bsum = xp.reshape(nb, B, p.nch).sum(axis=1)
+    mean = np.zeros((nb, p.nch), dtype=np.int64)
+    mean[1:] = bsum[:-1] >> p.dc_log2          # floor, as the RTL's arithmetic shift
+    xdc = x - np.repeat(mean, B, axis=0)[:n]
+    xdc = xdc[: G * p.sph]
+    lo = lo_table(p.sph)
+    idx = np.arange(G * p.sph) % (2 * p.sph)
+    s = lo[idx]
+    c = lo[(idx + p.sph // 2) % (2 * p.sph)]
+    accI = (xdc * c[:, None]).reshape(G, p.sph, p.nch).sum(axis=1) >> p.fe_shift
+    accQ = (xdc * s[:, None]).reshape(G, p.sph, p.nch).sum(axis=1) >> p.fe_shift
+    h = np.stack([accI, accQ], axis=-1)
+    lim = 1 << (HW - 1)
+    sat = ((h < -lim) | (h >= lim)).reshape(G, -1).any(axis=1)
+    h = np.clip(h, -lim, lim - 1)
+    hc_flags = np.where(bad, FLAG_IN_RANGE, 0) | np.where(sat, FLAG_FE_SAT, 0)
+    return FrontEnd(h, hc_flags.astype(np.int64))
+
+
+def windows(h):
+    """Full-carrier-period windows w[g] = h[g-1] + h[g] (h[-1] = 0): (G, nch, 2) int64."""
+    w = h.copy()
+    w[1:] += h[:-1]
+    return w
+
+
+def _circulant(sym):
+    """M[l, m] = sym[(m - l) mod N]: int64 (N, N)."""
+    N = sym.shape[0]
+    return sym[(np.arange(N)[None, :] - np.arange(N)[:, None]) % N]
+
+
+@dataclass
+class SlotResult:
+    """One slot's published result for one period."""
+    code: int
+    enabled: bool
+    lag: int            # half-chip lag tau1 in [0, 2N)
+    peak: int           # M1 = P[tau1] (36 bit)
+    second: int         # S (36 bit)
+    total: int          # SUM (47 bit)
+    ratio_ps: int       # u12.4
+    ratio_pm: int       # u12.4
+    detect: bool
+    mag: Tuple[int, ...]    # per channel (nch,), 27 bit
+    e_iq: np.ndarray = field(repr=False, default=None)   # (nch, 2) electrode I/Q
+
+
+@dataclass
+class PeriodResult:
+    """All slots of one period: seq (0 for the first published period), n, first half-chip
+    index g0 of the period (from reset), flags (sticky, OR of everything seen so far)."""
+    seq: int
+    n: int
+    g0: int
+    slots: Tuple[SlotResult, ...]
+    flags: int
+
+
+def peak_metrics(P):
+    """P int64 (2N,) lag powers -> (tau1, M1, S, SUM) with the RTL's definitions."""
+    L2 = P.shape[0]
+    t1 = int(np.argmax(P))
+    d = np.abs(np.arange(L2) - t1)
+    d = np.minimum(d, L2 - d)
+    far = P[d > 2]
+    S = int(far.max()) if far.size else 0
+    return t1, int(P[t1]), S, int(P.sum())
+
+
+def ratios(M1, S, total, N):
+    """(ratio_ps, ratio_pm) in u12.4 with the RTL's saturation rules."""
+    if M1 == 0:
+        return 0, 0
+    ps = RATIO_MAX if S == 0 else min((M1 << 4) // S, RATIO_MAX)
+    pm = min(((M1 * 2 * N) << 4) // total, RATIO_MAX)
+    return ps, pm
+
+
+def correlate_period(y, w, cfg: Config, flags=0, seq=0, g0=0):
+    """One period: y (2N, 2) acquisition words, w (2N, nch, 2) windows -> PeriodResult."""
+    N = length(cfg.n)
+    yy = y.reshape(N, 2, 2)                    # [m, phi, iq]
+    ww = w.reshape(N, 2, w.shape[1], 2)        # [m, phi, ch, iq]
+    slots = []
+    for s, k in enumerate(cfg.codes):
+        M = _circulant(code_symbols(cfg.n, k))
+        A = np.einsum("lm,mpq->lpq", M, yy)    # (N, 2, 2): [l, phi, iq]
+        P = (A[..., 0] ** 2 + A[..., 1] ** 2).reshape(2 * N)   # tau = 2 l + phi
+        t1, M1, S, total = peak_metrics(P)
+        l1, ph1 = t1 >> 1, t1 & 1
+        E = np.einsum("m,mcq->cq", M[l1], ww[:, ph1])
+        mag = tuple(isqrt(int(e[0]) ** 2 + int(e[1]) ** 2) for e in E)
+        ps, pm = ratios(M1, S, total, N)
+        en = bool(cfg.enable[s])
+        det = en and ps >= cfg.thr_ps and pm >= cfg.thr_pm
+        slots.append(SlotResult(int(k), en, t1, M1, S, total, ps, pm, det, mag, E))
+    return PeriodResult(seq, cfg.n, g0, tuple(slots), flags)
+
+
+def run(adc, p: Params, cfg: Config, changes=None):
+    """Whole chain from reset over ADC samples (n, nch).
+
+    changes: optional dict {period number: Config} of configurations committed at the start
+    of that period (period 0 uses `cfg`).  Returns the list of PeriodResult of every complete
+    period, in order.  flags: sticky OR over every half chip from reset up to the end of the
+    period (the RTL snapshots its sticky register when the period's last half chip is used)."""
+    cfg.check(p)
+    changes = dict(changes or {})
+    for c in changes.values():
+        c.check(p)
+    fe = front_end(adc, p)
+    w = windows(fe.h)
+    G = w.shape[0]
+    ysum = w.sum(axis=1)                       # (G, 2)
+    out = []
+    g0 = 0
+    r = 0
+    sticky = 0
+    cur = cfg
+    ylim = 1 << (YW - 1)
+    while True:
+        if r in changes:
+            cur = changes[r]
+        N = length(cur.n)
+        if g0 + 2 * N > G:
+            break
+        ys = ysum[g0:g0 + 2 * N] >> cur.acq_shift
+        fl = np.bitwise_or.reduce(fe.hc_flags[g0:g0 + 2 * N])
+        if np.any((ys < -ylim) | (ys >= ylim)):
+            fl |= FLAG_ACQ_SAT
+        sticky |= int(fl)
+        ys = np.clip(ys, -ylim, ylim - 1)
+        out.append(correlate_period(ys, w[g0:g0 + 2 * N], cur, sticky, r, g0))
+        g0 += 2 * N
+        r += 1
+    return out
+
+
+def synth_bpsk(n_samples, sph, agents, nch=4, dc=(30, -40, 25, 10), sigma=0.0, seed=0,
+               clip=True):
+    """Synthetic ADC stimulus for short test configurations (any supported n, any SPH).
+
+    agents: sequence of dicts with n, index, amp (nch,) [LSB] peak AC amplitude per channel,
+    offset (code phase at sample 0 in chips, float), phase (carrier phase [rad]), ppm (emitter
+    clock offset).  One chip = one carrier period = 2*sph samples (emitter time).  Emission
+    c(t) sin(2 pi t / (2 sph) + phase) with c = 1 - 2b, plus per-channel DC and white noise
+    sigma [LSB].  Returns int64 (n_samples, nch), rounded (and clipped to 12 bit if clip)."""
+    rng = np.random.default_rng(seed)
+    i = np.arange(n_samples, dtype=float)
+    x = np.zeros((n_samples, nch)) + np.asarray(dc, dtype=float)[None, :nch]
+    for a in agents:
+        sym = code_symbols(a["n"], a["index"]).astype(float)
+        N = sym.shape[0]
+        te = i * (1.0 + a.get("ppm", 0.0) * 1e-6) / (2 * sph) + a.get("offset", 0.0)  # chips
+        chip = np.floor(te).astype(np.int64) % N
+        s = sym[chip] * np.sin(2 * np.pi * te + a.get("phase", 0.0))
+        x += s[:, None] * np.asarray(a["amp"], dtype=float)[None, :nch]
+    if sigma > 0:
+        x += rng.normal(0.0, sigma, x.shape)
+    x = np.rint(x)
+    if clip:
+        x = np.clip(x, ADC_MIN, ADC_MAX)
+    return x.astype(np.int64)
+
+
+def expected_lag(offset_chips, sph, n, g0=0):
+    """Half-chip lag tau at which a code with phase `offset_chips` at sample 0 peaks in the
+    period starting at half chip g0: chip 0 starts at sample (tau - 1) * sph."""
+    N = length(n)
+    start = (-offset_chips * 2 * sph) % (2 * sph * N)        # first sample of chip 0
+    return int(round(start / sph + 1 - g0)) % (2 * N)

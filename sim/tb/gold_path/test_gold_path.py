@@ -1,0 +1,396 @@
+"""cocotb testbench of psdrx_gold_path against the bit-exact model sim/psdrx/hw/gold.py.
+
+Every published result word (sequence, n, flags, per slot: magnitudes, lag, ratios, detect,
+enable, code) is compared with the model; on a mismatch the first differing period / field /
+index is printed.  Runs on Icarus and Verilator (pytest entry at the bottom).
+
+Configurations (synthesis parameters):
+  fast  NMAX=5, SPH=8   n = 5 (31 chips), 16-sample chips: every scenario in seconds
+  mid   NMAX=9, SPH=8   n = 9 (511 chips) with short chips: multi-access with the real family
+  real  NMAX=9, SPH=100 the product's timing (10 MS/s, 50 kHz chips), scenario simulator,
+        Verilator only; also measures the latency from the period's last sample to res_valid.
+"""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cocotb
+from cocotb.clock import Clock
+from cocotb.triggers import ClockCycles, RisingEdge, ReadOnly
+
+from psdrx.hw import gold as G
+
+TOP = Path(__file__).resolve().parents[3]
+MAG_W = 27
+
+CONFIGS = {
+    "fast": dict(NCH=4, NSLOTS=4, NMAX=5, SPH=8, DC_LOG2=6, FE_SHIFT=4),
+    "mid": dict(NCH=4, NSLOTS=4, NMAX=9, SPH=8, DC_LOG2=8, FE_SHIFT=4),
+    "real": dict(NCH=4, NSLOTS=4, NMAX=9, SPH=100, DC_LOG2=14, FE_SHIFT=9),
+}
+
+
+def params_of(cfg):
+    return G.Params(nch=cfg["NCH"], nslots=cfg["NSLOTS"], nmax=cfg["NMAX"], sph=cfg["SPH"],
+                    dc_log2=cfg["DC_LOG2"], fe_shift=cfg["FE_SHIFT"])
+
+
+def field(v, i, w):
+    return (v >> (i * w)) & ((1 << w) - 1)
+
+
+class TB:
+    """Clock, reset, sample driver, configuration and result monitor."""
+
+    def __init__(self, dut, p: G.Params):
+        self.dut = dut
+        self.p = p
+        self.results = []          # (cycle, dict) per res_valid
+        self.cycle = 0
+        self.last_accept = []      # cycle of every accepted sample (kept sparse, see drive)
+        self.accept_count = 0
+        self.track = set()
+        self.track_cycles = {}
+        cocotb.start_soon(Clock(dut.clk, 10, unit="ns").start())
+        cocotb.start_soon(self._monitor())
+        dut.s_axis_tvalid.value = 0
+        dut.s_axis_tdata.value = 0
+        dut.cfg_apply.value = 0
+        dut.stat_clear.value = 0
+
+    def set_cfg(self, c: G.Config):
+        d = self.dut
+        d.cfg_n.value = c.n
+        idx = 0
+        for s, k in enumerate(c.codes):
+            idx |= (k & 0x7FF) << (11 * s)
+        d.cfg_code_index.value = idx
+        en = 0
+        for s, e in enumerate(c.enable):
+            en |= int(bool(e)) << s
+        d.cfg_slot_enable.value = en
+        d.cfg_acq_shift.value = c.acq_shift
+        d.cfg_detect_thresholds.value = (c.thr_pm << 16) | c.thr_ps
+
+    async def apply(self):
+        self.dut.cfg_apply.value = 1
+        await RisingEdge(self.dut.clk)
+        self.dut.cfg_apply.value = 0
+
+    async def reset(self, cycles=4):
+        self.dut.rst.value = 1
+        await ClockCycles(self.dut.clk, cycles)
+        self.dut.rst.value = 0
+        await RisingEdge(self.dut.clk)
+
+    async def _monitor(self):
+        d = self.dut
+        p = self.p
+        while True:
+            await RisingEdge(d.clk)
+            await ReadOnly()
+            self.cycle += 1
+            if int(d.res_valid.value):
+                mag = int(d.res_mag.value)
+                lag = int(d.res_lag.value)
+                ps = int(d.res_ratio_ps.value)
+                pm = int(d.res_ratio_pm.value)
+                det = int(d.res_detect.value)
+                en = int(d.res_enable.value)
+                code = int(d.res_code.value)
+                slots = []
+                for s in range(p.nslots):
+                    slots.append(dict(
+                        mag=tuple(field(mag, s * p.nch + c, MAG_W) for c in range(p.nch)),
+                        lag=field(lag, s, 11), ratio_ps=field(ps, s, 16),
+                        ratio_pm=field(pm, s, 16), detect=bool(field(det, s, 1)),
+                        enabled=bool(field(en, s, 1)), code=field(code, s, 11)))
+                self.results.append((self.cycle, dict(
+                    seq=int(d.res_seq.value), n=int(d.res_n.value),
+                    flags=int(d.res_flags.value), slots=slots)))
+
+    async def drive(self, x, gap=10, jitter=0, seed=1, track_every=None):
+        """Send samples x (n, nch) one beat every `gap` cycles (+ random 0..jitter).
+        track_every: record the acceptance cycle of samples whose index+1 is a multiple."""
+        d = self.dut
+        rng = np.random.default_rng(seed)
+        nch = self.p.nch
+        words = np.zeros(x.shape[0], dtype=object)
+        u = (x.astype(np.int64) & 0xFFFF)
+        for c in range(nch):
+            words = words + (u[:, c].astype(object) << (16 * c))
+        for i in range(x.shape[0]):
+            d.s_axis_tdata.value = int(words[i])
+            d.s_axis_tvalid.value = 1
+            await RisingEdge(d.clk)
+            wait = 0
+            while not int(d.s_axis_tready.value):
+                await RisingEdge(d.clk)
+                wait += 1
+                assert wait < 100_000, f"s_axis_tready stuck low at sample {i}"
+
+            self.accept_count += 1
+            if track_every and (self.accept_count % track_every) == 0:
+                self.track_cycles[self.accept_count] = self.cycle
+            d.s_axis_tvalid.value = 0
+            g = gap - 1 + (int(rng.integers(0, jitter + 1)) if jitter else 0)
+            if g > 0:
+                await ClockCycles(d.clk, g)
+
+
+def compare(got, exp, nslots):
+    """Assert every published word equals the model; print the first difference."""
+    n = min(len(got), len(exp))
+    assert len(got) == len(exp), f"{len(got)} results from the RTL, {len(exp)} from the model"
+    for r in range(n):
+        g = got[r][1]
+        e = exp[r]
+        for key, ev in (("seq", e.seq), ("n", e.n), ("flags", e.flags)):
+            assert g[key] == ev, f"period {r}: {key} RTL {g[key]} model {ev}"
+        for s in range(nslots):
+            gs = g["slots"][s]
+            es = e.slots[s]
+            for key in ("lag", "ratio_ps", "ratio_pm", "detect", "enabled", "code"):
+                ev = getattr(es, key)
+                assert gs[key] == ev, (f"period {r} slot {s}: first difference in {key}: "
+                                       f"RTL {gs[key]} model {ev}")
+            for c, (a, b) in enumerate(zip(gs["mag"], es.mag)):
+                assert a == b, (f"period {r} slot {s}: first difference in mag[{c}]: "
+                                f"RTL {a} model {b}")
+
+
+def cfg_env(name):
+    return CONFIGS[os.environ.get("GOLD_CFG", "fast")]
+
+
+def agent(n, index, amp, offset, phase=0.3, ppm=0.0):
+    return dict(n=n, index=index, amp=amp, offset=offset, phase=phase, ppm=ppm)
+
+
+AMP = (180.0, 240.0, 150.0, 200.0)
+
+
+async def run_and_compare(dut, x, cfg, changes=None, gap=10, jitter=0, extra_cycles=None):
+    p = params_of(cfg_env(None))
+    tb = TB(dut, p)
+    tb.set_cfg(cfg)
+    await tb.reset()
+    await tb.drive(x, gap=gap, jitter=jitter)
+    await ClockCycles(dut.clk, extra_cycles or (6 * (1 << p.nmax) + 1200))
+    exp = G.run(x, p, cfg, changes)
+    compare(tb.results, exp, p.nslots)
+    assert not (tb.results[-1][1]["flags"] & 0x8), "electrode-pass overrun flagged"
+    return tb, exp
+
+
+@cocotb.test()
+async def test_single_agent(dut):
+    """One agent at a random code phase, carrier phase and clock offset, with noise; also
+    slot 1 listening to the same code (must agree), slot 3 disabled."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    N = G.length(n)
+    rng = np.random.default_rng(11)
+    off = float(rng.uniform(0, N))
+    ppm = float(rng.uniform(-100, 100))
+    x = G.synth_bpsk(3 * 2 * N * p.sph + 5, p.sph,
+                     [agent(n, 3, AMP, off, float(rng.uniform(0, 6.28)), ppm)],
+                     sigma=60.0, seed=2)
+    cfg = G.Config(n=n, codes=(3, 3, 7, N + 1), enable=(True, True, True, False),
+                   acq_shift=9)
+    tb, exp = await run_and_compare(dut, x, cfg, jitter=3)
+    for e in exp:
+        assert e.slots[0].detect and e.slots[1].detect
+        assert not e.slots[3].detect
+        d = abs(e.slots[0].lag - G.expected_lag(off, p.sph, n, e.g0))
+        assert min(d, 2 * N - d) <= 1, (e.slots[0].lag, G.expected_lag(off, p.sph, n, e.g0))
+
+
+@cocotb.test()
+async def test_noise_only(dut):
+    """No agent: white noise and DC only; nothing may be detected with sane thresholds."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    N = G.length(n)
+    x = G.synth_bpsk(3 * 2 * N * p.sph, p.sph, [], sigma=200.0, seed=5)
+    cfg = G.Config(n=n, codes=(0, 1, 2, 3), acq_shift=9, thr_ps=0x30, thr_pm=0x200)
+    tb, exp = await run_and_compare(dut, x, cfg)
+    assert sum(s.detect for e in exp for s in e.slots) == 0
+
+
+@cocotb.test()
+async def test_full_scale(dut):
+    """Full-scale and out-of-range input: 12-bit clamp flag, half-chip and acquisition
+    saturation flags, results still bit-exact."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    N = G.length(n)
+    x = G.synth_bpsk(2 * 2 * N * p.sph + 3, p.sph, [agent(n, 5, (2600.0,) * 4, 4.25)],
+                     dc=(0, 0, 0, 0), clip=False)
+    x[100, 2] = 30000
+    x[101, 1] = -30000
+    cfg = G.Config(n=n, codes=(5, 6, 5, 0), acq_shift=0)
+    tb, exp = await run_and_compare(dut, x, cfg)
+    assert exp[-1].flags & G.FLAG_IN_RANGE
+    assert exp[-1].flags & G.FLAG_ACQ_SAT
+
+
+@cocotb.test()
+async def test_reset_mid_period(dut):
+    """Reset in the middle of a period: everything restarts from the next sample."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    N = G.length(n)
+    per = 2 * N * p.sph
+    x = G.synth_bpsk(3 * per, p.sph, [agent(n, 2, AMP, 9.6, 1.0, 40.0)], sigma=30, seed=7)
+    cfg = G.Config(n=n, codes=(2, 2, 9, 1), acq_shift=9)
+    tb = TB(dut, p)
+    tb.set_cfg(cfg)
+    await tb.reset()
+    cut = per + per // 3
+    await tb.drive(x[:cut])
+    await ClockCycles(dut.clk, 7)
+    first = list(tb.results)
+    exp1 = G.run(x[:cut], p, cfg)
+    compare(first, exp1, p.nslots)
+    await tb.reset(3)
+    tb.results.clear()
+    y = x[cut:]
+    await tb.drive(y)
+    await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
+    exp2 = G.run(y, p, cfg)
+    compare(tb.results, exp2, p.nslots)
+    assert len(exp2) >= 1
+
+
+@cocotb.test()
+async def test_code_change(dut):
+    """Code, enable, threshold and acquisition-shift change applied mid-period: takes effect
+    at the next period boundary; an invalid configuration is refused with a sticky flag."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    N = G.length(n)
+    per = 2 * N * p.sph
+    x = G.synth_bpsk(4 * per, p.sph, [agent(n, 4, AMP, 3.3), agent(n, 8, AMP, 17.5)],
+                     sigma=40, seed=9)
+    cfg0 = G.Config(n=n, codes=(4, 1, 2, 3), acq_shift=9)
+    cfg1 = G.Config(n=n, codes=(8, 4, N, 3), enable=(True, True, False, True), acq_shift=7,
+                    thr_ps=0x18, thr_pm=0x80)
+    tb = TB(dut, p)
+    tb.set_cfg(cfg0)
+    await tb.reset()
+    await tb.drive(x[: per + per // 2])
+    tb.set_cfg(cfg1)
+    await tb.apply()
+    # an invalid index right after must be refused and leave cfg1 pending
+    tb.dut.cfg_code_index.value = (N + 2) << 11
+    await tb.apply()
+    tb.set_cfg(cfg1)
+    await tb.drive(x[per + per // 2:])
+    await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
+    exp = G.run(x, p, cfg0, {2: cfg1})
+    for e in exp[1:]:
+        e.flags |= 0x10          # cfg error (not modelled: a property of the bus side)
+    compare(tb.results, exp, p.nslots)
+    assert exp[2].slots[0].detect and exp[2].slots[1].detect
+
+
+@cocotb.test()
+async def test_multi_access(dut):
+    """Three agents with different codes of the family at once, one 10 dB weaker: each slot
+    finds its agent at the right phase, the fourth slot (unused code) detects nothing."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    N = G.length(n)
+    per = 2 * N * p.sph
+    amp_w = tuple(a * 10 ** (-10 / 20) for a in AMP)
+    offs = (0.4 * N, 0.1 * N + 0.3, 0.77 * N)
+    ags = [agent(n, 10, AMP, offs[0], 0.2, 50.0), agent(n, 20, AMP, offs[1], 2.0, -80.0),
+           agent(n, 30, amp_w, offs[2], 4.0, 10.0)]
+    x = G.synth_bpsk(2 * per + 11, p.sph, ags, sigma=150.0, seed=13)
+    codes = (10, 20, 30, 40) if n >= 9 else (1, 5, 9, 13)
+    ags = [dict(a, index=k) for a, k in zip(ags, codes)]
+    x = G.synth_bpsk(2 * per + 11, p.sph, ags, sigma=150.0, seed=13)
+    cfg = G.Config(n=n, codes=codes, acq_shift=9, thr_ps=0x20, thr_pm=0x100)
+    tb, exp = await run_and_compare(dut, x, cfg)
+    for e in exp:
+        for s in range(3 if n >= 9 else 2):
+            assert e.slots[s].detect, (s, e.slots[s])
+            want = G.expected_lag(offs[s], p.sph, n, e.g0)
+            d = abs(e.slots[s].lag - want)
+            assert min(d, 2 * N - d) <= 1, (s, e.slots[s].lag, want)
+        if n >= 9:
+            assert not e.slots[3].detect
+
+
+@cocotb.test()
+async def test_real_timing(dut):
+    """Product timing (SPH = 100) with the scenario simulator's n = 9 record; measures the
+    latency from the last sample of a period to res_valid (written to GOLD_LATENCY_FILE)."""
+    from psdrx import scenario
+    p = params_of(cfg_env(None))
+    n = 9
+    N = G.length(n)
+    per = 2 * N * p.sph
+    x = scenario.quick_record(kind="gold", n_samples=2 * per + 20, snr_db=0.0, seed=3,
+                              codes=((9, 3),), impact_mm=((1.0, -0.5),), clock_ppm=60.0)
+    cfg = G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=10)
+    tb = TB(dut, p)
+    tb.set_cfg(cfg)
+    await tb.reset()
+    await tb.drive(x, track_every=per)
+    await ClockCycles(dut.clk, 6000)
+    exp = G.run(x, p, cfg)
+    compare(tb.results, exp, p.nslots)
+    assert exp[0].slots[0].detect and exp[1].slots[0].detect
+    lat = [tb.results[r][0] - tb.track_cycles[(r + 1) * per] for r in range(len(exp))]
+    dut._log.info("latency (cycles from the last sample of the period to res_valid): %s", lat)
+    out = os.environ.get("GOLD_LATENCY_FILE")
+    if out:
+        Path(out).write_text(json.dumps({"n": n, "latency_cycles": max(lat)}) + "\n")
+
+
+# ----------------------------------------------------------------------------- pytest
+SOURCES = sorted((TOP / "hdl" / "gold").glob("*.v")) + [TOP / "hdl/common/psdrx_sat_shift.v"]
+
+FAST_TESTS = ["test_single_agent", "test_noise_only", "test_full_scale",
+              "test_reset_mid_period", "test_code_change", "test_multi_access"]
+
+
+def run_sim(simulator, cfg_name, tests, extra_env=None):
+    from cocotb_tools.runner import get_runner
+    cfg = CONFIGS[cfg_name]
+    build = TOP / "build" / "sim" / f"gold_path-{simulator}-{cfg_name}"
+    runner = get_runner(simulator)
+    build_args = ["-Wno-fatal", "-Wno-WIDTH", "-Wno-UNUSED"] if simulator == "verilator" else []
+    runner.build(sources=SOURCES, hdl_toplevel="psdrx_gold_path", parameters=cfg,
+                 build_dir=build, build_args=build_args, timescale=("1ns", "1ps"))
+    env = {"GOLD_CFG": cfg_name, "PYTHONPATH": str(TOP / "sim") + os.pathsep +
+           str(Path(__file__).parent)}
+    env.update(extra_env or {})
+    res = runner.test(hdl_toplevel="psdrx_gold_path", test_module="test_gold_path",
+                      testcase=tests, build_dir=build, test_dir=Path(__file__).parent,
+                      extra_env=env, results_xml=str(build / f"results-{'-'.join(tests)[:40]}.xml"))
+    from cocotb_tools.runner import get_results
+    total, fails = get_results(res)
+    assert total == len(tests) and fails == 0, f"{fails} of {total} cocotb tests failed"
+
+
+@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+def test_gold_path_fast(simulator):
+    run_sim(simulator, "fast", FAST_TESTS)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+def test_gold_path_mid(simulator):
+    run_sim(simulator, "mid", ["test_multi_access", "test_single_agent"])
+
+
+@pytest.mark.slow
+def test_gold_path_real_verilator():
+    run_sim("verilator", "real", ["test_real_timing"])
