@@ -1,0 +1,230 @@
+"""cocotb test of the tone path built for the 16-photodiode array (NCH = 16, DECIM = 5).
+
+The same RTL as sim/tb/tone_path (hdl/tone/psdrx_tone_path.v), synthesis parameters
+NCH = 16, NBANDS = 4, DECIM = 5 (1 MS/s per channel -> 200 kS/s filter rate), fed with the
+multiplexed ADC samples of a PCPA scene (psdrx.pcpa.scene: four beacons at 40/50/60/80 kHz,
+a reflecting panel, noise). Every band-pass output word (monitor port), every result word and
+every res_seq is compared with the integer model psdrx.hw.tone.run_tone_path(NCH=16); the
+first differing index is reported. Then the bearings computed from the RTL's window sums
+(amplitude = sqrt(sum of squares)) are checked against the true bearings (FD and LS).
+"""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cocotb
+from cocotb.clock import Clock
+from cocotb.triggers import ReadOnly, RisingEdge
+
+from psdrx.hw import tone
+from psdrx.pcpa import array, estimators, scene
+
+ROOT = Path(__file__).resolve().parents[3]
+FS = 1e6
+TONES = (40e3, 50e3, 60e3, 80e3)
+HOP, K = 60, 2
+
+
+def hw_params() -> tone.ToneHwParams:
+    return tone.ToneHwParams(**json.loads(os.environ["PCPA_TONE_PARAMS"]))
+
+
+def assert_equal(name, got, exp):
+    got, exp = np.asarray(got), np.asarray(exp)
+    assert got.shape == exp.shape, f"{name}: shape {got.shape} != model {exp.shape}"
+    if not np.array_equal(got, exp):
+        bad = np.argwhere(got != exp)
+        i = tuple(bad[0])
+        raise AssertionError(f"{name}: {len(bad)} words differ, first at index {i}: "
+                             f"RTL {got[i]} model {exp[i]}")
+
+
+def pcpa_scene(n_samples, seed=3):
+    """Multiplexed 16-channel samples (n, 16), true bearings (4,), the array."""
+    rng = np.random.default_rng(seed)
+    arr = array.make_array(16, seed=1)
+    pose = scene.Pose(2.0, 1.5, heading_deg=37.0)
+    beacons = [scene.Beacon(0.05, 1.0, freq_hz=TONES[0]), scene.Beacon(4.9, 0.6, freq_hz=TONES[1]),
+               scene.Beacon(3.5, 3.9, freq_hz=TONES[2]), scene.Beacon(0.4, 3.6, freq_hz=TONES[3])]
+    panel = [scene.Surface(3.0, 1.0, 3.0, 2.0, 0.2)]
+    amps = scene.amplitudes(arr, pose, beacons, panel)
+    lsb = 1500.0 / amps.sum(axis=0).max()
+    x = scene.adc_samples(amps, TONES, FS, n_samples, lsb, mux=True, noise_lsb=3.0, rng=rng)
+    return x, scene.true_bearings(pose, beacons), arr
+
+
+class TB:
+    """Clock, reset, coefficient writer, stream driver, monitor and result reader."""
+
+    def __init__(self, dut):
+        self.dut = dut
+        self.p = hw_params()
+        self.mon = []
+        self.results = []
+        for s, v in (("s_axis_tdata", 0), ("s_axis_tvalid", 0), ("cfg_enable", 0), ("cfg_hop", 1),
+                     ("cfg_win_hops", 1), ("cfg_coef_we", 0), ("cfg_coef_addr", 0),
+                     ("cfg_coef_data", 0), ("cfg_commit", 0), ("res_lock", 0), ("res_rd_addr", 0),
+                     ("flags_clear", 0), ("rst", 1)):
+            getattr(dut, s).value = v
+        cocotb.start_soon(Clock(dut.clk, 10, unit="ns").start())
+
+    async def edges(self, n):
+        for _ in range(n):
+            await RisingEdge(self.dut.clk)
+
+    async def reset(self):
+        await self.edges(4)
+        self.dut.rst.value = 0
+        await self.edges(2)
+        cocotb.start_soon(self._monitor())
+        cocotb.start_soon(self._reader())
+
+    async def _monitor(self):
+        p, dut = self.p, self.dut
+        mask = (1 << p.dw) - 1
+        while True:
+            await RisingEdge(dut.clk)
+            await ReadOnly()
+            if int(dut.mon_valid.value):
+                v = int(dut.mon_data.value)
+                lanes = [(v >> (i * p.dw)) & mask for i in range(p.nch)]
+                self.mon.append((int(dut.mon_band.value),
+                                 [w - (1 << p.dw) if w >> (p.dw - 1) else w for w in lanes]))
+
+    async def _reader(self):
+        """On each res_valid: lock, read every {lane, band} word, unlock."""
+        p, dut = self.p, self.dut
+        while True:
+            await RisingEdge(dut.clk)
+            await ReadOnly()
+            if not int(dut.res_valid.value):
+                continue
+            seq = int(dut.res_seq.value)
+            await RisingEdge(dut.clk)
+            dut.res_lock.value = 1
+            vals = np.zeros((p.nch, p.nbt), dtype=np.int64)
+            for c in range(p.nch):
+                for b in range(p.nbt):
+                    dut.res_rd_addr.value = (c << p.bw) | b
+                    await self.edges(3)
+                    await ReadOnly()
+                    vals[c, b] = int(dut.res_rd_data.value)
+                    await RisingEdge(dut.clk)
+            dut.res_lock.value = 0
+            self.results.append((seq, vals))
+
+    async def write_coefs(self, coefs):
+        dut = self.dut
+        for addr, word in tone.coef_writes(self.p, coefs):
+            await RisingEdge(dut.clk)
+            dut.cfg_coef_we.value = 1
+            dut.cfg_coef_addr.value = addr
+            dut.cfg_coef_data.value = word
+        await RisingEdge(dut.clk)
+        dut.cfg_coef_we.value = 0
+        dut.cfg_commit.value = 1
+        await RisingEdge(dut.clk)
+        dut.cfg_commit.value = 0
+        await self.edges(2)
+
+    async def start(self, hop, k):
+        self.dut.cfg_hop.value = hop
+        self.dut.cfg_win_hops.value = k
+        await self.edges(3)
+        self.dut.cfg_enable.value = 1
+        await self.edges(2)
+
+    async def send(self, x, pause, rng):
+        dut = self.dut
+        words = []
+        for row in x:
+            w = 0
+            for i, v in enumerate(row):
+                w |= (int(v) & 0xFFFF) << (16 * i)
+            words.append(w)
+        i = 0
+        await RisingEdge(dut.clk)
+        while i < len(words):
+            valid = not (pause and rng.random() < pause)
+            dut.s_axis_tvalid.value = int(valid)
+            dut.s_axis_tdata.value = words[i]
+            await ReadOnly()
+            ready = int(dut.s_axis_tready.value)
+            await RisingEdge(dut.clk)
+            if valid and ready:
+                i += 1
+        dut.s_axis_tvalid.value = 0
+
+
+@cocotb.test()
+async def run_pcpa_scene(dut):
+    """PCPA scene samples through the 16-channel path: every word vs the model, then bearings."""
+    tb = TB(dut)
+    p = tb.p
+    assert p.nch == 16
+    await tb.reset()
+    coefs = tone.bank_coefs(p, tones_hz=TONES, fs=FS)
+    await tb.write_coefs(coefs)
+    await tb.start(HOP, K)
+    n = HOP * p.decim * (K + 3)
+    x, truth, arr = pcpa_scene(n)
+    await tb.send(x, pause=0.1, rng=np.random.default_rng(1))
+    await tb.edges(4 * p.cycles_per_dec_sample + 400)
+    model = tone.run_tone_path(x, p, coefs, HOP, K)
+    # every band-pass output word
+    assert len(tb.mon) % p.nbt == 0
+    bands = np.array([b for b, _ in tb.mon]).reshape(-1, p.nbt)
+    assert_equal("mon_band", bands, np.tile(np.arange(p.nbt), (len(bands), 1)))
+    y = np.array([v for _, v in tb.mon], dtype=np.int64).reshape(-1, p.nbt, p.nch)
+    assert_equal("band-pass outputs (m, band, ch)", y, model["y"])
+    # every result word and sequence number
+    assert len(tb.results) == len(model["res"]) == 4, f"{len(tb.results)} result sets, model {len(model['res'])}"
+    assert_equal("res_seq", [s for s, _ in tb.results], list(range(1, len(model["res"]) + 1)))
+    got = np.stack([r.T for _, r in tb.results])
+    assert_equal("window sums (set, band, ch)", got, model["res"])
+    assert int(dut.flags.value) == 0, f"flags {int(dut.flags.value):#x}"
+    # bearings from the RTL amplitudes of the last window
+    amp = np.sqrt(got[-1, :4, :].astype(np.float64))          # (beacon, channel)
+    ref = [scene.Beacon(2.0, 0.0)]
+    cap_b, cap_v = [], []
+    for th in np.arange(0.0, 360.0, 1.0):
+        cap_b.append(-th)
+        cap_v.append(scene.amplitudes(arr, scene.Pose(0, 0, heading_deg=th), ref)[0])
+    cal = estimators.LsCalibration(estimators.build_calibration(cap_b, cap_v, 360))
+    for kk in range(4):
+        ls = estimators.bearing_ls(amp[kk], cal)["bearing_deg"]
+        fd = estimators.bearing_fd(amp[kk])["bearing_deg"]
+        e_ls, e_fd = array.wrap_deg(ls - truth[kk]), array.wrap_deg(fd - truth[kk])
+        dut._log.info("beacon %d: true %.2f deg, LS %.2f (err %.2f), FD %.2f (err %.2f)",
+                      kk, truth[kk], ls, e_ls, fd, e_fd)
+        assert abs(e_ls) < 3.0 and abs(e_fd) < 6.0
+
+
+# --------------------------------------------------------------------------- pytest entry
+SOURCES = [ROOT / "hdl" / "tone" / f for f in ("psdrx_tone_path.v", "psdrx_cic_decim.v",
+                                                  "psdrx_iir_bank.v", "psdrx_sumsq.v")] + \
+          [ROOT / "hdl" / "common" / "psdrx_sat_shift.v"]
+PARAMS = tone.ToneHwParams(nch=16, nbands=4, decim=5)
+
+
+@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+def test_pcpa_tone16(simulator):
+    from cocotb_tools.runner import get_runner
+
+    build_dir = ROOT / "build" / "sim" / f"pcpa_tone16-{simulator}-nch16-decim5"
+    runner = get_runner(simulator)
+    runner.build(sources=[str(s) for s in SOURCES], hdl_toplevel="psdrx_tone_path",
+                 parameters=PARAMS.verilog_params(), build_dir=build_dir,
+                 # the PyPI wheel's verilated.mk leaves CFG_CXXFLAGS_PCH_I empty, which breaks the
+                 # split (precompiled-header) build of this larger 16-lane model: build it unsplit
+                 build_args=(["-Wno-fatal", "--output-split", "0"]
+                             if simulator == "verilator" else []), always=False)
+    runner.test(hdl_toplevel="psdrx_tone_path", test_module="test_pcpa_tone16",
+                test_dir=Path(__file__).parent, build_dir=build_dir,
+                extra_env={"PCPA_TONE_PARAMS": json.dumps(PARAMS.__dict__),
+                           "PYTHONPATH": str(ROOT / "sim")},
+                results_xml=str(build_dir / "results.xml"))
