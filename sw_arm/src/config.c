@@ -160,6 +160,12 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
     if (gn != 9 && gn != 10)
         return fail(c, "key \"run.gold_n\" must be 9 or 10");
     r->gold_n = (int)gn;
+    /* defaults: the Gold path's own (docs/gold_path.md): peak/second >= 2.0 and
+     * peak/mean >= 16.0 in u12.4, acquisition shift 8 */
+    r->gold_thresh_peak2 = 0x20;
+    r->gold_thresh_mean = 0x100;
+    if (get_uint(c, run, "run", "gold_acq_shift", &r->gold_acq_shift, 0, 8, 15))
+        return -1;
     json_t *th = json_object_get(run, "gold_thresh");
     if (th) {
         static const char *const tk[] = {"peak2", "mean", NULL};

@@ -123,7 +123,8 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
             if (r->agent[i].kind == 1)
                 WR(PSDRX_GOLD_CODE_OFFSET(r->agent[i].slot), r->agent[i].code);
         WR(PSDRX_GOLD_THRESH_OFFSET, (r->gold_thresh_mean << 16) | r->gold_thresh_peak2);
-        WR(PSDRX_GOLD_CFG_OFFSET, (uint32_t)r->gold_n | (slot_en << 8));
+        WR(PSDRX_GOLD_CFG_OFFSET, (uint32_t)r->gold_n | (slot_en << PSDRX_GOLD_CFG_SLOT_EN_SHIFT) |
+                                      (r->gold_acq_shift << PSDRX_GOLD_CFG_ACQ_SHIFT_SHIFT));
         WR(PSDRX_GOLD_APPLY_OFFSET, PSDRX_GOLD_APPLY_APPLY_MASK);
     }
     /* the PL rejects out-of-range words, windows, codes with FLAGS.CFG_ERR */
@@ -142,8 +143,10 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
     WR(PSDRX_IRQ_STATUS_OFFSET, 0xffffffffu);
     WR(PSDRX_IRQ_EN_OFFSET, (tone ? PSDRX_IRQ_EN_TONE_MASK : 0u) |
                                 (gold ? PSDRX_IRQ_EN_GOLD_MASK : 0u));
+    /* One write enables the paths and the ADC capture together, so both paths see the same
+     * first sample. */
     WR(PSDRX_CTRL_OFFSET, (tone ? PSDRX_CTRL_TONE_EN_MASK : 0u) |
-                              (gold ? PSDRX_CTRL_GOLD_EN_MASK : 0u));
+                              (gold ? PSDRX_CTRL_GOLD_EN_MASK : 0u) | PSDRX_CTRL_ADC_EN_MASK);
     return PSDRX_DEV_OK;
 }
 
@@ -183,7 +186,10 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
     if (!seq_step(seq, have, last, st, "tone"))
         return PSDRX_DEV_OK;
     st->snapshots++;
-    double t = (double)seq * (double)llround(r->hop_ms * 1e-3 * PSDRX_FS_HZ) / PSDRX_FS_HZ;
+    /* Set SEQ (1, 2, ...) is the window of hops SEQ-1 .. SEQ+K-2 (K hops per window): t is the
+     * PL time of the end of that window since the paths were enabled. */
+    double t = ((double)seq + (double)llround(r->window_ms / r->hop_ms) - 1.0) *
+               (double)llround(r->hop_ms * 1e-3 * PSDRX_FS_HZ) / PSDRX_FS_HZ;
     double noise[4] = {0, 0, 0, 0};
     if (r->noise_band && c->noise_band)
         for (unsigned ch = 0; ch < 4; ch++) {

@@ -259,7 +259,8 @@ def check_run(exe, fake_pl, tmp, native):
     ref = receiver.solve_full(v, sc)
     for i, ln in enumerate(lines):
         k, b = divmod(i, 4)
-        if ln["agent"] != 10 + b or not near(ln["t"], sets[k]["seq"] * 1e-3) or \
+        # t = end of the set's window: (SEQ + K - 1) hops of 1 ms, K = 10 hops per window
+        if ln["agent"] != 10 + b or not near(ln["t"], (sets[k]["seq"] + 9) * 1e-3) or \
                 ln["status"] != "ok":
             raise Fail(f"run: line {i}: {ln}")
         for j, key in enumerate(("x", "y", "z")):

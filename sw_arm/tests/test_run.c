@@ -135,7 +135,8 @@ static void check_lines(const sink_t *s)
             ngold++;
             continue;
         }
-        unsigned k = (unsigned)llround(l->t / 2e-3);
+        /* t is the end of the window: (SEQ + K - 1) hops of 2 ms, K = 10 ms / 2 ms */
+        unsigned k = (unsigned)llround(l->t / 2e-3) - 4u;
         unsigned a = l->agent == 11 ? 0 : 1;
         assert_true(l->agent == 11 || l->agent == 12);
         assert_string_equal(l->status, "ok");
@@ -180,9 +181,11 @@ static void test_run_sock_and_replay(void **state)
     assert_int_equal(srv.regs[PSDRX_TONE_COEF_ADDR_OFFSET / 4], 1 * 3 + 2);
     assert_int_equal(srv.regs[PSDRX_TONE_COEF_DATA_OFFSET / 4], 6);
     assert_int_equal(srv.regs[PSDRX_GOLD_CODE_OFFSET(1) / 4], 7);
-    assert_int_equal(srv.regs[PSDRX_GOLD_CFG_OFFSET / 4], 9u | (2u << 8));
+    assert_int_equal(srv.regs[PSDRX_GOLD_CFG_OFFSET / 4],
+                     9u | (2u << PSDRX_GOLD_CFG_SLOT_EN_SHIFT) | (8u << PSDRX_GOLD_CFG_ACQ_SHIFT_SHIFT));
     assert_int_equal(srv.regs[PSDRX_IRQ_EN_OFFSET / 4], 3);
-    assert_int_equal(srv.regs[PSDRX_CTRL_OFFSET / 4], 3);
+    assert_int_equal(srv.regs[PSDRX_CTRL_OFFSET / 4],
+                     PSDRX_CTRL_TONE_EN_MASK | PSDRX_CTRL_GOLD_EN_MASK | PSDRX_CTRL_ADC_EN_MASK);
 
     pthread_t th;
     pub_arg pa = {&srv};

@@ -36,6 +36,7 @@ typedef struct {
                                          band (default 1): V^2 = SUMSQ_b - noise_k[b] SUMSQ_ref */
     int gold_n;                       /* 9 or 10 */
     unsigned gold_thresh_peak2, gold_thresh_mean;   /* GOLD_THRESH fields (docs/gold_path.md) */
+    unsigned gold_acq_shift;          /* GOLD_CFG.ACQ_SHIFT: right shift of the acquisition sum */
     unsigned n_coef_bands, n_coefs;   /* tone_coefs: bands x words (0: keep the PL's) */
     unsigned coefs[PSDRX_MAX_BANDS][PSDRX_MAX_COEFS];
 } psdrx_run_config;
