@@ -1,0 +1,382 @@
+// psdrx co-simulation server: the Verilator model of psdrx_top behind the `sock:` protocol.
+//
+// The PL model runs in lock-step with its client (the psdrx application, host build or the
+// ARM build under qemu-arm): simulated time advances while the server performs a bus
+// transaction or waits for the interrupt, exactly as the PL would run beside the ARM. ADC
+// samples (a raw file of little-endian int16 quadruples [X1, X2, Y1, Y2] at 10 MS/s, written
+// by the scenario simulator) are driven onto psdrx_top's ADC pins through the same capture
+// logic the board uses. Protocol: docs/cosim_protocol.md.
+//
+// The record starts when the client enables the ADC capture (CTRL.ADC_EN); until then the
+// ADC outputs zero. With --beats FILE the harness writes every sample beat that entered
+// psdrx_core (little-endian uint64 {X1, X2, Y1, Y2} lanes, in order): the bit-exact model
+// chain replays exactly these beats.
+//
+// Usage: psdrx_cosim --socket PATH --samples FILE [--beats FILE] [--idle-cycles N] [--quiet]
+#include <cerrno>
+#include <cinttypes>
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <sys/mman.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include "Vpsdrx_top.h"
+#include "Vpsdrx_top___024root.h"
+#include "verilated.h"
+
+#include "cosim_pins.h"
+
+namespace {
+
+constexpr uint32_t kProtoVersion = 1;
+enum Op : uint32_t { OP_READ32 = 1, OP_WRITE32 = 2, OP_WAIT_IRQ = 3, OP_HELLO = 4 };
+enum Status : int32_t { ST_OK = 0, ST_SLVERR = 1, ST_TIMEOUT = 2, ST_BAD_REQUEST = 3, ST_END = 4 };
+
+constexpr uint64_t kCyclesPerMs = 100000;  // 100 MHz fabric clock
+constexpr uint64_t kBusTimeout = 10000;    // cycles before a bus transaction counts as hung
+constexpr uint64_t kEndGrace = 50000;      // cycles the pipelines may drain after the last sample
+
+struct Options {
+    std::string socket_path;
+    std::string samples_path;
+    std::string beats_path;
+    uint64_t idle_cycles = 16;  // PS-side gap per transaction (GP0 latency, cycles)
+    bool quiet = false;
+};
+
+class Sim {
+public:
+    explicit Sim(const Options& opt) : opt_(opt), ctx_(new VerilatedContext), top_(new Vpsdrx_top(ctx_.get())) {
+        map_samples();
+        if (!opt_.beats_path.empty()) {
+            beats_ = std::fopen(opt_.beats_path.c_str(), "wb");
+            if (!beats_) {
+                std::fprintf(stderr, "psdrx_cosim: cannot write %s: %s\n", opt_.beats_path.c_str(), std::strerror(errno));
+                std::exit(2);
+            }
+        }
+        cosim_pins_init(*top_);
+        top_->rst = 1;
+        for (int i = 0; i < 16; ++i) tick();
+        top_->rst = 0;
+        for (int i = 0; i < 16; ++i) tick();
+    }
+    ~Sim() {
+        top_->final();
+        if (beats_) std::fclose(beats_);
+        if (samples_ && samples_ != MAP_FAILED) munmap(const_cast<int16_t*>(samples_), samples_bytes_);
+    }
+
+    uint64_t cycle() const { return cycle_; }
+    uint64_t irq_count() const { return irq_count_; }
+    uint64_t samples_total() const { return n_samples_; }
+    uint64_t samples_fed() const { return pins_.next_sample; }
+    uint64_t beats() const { return n_beats_; }
+    bool input_ended() const { return pins_.next_sample >= n_samples_; }
+
+    // One fabric clock cycle; the ADC pins advance with their own clock (cosim_pins.h).
+    void tick() {
+        top_->clk = 0;
+        Vpsdrx_top___024root* r = top_->rootp;
+        if (!pins_.started && r->psdrx_top__DOT__adc_en) pins_.started = true;
+        cosim_pins_drive(*top_, pins_, samples_, n_samples_, cycle_);
+        top_->eval();
+        if (r->psdrx_top__DOT__smp_tvalid && r->psdrx_top__DOT__smp_tready) {
+            ++n_beats_;
+            if (beats_) {
+                const uint64_t w = r->psdrx_top__DOT__smp_tdata;
+                uint8_t b[8];
+                for (int i = 0; i < 8; ++i) b[i] = uint8_t(w >> (8 * i));
+                std::fwrite(b, 1, 8, beats_);
+            }
+        }
+        top_->clk = 1;
+        top_->eval();
+        const bool irq = top_->irq != 0;
+        if (irq && !irq_prev_) ++irq_count_;
+        irq_prev_ = irq;
+        ++cycle_;
+    }
+
+    bool irq() const { return top_->irq != 0; }
+
+    int32_t write32(uint32_t addr, uint32_t data) {
+        idle();
+        top_->s_axil_awaddr = addr;
+        top_->s_axil_awprot = 0;
+        top_->s_axil_awvalid = 1;
+        top_->s_axil_wdata = data;
+        top_->s_axil_wstrb = 0xF;
+        top_->s_axil_wvalid = 1;
+        top_->s_axil_bready = 1;
+        bool aw = false, w = false;
+        uint64_t start = cycle_;
+        while (!(aw && w)) {
+            top_->clk = 0;
+            top_->eval();
+            const bool aw_hs = top_->s_axil_awvalid && top_->s_axil_awready;
+            const bool w_hs = top_->s_axil_wvalid && top_->s_axil_wready;
+            tick();
+            if (aw_hs) { aw = true; top_->s_axil_awvalid = 0; }
+            if (w_hs) { w = true; top_->s_axil_wvalid = 0; }
+            if (cycle_ - start > kBusTimeout) return hung("write", addr);
+        }
+        for (;;) {
+            top_->clk = 0;
+            top_->eval();
+            if (top_->s_axil_bvalid) {
+                const uint32_t resp = top_->s_axil_bresp;
+                tick();
+                top_->s_axil_bready = 0;
+                return resp == 0 ? ST_OK : ST_SLVERR;
+            }
+            tick();
+            if (cycle_ - start > kBusTimeout) return hung("write response", addr);
+        }
+    }
+
+    int32_t read32(uint32_t addr, uint32_t* data) {
+        idle();
+        top_->s_axil_araddr = addr;
+        top_->s_axil_arprot = 0;
+        top_->s_axil_arvalid = 1;
+        top_->s_axil_rready = 1;
+        uint64_t start = cycle_;
+        for (;;) {
+            top_->clk = 0;
+            top_->eval();
+            const bool ar_hs = top_->s_axil_arvalid && top_->s_axil_arready;
+            tick();
+            if (ar_hs) { top_->s_axil_arvalid = 0; break; }
+            if (cycle_ - start > kBusTimeout) return hung("read", addr);
+        }
+        for (;;) {
+            top_->clk = 0;
+            top_->eval();
+            if (top_->s_axil_rvalid) {
+                *data = top_->s_axil_rdata;
+                const uint32_t resp = top_->s_axil_rresp;
+                tick();
+                top_->s_axil_rready = 0;
+                if (resp != 0) *data = 0;
+                return resp == 0 ? ST_OK : ST_SLVERR;
+            }
+            tick();
+            if (cycle_ - start > kBusTimeout) return hung("read data", addr);
+        }
+    }
+
+    // Run until the level interrupt is asserted, the simulated timeout passes, or the sample
+    // record ends (then ST_END: no further results can come).
+    int32_t wait_irq(uint32_t timeout_ms) {
+        const uint64_t limit = cycle_ + uint64_t(timeout_ms) * kCyclesPerMs;
+        uint64_t end_at = 0;
+        while (!irq()) {
+            // After the last sample, allow the pipelines to drain (results of the last window or
+            // code period) before reporting the end of the record.
+            if (input_ended()) {
+                if (!end_at) end_at = cycle_ + kEndGrace;
+                if (cycle_ >= end_at) return ST_END;
+            }
+            if (cycle_ >= limit) return ST_TIMEOUT;
+            // Run in bursts: the interrupt is checked every cycle inside tick().
+            for (int i = 0; i < 64 && !irq_prev_; ++i) tick();
+        }
+        return ST_OK;
+    }
+
+private:
+    void idle() {
+        for (uint64_t i = 0; i < opt_.idle_cycles; ++i) tick();
+    }
+    int32_t hung(const char* what, uint32_t addr) {
+        std::fprintf(stderr, "psdrx_cosim: AXI4-Lite %s at 0x%04x did not complete in %" PRIu64 " cycles\n",
+                     what, addr, kBusTimeout);
+        top_->s_axil_awvalid = 0;
+        top_->s_axil_wvalid = 0;
+        top_->s_axil_arvalid = 0;
+        return ST_SLVERR;
+    }
+    void map_samples() {
+        int fd = ::open(opt_.samples_path.c_str(), O_RDONLY);
+        if (fd < 0) {
+            std::fprintf(stderr, "psdrx_cosim: cannot open samples %s: %s\n", opt_.samples_path.c_str(), std::strerror(errno));
+            std::exit(2);
+        }
+        struct stat st {};
+        if (fstat(fd, &st) != 0 || st.st_size <= 0 || st.st_size % 8 != 0) {
+            std::fprintf(stderr, "psdrx_cosim: %s: expected a non-empty file of int16 quadruples (size %% 8 == 0)\n",
+                         opt_.samples_path.c_str());
+            std::exit(2);
+        }
+        samples_bytes_ = size_t(st.st_size);
+        void* p = mmap(nullptr, samples_bytes_, PROT_READ, MAP_PRIVATE, fd, 0);
+        ::close(fd);
+        if (p == MAP_FAILED) {
+            std::fprintf(stderr, "psdrx_cosim: mmap %s: %s\n", opt_.samples_path.c_str(), std::strerror(errno));
+            std::exit(2);
+        }
+        samples_ = static_cast<const int16_t*>(p);
+        n_samples_ = samples_bytes_ / 8;
+    }
+
+    Options opt_;
+    std::unique_ptr<VerilatedContext> ctx_;
+    std::unique_ptr<Vpsdrx_top> top_;
+    const int16_t* samples_ = nullptr;
+    size_t samples_bytes_ = 0;
+    uint64_t n_samples_ = 0;
+    CosimPins pins_;
+    std::FILE* beats_ = nullptr;
+    uint64_t n_beats_ = 0;
+    uint64_t cycle_ = 0;
+    uint64_t irq_count_ = 0;
+    bool irq_prev_ = false;
+};
+
+bool read_full(int fd, void* buf, size_t len) {
+    auto* p = static_cast<uint8_t*>(buf);
+    while (len) {
+        ssize_t r = ::read(fd, p, len);
+        if (r == 0) return false;
+        if (r < 0) {
+            if (errno == EINTR) continue;
+            return false;
+        }
+        p += r;
+        len -= size_t(r);
+    }
+    return true;
+}
+
+bool write_full(int fd, const void* buf, size_t len) {
+    auto* p = static_cast<const uint8_t*>(buf);
+    while (len) {
+        ssize_t r = ::write(fd, p, len);
+        if (r < 0) {
+            if (errno == EINTR) continue;
+            return false;
+        }
+        p += r;
+        len -= size_t(r);
+    }
+    return true;
+}
+
+uint32_t le32(const uint8_t* b) { return uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24; }
+void put_le32(uint8_t* b, uint32_t v) {
+    b[0] = uint8_t(v);
+    b[1] = uint8_t(v >> 8);
+    b[2] = uint8_t(v >> 16);
+    b[3] = uint8_t(v >> 24);
+}
+
+void usage(FILE* f) {
+    std::fprintf(f,
+                 "usage: psdrx_cosim --socket PATH --samples FILE [--beats FILE] [--idle-cycles N] [--quiet]\n"
+                 "  Serves the Verilator model of psdrx_top on the UNIX socket PATH (sock: protocol,\n"
+                 "  docs/cosim_protocol.md), fed with the int16 [X1,X2,Y1,Y2] samples of FILE at 10 MS/s.\n"
+                 "  --beats FILE     write every sample beat that entered psdrx_core (uint64 LE)\n"
+                 "  --idle-cycles N  fabric cycles before each bus transaction (PS-side latency, default 16)\n"
+                 "  --quiet          no statistics on exit\n"
+                 "Exit status: 0 after the client disconnected, 2 on bad arguments or files.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    Options opt;
+    for (int i = 1; i < argc; ++i) {
+        std::string a = argv[i];
+        auto next = [&](const char* name) -> std::string {
+            if (i + 1 >= argc) {
+                std::fprintf(stderr, "psdrx_cosim: %s needs a value\n", name);
+                std::exit(2);
+            }
+            return argv[++i];
+        };
+        if (a == "--socket") opt.socket_path = next("--socket");
+        else if (a == "--samples") opt.samples_path = next("--samples");
+        else if (a == "--beats") opt.beats_path = next("--beats");
+        else if (a == "--idle-cycles") opt.idle_cycles = std::strtoull(next("--idle-cycles").c_str(), nullptr, 10);
+        else if (a == "--quiet") opt.quiet = true;
+        else if (a == "-h" || a == "--help") { usage(stdout); return 0; }
+        else {
+            std::fprintf(stderr, "psdrx_cosim: unknown argument '%s'\n", a.c_str());
+            usage(stderr);
+            return 2;
+        }
+    }
+    if (opt.socket_path.empty() || opt.samples_path.empty()) {
+        usage(stderr);
+        return 2;
+    }
+    std::signal(SIGPIPE, SIG_IGN);
+
+    Sim sim(opt);
+
+    int srv = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un sa {};
+    sa.sun_family = AF_UNIX;
+    if (opt.socket_path.size() >= sizeof sa.sun_path) {
+        std::fprintf(stderr, "psdrx_cosim: socket path too long\n");
+        return 2;
+    }
+    std::strcpy(sa.sun_path, opt.socket_path.c_str());
+    ::unlink(opt.socket_path.c_str());
+    if (srv < 0 || ::bind(srv, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0 || ::listen(srv, 1) != 0) {
+        std::fprintf(stderr, "psdrx_cosim: cannot listen on %s: %s\n", opt.socket_path.c_str(), std::strerror(errno));
+        return 2;
+    }
+    if (!opt.quiet) std::fprintf(stderr, "psdrx_cosim: %" PRIu64 " samples, listening on %s\n", sim.samples_total(), opt.socket_path.c_str());
+
+    int cli = ::accept(srv, nullptr, nullptr);
+    if (cli < 0) {
+        std::fprintf(stderr, "psdrx_cosim: accept: %s\n", std::strerror(errno));
+        return 2;
+    }
+    uint64_t n_req = 0;
+    uint8_t req[12];
+    while (read_full(cli, req, sizeof req)) {
+        const uint32_t op = le32(req), addr = le32(req + 4), data = le32(req + 8);
+        int32_t st = ST_OK;
+        uint32_t out = 0;
+        switch (op) {
+        case OP_HELLO: out = kProtoVersion; break;
+        case OP_READ32:
+            st = (addr & 3u) ? ST_BAD_REQUEST : sim.read32(addr, &out);
+            break;
+        case OP_WRITE32:
+            st = (addr & 3u) ? ST_BAD_REQUEST : sim.write32(addr, data);
+            break;
+        case OP_WAIT_IRQ:
+            st = sim.wait_irq(data);
+            out = uint32_t(sim.irq_count());
+            break;
+        default: st = ST_BAD_REQUEST; break;
+        }
+        uint8_t resp[8];
+        put_le32(resp, uint32_t(st));
+        put_le32(resp + 4, out);
+        if (!write_full(cli, resp, sizeof resp)) break;
+        ++n_req;
+    }
+    ::close(cli);
+    ::close(srv);
+    ::unlink(opt.socket_path.c_str());
+    if (!opt.quiet)
+        std::fprintf(stderr, "psdrx_cosim: %" PRIu64 " requests, %" PRIu64 " cycles (%.3f ms PL time), %" PRIu64
+                     " of %" PRIu64 " samples fed, %" PRIu64 " beats, %" PRIu64 " interrupts\n",
+                     n_req, sim.cycle(), double(sim.cycle()) / kCyclesPerMs, sim.samples_fed(), sim.samples_total(),
+                     sim.beats(), sim.irq_count());
+    return 0;
+}

@@ -1,0 +1,171 @@
+"""Run one scenario end to end through the RTL: scenario simulator -> ADC samples -> Verilator
+model of psdrx_top (sim/cosim/psdrx_cosim) <- sock: <- the psdrx application (host build or the
+ARM build under qemu-arm) -> raw amplitudes and positions.
+
+    python -m psdrx.demo.cosim --scenario short --client host --server build/cosim/psdrx_cosim \
+        --out build/cosim/short
+
+Writes into --out: samples.bin (int16 [X1,X2,Y1,Y2] quadruples), truth.npz, config.json (the
+application's CONFIG.json with its run section), beats.bin (the sample beats the RTL consumed),
+raw.jsonl (`psdrx run --raw`: per agent and result set the four amplitudes), positions.jsonl
+(`psdrx solve` of raw.jsonl), server.log, client.log and summary.json.
+"""
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import scenario as sc
+from . import scenarios
+
+TOP = Path(__file__).resolve().parents[3]
+HOST_BIN = TOP / "build" / "host" / "psdrx"
+ARM_BIN = TOP / "build" / "arm" / "psdrx"
+TONE_COEFS = TOP / "sw_arm" / "tools" / "tone_coefs.py"
+QEMU = ["qemu-arm", "-cpu", "cortex-a9"]
+
+
+class CosimError(RuntimeError):
+    pass
+
+
+def app_config(preset):
+    """The application's CONFIG.json for a preset: intrinsics and electrical calibration of
+    the simulated receiver (as after the calibrations of docs/app.md), the plane, and the run
+    section with the tone-band coefficients designed by the bit-exact tone model."""
+    rx = preset.scenario.receiver
+    lens = rx.lens
+    gains = rx.gains()
+    r = preset.run
+    agents = [dict(a) for a in r.agents]
+    cfg = {
+        "psd": {"lx_mm": rx.lx_mm, "ly_mm": rx.ly_mm},
+        "lens": {"f_mm": lens.f_mm, "cx_mm": lens.cx_mm, "cy_mm": lens.cy_mm,
+                 "k1": lens.k1, "k2": lens.k2},
+        "plane": [float(v) for v in preset.scenario.plane.as_tuple()],
+        # V = gain (V_raw - offset): the correction of the TIA gain imbalance; band-pass and
+        # correlation outputs carry no offset.
+        "electrical": {"gain": [float(1.0 / g) for g in gains], "offset": [0.0] * 4},
+        "run": {"window_ms": r.window_ms, "hop_ms": r.hop_ms, "noise_band": True,
+                "gold_n": r.gold_n, "agents": agents},
+    }
+    return cfg
+
+
+def write_inputs(preset, out, seed):
+    """Simulate the preset and write samples.bin, truth.npz and config.json."""
+    out.mkdir(parents=True, exist_ok=True)
+    rec = sc.simulate(preset.scenario, duration_s=preset.duration_s, seed=seed)
+    rec.adc.astype("<i2").tofile(out / "samples.bin")
+    truth = {}
+    for k, t in enumerate(rec.truth):
+        for f in ("t_s", "pos_mm", "uv_mm", "impact_mm", "impact_ideal_mm", "in_fov", "amp_lsb"):
+            truth[f"a{k}_{f}"] = getattr(t, f)
+    np.savez(out / "truth.npz", sigma_lsb=rec.sigma_lsb, n_clipped=rec.n_clipped, **truth)
+    cfg_path = out / "config.json"
+    cfg_path.write_text(json.dumps(app_config(preset), indent=2) + "\n")
+    r = preset.run
+    subprocess.run([sys.executable, str(TONE_COEFS), str(cfg_path), "--tones",
+                    *[str(f) for f in r.tones], "--noise", str(r.noise_hz)],
+                   check=True, env=_env(), stderr=subprocess.DEVNULL)
+    return rec
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(TOP / "sim") + (":" + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+def client_cmd(client):
+    if client == "host":
+        if not HOST_BIN.is_file():
+            raise CosimError(f"{HOST_BIN} missing: run `make sw-host`")
+        return [str(HOST_BIN)]
+    if client == "arm":
+        if not ARM_BIN.is_file():
+            raise CosimError(f"{ARM_BIN} missing: run `make sw-arm`")
+        if not shutil.which(QEMU[0]):
+            raise CosimError("qemu-arm not found: run `make setup`")
+        return QEMU + [str(ARM_BIN)]
+    raise CosimError(f"unknown client {client!r} (host or arm)")
+
+
+def run_chain(out, server, client="host", timeout_s=3600):
+    """Start the co-simulation server on out/pl.sock, run `psdrx run --raw` against it until
+    the sample record ends, then `psdrx solve` on the raw amplitudes."""
+    sock = out / "pl.sock"
+    if sock.exists():
+        sock.unlink()
+    srv_log = open(out / "server.log", "w")
+    t0 = time.monotonic()
+    srv = subprocess.Popen([str(server), "--socket", str(sock), "--samples", str(out / "samples.bin"),
+                            "--beats", str(out / "beats.bin")], stderr=srv_log)
+    try:
+        for _ in range(600):
+            if sock.exists() or srv.poll() is not None:
+                break
+            time.sleep(0.05)
+        if not sock.exists():
+            raise CosimError(f"co-simulation server did not start (see {out / 'server.log'})")
+        cmd = client_cmd(client) + ["run", "--device", f"sock:{sock}", "--config",
+                                    str(out / "config.json"), "--raw", "--timeout-ms", "200",
+                                    "--output", str(out / "raw.jsonl")]
+        with open(out / "client.log", "w") as log:
+            rc = subprocess.run(cmd, stderr=log, timeout=timeout_s).returncode
+        if rc != 0:
+            raise CosimError(f"psdrx run exited {rc}: {(out / 'client.log').read_text()[-2000:]}")
+        srv.wait(timeout=60)
+    finally:
+        if srv.poll() is None:
+            srv.kill()
+            srv.wait()
+        srv_log.close()
+    wall = time.monotonic() - t0
+    if srv.returncode != 0:
+        raise CosimError(f"co-simulation server exited {srv.returncode}: {(out / 'server.log').read_text()[-2000:]}")
+    with open(out / "raw.jsonl") as fin, open(out / "positions.jsonl", "w") as fout:
+        subprocess.run(client_cmd("host") + ["solve", "--config", str(out / "config.json")],
+                       stdin=fin, stdout=fout, stderr=subprocess.DEVNULL, check=False)
+    return wall
+
+
+def read_jsonl(path):
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description="run one scenario end to end through the RTL")
+    ap.add_argument("--scenario", default="short", help=", ".join(sorted(scenarios.PRESETS)))
+    ap.add_argument("--client", default="host", choices=["host", "arm"])
+    ap.add_argument("--server", default=str(TOP / "build" / "cosim" / "psdrx_cosim"))
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args(argv)
+    try:
+        preset = scenarios.get(a.scenario)
+        out = Path(a.out or TOP / "build" / "cosim" / a.scenario)
+        t0 = time.monotonic()
+        write_inputs(preset, out, a.seed)
+        t_sim = time.monotonic() - t0
+        wall = run_chain(out, Path(a.server), a.client)
+    except (CosimError, ValueError) as e:
+        print(f"cosim: error: {e}", file=sys.stderr)
+        return 1
+    raw = read_jsonl(out / "raw.jsonl")
+    pos = read_jsonl(out / "positions.jsonl")
+    print(f"cosim {a.scenario}: {len(raw)} result lines, {sum(p['status'] == 'ok' for p in pos)} ok "
+          f"positions; scenario {t_sim:.1f} s, RTL chain {wall:.1f} s wall -> {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

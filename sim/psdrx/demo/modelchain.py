@@ -1,0 +1,134 @@
+"""The bit-exact model chain of a co-simulation run: the integer models of the tone path
+(`psdrx.hw.tone`) and the Gold path (`psdrx.hw.gold`) replay exactly the sample beats the RTL
+consumed (beats.bin from the co-simulation server) with the configuration the application
+programmed (config.json), and turn the result words into the amplitudes `psdrx run --raw`
+reports, with the application's formulas (docs/app.md):
+
+  tone agent on band b:  V_c = sqrt(max(SUMSQ[b][c] - k_b * SUMSQ[noise][c], 0))
+  Gold agent on slot s:  V_c = MAG[s][c]
+
+so that the RTL chain and the model chain can be compared word for word and position for
+position (`compare`).
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..hw import gold as hw_gold
+from ..hw import tone as hw_tone
+
+FS = 10e6
+
+
+def read_beats(path):
+    """beats.bin (uint64 LE per beat, lanes {X1, X2, Y1, Y2} of 16 bits) -> int16 (n, 4)."""
+    w = np.fromfile(path, dtype="<u8")
+    lanes = np.stack([(w >> np.uint64(16 * c)) & np.uint64(0xFFFF) for c in range(4)], axis=1)
+    return lanes.astype(np.uint16).view(np.int16)
+
+
+def _signed(words, bits):
+    w = np.asarray(words, dtype=np.int64)
+    return np.where(w >= (1 << (bits - 1)), w - (1 << bits), w)
+
+
+def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
+    """Model of the tone sets the application reads: list of (t, agent id, v (4,))."""
+    run = cfg["run"]
+    agents = [a for a in run["agents"] if "band" in a]
+    if not agents:
+        return []
+    hop = int(round(run["hop_ms"] * 1e-3 * FS / p.decim))
+    k = int(round(run["window_ms"] / run["hop_ms"]))
+    coefs = _signed(run["tone_coefs"], p.cw).reshape(p.nbt, p.nsec, 4)
+    r = hw_tone.run_tone_path(beats, p, coefs, hop, k)
+    res = r["res"]                                     # (S, nbt, nch) int64
+    noise_k = run.get("noise_k", [1.0] * p.nbands)
+    use_noise = run.get("noise_band", True)
+    out = []
+    for s in range(res.shape[0]):
+        seq = s + 1
+        t = (seq + k - 1) * (hop * p.decim) / FS
+        for a in agents:
+            b = a["band"]
+            v = []
+            for c in range(4):
+                ss = float(res[s, b, c])
+                if use_noise:
+                    ss = ss - noise_k[b] * float(res[s, p.nbands, c])
+                v.append(math.sqrt(ss) if ss > 0 else 0.0)
+            out.append((t, a["id"], v))
+    return out
+
+
+def gold_raw(beats, cfg, p=hw_gold.Params()):
+    """Model of the Gold periods the application reads: list of (t, agent id, v (4,), detect)."""
+    run = cfg["run"]
+    agents = [a for a in run["agents"] if "gold_slot" in a]
+    if not agents:
+        return []
+    n = run.get("gold_n", 10)
+    codes = [0] * p.nslots
+    enable = [False] * p.nslots
+    for a in agents:
+        codes[a["gold_slot"]] = a["gold_code"]
+        enable[a["gold_slot"]] = True
+    th = run.get("gold_thresh", {"peak2": 0x20, "mean": 0x100})
+    conf = hw_gold.Config(n=n, codes=tuple(codes), enable=tuple(enable),
+                          acq_shift=run.get("gold_acq_shift", 8), thr_ps=th["peak2"],
+                          thr_pm=th["mean"])
+    periods = hw_gold.run(beats, p, conf)
+    N = (1 << n) - 1
+    out = []
+    for r in periods:
+        seq = r.seq + 1
+        t = seq * N * 200 / FS
+        for a in agents:
+            sl = r.slots[a["gold_slot"]]
+            out.append((t, a["id"], [float(m) for m in sl.mag], sl.detect))
+    return out, periods
+
+
+def model_raw_lines(out_dir):
+    """The model chain's raw records for a co-simulation output folder, keyed (agent, t)."""
+    out_dir = Path(out_dir)
+    cfg = json.loads((out_dir / "config.json").read_text())
+    beats = read_beats(out_dir / "beats.bin")
+    rows = {}
+    for t, aid, v in tone_raw(beats, cfg):
+        rows[(aid, t)] = v
+    g = gold_raw(beats, cfg)
+    if g:
+        for t, aid, v, _det in g[0]:
+            rows[(aid, t)] = v
+    return rows, cfg
+
+
+def compare(out_dir):
+    """Compare the RTL chain's raw amplitudes (raw.jsonl) with the model chain's, word for word.
+
+    Returns dict(n_rtl, n_model, n_equal, mismatches=[...first few...], missing=[...])."""
+    out_dir = Path(out_dir)
+    model, _ = model_raw_lines(out_dir)
+    rtl = [json.loads(l) for l in (out_dir / "raw.jsonl").read_text().splitlines() if l.strip()]
+    mism, n_eq, missing = [], 0, []
+    for r in rtl:
+        key = (r["agent"], r["t"])
+        m = model.get(key)
+        if m is None:
+            # t is printed with 17 significant digits: match the nearest model time
+            cand = [k for k in model if k[0] == r["agent"] and abs(k[1] - r["t"]) < 1e-9]
+            m = model.get(cand[0]) if cand else None
+        if m is None:
+            missing.append(key)
+            continue
+        if "v" in r and list(map(float, r["v"])) == list(m):
+            n_eq += 1
+        else:
+            mism.append({"agent": r["agent"], "t": r["t"], "rtl": r.get("v"), "model": m})
+    return {"n_rtl": len(rtl), "n_model": len(model), "n_equal": n_eq,
+            "mismatches": mism[:5], "n_mismatch": len(mism), "missing": missing[:5],
+            "n_missing": len(missing)}

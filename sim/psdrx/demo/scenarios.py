@@ -1,0 +1,179 @@
+"""Named end-to-end scenarios of the co-simulation and the demo (`make cosim SCENARIO=...`).
+
+Each preset builds a `psdrx.scenario.Scenario`, the duration to simulate, and the receiver
+settings the application programs into the PL (`run` section of the C application's
+CONFIG.json: tone window/hop, bands, Gold family and slots). The seed's experiments
+(Rodríguez-Navarro et al. 2017, section 5) are reproduced with the geometry the paper gives:
+
+  spiral_tone     robot on a spiral, plane 4 m below the receiver, 50 kHz tone (seed 5.3)
+  spiral_gold     the same with a 1023-chip Gold code (n = 10)
+  triangle        three agents at 40/60/80 kHz on a right triangle with 400 mm legs at 2.7 m
+  circle          agent on a circle r = 500 mm, plane 2.5 m away and tilted (seed 5.2)
+  grid_tone       81-point 200 x 200 mm grid at 1 m, 50 kHz tone (seed Table 8)
+  grid_gold       the same grid with a 511-chip Gold code (n = 9)
+  short           a 60 ms tone + Gold smoke run (the co-simulation test in `make test`)
+
+Lengths mm, times s, SNR per channel per sample at the ADC (docs/model.md).
+"""
+
+from dataclasses import dataclass, field, replace
+from typing import Dict, List, Tuple
+
+import numpy as np
+
+from .. import scenario as sc
+from ..geometry import Lens, Plane
+
+# The receiver every preset uses: the S5991-01 behind the 16 mm lens with a small optical
+# centre offset and barrel distortion, TIA channels matched to 1 % with offsets, as after the
+# geometric calibration of [30] (the intrinsics are known to the application).
+LENS = Lens(f_mm=16.0, cx_mm=0.04, cy_mm=-0.03, k1=-0.01, k2=0.0)
+RECEIVER = sc.Receiver(
+    lens=LENS,
+    tia_gain=(1.0, 1.0, 1.0, 1.0),
+    imbalance=(0.006, -0.004, 0.009, -0.007),
+    offset_lsb=(12.0, -7.0, 4.0, -15.0),
+)
+# Ambient light: DC plus 100 Hz mains flicker with harmonics (LSB at the ADC input).
+AMBIENT = sc.Ambient(dc_lsb=(60.0, 55.0, 58.0, 62.0), flicker_lsb=(8.0, 7.0, 8.0, 9.0))
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """What the application programs into the PL for a preset.
+
+    tones: frequency per tone band (Hz); gold_n: code degree (9 or 10); agents: list of
+    dicts for the config's run.agents (id + band or gold_slot/gold_code); window/hop in ms."""
+    tones: Tuple[float, ...] = (40e3, 50e3, 60e3, 80e3)
+    noise_hz: float = 70e3
+    window_ms: float = 10.0
+    hop_ms: float = 1.0
+    gold_n: int = 10
+    agents: Tuple[Dict, ...] = ()
+
+
+@dataclass(frozen=True)
+class Preset:
+    name: str
+    title: str
+    scenario: sc.Scenario
+    duration_s: float
+    run: RunSettings
+    # how the report evaluates it: "track" (moving agents), "circle", "grid", "triangle"
+    kind: str = "track"
+    seed_reference: str = ""
+    extra: Dict = field(default_factory=dict)
+
+
+def _tone_agent(freq, traj, power, name, ppm=0.0):
+    return sc.Agent(emission=sc.tone(freq), trajectory=traj, power_lsb=power, clock_ppm=ppm,
+                    name=name)
+
+
+def _gold_agent(n, index, traj, power, name, ppm=0.0):
+    return sc.Agent(emission=sc.gold(n, index), trajectory=traj, power_lsb=power,
+                    clock_ppm=ppm, name=name)
+
+
+def spiral_tone(duration_s=0.5, snr_db=30.0):
+    plane = Plane.tilted(4000.0, 3.0, -2.0)
+    traj = sc.Spiral(r0_mm=50.0, r1_mm=900.0, turns=1.5, duration_s=duration_s)
+    agent = _tone_agent(50e3, traj, 20000.0, "robot", ppm=35.0)
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(agents=({"id": 1, "band": 1},))
+    return Preset("spiral_tone", "Robot on a spiral at 4 m, 50 kHz tone", s, duration_s, run,
+                  "track", "seed 5.3: 50 kHz tone, 10 ms windows, compared with Kinect")
+
+
+def spiral_gold(duration_s=0.6, snr_db=30.0):
+    plane = Plane.tilted(4000.0, 3.0, -2.0)
+    traj = sc.Spiral(r0_mm=50.0, r1_mm=900.0, turns=1.5, duration_s=duration_s)
+    agent = _gold_agent(10, 3, traj, 20000.0, "robot", ppm=-40.0)
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(gold_n=10, agents=({"id": 1, "gold_slot": 0, "gold_code": 3},))
+    return Preset("spiral_gold", "Robot on a spiral at 4 m, 1023-chip Gold code", s, duration_s,
+                  run, "track", "seed 5.3: GOLD sequence of 1023 chirps")
+
+
+def triangle(duration_s=0.06, snr_db=30.0):
+    plane = Plane.tilted(2700.0)
+    legs = [(-200.0, -200.0), (200.0, -200.0), (-200.0, 200.0)]
+    freqs = (40e3, 60e3, 80e3)
+    agents = tuple(_tone_agent(f, sc.Static(p), 8000.0, f"ired{k + 1}", ppm=ppm)
+                   for k, (f, p, ppm) in enumerate(zip(freqs, legs, (20.0, -55.0, 80.0))))
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=agents, ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(tones=(40e3, 60e3, 80e3, 50e3),
+                      agents=({"id": 1, "band": 0}, {"id": 2, "band": 1}, {"id": 3, "band": 2}))
+    return Preset("triangle", "Three agents at 40/60/80 kHz, right triangle, 400 mm legs, 2.7 m",
+                  s, duration_s, run, "triangle", "seed 5.3: leg errors 7.7 and 5.2 mm",
+                  extra={"legs_mm": 400.0})
+
+
+def circle(duration_s=1.0, snr_db=30.0):
+    plane = Plane.tilted(2500.0, 8.0, -5.0)
+    traj = sc.Circle(radius_mm=500.0, period_s=duration_s)
+    agent = _tone_agent(50e3, traj, 12000.0, "ired", ppm=-20.0)
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(agents=({"id": 1, "band": 1},))
+    return Preset("circle", "Circle r = 500 mm at 2.5 m (tilted plane), 50 kHz tone", s,
+                  duration_s, run, "circle", "seed 5.2: radius 496.6 mm, RMSE 2.21 mm, max 3.43 mm",
+                  extra={"radius_mm": 500.0})
+
+
+def grid_tone(dwell_s=0.02, snr_db=40.0, n=9):
+    plane = Plane.tilted(1000.0)
+    traj = sc.Grid(spacing_mm=200.0 / (n - 1), nx=n, ny=n, dwell_s=dwell_s)
+    agent = _tone_agent(50e3, traj, 3000.0, "ired", ppm=10.0)
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(agents=({"id": 1, "band": 1},))
+    return Preset("grid_tone", f"{n * n}-point 200 x 200 mm grid at 1 m, 50 kHz tone", s,
+                  n * n * dwell_s, run, "grid", "seed Table 8: 1.30 / 2.28 / 0.49 mm (avg/max/std)",
+                  extra={"dwell_s": dwell_s})
+
+
+def grid_gold(dwell_s=0.025, snr_db=30.0, n=9):
+    plane = Plane.tilted(1000.0)
+    traj = sc.Grid(spacing_mm=200.0 / (n - 1), nx=n, ny=n, dwell_s=dwell_s)
+    agent = _gold_agent(9, 5, traj, 3000.0, "ired", ppm=-10.0)
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 5},))
+    return Preset("grid_gold", f"{n * n}-point 200 x 200 mm grid at 1 m, 511-chip Gold code", s,
+                  n * n * dwell_s, run, "grid", "seed Table 8: 1.37 / 2.66 / 0.61 mm (avg/max/std)",
+                  extra={"dwell_s": dwell_s})
+
+
+def short(duration_s=0.045, snr_db=30.0):
+    """A short tone + Gold run: one tone agent and one n = 9 Gold agent at once."""
+    plane = Plane.tilted(2500.0, 4.0, 0.0)
+    a1 = _tone_agent(40e3, sc.Static((120.0, -80.0)), 8000.0, "tone", ppm=25.0)
+    a2 = _gold_agent(9, 7, sc.Static((-150.0, 60.0)), 8000.0, "gold", ppm=-30.0)
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(a1, a2), ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(gold_n=9, agents=({"id": 1, "band": 0},
+                                        {"id": 2, "gold_slot": 0, "gold_code": 7}))
+    return Preset("short", "Short smoke run: a tone agent and a Gold agent at once", s,
+                  duration_s, run, "track")
+
+
+PRESETS = {
+    "spiral_tone": spiral_tone,
+    "spiral_gold": spiral_gold,
+    "triangle": triangle,
+    "circle": circle,
+    "grid_tone": grid_tone,
+    "grid_gold": grid_gold,
+    "short": short,
+}
+
+
+def get(name, **kw) -> Preset:
+    try:
+        return PRESETS[name](**kw)
+    except KeyError:
+        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(sorted(PRESETS))}") from None
