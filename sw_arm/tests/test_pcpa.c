@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include <cmocka.h>
 
@@ -476,6 +477,105 @@ static void test_cli_errors(void **state)
     assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--help", NULL), 0);
 }
 
+/* ---------------------------------------------------------------- throughput (bench mode) */
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* `test_pcpa DIR --bench`: estimates per second of LS / FD and locates per second on the
+ * golden measurements, as one JSON object on stdout (used by make bench-pcpa). */
+static int run_bench(void)
+{
+    if (group_setup(NULL))
+        return 1;
+    psdrx_pcpa_cal cal;
+    json_t *rj = json_object_get(json_object_get(g_root, "ls"), "R");
+    size_t n = json_array_size(rj), m = json_array_size(json_array_get(rj, 0));
+    double *r0 = malloc(n * m * sizeof(double));
+    for (size_t k = 0; k < n; k++)
+        for (size_t j = 0; j < m; j++)
+            r0[k * m + j] = json_number_value(json_array_get(json_array_get(rj, k), j));
+    /* the seed's 1-degree matrix: the golden R (M = 72) interpolated (eq 13) to M = 360 */
+    size_t m0 = m;
+    m = 360;
+    double *r = malloc(n * m * sizeof(double));
+    for (size_t k = 0; k < n; k++)
+        for (size_t j = 0; j < m; j++) {
+            double pos = (double)j * (double)m0 / (double)m;
+            size_t a = (size_t)pos, b = (a + 1) % m0;
+            double w = pos - (double)a;
+            r[k * m + j] = r0[k * m0 + a] + w * (r0[k * m0 + b] - r0[k * m0 + a]);
+        }
+    free(r0);
+    if (psdrx_pcpa_cal_init(&cal, n, m, r) != PSDRX_PCPA_OK)
+        return 1;
+    free(r);
+    json_t *cases = json_object_get(json_object_get(g_root, "ls"), "cases");
+    size_t nc = json_array_size(cases);
+    double *psi = malloc(nc * n * sizeof(double));
+    for (size_t i = 0; i < nc; i++)
+        for (size_t k = 0; k < n; k++)
+            psi[i * n + k] =
+                json_number_value(json_array_get(json_object_get(json_array_get(cases, i), "psi"), k));
+    volatile double sink = 0.0;
+    double t0, dt, rate_ls, rate_fd, rate_loc, rate_ran;
+    unsigned long cnt;
+    psdrx_pcpa_ls_result lr;
+    psdrx_pcpa_fd_result fr;
+    for (cnt = 0, t0 = now_s(); (dt = now_s() - t0) < 0.5; cnt++)
+        if (psdrx_pcpa_bearing_ls(&cal, psi + (cnt % nc) * n, &lr) == PSDRX_PCPA_OK)
+            sink += lr.bearing_deg;
+    rate_ls = (double)cnt / dt;
+    for (cnt = 0, t0 = now_s(); (dt = now_s() - t0) < 0.5; cnt++)
+        if (psdrx_pcpa_bearing_fd(n, psi + (cnt % nc) * n, &fr) == PSDRX_PCPA_OK)
+            sink += fr.bearing_deg;
+    rate_fd = (double)cnt / dt;
+    json_t *loc = json_object_get(g_root, "ransac");
+    size_t nl = json_array_size(loc);
+    double(*bx)[PSDRX_PCPA_MAX_BEACONS] = calloc(nl, sizeof *bx);
+    double(*by)[PSDRX_PCPA_MAX_BEACONS] = calloc(nl, sizeof *by);
+    double(*be)[PSDRX_PCPA_MAX_BEACONS] = calloc(nl, sizeof *be);
+    size_t *kk = calloc(nl, sizeof *kk);
+    for (size_t i = 0; i < nl; i++) {
+        json_t *c = json_array_get(loc, i);
+        kk[i] = json_array_size(json_object_get(c, "bx"));
+        vec(json_object_get(c, "bx"), bx[i], kk[i]);
+        vec(json_object_get(c, "by"), by[i], kk[i]);
+        vec(json_object_get(c, "bearings"), be[i], kk[i]);
+    }
+    psdrx_pcpa_pose p;
+    for (int pass = 0; pass < 2; pass++) {
+        for (cnt = 0, t0 = now_s(); (dt = now_s() - t0) < 0.5; cnt++) {
+            size_t i = cnt % nl;
+            if ((pass ? psdrx_pcpa_locate_ransac(kk[i], bx[i], by[i], be[i], 2.0, &p, NULL)
+                      : psdrx_pcpa_locate(kk[i], bx[i], by[i], be[i], &p)) == PSDRX_PCPA_OK)
+                sink += p.x;
+        }
+        if (pass)
+            rate_ran = (double)cnt / dt;
+        else
+            rate_loc = (double)cnt / dt;
+    }
+    free(bx);
+    free(by);
+    free(be);
+    free(kk);
+    printf("{\"n\": %zu, \"m\": %zu, \"ls_estimates_per_s\": %.1f, \"fd_estimates_per_s\": %.1f, "
+           "\"ls_ops_per_estimate\": %lu, \"fd_ops_per_estimate\": %lu, "
+           "\"locate_per_s\": %.1f, \"locate_ransac_per_s\": %.1f, \"note\": \"locate over the "
+           "golden cases: 3..6 beacons\"}\n",
+           n, m, rate_ls, rate_fd, psdrx_pcpa_ops_ls(n, m), psdrx_pcpa_ops_fd(n), rate_loc,
+           rate_ran);
+    (void)sink;
+    free(psi);
+    psdrx_pcpa_cal_free(&cal);
+    group_teardown(NULL);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 2) {
@@ -483,6 +583,8 @@ int main(int argc, char **argv)
         return 2;
     }
     g_dir = argv[1];
+    if (argc >= 3 && !strcmp(argv[2], "--bench"))
+        return run_bench();
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_fd),          cmocka_unit_test(test_ls),
         cmocka_unit_test(test_calibration_builder), cmocka_unit_test(test_locate),

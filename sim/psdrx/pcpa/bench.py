@@ -183,6 +183,11 @@ def table(res) -> str:
                  f"FD {s['fd']['ops_per_estimate']} ops (seed 2N = {s['fd']['ops_seed_2N']})")
     lines.append(f"      numpy batch: LS {s['ls']['numpy_batch_estimates_per_s']:.0f}/s, "
                  f"FD {s['fd']['numpy_batch_estimates_per_s']:.0f}/s")
+    if "c_host" in s:
+        c = s["c_host"]
+        lines.append(f"      C (host, -O2): LS {c['ls_estimates_per_s']:.0f}/s, FD {c['fd_estimates_per_s']:.0f}/s, "
+                     f"locate {c['locate_per_s']:.0f}/s, RANSAC locate {c['locate_ransac_per_s']:.0f}/s "
+                     f"(N = {c['n']}, M = {c['m']})")
     return "\n".join(lines)
 
 
@@ -191,8 +196,12 @@ def main(argv=None):
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--quick", action="store_true", help="fewer headings (smoke test)")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--c-bench", type=Path, default=None,
+                    help="JSON from `test_pcpa DIR --bench` (C estimates/s) to merge")
     a = ap.parse_args(argv)
     res = run(a.quick, a.seed)
+    if a.c_bench is not None:
+        res["speed"]["c_host"] = json.loads(a.c_bench.read_text())
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(res, indent=1))
     txt = table(res)
