@@ -119,12 +119,12 @@ static int load_config(const char *path, pcpa_config *cfg, char *err, size_t el)
     memset(cfg, 0, sizeof *cfg);
     cfg->n = 16;
     cfg->method = METHOD_LS;
-    cfg->robust = 1;
+    cfg->robust = 0;
     cfg->inlier_deg = 3.0;
     json_error_t je;
     json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &je);
     if (!root) {
-        snprintf(err, el, "%s:%d: %s", path, je.line, je.text);
+        snprintf(err, el, "%.300s:%d: %.150s", path, je.line, je.text);
         return -1;
     }
     int rc = -1;
@@ -158,7 +158,7 @@ static int load_config(const char *path, pcpa_config *cfg, char *err, size_t el)
             snprintf(p, sizeof p, "%s", cp);
         json_t *cf = json_load_file(p, JSON_REJECT_DUPLICATES, &je);
         if (!cf) {
-            snprintf(err, el, "calibration file %s:%d: %s", p, je.line, je.text);
+            snprintf(err, el, "calibration file %.300s:%d: %.150s", p, je.line, je.text);
             goto out;
         }
         int r = parse_calibration(cf, cfg->n, &cfg->cal, err, el);
@@ -463,7 +463,8 @@ static void locate_usage(FILE *o)
             "bad_input, bad_json.\n"
             "\n"
             "  -c, --config FILE   PCPA configuration with \"beacons\" (docs/pcpa.md)\n"
-            "      --robust        exhaustive RANSAC over 3-beacon subsets (config default)\n"
+            "      --robust        exhaustive RANSAC over 3-beacon subsets (default: the config's\n"
+            "                      locate.robust, else off)\n"
             "      --no-robust     plain least squares over all beacons\n"
             "      --inlier-deg D  RANSAC inlier threshold [deg] (config default, else 3)\n"
             "  -i, --input FILE    default -     -o, --output FILE   default -\n"

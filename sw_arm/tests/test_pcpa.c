@@ -521,7 +521,7 @@ static int run_bench(void)
             psi[i * n + k] =
                 json_number_value(json_array_get(json_object_get(json_array_get(cases, i), "psi"), k));
     volatile double sink = 0.0;
-    double t0, dt, rate_ls, rate_fd, rate_loc, rate_ran;
+    double t0, dt, rate_ls, rate_fd, rate_loc = 0.0, rate_ran = 0.0;
     unsigned long cnt;
     psdrx_pcpa_ls_result lr;
     psdrx_pcpa_fd_result fr;
