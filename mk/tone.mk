@@ -21,7 +21,7 @@ LINT_TARGETS += lint-iverilog-tone
 
 .PHONY: test-tone bench-tone
 test-tone: $(SETUP) ## cocotb tests of the tone path, ADC capture and test source (Icarus + Verilator)
-	$(PY) -m pytest -n $(PYTEST_JOBS) sim/tb/tone_path sim/tb/tone_model $(wildcard sim/tb/adc_*)
+	$(PY) -m pytest -n $(PYTEST_JOBS) $(wildcard sim/tb/tone_*) $(wildcard sim/tb/adc_*)
 
 bench-tone: $(SETUP) ## tone-path impact-point RMSE vs CRLB (bit-exact model) -> build/bench/tone.json
 	@mkdir -p $(BUILD)/bench
