@@ -37,7 +37,7 @@ test-pcpa-c: $(SETUP) pcpa-dev-src ## PCPA C estimators/locate/CLI vs numpy gold
 TEST_TARGETS += test-pcpa-c
 
 .PHONY: pcpa-dev-rel pcpa-dev-src
-pcpa-dev-src:
+pcpa-dev-src: ## write the wrapper CMake project build/pcpa-dev/src (sw_arm + cmake/pcpa.cmake)
 	@mkdir -p $(PCPA_DEV)/src
 	@printf '%s\n' 'cmake_minimum_required(VERSION 3.18)' 'project(pcpa_dev C)' \
 	  'add_subdirectory($(TOP)/sw_arm sw)' 'enable_testing()' 'set(CMAKE_C_STANDARD 11)' \
@@ -50,7 +50,7 @@ pcpa-dev-src:
 	@cmp -s $(PCPA_DEV)/src/CMakeLists.txt.new $(PCPA_DEV)/src/CMakeLists.txt || \
 	  mv $(PCPA_DEV)/src/CMakeLists.txt.new $(PCPA_DEV)/src/CMakeLists.txt
 
-pcpa-dev-rel: $(SETUP) pcpa-dev-src
+pcpa-dev-rel: $(SETUP) pcpa-dev-src ## build/pcpa-dev/rel: -O2 host build of test_pcpa (for bench-pcpa)
 	@cmake -G Ninja -Wno-dev -S $(PCPA_DEV)/src -B $(PCPA_DEV)/rel -DPSDRX_SANITIZE=OFF \
 	  -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 	@cmake --build $(PCPA_DEV)/rel --target test_pcpa >/dev/null

@@ -244,3 +244,79 @@ def test_bench_quick_reproduces_seed_trends(tmp_path):
     loc = res["localisation"]["4_beacons_normal"]
     assert loc["ls"]["mean_cm"] < loc["fd"]["mean_cm"] < 50
     assert res["speed"]["ls"]["ops_per_estimate"] > 50 * res["speed"]["fd"]["ops_per_estimate"]
+
+
+# --------------------------------------------------------------------------- properties, seed rate
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(0.0, 10.0), min_size=16, max_size=16), st.integers(1, 15))
+def test_fd_rotation_equivariance(vals, shift):
+    """Rolling the channels by s moves the FD bearing by exactly s * 360/N."""
+    psi = np.asarray(vals)
+    a, b = E.bearing_fd(psi), E.bearing_fd(np.roll(psi, shift))
+    if a["status"] != "ok":
+        assert b["status"] in ("ok", "no_signal")
+        return
+    if a["quality"] < 1e-6:
+        return
+    assert abs(array.wrap_deg(b["bearing_deg"] - a["bearing_deg"] - shift * 22.5)) < 1e-6
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-180, 180), st.integers(1, 15), st.floats(0.1, 10.0))
+def test_ls_rotation_equivariance_and_scale_invariance(phi, shift, scale):
+    """With identical channels and M a multiple of N, rolling shifts the LS bearing by
+    s * 360/N; scaling Psi changes lambda, not the bearing."""
+    ideal = array.make_array(16, seed=None)
+    m = 160
+    r = ideal.response(np.arange(m) * 360.0 / m).T          # (16, m)
+    cal = E.LsCalibration(r)
+    psi = ideal.response(phi) + 0.01 * np.cos(np.arange(16))
+    a = E.bearing_ls(psi, cal)
+    b = E.bearing_ls(np.roll(psi, shift), cal)
+    c = E.bearing_ls(scale * psi, cal)
+    assert abs(array.wrap_deg(b["bearing_deg"] - a["bearing_deg"] - shift * 22.5)) < 1e-6
+    assert abs(array.wrap_deg(c["bearing_deg"] - a["bearing_deg"])) < 1e-9
+    assert abs(c["lambda"] * scale - a["lambda"]) < 1e-9 * a["lambda"]
+
+
+def test_seed_rate_mux_adc_to_bearings(arr, cal):
+    """The seed's multiplexed ADC (40 kS/s per channel, tones below 20 kHz): samples ->
+    single-bin DFT amplitudes -> LS / FD bearings close to the truth."""
+    rng = np.random.default_rng(12)
+    pose = scene.Pose(2.0, 2.0, heading_deg=-20.0)
+    freqs = [4e3, 5e3, 6e3, 8e3]
+    beacons = [scene.Beacon(x, y, freq_hz=f) for (x, y), f in
+               zip([(0.05, 1.3), (4.95, 1.3), (4.95, 2.7), (2.5, 3.95)], freqs)]
+    amps = scene.amplitudes(arr, pose, beacons)
+    x = scene.adc_samples(amps, freqs, 40e3, 1000, 1500.0 / amps.sum(axis=0).max(), mux=True,
+                          noise_lsb=2.0, rng=rng)
+    got = scene.dft_amplitudes(x, freqs, 40e3, mux=True)
+    truth = scene.true_bearings(pose, beacons)
+    for k in range(4):
+        assert abs(array.wrap_deg(E.bearing_ls(got[k], cal)["bearing_deg"] - truth[k])) < 1.0
+        assert abs(array.wrap_deg(E.bearing_fd(got[k])["bearing_deg"] - truth[k])) < 2.0
+
+
+def test_seed_rate_tone_path_integer_model(arr, cal):
+    """The same tone-path parameters at the seed's rate: NCH = 16, DECIM = 2 on 40 kS/s
+    multiplexed samples (filter rate 20 kS/s, tones 4/5/6/8 kHz) -> bearings from sqrt(sums)."""
+    from psdrx.hw import tone
+
+    p = tone.ToneHwParams(nch=16, nbands=4, decim=2)
+    freqs = (4e3, 5e3, 6e3, 8e3)
+    coefs = tone.bank_coefs(p, tones_hz=freqs, noise_hz=4.5e3, bw_hz=400.0, fs=40e3)
+    pose = scene.Pose(2.5, 2.0, heading_deg=75.0)
+    beacons = [scene.Beacon(x, y, freq_hz=f) for (x, y), f in
+               zip([(0.05, 1.3), (4.95, 1.3), (4.95, 2.7), (2.5, 3.95)], freqs)]
+    amps = scene.amplitudes(arr, pose, beacons)
+    x = scene.adc_samples(amps, freqs, 40e3, 2400, 1500.0 / amps.sum(axis=0).max(), mux=True,
+                          noise_lsb=2.0, rng=np.random.default_rng(2))
+    out = tone.run_tone_path(x, p, coefs, hop=200, k=2)
+    assert len(out["res"]) == 5
+    a = np.sqrt(out["res"][-1, :4].astype(float))
+    truth = scene.true_bearings(pose, beacons)
+    for k in range(4):
+        assert abs(array.wrap_deg(E.bearing_ls(a[k], cal)["bearing_deg"] - truth[k])) < 2.0
