@@ -201,7 +201,7 @@ async def run_pcpa_scene(dut):
         e_ls, e_fd = array.wrap_deg(ls - truth[kk]), array.wrap_deg(fd - truth[kk])
         dut._log.info("beacon %d: true %.2f deg, LS %.2f (err %.2f), FD %.2f (err %.2f)",
                       kk, truth[kk], ls, e_ls, fd, e_fd)
-        assert abs(e_ls) < 3.0 and abs(e_fd) < 6.0
+        assert abs(e_ls) < 0.5 and abs(e_fd) < 3.0
 
 
 # --------------------------------------------------------------------------- pytest entry
