@@ -122,7 +122,7 @@ static int get_uint(ctx_t *c, json_t *obj, const char *sect, const char *key, un
 static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
 {
     static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
-                                       "gold_n", "gold_thresh", "tone_coefs", NULL};
+                                       "gold_n", "gold_thresh", "gold_acq_shift", "tone_coefs", NULL};
     if (check_keys(c, run, "run", keys))
         return -1;
     r->present = 1;

@@ -49,6 +49,17 @@ static void test_run_section(void **state)
     assert_true(c.run.n_coef_bands == 2 && c.run.n_coefs == 3 && c.run.coefs[0][2] == 0xffffffffu);
     assert_true(c.run.coefs[1][2] == 0xffffffffu && !c.run.noise_band);
     assert_true(c.run.noise_k[0] == 1.5 && c.run.noise_k[1] == 0.5 && c.run.noise_k[2] == 1.0);
+    /* Gold defaults: the path's own thresholds and acquisition shift */
+    assert_true(c.run.gold_thresh_peak2 == 0x20 && c.run.gold_thresh_mean == 0x100 &&
+                c.run.gold_acq_shift == 8);
+    {
+        char t3[1200];
+        const char *p = strstr(txt, "\"gold_n\": 10");
+        assert_non_null(p);
+        snprintf(t3, sizeof t3, "%.*s\"gold_acq_shift\": 11, %s", (int)(p - txt), txt, p);
+        assert_int_equal(psdrx_config_parse(t3, "run", &c, err, sizeof err), 0);
+        assert_true(c.run.gold_acq_shift == 11);
+    }
     /* errors inside the run section */
     const char *bad[][2] = {
         {"\"gold_code\": 1024", "\"gold_code\": 1025"},
@@ -58,6 +69,7 @@ static void test_run_section(void **state)
         {"[3, 4, 4294967295]", "[3, 4]"},
         {"\"noise_band\": false", "\"noise_band\": 0"},
         {"[1.5, 0.5]", "[1.5, -0.5]"},
+        {"\"gold_n\": 10", "\"gold_n\": 10, \"gold_acq_shift\": 16"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         char t2[1200];
