@@ -198,6 +198,8 @@ reg [BW-1:0] buf_even [0:(1<<NMAX)-1];
 reg [BW-1:0] buf_odd [0:(1<<NMAX)-1];
 reg [NMAX-1:0] el_addr_reg;
 reg [BW-1:0] el_even_reg, el_odd_reg;
+reg el_par_reg;
+wire [BW-1:0] el_w = el_par_reg ? el_odd_reg : el_even_reg;
 
 wire lane_valid = (e_state_reg == E_LANE);
 wire lane_first = lane_valid && (q_reg == 0);
@@ -348,8 +350,8 @@ generate
             .pk_sum(pk_sum[SUMW*g +: SUMW]),
             .el_start(el_start_reg),
             .el_valid(el_valid_reg),
-            .el_w_even(el_even_reg),
-            .el_w_odd(el_odd_reg),
+            .el_par(el_par_reg),
+            .el_w(el_w),
             .el_acc(el_acc[2*EW*NCH*g +: 2*EW*NCH])
         );
     end
@@ -401,16 +403,16 @@ always @* begin
     sel_ei = 0;
     sel_eq = 0;
     for (u = 0; u < NSLOTS*NCH; u = u + 1) begin
-        sel_ei = sel_ei | (el_acc[2*EW*u +: EW] & {EW{pj_reg == u}});
-        sel_eq = sel_eq | (el_acc[2*EW*u+EW +: EW] & {EW{pj_reg == u}});
+        sel_ei = sel_ei | (el_acc[2*EW*u +: EW] & {EW{pj_reg == u[SLW-1:0]}});
+        sel_eq = sel_eq | (el_acc[2*EW*u+EW +: EW] & {EW{pj_reg == u[SLW-1:0]}});
     end
     sel_m1 = 0;
     sel_s = 0;
     sel_sum = 0;
     for (u = 0; u < NSLOTS; u = u + 1) begin
-        sel_m1 = sel_m1 | (pk_peak[36*u +: 36] & {36{sel_slot_div == u}});
-        sel_s = sel_s | (pk_second[36*u +: 36] & {36{sel_slot_div == u}});
-        sel_sum = sel_sum | (pk_sum[SUMW*u +: SUMW] & {SUMW{sel_slot_div == u}});
+        sel_m1 = sel_m1 | (pk_peak[36*u +: 36] & {36{sel_slot_div == u[SLW-1:0]}});
+        sel_s = sel_s | (pk_second[36*u +: 36] & {36{sel_slot_div == u[SLW-1:0]}});
+        sel_sum = sel_sum | (pk_sum[SUMW*u +: SUMW] & {SUMW{sel_slot_div == u[SLW-1:0]}});
     end
 end
 wire [51:0] m1_x = {16'd0, sel_m1};
@@ -460,19 +462,24 @@ always @(posedge clk) begin
             if (&pk_done) begin
                 el_start_reg <= 1'b1;
                 el_addr_reg <= 0;
+                el_par_reg <= 1'b1;
                 el_run_reg <= 1'b1;
                 p_state_reg <= P_EL;
             end
         end
         P_EL: begin
-            // read chip el_addr, present it to the slots one cycle later
+            // read chip el_addr, present its even window, then its odd window
             if (el_run_reg) begin
-                el_even_reg <= buf_even[el_addr_reg];
-                el_odd_reg <= buf_odd[el_addr_reg];
                 el_valid_reg <= 1'b1;
-                el_addr_reg <= el_addr_reg + 1'b1;
-                if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1) begin
-                    el_run_reg <= 1'b0;
+                el_par_reg <= !el_par_reg;
+                if (el_par_reg) begin
+                    el_even_reg <= buf_even[el_addr_reg];
+                    el_odd_reg <= buf_odd[el_addr_reg];
+                end else begin
+                    el_addr_reg <= el_addr_reg + 1'b1;
+                    if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1) begin
+                        el_run_reg <= 1'b0;
+                    end
                 end
             end else if (!el_valid_reg) begin
                 pj_reg <= 0;
@@ -495,7 +502,7 @@ always @(posedge clk) begin
                 default: begin
                     if (sq_done) begin
                         for (t = 0; t < NSLOTS*NCH; t = t + 1) begin
-                            if (pj_reg == t) mag_reg[MW*t +: MW] <= sq_root;
+                            if (pj_reg == t[SLW-1:0]) mag_reg[MW*t +: MW] <= sq_root;
                         end
                         sub_reg <= 2'd0;
                         if (pj_reg == NSLOTS*NCH-1) begin
@@ -524,10 +531,10 @@ always @(posedge clk) begin
                 default: begin
                     if (div_done) begin
                         for (t = 0; t < NSLOTS; t = t + 1) begin
-                            if (sel_slot_div == t && pj_reg[0]) begin
+                            if (sel_slot_div == t[SLW-1:0] && pj_reg[0]) begin
                                 rpm_reg[16*t +: 16] <= (sel_m1 == 0) ? 16'd0 : div_q;
                             end
-                            if (sel_slot_div == t && !pj_reg[0]) begin
+                            if (sel_slot_div == t[SLW-1:0] && !pj_reg[0]) begin
                                 rps_reg[16*t +: 16] <= (sel_m1 == 0) ? 16'd0 : div_q;
                             end
                         end

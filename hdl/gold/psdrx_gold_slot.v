@@ -68,12 +68,13 @@ module psdrx_gold_slot #
     output wire [36+NMAX:0]       pk_sum,
 
     /*
-     * Electrode pass (el_start once, then el_valid for m = 0..N-1)
+     * Electrode pass (el_start once, then el_valid for the windows of chip m = 0..N-1,
+     * even (el_par = 0) then odd (el_par = 1); only the peak's parity is accumulated)
      */
     input  wire                   el_start,
     input  wire                   el_valid,
-    input  wire [2*WW*NCH-1:0]    el_w_even,
-    input  wire [2*WW*NCH-1:0]    el_w_odd,
+    input  wire                   el_par,
+    input  wire [2*WW*NCH-1:0]    el_w,
     output wire [2*EW*NCH-1:0]    el_acc
 );
 
@@ -312,7 +313,8 @@ end
 /*
  * Stage C/D: squares, powers
  */
-reg [8*36-1:0] sq_reg;
+reg [4*36-1:0] sq_reg;         // I^2 of the four lags
+reg [4*AWD-1:0] qd_reg;        // Q of the four lags, one stage later
 reg d_valid_reg, d_first_reg, d_last_reg;
 reg [QW-1:0] d_q_reg;
 reg [NMAX-1:0] d_u_reg, d_v_reg;
@@ -321,10 +323,19 @@ reg e_valid_reg, e_first_reg, e_last_reg;
 reg [QW-1:0] e_q_reg;
 reg [NMAX-1:0] e_u_reg, e_v_reg;
 
+// P = I^2 + Q^2 as multiply, then multiply-add (the add fits the DSP48 post-adder)
+wire [4*36-1:0] qsq;
+genvar gq;
+generate
+    for (gq = 0; gq < 4; gq = gq + 1) begin : g_qsq
+        assign qsq[36*gq +: 36] = $signed(qd_reg[AWD*gq +: AWD]) * $signed(qd_reg[AWD*gq +: AWD]);
+    end
+endgenerate
 integer k;
 always @(posedge clk) begin
-    for (k = 0; k < 8; k = k + 1) begin
-        sq_reg[36*k +: 36] <= $signed(c_v_vals[AWD*k +: AWD]) * $signed(c_v_vals[AWD*k +: AWD]);
+    for (k = 0; k < 4; k = k + 1) begin
+        sq_reg[36*k +: 36] <= $signed(c_v_vals[2*AWD*k +: AWD]) * $signed(c_v_vals[2*AWD*k +: AWD]);
+        qd_reg[AWD*k +: AWD] <= c_v_vals[2*AWD*k+AWD +: AWD];
     end
     d_valid_reg <= c_valid_reg;
     d_first_reg <= c_first_reg;
@@ -333,7 +344,7 @@ always @(posedge clk) begin
     d_u_reg <= c_u_reg;
     d_v_reg <= c_v_reg;
     for (k = 0; k < 4; k = k + 1) begin
-        pw_reg[36*k +: 36] <= sq_reg[72*k +: 36] + sq_reg[72*k+36 +: 36];
+        pw_reg[36*k +: 36] <= sq_reg[36*k +: 36] + qsq[36*k +: 36];
     end
     e_valid_reg <= d_valid_reg;
     e_first_reg <= d_first_reg;
@@ -517,7 +528,6 @@ assign pk_sum = sum_reg;
 reg [NMAX-1:0] el_u_reg, el_v_reg;
 reg [2*EW*NCH-1:0] el_acc_reg;
 wire el_code = (el_u_reg[0] & scan_use_u_reg) ^ (el_v_reg[0] & scan_use_v_reg);
-wire [2*WW*NCH-1:0] el_w = tau1_reg[0] ? el_w_odd : el_w_even;
 wire [NMAX-1:0] el_mask1 = mask_of(scan_n_reg, 1'b0);
 wire [NMAX-1:0] el_mask2 = mask_of(scan_n_reg, 1'b1);
 
@@ -529,15 +539,19 @@ always @(posedge clk) begin
         el_v_reg <= cap_v_reg;
         el_acc_reg <= 0;
     end else if (el_valid) begin
-        el_u_reg <= fwd(el_u_reg, el_mask1, scan_n_reg);
-        el_v_reg <= fwd(el_v_reg, el_mask2, scan_n_reg);
+        if (el_par) begin
+            el_u_reg <= fwd(el_u_reg, el_mask1, scan_n_reg);
+            el_v_reg <= fwd(el_v_reg, el_mask2, scan_n_reg);
+        end
         for (k = 0; k < 2*NCH; k = k + 1) begin
+            if (el_par == tau1_reg[0]) begin
             if (el_code) begin
                 el_acc_reg[EW*k +: EW] <= el_acc_reg[EW*k +: EW] -
                     {{(EW-WW){el_w[WW*k+WW-1]}}, el_w[WW*k +: WW]};
             end else begin
                 el_acc_reg[EW*k +: EW] <= el_acc_reg[EW*k +: EW] +
                     {{(EW-WW){el_w[WW*k+WW-1]}}, el_w[WW*k +: WW]};
+            end
             end
         end
     end

@@ -1,0 +1,151 @@
+#!/usr/bin/env python3
+"""Gold-path benchmark: the seed's Table 9 analogue through the bit-exact chain.
+
+For n = 9 and 10 and SNR -20 ... +30 dB (10 dB steps, docs/model.md definition): ADC records
+from the scenario simulator (psdrx.scenario, one static agent, measured impact point
+(1.0, -0.5) mm, random code phase and carrier phase per record, 60 ppm clock offset) go
+through the bit-exact integer model of psdrx_gold_path (sim/psdrx/hw/gold.py, identical
+word for word to the RTL).  Per code period: impact point from the four electrode
+magnitudes (eq 1-2), detection (detect flag and the peak lag within +-1 half chip of the
+true phase); three slots listening to codes nobody sends give the false-alarm rate.
+CRLB: known-waveform bound of the impact point (psdrx.crlb, sum g^2 = samples/2).
+Latency: measured on the RTL (Verilator, product timing SPH = 100, n = 10 and n = 9) from
+the acceptance of a period's last sample to res_valid, unless --no-rtl.
+
+Writes JSON (--out) and a Markdown table next to it.
+"""
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "sim"))
+
+from psdrx import crlb, psd, scenario  # noqa: E402
+from psdrx.geometry import Lens, Plane  # noqa: E402
+from psdrx.hw import gold as G  # noqa: E402
+
+IMPACT = (1.0, -0.5)
+SNRS = (-20, -10, 0, 10, 20, 30)
+CODE = 3
+UNUSED = (7, 11, 19)
+
+
+def make_scenario(n, snr_db, ppm):
+    """The quick_record scene (2.5 m, f = 16 mm, sum-of-four amplitude 800 LSB, ambient)."""
+    lens = Lens()
+    plane = Plane.tilted(2500.0)
+    uv = scenario.point_for_impact(IMPACT[0], IMPACT[1], plane, lens)
+    P = plane.to_frame(uv)
+    d = np.linalg.norm(P)
+    cosr = P[2] / d
+    pw = 800.0 / (cosr * cosr * (1000.0 / d) ** 2)
+    ag = scenario.Agent(emission=scenario.Gold(n, CODE), trajectory=scenario.Static(tuple(uv)),
+                        power_lsb=pw, clock_ppm=ppm, name="a0")
+    return scenario.Scenario(receiver=scenario.Receiver(lens=lens), plane=plane, agents=(ag,),
+                             ambient=scenario.Ambient(dc_lsb=(30.0,) * 4,
+                                                      flicker_lsb=(10.0,) * 4),
+                             noise=scenario.Noise(snr_db=snr_db))
+
+
+def bench_point(n, snr_db, periods, records, seed0):
+    p = G.Params()
+    cfg = G.Config(n=n, codes=(CODE,) + UNUSED, acq_shift=10)
+    N = G.length(n)
+    per = 2 * N * p.sph
+    err2, det, fa, trials, fa_trials = [], 0, 0, 0, 0
+    crlb_sr = None
+    for r in range(records):
+        sc = make_scenario(n, snr_db, 60.0)
+        rec = scenario.simulate(sc, n_samples=periods * per + 10, seed=seed0 + r)
+        tr = rec.truth[0]
+        if crlb_sr is None:
+            amp = tr.amp_lsb[0]
+            crlb_sr = float(crlb.impact_crlb(amp, rec.sigma_lsb, per, kind="known")["sr"])
+        res = G.run(rec.adc, p, cfg)
+        off = tr.code_offset_chips
+        for e in res:
+            s0 = e.slots[0]
+            # true lag: code phase at the period's middle (the clock offset moves it slowly)
+            t_mid = (e.g0 + N) * p.sph
+            te = off + t_mid * (1 + 60e-6) / (2 * p.sph)
+            want = G.expected_lag(te - t_mid / (2 * p.sph), p.sph, n, e.g0)
+            dl = abs(s0.lag - want)
+            ok_phase = min(dl, 2 * N - dl) <= 1
+            trials += 1
+            if s0.detect and ok_phase:
+                det += 1
+            v = np.asarray(s0.mag, dtype=float)
+            if v.sum() > 0:
+                xy = psd.impact_point(v)
+                err2.append((xy[0] - IMPACT[0]) ** 2 + (xy[1] - IMPACT[1]) ** 2)
+            for s in e.slots[1:]:
+                fa_trials += 1
+                fa += int(s.detect)
+    rmse = float(np.sqrt(np.mean(err2))) if err2 else float("nan")
+    return dict(n=n, snr_db=snr_db, rmse_um=1000 * rmse, crlb_um=1000 * crlb_sr,
+                ratio=rmse / crlb_sr, p_detect=det / trials, p_false=fa / fa_trials,
+                periods=trials)
+
+
+def rtl_latency(n):
+    """Latency [fabric cycles] measured on the RTL (Verilator, SPH = 100)."""
+    import os
+    import tempfile
+    sys.path.insert(0, str(ROOT / "sim" / "tb" / "gold_path"))
+    import test_gold_path as tbm
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "lat.json"
+        tbm.run_sim("verilator", f"real{n}", ["test_real_timing"],
+                    extra_env={"GOLD_LATENCY_FILE": str(out), "GOLD_N": str(n)})
+        return json.loads(out.read_text())["latency_cycles"]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "gold.json"))
+    ap.add_argument("--periods", type=int, default=4, help="code periods per record")
+    ap.add_argument("--records", type=int, default=4, help="records per (n, SNR) point")
+    ap.add_argument("--no-rtl", action="store_true", help="skip the RTL latency run")
+    a = ap.parse_args(argv)
+    t0 = time.time()
+    results = []
+    for n in (9, 10):
+        for i, snr in enumerate(SNRS):
+            r = bench_point(n, snr, a.periods, a.records, 1000 * n + 17 * i)
+            results.append(r)
+            print(f"n={n} snr={snr:+d} dB rmse={r['rmse_um']:.2f} um crlb={r['crlb_um']:.2f} um "
+                  f"ratio={r['ratio']:.2f} pd={r['p_detect']:.3f} pfa={r['p_false']:.3f}",
+                  flush=True)
+    lat = {}
+    if not a.no_rtl:
+        for n in (10, 9):
+            lat[n] = rtl_latency(n)
+            print(f"latency n={n}: {lat[n]} cycles", flush=True)
+    out = dict(results=results, latency_cycles=max(lat.values()) if lat else None,
+               latency_by_n={str(k): v for k, v in lat.items()},
+               config=dict(params=G.Params().__dict__, code=CODE, unused=UNUSED, acq_shift=10,
+                           thr_ps=G.Config().thr_ps, thr_pm=G.Config().thr_pm,
+                           impact_mm=IMPACT, clock_ppm=60.0, periods=a.periods,
+                           records=a.records), seconds=round(time.time() - t0, 1))
+    path = Path(a.out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=2) + "\n")
+    lines = ["| n | SNR dB | RMSE um | CRLB um | RMSE/CRLB | P_detect | P_false |",
+             "|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in results:
+        lines.append(f"| {r['n']} | {r['snr_db']:+d} | {r['rmse_um']:.2f} | {r['crlb_um']:.2f} | "
+                     f"{r['ratio']:.2f} | {r['p_detect']:.3f} | {r['p_false']:.3f} |")
+    lines.append(f"\nlatency (RTL, cycles from a period's last sample to res_valid): {lat}")
+    table = "\n".join(lines)
+    path.with_suffix(".md").write_text(table + "\n")
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

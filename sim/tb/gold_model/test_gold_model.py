@@ -1,0 +1,149 @@
+"""Unit and property tests of the Gold-path integer model (sim/psdrx/hw/gold.py).
+
+- the code generator family equals psdrx.gold (n = 9, 10) and the definition in
+  docs/architecture.md; every pair of distinct codes has the three-valued periodic
+  cross-correlation {-1, -t(n), t(n) - 2} (hypothesis draws the pairs);
+- the LFSR stepping the RTL uses (forward, backward, 4-step jump) reproduces the family;
+- the peak metrics equal a brute-force definition; the model's transposed all-lag
+  correlation equals a direct half-chip correlation with the 2x-upsampled code.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from psdrx import gold as ref
+from psdrx.hw import gold as G
+
+
+def t_of(n):
+    return 1 + (1 << ((n + 2) // 2))
+
+
+def pcorr(a, b):
+    return np.array([int(np.dot(a, np.roll(b, -k))) for k in range(a.shape[0])])
+
+
+@pytest.mark.parametrize("n", [9, 10])
+def test_family_matches_reference(n):
+    assert np.array_equal(G.family(n), ref.family(n))
+
+
+@pytest.mark.parametrize("n", [5, 6, 9, 10])
+def test_mseq_is_maximal(n):
+    for which in (1, 2):
+        a = G.mseq(n, which)
+        N = (1 << n) - 1
+        assert a.shape == (N,) and int(a.sum()) == (N + 1) // 2
+        s = 1 - 2 * a.astype(np.int64)
+        ac = pcorr(s, s)
+        assert ac[0] == N and np.all(ac[1:] == -1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from([5, 6, 9, 10]), st.data())
+def test_three_valued_cross_correlation(n, data):
+    N = (1 << n) - 1
+    i = data.draw(st.integers(0, N + 1))
+    j = data.draw(st.integers(0, N + 1).filter(lambda k: k != i))
+    r = pcorr(G.code_symbols(n, i), G.code_symbols(n, j))
+    assert set(np.unique(r)) <= {-1, -t_of(n), t_of(n) - 2}
+
+
+def _mask(n, which):
+    m = 0
+    for j in G.TAPS[n][which - 1]:
+        m |= 1 << j
+    return m
+
+
+def _fwd(s, m, n):
+    b = bin(s & m).count("1") & 1
+    return (s >> 1) | (b << (n - 1))
+
+
+def _bwd(s, m, n):
+    b = (bin(s & (m >> 1)).count("1") ^ (s >> (n - 1))) & 1
+    return ((s << 1) | b) & ((1 << n) - 1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from([5, 6, 9, 10]), st.data())
+def test_lfsr_steps_reproduce_codes(n, data):
+    """The RTL's generator: v jumped k steps from all-ones, bit 0 = current chip; stepping
+    back from chip m walks m, m-1, ...; the result equals code k of the family."""
+    N = (1 << n) - 1
+    k = data.draw(st.integers(0, N - 1))
+    m = data.draw(st.integers(0, N - 1))
+    m1, m2 = _mask(n, 1), _mask(n, 2)
+    u = (1 << n) - 1
+    v = (1 << n) - 1
+    for _ in range(k):
+        v = _fwd(v, m2, n)
+    bits = []
+    for _ in range(N):
+        bits.append((u & 1) ^ (v & 1))
+        u, v = _fwd(u, m1, n), _fwd(v, m2, n)
+    assert np.array_equal(np.array(bits, dtype=np.uint8), G.code_bits(n, k))
+    for _ in range(m):
+        u, v = _fwd(u, m1, n), _fwd(v, m2, n)
+    code = G.code_bits(n, k)
+    for step in range(N):
+        assert (u & 1) ^ (v & 1) == code[(m - step) % N]
+        u, v = _bwd(u, m1, n), _bwd(v, m2, n)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(6, 80).map(lambda h: 2 * h), st.data())
+def test_peak_metrics_brute_force(L2, data):
+    P = np.array(data.draw(st.lists(st.integers(0, 50), min_size=L2, max_size=L2)),
+                 dtype=np.int64)
+    t1, M1, S, total = G.peak_metrics(P)
+    assert M1 == P.max() and t1 == min(np.flatnonzero(P == P.max()))
+    far = [P[k] for k in range(L2) if min(abs(k - t1), L2 - abs(k - t1)) > 2]
+    assert S == (max(far) if far else 0) and total == P.sum()
+
+
+@pytest.mark.parametrize("n", [5, 6])
+def test_transposed_equals_upsampled_correlation(n):
+    """A_phi[l] = sum_m c[m-l] y[2m+phi] is the half-chip correlation of y with the code
+    upsampled by two at lag tau = 2l+phi over full-carrier windows."""
+    N = G.length(n)
+    rng = np.random.default_rng(n)
+    y = rng.integers(-128, 128, size=(2 * N, 2))
+    w = rng.integers(-1000, 1000, size=(2 * N, 4, 2))
+    cfg = G.Config(n=n, codes=(3, 0, 1, 2), acq_shift=0)
+    res = G.correlate_period(y, w, cfg)
+    c = G.code_symbols(n, 3)
+    P = np.zeros(2 * N, dtype=np.int64)
+    for tau in range(2 * N):
+        l, ph = tau >> 1, tau & 1
+        A = sum(c[(m - l) % N] * y[2 * m + ph] for m in range(N))
+        P[tau] = A[0] ** 2 + A[1] ** 2
+    t1, M1, S, total = G.peak_metrics(P)
+    s0 = res.slots[0]
+    assert (s0.lag, s0.peak, s0.second, s0.total) == (t1, M1, S, total)
+
+
+def test_front_end_dc_cancels_over_windows():
+    """A constant DC input gives exactly zero full-period windows w (the LO sums to zero over
+    a carrier period) before the DC estimate exists and after it settles; only the window
+    straddling the DC-estimate step (first block boundary) sees the step."""
+    p = G.Params(sph=8, dc_log2=6, fe_shift=0, nmax=5)
+    x = np.full((64 * 8, 4), 25, dtype=np.int64)
+    h = G.front_end(x, p).h
+    w = G.windows(h)
+    assert np.any(h[:8] != 0)
+    assert np.all(w[1:8] == 0) and np.all(w[9:] == 0)
+
+
+def test_bad_inputs_raise():
+    p = G.Params(sph=8, nmax=5)
+    with pytest.raises(ValueError):
+        G.Config(n=9).check(p)
+    with pytest.raises(ValueError):
+        G.Config(n=5, codes=(0, 1, 2, 33)).check(p)
+    with pytest.raises(ValueError):
+        G.front_end(np.zeros((10, 3)), p)
+    with pytest.raises(ValueError):
+        G.Params(sph=7)
