@@ -163,6 +163,14 @@ class TB:
             dut.cfg_commit.value = 0
         await RisingEdge(dut.clk)
 
+    async def wait_commit(self, limit=10000):
+        """Wait until coef_pending is low (the last commit has been copied)."""
+        for _ in range(limit):
+            await RisingEdge(self.dut.clk)
+            if not int(self.dut.coef_pending.value):
+                return
+        raise AssertionError("coef_pending stuck high")
+
     async def start(self, hop, k):
         dut = self.dut
         dut.cfg_enable.value = 0
@@ -359,6 +367,45 @@ async def run_commit_mid_window(dut):
 
 
 @cocotb.test()
+async def run_commit_streaming(dut):
+    """Commit while samples stream at full rate: every decimated sample is filtered entirely
+    with the old or entirely with the new set (one boundary explains every output word)."""
+    tb = TB(dut)
+    p = tb.p
+    rng = np.random.default_rng(6)
+    await tb.reset()
+    c0 = default_coefs(p)
+    c1 = tone.bank_coefs(p, tones_hz=[42e3, 52e3, 62e3, 82e3][:p.nbands], noise_hz=95e3,
+                         bw_hz=3000.0)
+    await tb.write_coefs(c0)
+    hop, k = 6, 3
+    await tb.start(hop, k)
+    await tb.wait_commit()          # the shadow set may be rewritten only after the copy
+    await tb.write_coefs(c1, commit=False)
+    x = tone_mix(60 * p.decim, p, rng)
+    sender = cocotb.start_soon(tb.send(x))
+    await tb.cycles(int(rng.integers(20, 30)) * p.cycles_per_dec_sample + int(rng.integers(0, 50)))
+    dut.cfg_commit.value = 1
+    await RisingEdge(dut.clk)
+    dut.cfg_commit.value = 0
+    await sender
+    await tb.drain()
+    y = tb.mon_array()
+    m_old = tone.run_tone_path(x, p, c0, hop, k)
+    diff = np.flatnonzero(np.any(y != m_old["y"][:len(y)], axis=(1, 2)))
+    assert len(diff), "the commit changed nothing"
+    hits = []
+    for mc in range(max(1, int(diff[0]) - 4), int(diff[0]) + 1):
+        m = tone.run_tone_path(x, p, [c0, c1], hop, k, commit_at=[0, mc])
+        if np.array_equal(y, m["y"][:len(y)]):
+            hits.append((mc, m))
+    assert hits, f"no single commit boundary explains the outputs (first difference at {diff[0]})"
+    mc, m = hits[0]
+    dut._log.info("commit applied from decimated sample %d", mc)
+    tb.check(m)
+
+
+@cocotb.test()
 async def run_reset_mid_window(dut):
     """rst and cfg_enable = 0 in the middle of a window restart the path from zero."""
     tb = TB(dut)
@@ -522,7 +569,8 @@ SOURCES = [HDL / "tone" / f for f in ("psdrx_tone_path.v", "psdrx_cic_decim.v", 
 CONFIGS = {
     # default synthesis configuration, short windows at run time
     "default": (tone.ToneHwParams(), ["run_random", "run_scenario", "run_fullscale_clip_overflow",
-                                      "run_commit_mid_window", "run_reset_mid_window",
+                                      "run_commit_mid_window", "run_commit_streaming",
+                                      "run_reset_mid_window",
                                       "run_zero_input", "run_latency"]),
     # small register widths so that hop and K can be driven to their maxima quickly;
     # 2 channels x 2 tone bands, 3 sections, CIC order 4 / R = 20 exercise the generics
