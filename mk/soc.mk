@@ -1,8 +1,7 @@
 # SoC integration: register map (regs/psdrx.rdl -> Verilog/C/Python/Markdown), AXI4-Lite
 # register block, psdrx_top, device-tree overlay, Vivado bitstream for the MicroZed.
 
-SOC_CTRL_SRCS := hdl/soc/psdrx_ctrl.v hdl/soc/psdrx_regs.v hdl/soc/psdrx_axil_slave.v \
-                 hdl/soc/psdrx_snapshot.v
+SOC_CTRL_SRCS := hdl/soc/psdrx_ctrl.v hdl/soc/psdrx_regs.v hdl/soc/psdrx_axil_slave.v
 REGMAP_OUT    := hdl/soc/psdrx_regs.v hdl/soc/psdrx_ctrl.v sw_arm/include/psdrx_regs.h \
                  sim/psdrx/regs.py docs/regmap.md
 
@@ -34,3 +33,7 @@ bitstream: ## Vivado: block design + synth + impl + timing check -> bitstream, .
 	@mkdir -p $(VIVADO_OUT)
 	cd $(VIVADO_OUT) && vivado -mode batch -nojournal -nolog -notrace \
 	  -source $(TOP)/scripts/vivado/build.tcl -tclargs $(TOP) $(MICROZED) $(VIVADO_OUT)
+
+# The whole PL top (ADC frontend + core: register block, tone path, Gold path).
+SOC_TOP_SRCS := $(sort $(wildcard hdl/soc/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/common/*.v))
+$(eval $(call hdl_block,soc_top,psdrx_top,$(SOC_TOP_SRCS),,))

@@ -5,7 +5,7 @@
  * On every res_valid pulse of the tone path: raise res_lock (the tone path's front buffer
  * then holds still), read the NCH x NBT window sums through res_rd_addr -> res_rd_data
  * (RD_LAT cycles), take res_seq, then update pub_sumsq and pub_seq in one cycle, pulse
- * pub_valid and drop the lock. The copy takes NCH*NBT + RD_LAT + 2 cycles; a set published
+ * pub_valid and drop the lock. The copy takes NCH*NBT + RD_LAT + 3 cycles; a set published
  * meanwhile waits behind the lock and is copied next. Entry e = band*NCH + ch of pub_sumsq
  * (64 bits each, zero-extended from RES_W) is the window sum of band `band`, channel `ch`.
  */
@@ -84,6 +84,7 @@ reg [64*NENT-1:0]    stage_reg;
 reg [64*NENT-1:0]    pub_sumsq_reg;
 reg [31:0]           pub_seq_reg;
 reg                  pub_valid_reg;
+reg                  publish_reg;
 
 wire [EW-1:0] cap_idx = tag_idx_reg[EW*RD_LAT +: EW];
 wire          cap_valid = tag_valid_reg[RD_LAT];
@@ -94,8 +95,9 @@ reg [CHW-1:0] issue_ch_reg;
 reg [BW-1:0]  issue_band_reg;
 
 always @(posedge clk) begin
+    // entries come back in index order: shift them in from the top (no address decoder)
     if (cap_valid) begin
-        stage_reg[64*cap_idx +: 64] <= {{(64-RES_W){1'b0}}, res_rd_data};
+        stage_reg <= {{{(64-RES_W){1'b0}}, res_rd_data}, stage_reg[64*NENT-1:64]};
     end
     tag_idx_reg <= {tag_idx_reg[EW*RD_LAT-1:0], issue_idx_reg};
     rd_addr_reg <= {issue_ch_reg, issue_band_reg};
@@ -112,6 +114,7 @@ always @(posedge clk) begin
         pub_sumsq_reg <= {64*NENT{1'b0}};
         pub_seq_reg <= 32'd0;
         pub_valid_reg <= 1'b0;
+        publish_reg <= 1'b0;
     end else begin
         pub_valid_reg <= 1'b0;
         tag_valid_reg <= {tag_valid_reg[RD_LAT-1:0], issue_reg};
@@ -141,9 +144,9 @@ always @(posedge clk) begin
                 end
             end
         end
-        if (cap_last) begin
+        publish_reg <= cap_last;
+        if (publish_reg) begin
             pub_sumsq_reg <= stage_reg;
-            pub_sumsq_reg[64*(NENT-1) +: 64] <= {{(64-RES_W){1'b0}}, res_rd_data};
             pub_seq_reg <= res_seq;
             pub_valid_reg <= 1'b1;
             busy_reg <= 1'b0;

@@ -23,7 +23,15 @@ from psdrx import regs as R  # noqa: E402
 from psdrx import scenario  # noqa: E402
 from psdrx.hw import tone  # noqa: E402
 
-CORE_PARAMS = dict(DECIM=25, HOP_W=12, KW=5, NSLOTS=4, NMAX=10, SPH=100, DC_LOG2=14, FE_SHIFT=9)
+CORE_PARAMS = dict(DECIM=25, HOP_W=12, KW=5, TONE_CW=18, TONE_CFRAC=16, NSLOTS=4, NMAX=10, SPH=100,
+                   DC_LOG2=14, FE_SHIFT=9)
+
+
+def tone_params():
+    """psdrx.hw.tone parameters of the tone path inside psdrx_core with CORE_PARAMS."""
+    return tone.ToneHwParams(decim=CORE_PARAMS["DECIM"], hop_w=CORE_PARAMS["HOP_W"],
+                             kw=CORE_PARAMS["KW"], cw=CORE_PARAMS["TONE_CW"],
+                             cfrac=CORE_PARAMS["TONE_CFRAC"])
 
 
 def pause_gen(rng, p):
@@ -118,7 +126,7 @@ async def test_ids_and_caps(dut):
     """MAGIC, VERSION and CAPS as the application checks them on open."""
     tb = TB(dut)
     await tb.reset()
-    p = tone.ToneHwParams(decim=CORE_PARAMS["DECIM"], hop_w=CORE_PARAMS["HOP_W"], kw=CORE_PARAMS["KW"])
+    p = tone_params()
     assert await tb.rd(R.MAGIC) == R.MAGIC_VALUE
     caps0 = await tb.rd(R.CAPS0)
     assert (caps0 >> R.CAPS0_NCH_SHIFT) & 0xFF == 4
@@ -143,7 +151,7 @@ async def test_tone_scenario(dut):
     the samples, take every interrupt, read each set over AXI, compare with the model."""
     tb = TB(dut, seed=5)
     await tb.reset()
-    p = tone.ToneHwParams(decim=CORE_PARAMS["DECIM"], hop_w=CORE_PARAMS["HOP_W"], kw=CORE_PARAMS["KW"])
+    p = tone_params()
     hop, k = 40, 3                      # 1000 ADC samples per hop, 3000 per window
     n = hop * p.decim * (k + 3)         # 4 result sets
     x = np.asarray(scenario.quick_record("tone", n_samples=n, snr_db=30.0, seed=7,
@@ -202,7 +210,7 @@ async def test_tone_cfg_errors(dut):
     written and sets FLAGS.CFG_ERR (and IRQ_STATUS.FLAGS); W1C clears it."""
     tb = TB(dut, seed=9)
     await tb.reset()
-    p = tone.ToneHwParams()
+    p = tone_params()
     await tb.wr(R.IRQ_EN, R.IRQ_EN_FLAGS_MASK)
     await tb.wr(R.TONE_COEF_ADDR, p.nbt * p.nsec * 4)          # one past the set
     await tb.wr(R.TONE_COEF_DATA, 5)
@@ -214,18 +222,18 @@ async def test_tone_cfg_errors(dut):
     assert await tb.rd(R.FLAGS) == 0
     assert int(dut.irq.value) == 0
     await tb.wr(R.TONE_COEF_ADDR, 0)
-    await tb.wr(R.TONE_COEF_DATA, 0x0200_0000)                 # not a 25-bit word
+    await tb.wr(R.TONE_COEF_DATA, 1 << p.cw)                   # not a CW-bit word
     await ClockCycles(dut.clk, 4)
     assert (await tb.rd(R.FLAGS)) & R.FLAGS_CFG_ERR_MASK
     await tb.wr(R.FLAGS, R.FLAGS_CFG_ERR_MASK)
     await tb.wr(R.TONE_COEF_DATA, 0xFFFF_FFFF)                 # -1 sign-extended: fine
-    await tb.wr(R.TONE_COEF_DATA, 0x01FF_FFFF)                 # -1 zero-extended: fine
+    await tb.wr(R.TONE_COEF_DATA, (1 << p.cw) - 1)             # -1 zero-extended: fine
     await ClockCycles(dut.clk, 4)
     assert await tb.rd(R.FLAGS) == 0
 
 
 SOURCES = (["hdl/soc/psdrx_core.v", "hdl/soc/psdrx_tone_mirror.v", "hdl/soc/psdrx_ctrl.v",
-            "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v", "hdl/soc/psdrx_snapshot.v"]
+            "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v"]
            + sorted(str(p.relative_to(Path(__file__).resolve().parents[3]))
                     for d in ("hdl/tone", "hdl/gold", "hdl/common")
                     for p in (Path(__file__).resolve().parents[3] / d).glob("*.v")))

@@ -452,8 +452,7 @@ async def test_pulses(dut):
     assert tb.pulse_count["tone_commit_commit"] == 3
 
 
-SOURCES = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
-           "hdl/soc/psdrx_snapshot.v"]
+SOURCES = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v"]
 
 
 @pytest.mark.parametrize("simulator", ["icarus", "verilator"])

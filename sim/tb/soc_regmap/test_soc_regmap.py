@@ -15,8 +15,7 @@ import gen  # noqa: E402
 
 from psdrx import regs as R  # noqa: E402
 
-SOC_V = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
-         "hdl/soc/psdrx_snapshot.v"]
+SOC_V = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v"]
 
 
 def test_generated_files_up_to_date():
