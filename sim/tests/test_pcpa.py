@@ -244,6 +244,10 @@ def test_bench_quick_reproduces_seed_trends(tmp_path):
     loc = res["localisation"]["4_beacons_normal"]
     assert loc["ls"]["mean_cm"] < loc["fd"]["mean_cm"] < 50
     assert res["speed"]["ls"]["ops_per_estimate"] > 50 * res["speed"]["fd"]["ops_per_estimate"]
+    # LS is near-efficient at moderate noise: RMS error within 0.9..2x of the Cramer-Rao bound
+    n40 = res["noise"]["40dB"]
+    assert 0.9 * n40["crlb_rms_deg"] < n40["ls"]["rms_deg"] < 2.0 * n40["crlb_rms_deg"]
+    assert n40["fd"]["rms_deg"] > n40["ls"]["rms_deg"]
 
 
 # --------------------------------------------------------------------------- properties, seed rate

@@ -52,7 +52,23 @@ def _stats(err):
             "max_abs_deg": float(np.max(np.abs(e))), "n": int(ok.sum()), "n_failed": int((~ok).sum())}
 
 
-def bearing_run(arr, cal, rng, snr_db=40.0, surfaces=(), tilt_deg=0.0, step_deg=2.0):
+def crlb_deg(arr, pose, beacons, sigma) -> np.ndarray:
+    """Cramer-Rao bound [deg] on each beacon's bearing from its N amplitudes.
+
+    Model Psi = A s(phi) + white noise of std sigma (K,) per channel, A and phi unknown:
+    var(phi) >= sigma^2 / (|g|^2 - (g.a)^2 / |a|^2), a = amplitudes, g = d a / d phi (deg)
+    by central differences of the heading (the true array, per-channel differences included).
+    """
+    d = 1e-4
+    a = scene.amplitudes(arr, pose, beacons)
+    hp = scene.Pose(pose.x, pose.y, pose.z, pose.heading_deg - d, pose.tilt_deg, pose.tilt_dir_deg)
+    hm = scene.Pose(pose.x, pose.y, pose.z, pose.heading_deg + d, pose.tilt_deg, pose.tilt_dir_deg)
+    g = (scene.amplitudes(arr, hp, beacons) - scene.amplitudes(arr, hm, beacons)) / (2 * d)
+    info = np.sum(g * g, axis=1) - np.sum(g * a, axis=1) ** 2 / np.sum(a * a, axis=1)
+    return np.asarray(sigma).reshape(-1) / np.sqrt(info)
+
+
+def bearing_run(arr, cal, rng, snr_db=40.0, surfaces=(), tilt_deg=0.0, step_deg=2.0, crlb=None):
     """Bearing errors (LS, FD) of the six-beacon rotation scenario -> (err_ls, err_fd, est)."""
     beacons = [scene.Beacon(2.0 * np.cos(np.deg2rad(a)), 2.0 * np.sin(np.deg2rad(a)))
                for a in (-75, -45, -15, 15, 45, 75)]
@@ -63,6 +79,8 @@ def bearing_run(arr, cal, rng, snr_db=40.0, surfaces=(), tilt_deg=0.0, step_deg=
         sig = a.max(axis=1, keepdims=True) * 10 ** (-snr_db / 20)
         psi.append(scene.add_amplitude_noise(a, sig, rng))
         truth.append(scene.true_bearings(pose, beacons))
+        if crlb is not None:
+            crlb.append(crlb_deg(arr, pose, beacons, sig))
     psi, truth = np.concatenate(psi), np.concatenate(truth)
     ls, fd = E.bearing_ls_batch(psi, cal), E.bearing_fd_batch(psi)
     return array.wrap_deg(ls - truth), array.wrap_deg(fd - truth), (ls, fd)
@@ -136,8 +154,11 @@ def run(quick=False, seed=7):
                       "reflectance": REFLECTANCE, "bearing_snr_db_default": 40.0}}
     res["noise"] = {}
     for snr in (20.0, 30.0, 40.0, 50.0):
-        els, efd, _ = bearing_run(arr, cal, rng, snr_db=snr, step_deg=step)
-        res["noise"][f"{snr:g}dB"] = {"ls": _stats(els), "fd": _stats(efd)}
+        bound = []
+        els, efd, _ = bearing_run(arr, cal, rng, snr_db=snr, step_deg=step, crlb=bound)
+        bound = np.concatenate(bound)
+        res["noise"][f"{snr:g}dB"] = {"ls": _stats(els), "fd": _stats(efd),
+                                     "crlb_rms_deg": float(np.sqrt(np.mean(bound ** 2)))}
     res["reflection"] = {}
     for mat, rho in REFLECTANCE.items():
         for dist in (1.5, 1.0, 0.5):
@@ -166,8 +187,12 @@ def table(res) -> str:
     lines = ["PCPA bearing error, mean|err| / std [deg] (LS | FD)"]
     for sec in ("noise", "reflection", "tilt"):
         for k, v in res[sec].items():
+            extra = ""
+            if "crlb_rms_deg" in v:
+                extra = (f"   RMS LS {v['ls']['rms_deg']:.3f} FD {v['fd']['rms_deg']:.3f}"
+                         f" CRLB {v['crlb_rms_deg']:.3f}")
             lines.append(f"  {sec:10s} {k:20s} LS {v['ls']['mean_abs_deg']:6.2f} / {v['ls']['std_deg']:5.2f}"
-                         f"   FD {v['fd']['mean_abs_deg']:6.2f} / {v['fd']['std_deg']:5.2f}")
+                         f"   FD {v['fd']['mean_abs_deg']:6.2f} / {v['fd']['std_deg']:5.2f}{extra}")
     lines.append("  tilt vs untilted (noise-free), max|diff| [deg]:")
     for k, v in res["tilt"].items():
         lines.append(f"    {k:8s} LS {v['ls_vs_untilted_noisefree']['max_abs_deg']:.3f}"
