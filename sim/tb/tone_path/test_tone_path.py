@@ -579,11 +579,12 @@ CONFIGS = {
 }
 
 
-def run_sim(simulator, cfg_name, testcases, extra_env=None):
+def run_sim(simulator, cfg_name, testcases, extra_env=None, tag=""):
     from cocotb_tools.runner import get_runner
 
     p, _ = CONFIGS[cfg_name]
-    build_dir = ROOT / "build" / "sim" / f"tone_path-{simulator}-{cfg_name}"
+    # one build directory per pytest entry: entries may run in parallel (pytest -n 2)
+    build_dir = ROOT / "build" / "sim" / f"tone_path-{simulator}-{cfg_name}{tag}"
     runner = get_runner(simulator)
     build_args = ["-Wno-fatal"] if simulator == "verilator" else []
     runner.build(sources=[str(s) for s in SOURCES], hdl_toplevel="psdrx_tone_path",
@@ -605,4 +606,4 @@ def test_tone_path(simulator, cfg_name):
 @pytest.mark.slow
 def test_tone_path_full_window_verilator():
     """One full default window (100,000 samples) plus one hop, on Verilator."""
-    run_sim("verilator", "default", ["run_full_default_window"], {"TONE_FULL_WINDOW": "1"})
+    run_sim("verilator", "default", ["run_full_default_window"], {"TONE_FULL_WINDOW": "1"}, tag="-full")
