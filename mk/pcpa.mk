@@ -54,3 +54,12 @@ pcpa-dev-rel: $(SETUP) pcpa-dev-src ## build/pcpa-dev/rel: -O2 host build of tes
 	@cmake -G Ninja -Wno-dev -S $(PCPA_DEV)/src -B $(PCPA_DEV)/rel -DPSDRX_SANITIZE=OFF \
 	  -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 	@cmake --build $(PCPA_DEV)/rel --target test_pcpa >/dev/null
+
+# Icarus 11 in plain Verilog-2005 mode with the 16-channel parameters
+.PHONY: lint-iverilog-pcpa
+lint-iverilog-pcpa: $(SETUP) ## iverilog -g2005 elaboration of the tone path with NCH=16, DECIM=5
+	@mkdir -p $(BUILD)/lint
+	@echo "[lint] iverilog -g2005 tone path NCH=16 DECIM=5"
+	@iverilog -g2005 -Wall -o $(BUILD)/lint/tone16.vvp -s psdrx_tone_path \
+	  -Ppsdrx_tone_path.NCH=16 -Ppsdrx_tone_path.NBANDS=4 -Ppsdrx_tone_path.DECIM=5 $(PCPA_TONE_SRC)
+LINT_TARGETS += lint-iverilog-pcpa
