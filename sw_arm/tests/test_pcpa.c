@@ -367,10 +367,16 @@ static void test_cli_bearing(void **state)
                              out, "-q", NULL),
                      0);
     got = read_lines(out);
-    json_t *fd0 = json_array_get(json_object_get(g_root, "fd"), 0);
-    check_angle("cli fd bearing", 0,
-                json_number_value(json_object_get(json_array_get(got, 0), "bearing_deg")),
-                num(fd0, "bearing_deg"));
+    json_t *efd = json_object_get(json_object_get(g_root, "cli"), "bearing_expected_fd");
+    json_array_foreach(efd, i, e)
+    {
+        json_t *g = json_array_get(got, i);
+        if (strcmp(json_string_value(json_object_get(g, "method")), "fd"))
+            fail_msg("bearing --method fd line %zu: method is not fd", i);
+        check_angle("cli fd bearing_deg", i, json_number_value(json_object_get(g, "bearing_deg")),
+                    json_number_value(e));
+    }
+    assert_true(i == 20);
     json_decref(got);
 }
 
@@ -399,6 +405,22 @@ static void test_cli_locate(void **state)
         cmp_field("locate", i, g, e, "status", 0);
         if (!json_equal(json_object_get(g, "outliers"), json_object_get(e, "outliers")))
             fail_msg("locate line %zu: outliers differ", i);
+    }
+    json_decref(got);
+    /* plain least squares (--no-robust) */
+    assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", cfg, "--input", in,
+                             "--output", out, "--quiet", "--no-robust", NULL),
+                     0);
+    got = read_lines(out);
+    exp = json_object_get(json_object_get(g_root, "cli"), "locate_expected_plain");
+    assert_int_equal(json_array_size(got), json_array_size(exp));
+    json_array_foreach(exp, i, e)
+    {
+        json_t *g = json_array_get(got, i);
+        cmp_field("locate --no-robust", i, g, e, "x", 0);
+        cmp_field("locate --no-robust", i, g, e, "y", 0);
+        cmp_field("locate --no-robust", i, g, e, "heading_deg", 1);
+        cmp_field("locate --no-robust", i, g, e, "status", 0);
     }
     json_decref(got);
 }

@@ -135,13 +135,25 @@ def generate(outdir: Path, seed: int = 11) -> dict:
         g = E.bearing_ls(p, cal)
         exp_b.append({"t": 0.01 * (i // 4), "beacon": i % 6 + 1, "bearing_deg": _f(g["bearing_deg"]),
                       "method": "ls", "status": g["status"]})
-    lines += ['{"t": 1.0, "beacon": 2, "v": [1, 2]}', 'not json', '{"t": 1.5, "v": []}']
-    exp_b += [{"t": 1.0, "beacon": 2, "bearing_deg": None, "method": "ls", "status": "bad_field"},
-              {"t": None, "beacon": None, "bearing_deg": None, "method": "ls", "status": "bad_json"},
-              {"t": 1.5, "beacon": None, "bearing_deg": None, "method": "ls", "status": "missing_field"}]
+    sixteen = ", ".join(["1"] * 16)
+    bad = [('{"t": 1.0, "beacon": 2, "v": [1, 2]}', 1.0, 2, "bad_field"),
+           ('not json', None, None, "bad_json"),
+           ('{"t": 1.5, "v": []}', 1.5, None, "missing_field"),
+           ('[1, 2, 3]', None, None, "bad_json"),
+           ('{"t": 2.0, "beacon": 1.5, "v": [' + sixteen + ']}', 2.0, None, "bad_field"),
+           ('{"t": "x", "beacon": 3, "v": [' + sixteen + ']}', None, 3, "bad_field"),
+           ('{"t": 2.5, "beacon": 3, "v": [' + ", ".join(['"a"'] * 16) + ']}', 2.5, 3, "bad_field"),
+           ('{"t": 3.0, "t": 3.0, "beacon": 3, "v": [' + sixteen + ']}', None, None, "bad_json"),
+           ('{"t": 3.5, "beacon": 4, "v": [' + ", ".join(["0"] * 16) + ']}', 3.5, 4, "no_signal"),
+           ('{"t": 4.0, "beacon": 4, "v": [1e400' + ", 1" * 15 + ']}', None, None, "bad_json"),
+           ('', None, None, "bad_json")]
+    for line, t, b, st in bad:
+        lines.append(line)
+        exp_b.append({"t": t, "beacon": b, "bearing_deg": None, "method": "ls", "status": st})
+    exp_fd = [E.bearing_fd(p)["bearing_deg"] for p in psis[:20]]
     (outdir / "bearing_in.jsonl").write_text("\n".join(lines) + "\n")
     # locate input: instants of 6 bearings (one an outlier sometimes), one with too few
-    llines, exp_l = [], []
+    llines, exp_l, exp_plain = [], [], []
     for i in range(12):
         x, y, h = rng.uniform(0.5, 4.5), rng.uniform(0.5, 3.5), rng.uniform(-180, 180)
         beta = array.wrap_deg(np.rad2deg(np.arctan2(room[:, 1] - y, room[:, 0] - x)) - h) + rng.normal(0, 0.3, 6)
@@ -152,6 +164,9 @@ def generate(outdir: Path, seed: int = 11) -> dict:
             llines.append(json.dumps({"t": t, "beacon": j + 1, "bearing_deg": float(beta[j]),
                                       "method": "ls", "status": "ok"}))
         rs = L.locate_ransac(room, beta, 3.0)
+        pl = L.locate(room, beta)
+        exp_plain.append({"t": t, "x": pl["x"], "y": pl["y"], "heading_deg": pl["heading_deg"],
+                          "status": pl["status"], "outliers": []})
         ok = rs["status"] == "ok"
         exp_l.append({"t": t, "x": _f(rs["x"]) if ok else None, "y": _f(rs["y"]) if ok else None,
                       "heading_deg": _f(rs["heading_deg"]) if ok else None, "status": rs["status"],
@@ -160,6 +175,7 @@ def generate(outdir: Path, seed: int = 11) -> dict:
                json.dumps({"t": 5.0, "beacon": 2, "bearing_deg": None, "status": "no_signal"}),
                json.dumps({"t": 5.0, "beacon": 3, "bearing_deg": 50.0, "status": "ok"})]
     exp_l.append({"t": 5.0, "x": None, "y": None, "heading_deg": None, "status": "too_few", "outliers": []})
+    exp_plain.append(exp_l[-1])
     (outdir / "locate_in.jsonl").write_text("\n".join(llines) + "\n")
     # calibration capture for the CLI: turntable angles, beacon at world azimuth 30 deg
     clines = [json.dumps({"angle_deg": float(30.0 - b), "v": list(map(float, v))})
@@ -169,7 +185,8 @@ def generate(outdir: Path, seed: int = 11) -> dict:
     out = {"fd": fd, "ls": {"R": r.tolist(), "cases": ls}, "calib": calib, "locate": loc,
            "ransac": ran,
            "cli": {"config": "pcpa_config.json", "bearing_in": "bearing_in.jsonl",
-                   "bearing_expected": exp_b, "locate_in": "locate_in.jsonl",
+                   "bearing_expected": exp_b, "bearing_expected_fd": exp_fd,
+                   "locate_in": "locate_in.jsonl", "locate_expected_plain": exp_plain,
                    "locate_expected": exp_l, "calib_in": "calib_in.jsonl", "calib_beacon_deg": 30.0,
                    "calib_m": 72, "calib_expected": cal_exp.tolist()}}
     (outdir / "pcpa.json").write_text(json.dumps(out))
