@@ -46,8 +46,8 @@ def _fail(status):
 def bearing_fd(psi: Sequence[float]) -> dict:
     """Frequency-domain bearing of one measurement Psi (N,) -> dict.
 
-    Keys: bearing_deg, status, s1_re, s1_im (S_1 = s1_re - j s1_im... see module doc: here
-    s1_re = sum Psi cos, s1_im = sum Psi sin), quality = |S_1| / sum |Psi| (0..1).
+    Keys: bearing_deg, status, s1_re = sum Psi_k cos(2 pi k/N), s1_im = sum Psi_k sin(2 pi k/N)
+    (so S_1 = s1_re - j s1_im), quality = |S_1| / sum |Psi| (0..1).
     status "no_signal" when sum |Psi| == 0 or |S_1| <= NO_SIGNAL_REL * sum |Psi|.
     """
     st = _check_psi(psi)
