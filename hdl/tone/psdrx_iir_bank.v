@@ -33,7 +33,8 @@
  *
  * Schedule per decimated sample: 1 cycle (write x), 6 MAC cycles per section (levels
  * outer, bands inner), 4 drain cycles: cycles = 1 + 6*NSEC*NBT + 4 (65 for NBT = 5,
- * NSEC = 2). in_ready is high only when idle. Outputs: out_valid pulse per band (band
+ * NSEC = 2). in_ready is high only when idle with no commit pending (a commit is
+ * copied, NBT*NSEC*4 cycles, before the next sample). Outputs: out_valid pulse per band (band
  * index, last-band flag, NCH outputs), per-lane overflow pulses.
  */
 module psdrx_iir_bank #
