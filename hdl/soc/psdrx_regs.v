@@ -397,7 +397,7 @@ end
 reg [3:0] gold_cfg_acq_shift_reg;
 always @(posedge clk) begin
     if (rst) begin
-        gold_cfg_acq_shift_reg <= 4'd0;
+        gold_cfg_acq_shift_reg <= 4'd8;
     end else begin
         gold_cfg_acq_shift_reg <= wr_gold_cfg ? ((gold_cfg_acq_shift_reg & ~wr_mask[19:16]) | (reg_wr_data[19:16] & wr_mask[19:16])) : gold_cfg_acq_shift_reg;
     end
@@ -410,7 +410,7 @@ wire wr_gold_thresh = reg_wr_en && (wr_word == 14'h0081);
 reg [15:0] gold_thresh_peak2_reg;
 always @(posedge clk) begin
     if (rst) begin
-        gold_thresh_peak2_reg <= 16'd0;
+        gold_thresh_peak2_reg <= 16'd32;
     end else begin
         gold_thresh_peak2_reg <= wr_gold_thresh ? ((gold_thresh_peak2_reg & ~wr_mask[15:0]) | (reg_wr_data[15:0] & wr_mask[15:0])) : gold_thresh_peak2_reg;
     end
@@ -418,7 +418,7 @@ end
 reg [15:0] gold_thresh_mean_reg;
 always @(posedge clk) begin
     if (rst) begin
-        gold_thresh_mean_reg <= 16'd0;
+        gold_thresh_mean_reg <= 16'd256;
     end else begin
         gold_thresh_mean_reg <= wr_gold_thresh ? ((gold_thresh_mean_reg & ~wr_mask[31:16]) | (reg_wr_data[31:16] & wr_mask[31:16])) : gold_thresh_mean_reg;
     end

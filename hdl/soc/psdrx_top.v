@@ -1,7 +1,8 @@
 /*
  * psdrx_top: the whole PL of psdrx, referenced as an RTL module in the Vivado block design.
  *
- *   ADC pins (adc_clk domain) -> psdrx_adc_frontend (capture + Gray FIFO crossing, PL test
+ *   adc_clk = clk / ADC_CLK_DIV (psdrx_adc_clkgen), forwarded to both ADCs; ADC pins
+ *   (adc_clk domain) -> psdrx_adc_frontend (capture + Gray FIFO crossing, PL test
  *   source with replay record, source select) -> psdrx_core (register block on M_AXI_GP0 at
  *   0x43C0_0000, tone path, Gold path, capture-on-read result areas, level interrupt).
  *
@@ -33,6 +34,8 @@ module psdrx_top #
     parameter NSLOTS = 4,
     // ADC samples per Gold half chip
     parameter SPH = 100,
+    // fabric clock cycles per ADC sample clock (10: 10 MS/s from 100 MHz)
+    parameter ADC_CLK_DIV = 10,
     // fabric cycles the reset is stretched to before it enters the ADC clock domain
     parameter RST_STRETCH = 64
 )
@@ -95,9 +98,10 @@ module psdrx_top #
     output wire                  irq,
 
     /*
-     * ADC pins: NCH parallel-CMOS channels (docs/adc.md), sampled on adc_clk
+     * ADC pins: NCH parallel-CMOS channels (docs/adc.md) and the forwarded sample clocks
      */
-    input  wire                  adc_clk,
+    output wire                  adc_clk0_out,
+    output wire                  adc_clk1_out,
     input  wire [NCH*ADC_W-1:0]  adc_data,
     input  wire [NCH-1:0]        adc_otr
 );
@@ -112,6 +116,18 @@ initial begin
         $finish;
     end
 end
+
+// ------------------------------------------------------------------ ADC clock
+wire adc_clk;
+psdrx_adc_clkgen #(
+    .DIV(ADC_CLK_DIV)
+)
+adc_clkgen_inst (
+    .clk(clk),
+    .adc_clk(adc_clk),
+    .adc_clk0_out(adc_clk0_out),
+    .adc_clk1_out(adc_clk1_out)
+);
 
 // ------------------------------------------------------------------ ADC-domain reset
 reg [10:0] rst_cnt_reg;

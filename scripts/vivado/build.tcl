@@ -172,6 +172,8 @@ set prj [file join $out prj]
 create_project -force psdrx_bd $prj -part $part
 set_property target_language Verilog [current_project]
 add_files -norecurse [psdrx_rtl_sources $repo]
+# PSDRX_XILINX selects the BUFG/ODDR clock forwarding of psdrx_adc_clkgen (simulators use wires)
+set_property verilog_define {PSDRX_XILINX} [current_fileset]
 update_compile_order -fileset sources_1
 
 psdrx_block_design
@@ -183,7 +185,7 @@ add_files -norecurse $wrapper
 set_property top system_wrapper [current_fileset]
 read_xdc [file join $repo constraints psdrx_microzed.xdc]
 
-synth_design -top system_wrapper -part $part
+synth_design -top system_wrapper -part $part -verilog_define PSDRX_XILINX
 write_checkpoint -force [file join $out post_synth.dcp]
 report_utilization -file [file join $out utilization_synth.rpt]
 opt_design

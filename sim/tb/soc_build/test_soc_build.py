@@ -59,7 +59,8 @@ def xdc_pins():
 
 def test_top_has_board_ports():
     bits = board_bits()
-    assert "adc_clk" in bits and "adc_data[47]" in bits and "adc_otr[3]" in bits
+    assert "adc_clk0_out" in bits and "adc_clk1_out" in bits
+    assert "adc_data[47]" in bits and "adc_otr[3]" in bits
 
 
 def test_xdc_ports_match_top_both_ways():
@@ -74,6 +75,7 @@ def test_xdc_ports_match_top_both_ways():
     # every other get_ports pattern in the XDC matches some top-level port
     names = {n for n in top_ports()}
     for pat in re.findall(r"get_ports\s+\{?([^}\]]+)\}?\]", XDC.read_text()):
+        pat = pat.replace("{", " ")
         for item in pat.split():
             base = item.split("[")[0]
             assert base in names, f"XDC refers to unknown port {item}"
@@ -89,7 +91,9 @@ def test_xdc_balls_and_comments():
         assert m, f"{port}: comment must name the JX net and the ball"
         assert m.group(2) == ball, f"{port}: comment ball {m.group(2)} != {ball}"
     text = XDC.read_text()
-    assert "IOSTANDARD" in text and "create_clock" in text and "set_input_delay" in text
+    assert "IOSTANDARD" in text and "create_generated_clock -name adc_clk" in text
+    assert "set_input_delay -clock adc_clk -max" in text and "set_input_delay -clock adc_clk -min" in text
+    assert "set_max_delay -datapath_only" in text
 
 
 @pytest.mark.skipif(shutil.which("dtc") is None, reason="dtc missing")
@@ -204,7 +208,9 @@ def test_vivado_tcl_flow(tmp_path):
     assert re.search(r"assign_bd_address .*-offset 0x43C00000 -range 64K", text)
     assert "connect_bd_net psdrx/irq ps7/IRQ_F2P" in text
     assert "create_bd_port -dir I -from 47 -to 0 adc_data" in text
-    assert "create_bd_port -dir I adc_clk" in text
+    assert "create_bd_port -dir O adc_clk0_out" in text
+    assert "set_property verilog_define PSDRX_XILINX" in text
+    assert "synth_design -top system_wrapper -part xc7z010clg400-1 -verilog_define PSDRX_XILINX" in text
     assert "create_project -force psdrx_bd" in text and "-part xc7z010clg400-1" in text
     steps = ["synth_design", "opt_design", "place_design", "route_design", "get_timing_paths",
              "write_bitstream", "write_hw_platform", "exec bootgen"]

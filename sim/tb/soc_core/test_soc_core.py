@@ -21,8 +21,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
 
 from psdrx import regs as R  # noqa: E402
 from psdrx import scenario  # noqa: E402
+from psdrx.hw import gold as G  # noqa: E402
 from psdrx.hw import tone  # noqa: E402
 
+# Gold path in its fast test configuration (n = 5, 8 samples per half chip)
+GOLD_FAST = dict(NSLOTS=4, NMAX=5, SPH=8, DC_LOG2=6, FE_SHIFT=4)
 CORE_PARAMS = dict(DECIM=25, HOP_W=12, KW=5, TONE_CW=18, TONE_CFRAC=16, NSLOTS=4, NMAX=10, SPH=100,
                    DC_LOG2=14, FE_SHIFT=9)
 
@@ -232,6 +235,68 @@ async def test_tone_cfg_errors(dut):
     assert await tb.rd(R.FLAGS) == 0
 
 
+@cocotb.test()
+async def test_gold_multi_access(dut):
+    """Gold path through the register block: two agents with different codes of the n = 5
+    family (one 6 dB weaker) plus noise, configured over AXI, one interrupt per code period;
+    every word of GOLD_RES read over AXI equals the bit-exact model (psdrx.hw.gold.run)."""
+    if int(dut.gold_inst.SPH.value) != GOLD_FAST["SPH"]:
+        dut._log.info("built with the product Gold parameters: this test runs in the gold_fast build")
+        return
+    tb = TB(dut, seed=21)
+    await tb.reset()
+    p = G.Params(nch=4, nslots=4, nmax=GOLD_FAST["NMAX"], sph=GOLD_FAST["SPH"],
+                 dc_log2=GOLD_FAST["DC_LOG2"], fe_shift=GOLD_FAST["FE_SHIFT"])
+    n = 5
+    N = G.length(n)
+    agents = [dict(n=n, index=3, amp=(500.0, 420.0, 380.0, 450.0), offset=7.3, phase=0.4, ppm=40.0),
+              dict(n=n, index=11, amp=(250.0, 210.0, 190.0, 225.0), offset=19.6, phase=2.1, ppm=-70.0)]
+    x = G.synth_bpsk(4 * 2 * N * p.sph + 9, p.sph, agents, sigma=20.0, seed=4)
+    cfg = G.Config(n=n, codes=(3, 11, 20, N + 1), enable=(True, True, True, False), acq_shift=9,
+                   thr_ps=0x20, thr_pm=0x100)
+    exp = G.run(x, p, cfg)
+    assert len(exp) == 4
+
+    await tb.wr(R.GOLD_CFG, (n << R.GOLD_CFG_N_SHIFT) | (0b0111 << R.GOLD_CFG_SLOT_EN_SHIFT)
+                | (cfg.acq_shift << R.GOLD_CFG_ACQ_SHIFT_SHIFT))
+    await tb.wr(R.GOLD_THRESH, (cfg.thr_ps << R.GOLD_THRESH_PEAK2_SHIFT) | (cfg.thr_pm << R.GOLD_THRESH_MEAN_SHIFT))
+    for s_, code in enumerate(cfg.codes):
+        await tb.wr(R.offset("GOLD_CODE", s_), code)
+    await tb.wr(R.IRQ_EN, R.IRQ_EN_GOLD_MASK)
+    await tb.wr(R.CTRL, R.CTRL_GOLD_EN_MASK)           # leaves reset: takes the configuration
+
+    feeder = cocotb.start_soon(tb.feed(x, gap=9))       # 10 cycles per sample, as the ADC
+    tb.set_pauses(0.3)
+    seen = set()
+    while len(seen) < len(exp):
+        await with_timeout(RisingEdge(dut.irq), 1, "ms")
+        await tb.wr(R.IRQ_STATUS, R.IRQ_STATUS_GOLD_MASK)
+        seq = await tb.rd(R.GOLD_RES_SEQ)
+        assert 1 <= seq <= len(exp), f"GOLD_RES.SEQ {seq}"
+        e = exp[seq - 1]
+        info = await tb.rd(R.GOLD_RES_INFO)
+        assert (info >> R.GOLD_RES_INFO_N_SHIFT) & 0xF == e.n
+        assert (info >> R.GOLD_RES_INFO_FLAGS_SHIFT) & 0xFF == e.flags, f"period {seq}: flags"
+        for s_, sr in enumerate(e.slots):
+            words = {
+                "PEAK_LAG": sr.lag, "PEAK2": sr.ratio_ps, "PEAK_MEAN": sr.ratio_pm,
+                "DET": int(sr.detect) | (int(sr.enabled) << 1), "CODE": sr.code}
+            for c in range(4):
+                got_lo = await tb.rd(R.offset("GOLD_RES_SLOT_MAG_LO", s_, c))
+                got_hi = await tb.rd(R.offset("GOLD_RES_SLOT_MAG_HI", s_, c))
+                assert (got_lo | got_hi << 32) == sr.mag[c], \
+                    f"period {seq} slot {s_} MAG[{c}]: RTL {got_lo | got_hi << 32} model {sr.mag[c]}"
+            for name, val in words.items():
+                got = await tb.rd(R.offset("GOLD_RES_SLOT_" + name, s_))
+                assert got == val, f"period {seq} slot {s_} {name}: RTL {got} model {val}"
+        seen.add(seq)
+        dut._log.info("Gold period %d matches the model (lags %s, detect %s)", seq,
+                      [sr.lag for sr in e.slots], [sr.detect for sr in e.slots])
+    await feeder
+    assert exp[-1].slots[0].detect and not exp[-1].slots[3].detect
+    assert (await tb.rd(R.STATUS)) & R.STATUS_GOLD_VALID_MASK
+
+
 SOURCES = (["hdl/soc/psdrx_core.v", "hdl/soc/psdrx_tone_mirror.v", "hdl/soc/psdrx_ctrl.v",
             "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v"]
            + sorted(str(p.relative_to(Path(__file__).resolve().parents[3]))
@@ -242,4 +307,12 @@ SOURCES = (["hdl/soc/psdrx_core.v", "hdl/soc/psdrx_tone_mirror.v", "hdl/soc/psdr
 @pytest.mark.parametrize("simulator", ["icarus", "verilator"])
 def test_soc_core(simulator):
     from simrun import run
-    run(simulator, "psdrx_core", SOURCES, "test_soc_core", "soc_core", parameters=CORE_PARAMS)
+    run(simulator, "psdrx_core", SOURCES, "test_soc_core", "soc_core", parameters=CORE_PARAMS,
+        testcase="test_ids_and_caps,test_tone_scenario,test_tone_cfg_errors")
+
+
+@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+def test_soc_core_gold(simulator):
+    from simrun import run
+    run(simulator, "psdrx_core", SOURCES, "test_soc_core", "soc_core_gold",
+        parameters={**CORE_PARAMS, **GOLD_FAST}, testcase="test_gold_multi_access")
