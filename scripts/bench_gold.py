@@ -101,7 +101,8 @@ def rtl_latency(n):
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "lat.json"
         tbm.run_sim("verilator", f"real{n}", ["test_real_timing"],
-                    extra_env={"GOLD_LATENCY_FILE": str(out), "GOLD_N": str(n)})
+                    extra_env={"GOLD_LATENCY_FILE": str(out), "GOLD_N": str(n),
+                               "GOLD_PERIODS": "1"})
         return json.loads(out.read_text())["latency_cycles"]
 
 

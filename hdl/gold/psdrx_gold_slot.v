@@ -119,30 +119,27 @@ function [NMAX-1:0] ones_of(input [3:0] n);
     end
 endfunction
 
-function [NMAX-1:0] fwd(input [NMAX-1:0] s, input [NMAX-1:0] mask, input [3:0] n);
+function [NMAX-1:0] top_of(input [3:0] n);
     integer i;
-    reg b;
     begin
-        b = ^(s & mask);
-        fwd = s >> 1;
         for (i = 0; i < NMAX; i = i + 1) begin
-            if (i[3:0] == n - 4'd1) fwd[i] = b;
+            top_of[i] = (i[3:0] == n - 4'd1);
         end
     end
 endfunction
 
-function [NMAX-1:0] bwd(input [NMAX-1:0] s, input [NMAX-1:0] mask, input [3:0] n);
-    integer i;
-    reg b;
+// one step forward: a[k+n] = XOR of the taps enters at bit n-1 (top = one-hot bit n-1)
+function [NMAX-1:0] fwd(input [NMAX-1:0] s, input [NMAX-1:0] mask, input [NMAX-1:0] top);
     begin
-        b = ^(s & (mask >> 1));
-        for (i = 0; i < NMAX; i = i + 1) begin
-            if (i[3:0] == n - 4'd1) b = b ^ s[i];
-        end
-        bwd = {s[NMAX-2:0], b};
-        for (i = 0; i < NMAX; i = i + 1) begin
-            if (i >= n) bwd[i] = 1'b0;
-        end
+        fwd = (s >> 1) | ({NMAX{^(s & mask)}} & top);
+    end
+endfunction
+
+// one step back: a[k-1] = a[k+n-1] ^ XOR_{j>=1} c_j a[k-1+j] enters at bit 0
+function [NMAX-1:0] bwd(input [NMAX-1:0] s, input [NMAX-1:0] mask, input [NMAX-1:0] top,
+                        input [NMAX-1:0] ones);
+    begin
+        bwd = {s[NMAX-2:0], ^(s & (mask >> 1)) ^ (|(s & top))} & ones;
     end
 endfunction
 
@@ -165,9 +162,10 @@ assign pend_ready = !jump_busy_reg;
 assign cur_index = cur_idx_reg;
 
 wire [10:0] cfg_len = (11'd1 << cfg_n) - 11'd1;
-wire [NMAX-1:0] pmask2 = mask_of(pend_n_reg, 1'b1);
-wire [NMAX-1:0] jv1 = fwd(jump_v_reg, pmask2, pend_n_reg);
-wire [NMAX-1:0] jv4 = fwd(fwd(fwd(jv1, pmask2, pend_n_reg), pmask2, pend_n_reg), pmask2, pend_n_reg);
+reg [NMAX-1:0] p_m1_reg, p_m2_reg, p_top_reg, p_ones_reg;
+reg [NMAX-1:0] c_m1_reg, c_m2_reg, c_top_reg, c_ones_reg;
+wire [NMAX-1:0] jv1 = fwd(jump_v_reg, p_m2_reg, p_top_reg);
+wire [NMAX-1:0] jv4 = fwd(fwd(fwd(jv1, p_m2_reg, p_top_reg), p_m2_reg, p_top_reg), p_m2_reg, p_top_reg);
 
 always @(posedge clk) begin
     if (cfg_load) begin
@@ -176,6 +174,10 @@ always @(posedge clk) begin
         pend_use_u_reg <= cfg_index != cfg_len + 11'd1;
         pend_use_v_reg <= cfg_index != cfg_len;
         jump_v_reg <= ones_of(cfg_n);
+        p_m1_reg <= mask_of(cfg_n, 1'b0);
+        p_m2_reg <= mask_of(cfg_n, 1'b1);
+        p_top_reg <= top_of(cfg_n);
+        p_ones_reg <= ones_of(cfg_n);
         jump_rem_reg <= (cfg_index < cfg_len) ? cfg_index : 11'd0;
         jump_busy_reg <= 1'b1;
     end else if (jump_busy_reg) begin
@@ -195,6 +197,10 @@ always @(posedge clk) begin
         cur_use_u_reg <= pend_use_u_reg;
         cur_use_v_reg <= pend_use_v_reg;
         cur_init_v_reg <= jump_v_reg;
+        c_m1_reg <= p_m1_reg;
+        c_m2_reg <= p_m2_reg;
+        c_top_reg <= p_top_reg;
+        c_ones_reg <= p_ones_reg;
     end
     if (rst) begin
         jump_busy_reg <= 1'b0;
@@ -204,18 +210,16 @@ end
 /*
  * Stage A: code bits, BRAM read
  */
-wire [NMAX-1:0] mask1 = mask_of(cur_n_reg, 1'b0);
-wire [NMAX-1:0] mask2 = mask_of(cur_n_reg, 1'b1);
 
 reg [NMAX-1:0] chip_u_reg, chip_v_reg;
 reg [NMAX-1:0] lane_u_reg, lane_v_reg;
 
-wire [NMAX-1:0] chip_u_cur = lane_boundary ? ones_of(cur_n_reg) : chip_u_reg;
+wire [NMAX-1:0] chip_u_cur = lane_boundary ? c_ones_reg : chip_u_reg;
 wire [NMAX-1:0] chip_v_cur = lane_boundary ? cur_init_v_reg : chip_v_reg;
 wire [NMAX-1:0] t0_u = lane_first_word ? chip_u_cur : lane_u_reg;
 wire [NMAX-1:0] t0_v = lane_first_word ? chip_v_cur : lane_v_reg;
-wire [NMAX-1:0] t1_u = bwd(t0_u, mask1, cur_n_reg);
-wire [NMAX-1:0] t1_v = bwd(t0_v, mask2, cur_n_reg);
+wire [NMAX-1:0] t1_u = bwd(t0_u, c_m1_reg, c_top_reg, c_ones_reg);
+wire [NMAX-1:0] t1_v = bwd(t0_v, c_m2_reg, c_top_reg, c_ones_reg);
 wire code0 = (t0_u[0] & cur_use_u_reg) ^ (t0_v[0] & cur_use_v_reg);
 wire code1 = (t1_u[0] & cur_use_u_reg) ^ (t1_v[0] & cur_use_v_reg);
 
@@ -235,12 +239,12 @@ always @(posedge clk) begin
     rd1_reg <= bank1[lane_q];
     a_valid_reg <= lane_valid;
     if (lane_valid) begin
-        lane_u_reg <= bwd(t1_u, mask1, cur_n_reg);
-        lane_v_reg <= bwd(t1_v, mask2, cur_n_reg);
+        lane_u_reg <= bwd(t1_u, c_m1_reg, c_top_reg, c_ones_reg);
+        lane_v_reg <= bwd(t1_v, c_m2_reg, c_top_reg, c_ones_reg);
         if (lane_first_word) begin
             if (lane_phase) begin
-                chip_u_reg <= fwd(chip_u_cur, mask1, cur_n_reg);
-                chip_v_reg <= fwd(chip_v_cur, mask2, cur_n_reg);
+                chip_u_reg <= fwd(chip_u_cur, c_m1_reg, c_top_reg);
+                chip_v_reg <= fwd(chip_v_cur, c_m2_reg, c_top_reg);
             end else begin
                 chip_u_reg <= chip_u_cur;
                 chip_v_reg <= chip_v_cur;
@@ -410,6 +414,7 @@ reg has_prev_reg, has_next_reg, need_next_reg;
 reg [NMAX-1:0] cap_u_reg, cap_v_reg;
 reg scan_use_u_reg, scan_use_v_reg;
 reg [3:0] scan_n_reg;
+reg [NMAX-1:0] s_m1_reg, s_m2_reg, s_top_reg;
 
 // end check of the 20 candidates of the five captured groups
 reg chk_busy_reg;
@@ -431,6 +436,9 @@ always @(posedge clk) begin
             scan_use_u_reg <= cur_use_u_reg;
             scan_use_v_reg <= cur_use_v_reg;
             scan_n_reg <= cur_n_reg;
+            s_m1_reg <= c_m1_reg;
+            s_m2_reg <= c_m2_reg;
+            s_top_reg <= c_top_reg;
         end else begin
             sum_reg <= sum_reg + {{(SUMW-38){1'b0}}, f_gsum_reg};
             if (f_q_reg >= 2 && gm_d1_reg > pm_run_reg) begin
@@ -451,8 +459,8 @@ always @(posedge clk) begin
                 cap_u_reg <= f_u_reg;
                 cap_v_reg <= f_v_reg;
             end else begin
-                cap_u_reg <= fwd(f_u_reg, mask1, cur_n_reg);
-                cap_v_reg <= fwd(f_v_reg, mask2, cur_n_reg);
+                cap_u_reg <= fwd(f_u_reg, c_m1_reg, c_top_reg);
+                cap_v_reg <= fwd(f_v_reg, c_m2_reg, c_top_reg);
             end
         end else begin
             if (need_next_reg) begin
@@ -528,8 +536,7 @@ assign pk_sum = sum_reg;
 reg [NMAX-1:0] el_u_reg, el_v_reg;
 reg [2*EW*NCH-1:0] el_acc_reg;
 wire el_code = (el_u_reg[0] & scan_use_u_reg) ^ (el_v_reg[0] & scan_use_v_reg);
-wire [NMAX-1:0] el_mask1 = mask_of(scan_n_reg, 1'b0);
-wire [NMAX-1:0] el_mask2 = mask_of(scan_n_reg, 1'b1);
+
 
 assign el_acc = el_acc_reg;
 
@@ -540,8 +547,8 @@ always @(posedge clk) begin
         el_acc_reg <= 0;
     end else if (el_valid) begin
         if (el_par) begin
-            el_u_reg <= fwd(el_u_reg, el_mask1, scan_n_reg);
-            el_v_reg <= fwd(el_v_reg, el_mask2, scan_n_reg);
+            el_u_reg <= fwd(el_u_reg, s_m1_reg, s_top_reg);
+            el_v_reg <= fwd(el_v_reg, s_m2_reg, s_top_reg);
         end
         for (k = 0; k < 2*NCH; k = k + 1) begin
             if (el_par == tau1_reg[0]) begin

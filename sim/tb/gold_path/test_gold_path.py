@@ -30,11 +30,19 @@ MAG_W = 27
 
 CONFIGS = {
     "fast": dict(NCH=4, NSLOTS=4, NMAX=5, SPH=8, DC_LOG2=6, FE_SHIFT=4),
-    "mid": dict(NCH=4, NSLOTS=4, NMAX=9, SPH=8, DC_LOG2=8, FE_SHIFT=4),
+    "mid": dict(NCH=4, NSLOTS=4, NMAX=9, SPH=8, DC_LOG2=8, FE_SHIFT=4),   # beat every 40 cycles
     "real": dict(NCH=4, NSLOTS=4, NMAX=9, SPH=100, DC_LOG2=14, FE_SHIFT=9),
     "real9": dict(NCH=4, NSLOTS=4, NMAX=10, SPH=100, DC_LOG2=14, FE_SHIFT=9),
     "real10": dict(NCH=4, NSLOTS=4, NMAX=10, SPH=100, DC_LOG2=14, FE_SHIFT=9),
 }
+
+
+# cycles between ADC beats per configuration: a half chip must last >= 2^(n-1) + 40 cycles
+GAPS = {"fast": 10, "mid": 40}
+
+
+def gap_of():
+    return GAPS.get(os.environ.get("GOLD_CFG", "fast"), 10)
 
 
 def params_of(cfg):
@@ -181,12 +189,12 @@ def agent(n, index, amp, offset, phase=0.3, ppm=0.0):
 AMP = (180.0, 240.0, 150.0, 200.0)
 
 
-async def run_and_compare(dut, x, cfg, changes=None, gap=10, jitter=0, extra_cycles=None):
+async def run_and_compare(dut, x, cfg, changes=None, jitter=0, extra_cycles=None):
     p = params_of(cfg_env(None))
     tb = TB(dut, p)
     tb.set_cfg(cfg)
     await tb.reset()
-    await tb.drive(x, gap=gap, jitter=jitter)
+    await tb.drive(x, gap=gap_of(), jitter=jitter)
     await ClockCycles(dut.clk, extra_cycles or (6 * (1 << p.nmax) + 1200))
     exp = G.run(x, p, cfg, changes)
     compare(tb.results, exp, p.nslots)
@@ -259,7 +267,7 @@ async def test_reset_mid_period(dut):
     tb.set_cfg(cfg)
     await tb.reset()
     cut = per + per // 3
-    await tb.drive(x[:cut])
+    await tb.drive(x[:cut], gap=gap_of())
     await ClockCycles(dut.clk, 7)
     first = list(tb.results)
     exp1 = G.run(x[:cut], p, cfg)
@@ -267,7 +275,7 @@ async def test_reset_mid_period(dut):
     await tb.reset(3)
     tb.results.clear()
     y = x[cut:]
-    await tb.drive(y)
+    await tb.drive(y, gap=gap_of())
     await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
     exp2 = G.run(y, p, cfg)
     compare(tb.results, exp2, p.nslots)
@@ -290,14 +298,14 @@ async def test_code_change(dut):
     tb = TB(dut, p)
     tb.set_cfg(cfg0)
     await tb.reset()
-    await tb.drive(x[: per + per // 2])
+    await tb.drive(x[: per + per // 2], gap=gap_of())
     tb.set_cfg(cfg1)
     await tb.apply()
     # an invalid index right after must be refused and leave cfg1 pending
     tb.dut.cfg_code_index.value = (N + 2) << 11
     await tb.apply()
     tb.set_cfg(cfg1)
-    await tb.drive(x[per + per // 2:])
+    await tb.drive(x[per + per // 2:], gap=gap_of())
     await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
     exp = G.run(x, p, cfg0, {2: cfg1})
     for e in exp[1:]:
