@@ -24,13 +24,24 @@ from psdrx.hw import tone
 from psdrx.pcpa import array, estimators, scene
 
 ROOT = Path(__file__).resolve().parents[3]
-FS = 1e6
-TONES = (40e3, 50e3, 60e3, 80e3)
-HOP, K = 60, 2
+
+#: run configurations: synthesis parameters and the run-time setup (rate, tones, window)
+CONFIGS = {
+    # our rate: 1 MS/s per channel, the 40..80 kHz tones, DECIM 5 -> 200 kS/s filter rate
+    "own": {"params": {"nch": 16, "nbands": 4, "decim": 5}, "fs": 1e6,
+            "tones": [40e3, 50e3, 60e3, 80e3], "noise_hz": 45e3, "bw_hz": 2000.0, "hop": 60, "k": 2},
+    # the seed's multiplexed ADC: 40 kS/s per channel, tones below 20 kHz, DECIM 2 -> 20 kS/s
+    "seed": {"params": {"nch": 16, "nbands": 4, "decim": 2}, "fs": 40e3,
+             "tones": [4e3, 5e3, 6e3, 8e3], "noise_hz": 4.5e3, "bw_hz": 400.0, "hop": 60, "k": 2},
+}
+
+
+def run_cfg() -> dict:
+    return json.loads(os.environ["PCPA_TONE_CFG"])
 
 
 def hw_params() -> tone.ToneHwParams:
-    return tone.ToneHwParams(**json.loads(os.environ["PCPA_TONE_PARAMS"]))
+    return tone.ToneHwParams(**run_cfg()["params"])
 
 
 def assert_equal(name, got, exp):
@@ -43,17 +54,17 @@ def assert_equal(name, got, exp):
                              f"RTL {got[i]} model {exp[i]}")
 
 
-def pcpa_scene(n_samples, seed=3):
-    """Multiplexed 16-channel samples (n, 16), true bearings (4,), the array."""
+def pcpa_scene(n_samples, fs, tones, seed=3):
+    """Multiplexed 16-channel samples (n, 16) at fs per channel, true bearings (4,), the array."""
     rng = np.random.default_rng(seed)
     arr = array.make_array(16, seed=1)
     pose = scene.Pose(2.0, 1.5, heading_deg=37.0)
-    beacons = [scene.Beacon(0.05, 1.0, freq_hz=TONES[0]), scene.Beacon(4.9, 0.6, freq_hz=TONES[1]),
-               scene.Beacon(3.5, 3.9, freq_hz=TONES[2]), scene.Beacon(0.4, 3.6, freq_hz=TONES[3])]
+    beacons = [scene.Beacon(0.05, 1.0, freq_hz=tones[0]), scene.Beacon(4.9, 0.6, freq_hz=tones[1]),
+               scene.Beacon(3.5, 3.9, freq_hz=tones[2]), scene.Beacon(0.4, 3.6, freq_hz=tones[3])]
     panel = [scene.Surface(3.0, 1.0, 3.0, 2.0, 0.2)]
     amps = scene.amplitudes(arr, pose, beacons, panel)
     lsb = 1500.0 / amps.sum(axis=0).max()
-    x = scene.adc_samples(amps, TONES, FS, n_samples, lsb, mux=True, noise_lsb=3.0, rng=rng)
+    x = scene.adc_samples(amps, tones, fs, n_samples, lsb, mux=True, noise_lsb=3.0, rng=rng)
     return x, scene.true_bearings(pose, beacons), arr
 
 
@@ -165,16 +176,19 @@ async def run_pcpa_scene(dut):
     """PCPA scene samples through the 16-channel path: every word vs the model, then bearings."""
     tb = TB(dut)
     p = tb.p
+    cfg = run_cfg()
+    hop, k = cfg["hop"], cfg["k"]
     assert p.nch == 16
     await tb.reset()
-    coefs = tone.bank_coefs(p, tones_hz=TONES, fs=FS)
+    coefs = tone.bank_coefs(p, tones_hz=cfg["tones"], noise_hz=cfg["noise_hz"], bw_hz=cfg["bw_hz"],
+                            fs=cfg["fs"])
     await tb.write_coefs(coefs)
-    await tb.start(HOP, K)
-    n = HOP * p.decim * (K + 3)
-    x, truth, arr = pcpa_scene(n)
+    await tb.start(hop, k)
+    n = hop * p.decim * (k + 3)
+    x, truth, arr = pcpa_scene(n, cfg["fs"], cfg["tones"])
     await tb.send(x, pause=0.1, rng=np.random.default_rng(1))
     await tb.edges(4 * p.cycles_per_dec_sample + 400)
-    model = tone.run_tone_path(x, p, coefs, HOP, K)
+    model = tone.run_tone_path(x, p, coefs, hop, k)
     # every band-pass output word
     assert len(tb.mon) % p.nbt == 0
     bands = np.array([b for b, _ in tb.mon]).reshape(-1, p.nbt)
@@ -208,23 +222,24 @@ async def run_pcpa_scene(dut):
 SOURCES = [ROOT / "hdl" / "tone" / f for f in ("psdrx_tone_path.v", "psdrx_cic_decim.v",
                                                   "psdrx_iir_bank.v", "psdrx_sumsq.v")] + \
           [ROOT / "hdl" / "common" / "psdrx_sat_shift.v"]
-PARAMS = tone.ToneHwParams(nch=16, nbands=4, decim=5)
 
 
 @pytest.mark.parametrize("simulator", ["icarus", "verilator"])
-def test_pcpa_tone16(simulator):
+@pytest.mark.parametrize("cfg_name", list(CONFIGS))
+def test_pcpa_tone16(simulator, cfg_name):
     from cocotb_tools.runner import get_runner
 
-    build_dir = ROOT / "build" / "sim" / f"pcpa_tone16-{simulator}-nch16-decim5"
+    cfg = CONFIGS[cfg_name]
+    params = tone.ToneHwParams(**cfg["params"])
+    build_dir = ROOT / "build" / "sim" / f"pcpa_tone16-{simulator}-nch16-decim{params.decim}"
     runner = get_runner(simulator)
     runner.build(sources=[str(s) for s in SOURCES], hdl_toplevel="psdrx_tone_path",
-                 parameters=PARAMS.verilog_params(), build_dir=build_dir,
+                 parameters=params.verilog_params(), build_dir=build_dir,
                  # the PyPI wheel's verilated.mk leaves CFG_CXXFLAGS_PCH_I empty, which breaks the
                  # split (precompiled-header) build of this larger 16-lane model: build it unsplit
                  build_args=(["-Wno-fatal", "--output-split", "0"]
                              if simulator == "verilator" else []), always=False)
     runner.test(hdl_toplevel="psdrx_tone_path", test_module="test_pcpa_tone16",
                 test_dir=Path(__file__).parent, build_dir=build_dir,
-                extra_env={"PCPA_TONE_PARAMS": json.dumps(PARAMS.__dict__),
-                           "PYTHONPATH": str(ROOT / "sim")},
+                extra_env={"PCPA_TONE_CFG": json.dumps(cfg), "PYTHONPATH": str(ROOT / "sim")},
                 results_xml=str(build_dir / "results.xml"))
