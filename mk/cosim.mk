@@ -6,7 +6,7 @@ COSIM_DIR  := $(BUILD)/cosim
 COSIM_BIN  := $(COSIM_DIR)/psdrx_cosim
 COSIM_RTL  := $(sort $(wildcard hdl/common/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/soc/*.v))
 COSIM_SRCS := sim/cosim/psdrx_cosim.cpp sim/cosim/cosim_pins.h sim/cosim/psdrx_cosim.vlt
-SCENARIO   ?= short
+SCENARIO   ?= short_tone
 CLIENT     ?= host
 
 .PHONY: cosim-build cosim
@@ -24,6 +24,11 @@ $(COSIM_BIN): $(SETUP) $(COSIM_RTL) $(COSIM_SRCS) sw_arm/include/psdrx_regs.h
 	  sim/cosim/psdrx_cosim.vlt $(COSIM_RTL) $(TOP)/sim/cosim/psdrx_cosim.cpp > $(COSIM_DIR)/build.log 2>&1 \
 	  || { tail -30 $(COSIM_DIR)/build.log; exit 1; }
 
-cosim: $(COSIM_BIN) sw-host sw-arm ## run one scenario end to end through the RTL (SCENARIO=short|spiral_tone|..., CLIENT=host|arm)
+cosim: $(COSIM_BIN) sw-host sw-arm ## run one scenario end to end through the RTL (SCENARIO=short_tone|spiral_tone|..., CLIENT=host|arm)
 	$(PY) -m psdrx.demo.cosim --scenario $(SCENARIO) --client $(CLIENT) \
 	  --server $(COSIM_BIN) --out $(BUILD)/cosim/$(SCENARIO)
+
+.PHONY: test-cosim
+test-cosim: $(COSIM_BIN) sw-host sw-arm ## short co-simulations: RTL = bit-exact model, ARM = host client, float-reference tolerance
+	$(PY) -m pytest -q -p no:cacheprovider sim/cosim/test_cosim.py
+TEST_TARGETS += test-cosim

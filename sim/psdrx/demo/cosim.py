@@ -2,8 +2,8 @@
 model of psdrx_top (sim/cosim/psdrx_cosim) <- sock: <- the psdrx application (host build or the
 ARM build under qemu-arm) -> raw amplitudes and positions.
 
-    python -m psdrx.demo.cosim --scenario short --client host --server build/cosim/psdrx_cosim \
-        --out build/cosim/short
+    python -m psdrx.demo.cosim --scenario short_tone --client host --server build/cosim/psdrx_cosim \
+        --out build/cosim/short_tone
 
 Writes into --out: samples.bin (int16 [X1,X2,Y1,Y2] quadruples), truth.npz, config.json (the
 application's CONFIG.json with its run section), beats.bin (the sample beats the RTL consumed),
@@ -72,10 +72,38 @@ def write_inputs(preset, out, seed):
     cfg_path = out / "config.json"
     cfg_path.write_text(json.dumps(app_config(preset), indent=2) + "\n")
     r = preset.run
+    if any("gold_slot" in a for a in r.agents):
+        cfg = json.loads(cfg_path.read_text())
+        cfg["run"]["gold_acq_shift"] = acq_shift_for(rec.adc)
+        cfg_path.write_text(json.dumps(cfg, indent=2) + "\n")
     subprocess.run([sys.executable, str(TONE_COEFS), str(cfg_path), "--tones",
                     *[str(f) for f in r.tones], "--noise", str(r.noise_hz)],
                    check=True, env=_env(), stderr=subprocess.DEVNULL)
     return rec
+
+
+def acq_shift_for(adc, margin=0.75):
+    """GOLD_CFG.ACQ_SHIFT for a site: the smallest right shift that keeps the summed half-chip
+    words of this record inside the acquisition word (what an installer sets from a survey
+    capture; saturation only costs detection margin, never the electrode values)."""
+    from ..hw import gold as hw_gold
+    p = hw_gold.Params()
+    fe = hw_gold.front_end(adc, p)
+    peak = int(np.abs(hw_gold.windows(fe.h).sum(axis=1)).max()) if fe.h.size else 0
+    lim = margin * (1 << (hw_gold.YW - 1))
+    for s in range(16):
+        if (peak >> s) < lim:
+            return s
+    return 15
+
+
+def solve_lines(raw_text, config_path):
+    """`psdrx solve` (host build) on raw records (JSON lines text) -> list of result dicts."""
+    p = subprocess.run(client_cmd("host") + ["solve", "--config", str(config_path)],
+                       input=raw_text, capture_output=True, text=True, check=False)
+    if p.returncode not in (0,):
+        raise CosimError(f"psdrx solve exited {p.returncode}: {p.stderr[-1000:]}")
+    return [json.loads(l) for l in p.stdout.splitlines() if l.strip()]
 
 
 def _env():
@@ -144,7 +172,7 @@ def read_jsonl(path):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description="run one scenario end to end through the RTL")
-    ap.add_argument("--scenario", default="short", help=", ".join(sorted(scenarios.PRESETS)))
+    ap.add_argument("--scenario", default="short_tone", help=", ".join(sorted(scenarios.PRESETS)))
     ap.add_argument("--client", default="host", choices=["host", "arm"])
     ap.add_argument("--server", default=str(TOP / "build" / "cosim" / "psdrx_cosim"))
     ap.add_argument("--out", default=None)

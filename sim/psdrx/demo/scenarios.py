@@ -11,7 +11,9 @@ CONFIG.json: tone window/hop, bands, Gold family and slots). The seed's experime
   circle          agent on a circle r = 500 mm, plane 2.5 m away and tilted (seed 5.2)
   grid_tone       81-point 200 x 200 mm grid at 1 m, 50 kHz tone (seed Table 8)
   grid_gold       the same grid with a 511-chip Gold code (n = 9)
-  short           a 60 ms tone + Gold smoke run (the co-simulation test in `make test`)
+  short_tone      two tone agents, 25 ms   } the co-simulation test in `make test`
+  short_gold      one Gold agent, 42 ms    }
+  multi_gold      three Gold codes at once, one 10 dB weaker (multi-access)
 
 Lengths mm, times s, SNR per channel per sample at the ADC (docs/model.md).
 """
@@ -36,6 +38,23 @@ RECEIVER = sc.Receiver(
 )
 # Ambient light: DC plus 100 Hz mains flicker with harmonics (LSB at the ADC input).
 AMBIENT = sc.Ambient(dc_lsb=(60.0, 55.0, 58.0, 62.0), flicker_lsb=(8.0, 7.0, 8.0, 9.0))
+
+
+@dataclass(frozen=True)
+class DwellPoints:
+    """Static points visited in turn, `dwell_s` at each (the seed's static tests, run as one
+    record): in-plane coordinates (u, v) [mm]."""
+    points_mm: Tuple[Tuple[float, float], ...]
+    dwell_s: float
+
+    def points(self):
+        return np.asarray(self.points_mm, dtype=float)
+
+    def uv(self, t):
+        t = np.asarray(t, dtype=float)
+        p = self.points()
+        k = np.clip((t // self.dwell_s).astype(np.int64), 0, len(p) - 1)
+        return p[k]
 
 
 @dataclass(frozen=True)
@@ -112,19 +131,22 @@ def triangle(duration_s=0.06, snr_db=30.0):
                   extra={"legs_mm": 400.0})
 
 
-def circle(duration_s=1.0, snr_db=30.0):
+def circle(n_points=24, dwell_s=0.014, snr_db=30.0):
     plane = Plane.tilted(2500.0, 8.0, -5.0)
-    traj = sc.Circle(radius_mm=500.0, period_s=duration_s)
+    a = 2 * np.pi * np.arange(n_points) / n_points
+    traj = DwellPoints(tuple((500.0 * np.cos(x), 500.0 * np.sin(x)) for x in a), dwell_s)
+    duration_s = n_points * dwell_s
     agent = _tone_agent(50e3, traj, 12000.0, "ired", ppm=-20.0)
     s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
                     noise=sc.Noise(snr_db=snr_db))
     run = RunSettings(agents=({"id": 1, "band": 1},))
-    return Preset("circle", "Circle r = 500 mm at 2.5 m (tilted plane), 50 kHz tone", s,
-                  duration_s, run, "circle", "seed 5.2: radius 496.6 mm, RMSE 2.21 mm, max 3.43 mm",
-                  extra={"radius_mm": 500.0})
+    return Preset("circle", f"{n_points} static points on a circle r = 500 mm at 2.5 m (tilted "
+                  "plane), 50 kHz tone", s, duration_s, run, "circle",
+                  "seed 5.2: radius 496.6 mm, RMSE 2.21 mm, max 3.43 mm",
+                  extra={"radius_mm": 500.0, "dwell_s": dwell_s})
 
 
-def grid_tone(dwell_s=0.02, snr_db=40.0, n=9):
+def grid_tone(dwell_s=0.014, snr_db=40.0, n=9):
     plane = Plane.tilted(1000.0)
     traj = sc.Grid(spacing_mm=200.0 / (n - 1), nx=n, ny=n, dwell_s=dwell_s)
     agent = _tone_agent(50e3, traj, 3000.0, "ired", ppm=10.0)
@@ -136,7 +158,7 @@ def grid_tone(dwell_s=0.02, snr_db=40.0, n=9):
                   extra={"dwell_s": dwell_s})
 
 
-def grid_gold(dwell_s=0.025, snr_db=30.0, n=9):
+def grid_gold(dwell_s=0.0225, snr_db=40.0, n=9):
     plane = Plane.tilted(1000.0)
     traj = sc.Grid(spacing_mm=200.0 / (n - 1), nx=n, ny=n, dwell_s=dwell_s)
     agent = _gold_agent(9, 5, traj, 3000.0, "ired", ppm=-10.0)
@@ -148,16 +170,43 @@ def grid_gold(dwell_s=0.025, snr_db=30.0, n=9):
                   extra={"dwell_s": dwell_s})
 
 
-def short(duration_s=0.045, snr_db=30.0):
-    """A short tone + Gold run: one tone agent and one n = 9 Gold agent at once."""
+def short_tone(duration_s=0.025, snr_db=30.0):
+    """A short tone run: two tone agents at once (the co-simulation test in `make test`)."""
     plane = Plane.tilted(2500.0, 4.0, 0.0)
-    a1 = _tone_agent(40e3, sc.Static((120.0, -80.0)), 8000.0, "tone", ppm=25.0)
-    a2 = _gold_agent(9, 7, sc.Static((-150.0, 60.0)), 8000.0, "gold", ppm=-30.0)
+    a1 = _tone_agent(50e3, sc.Static((120.0, -80.0)), 8000.0, "tone50", ppm=25.0)
+    a2 = _tone_agent(80e3, sc.Static((-300.0, 220.0)), 6000.0, "tone80", ppm=-60.0)
     s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(a1, a2), ambient=AMBIENT,
                     noise=sc.Noise(snr_db=snr_db))
-    run = RunSettings(gold_n=9, agents=({"id": 1, "band": 0},
-                                        {"id": 2, "gold_slot": 0, "gold_code": 7}))
-    return Preset("short", "Short smoke run: a tone agent and a Gold agent at once", s,
+    run = RunSettings(agents=({"id": 1, "band": 1}, {"id": 2, "band": 3}))
+    return Preset("short_tone", "Short run: two tone agents (50 and 80 kHz) at 2.5 m", s,
+                  duration_s, run, "track")
+
+
+def short_gold(duration_s=0.042, snr_db=30.0):
+    """A short Gold run: one n = 9 code (the co-simulation test in `make test`)."""
+    plane = Plane.tilted(2500.0, 4.0, 0.0)
+    a1 = _gold_agent(9, 7, sc.Static((-150.0, 60.0)), 8000.0, "gold7", ppm=-30.0)
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(a1,), ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},))
+    return Preset("short_gold", "Short run: one 511-chip Gold code at 2.5 m", s, duration_s, run,
+                  "track")
+
+
+def multi_gold(duration_s=0.0615, snr_db=30.0):
+    """Multi-access: three n = 9 codes at once, the third 10 dB weaker (issue: each found at
+    the right phase and measured). Accuracy is limited by the codes' cross-correlation."""
+    plane = Plane.tilted(2500.0, 4.0, 0.0)
+    agents = (_gold_agent(9, 7, sc.Static((-150.0, 60.0)), 8000.0, "gold7", ppm=-30.0),
+              _gold_agent(9, 200, sc.Static((250.0, 180.0)), 8000.0, "gold200", ppm=70.0),
+              _gold_agent(9, 401, sc.Static((100.0, -250.0)), 8000.0 / np.sqrt(10.0), "gold401",
+                          ppm=15.0))
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=agents, ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},
+                                        {"id": 2, "gold_slot": 1, "gold_code": 200},
+                                        {"id": 3, "gold_slot": 2, "gold_code": 401}))
+    return Preset("multi_gold", "Three 511-chip Gold codes at once, one 10 dB weaker, 2.5 m", s,
                   duration_s, run, "track")
 
 
@@ -168,7 +217,9 @@ PRESETS = {
     "circle": circle,
     "grid_tone": grid_tone,
     "grid_gold": grid_gold,
-    "short": short,
+    "short_tone": short_tone,
+    "short_gold": short_gold,
+    "multi_gold": multi_gold,
 }
 
 

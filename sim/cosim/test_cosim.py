@@ -1,0 +1,144 @@
+"""Short co-simulations through the whole chain (run by `make test-cosim`, part of `make test`).
+
+scenario simulator -> ADC pins of the Verilator model of psdrx_top -> AXI4-Lite -> the psdrx
+application over sock: (host build, and the ARM build under qemu-arm) -> positions, checked:
+  1. the RTL chain equals the bit-exact model chain word for word (raw amplitudes) and line for
+     line (positions through the same `psdrx solve`);
+  2. the ARM binary under qemu-arm drives the PL exactly as the host build does;
+  3. the RTL chain stays within the stated tolerance of the float reference receiver
+     (psdrx.receiver): every position within 2 CRLB, on average within 0.5 CRLB (the two
+     chains filter the same noise through different filters, so they differ by a fraction of
+     the noise-limited error; the largest difference is the first Gold period after the enable,
+     while the RTL's block DC estimate starts up);
+  4. the positions are within 4 CRLB of the ground truth on average (the noise limit; two tones
+     10 kHz apart are orthogonal, one Gold code has no multi-access interference).
+"""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from psdrx import receiver
+from psdrx.demo import cosim, evaluate, modelchain, scenarios
+
+TOP = Path(__file__).resolve().parents[2]
+SERVER = Path(os.environ.get("PSDRX_COSIM", TOP / "build" / "cosim" / "psdrx_cosim"))
+OUT = TOP / "build" / "cosim-test"
+
+
+def _run(name, client):
+    if not SERVER.is_file():
+        raise FileNotFoundError(f"{SERVER} missing: run `make cosim-build`")
+    preset = scenarios.get(name)
+    out = OUT / f"{name}-{client}"
+    cosim.write_inputs(preset, out, seed=7)
+    cosim.run_chain(out, SERVER, client)
+    return preset, out
+
+
+@pytest.fixture(scope="module")
+def tone_host():
+    return _run("short_tone", "host")
+
+
+@pytest.fixture(scope="module")
+def gold_host():
+    return _run("short_gold", "host")
+
+
+def _lines(path):
+    return [json.loads(l) for l in Path(path).read_text().splitlines() if l.strip()]
+
+
+def _expected_sets(preset, out):
+    cfg = json.loads((out / "config.json").read_text())
+    beats = modelchain.read_beats(out / "beats.bin")
+    return cfg, beats
+
+
+@pytest.mark.parametrize("which", ["tone", "gold"])
+def test_rtl_equals_bit_exact_model(which, tone_host, gold_host):
+    preset, out = tone_host if which == "tone" else gold_host
+    r = modelchain.compare(out)
+    assert r["n_rtl"] > 0, "no result from the RTL chain"
+    assert r["n_missing"] == 0, f"RTL results the model does not produce: {r['missing']}"
+    assert r["n_mismatch"] == 0, f"first differing result sets: {r['mismatches']}"
+    assert r["n_equal"] == r["n_rtl"] == r["n_model"], r
+    # positions: the model's amplitudes through the same solver give the same lines
+    model, _ = modelchain.model_raw_lines(out)
+    raw = "".join(json.dumps({"t": l["t"], "agent": l["agent"],
+                              "v": model[(l["agent"], l["t"])]}) + "\n"
+                  for l in _lines(out / "raw.jsonl"))
+    got = _lines(out / "positions.jsonl")
+    want = cosim.solve_lines(raw, out / "config.json")
+    assert [g["status"] for g in got] == ["ok"] * len(got)
+    for i, (g, w) in enumerate(zip(got, want)):
+        assert g == w, f"position line {i} differs: RTL {g} model {w}"
+
+
+def test_arm_client_drives_the_pl_like_the_host(tone_host):
+    _, out_host = tone_host
+    _, out_arm = _run("short_tone", "arm")
+    assert (out_arm / "raw.jsonl").read_text() == (out_host / "raw.jsonl").read_text()
+    assert (out_arm / "beats.bin").read_bytes() == (out_host / "beats.bin").read_bytes()
+
+
+def _float_tone(out, cfg, beats):
+    run = cfg["run"]
+    hop = int(round(run["hop_ms"] * 1e-3 * evaluate.FS))
+    win = int(round(run["window_ms"] * 1e-3 * evaluate.FS))
+    preset_tones = scenarios.get("short_tone").run
+    tc = receiver.ToneConfig(freqs_hz=preset_tones.tones, decim=25, bw_hz=2000.0, order=4,
+                             window=win, hop=hop, noise_hz=preset_tones.noise_hz)
+    amp = receiver.tone_amplitudes(beats, tc)["amp"]
+    k = win // hop
+    lines = []
+    for j in range(amp.shape[0]):
+        t = (j + k) * hop / evaluate.FS
+        for a in run["agents"]:
+            lines.append({"t": t, "agent": a["id"], "v": [float(x) for x in amp[j, a["band"]]]})
+    return lines
+
+
+def _float_gold(out, cfg, beats):
+    run = cfg["run"]
+    n = run["gold_n"]
+    P = ((1 << n) - 1) * 200
+    lines = []
+    for j in range(len(beats) // P):
+        for a in run["agents"]:
+            g = receiver.gold_correlate(beats, receiver.GoldConfig(codes=((n, a["gold_code"]),),
+                                                                   skip=j * P))
+            lines.append({"t": (j + 1) * P / evaluate.FS, "agent": a["id"],
+                          "v": [float(x) for x in g["peak"][0]]})
+    return lines
+
+
+@pytest.mark.parametrize("which", ["tone", "gold"])
+def test_rtl_within_tolerance_of_float_reference(which, tone_host, gold_host):
+    preset, out = tone_host if which == "tone" else gold_host
+    cfg, beats = _expected_sets(preset, out)
+    ref = (_float_tone if which == "tone" else _float_gold)(out, cfg, beats)
+    raw = "".join(json.dumps(l) + "\n" for l in ref)
+    fl = {(p["agent"], round(p["t"], 9)): p for p in cosim.solve_lines(raw, out / "config.json")}
+    ev = evaluate.evaluate(out, preset)
+    ratios = []
+    for row in ev["rows"]:
+        q = fl.get((row["agent"], round(row["t"], 9)))
+        assert q is not None and q["status"] == "ok", f"no float reference for {row}"
+        d = np.linalg.norm(np.array(row["est"]) - np.array([q["x"], q["y"], q["z"]]))
+        ratios.append(d / row["crlb_mm"])
+    assert ratios, "nothing compared"
+    assert max(ratios) <= 2.0, f"RTL vs float reference: max {max(ratios):.2f} CRLB"
+    assert np.mean(ratios) <= 0.5, f"RTL vs float reference: mean {np.mean(ratios):.2f} CRLB"
+
+
+@pytest.mark.parametrize("which,bound", [("tone", 4.0), ("gold", 4.0)])
+def test_positions_near_truth(which, bound, tone_host, gold_host):
+    preset, out = tone_host if which == "tone" else gold_host
+    ev = evaluate.evaluate(out, preset)
+    r = np.array([row["err_mm"] / row["crlb_mm"] for row in ev["rows"]])
+    assert r.size and np.mean(r) <= bound, f"mean error {np.mean(r):.2f} CRLB"

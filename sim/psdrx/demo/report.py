@@ -1,0 +1,371 @@
+"""`make demo`: the seed's experiments end to end through the RTL, with a report.
+
+For every scenario (psdrx.demo.scenarios) the scenario simulator writes the ADC samples, the
+Verilator model of psdrx_top serves them to the psdrx application over the sock: protocol, and
+the application's positions are compared with the ground truth, with the CRLB, and with the
+bit-exact model chain (the integer models replaying the same beats: the amplitudes must be
+equal word for word). An SNR sweep through the bit-exact model chain gives the error against
+SNR beside the CRLB. Output: build/demo/report.md, report.json and PNG plots.
+
+    python -m psdrx.demo.report [--scenarios spiral_tone,spiral_gold,...] [--client host|arm]
+        [--jobs 2] [--out build/demo] [--sweep-trials N]
+"""
+
+import argparse
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from .. import crlb
+from .. import scenario as sc
+from ..geometry import Plane
+from . import cosim, evaluate, modelchain, scenarios
+
+DEFAULT = ("triangle", "spiral_tone", "spiral_gold", "circle", "grid_tone", "grid_gold")
+SEED = {
+    "circle": {"radius": 496.644, "rmse": 2.2089, "max": 3.4272},
+    "grid_tone": {"avg": 1.30, "max": 2.28, "std": 0.49},
+    "grid_gold": {"avg": 1.37, "max": 2.66, "std": 0.61},
+    "triangle": {"legs": (7.7, 5.2)},
+}
+
+
+def log(msg):
+    print(f"[demo {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def run_scenario(name, out_root, server, client, seed):
+    preset = scenarios.get(name)
+    out = Path(out_root) / name
+    t0 = time.monotonic()
+    cosim.write_inputs(preset, out, seed)
+    wall = cosim.run_chain(out, server, client)
+    agree = modelchain.compare(out)
+    ev = evaluate.evaluate(out, preset)
+    return {"name": name, "wall_s": wall, "total_s": time.monotonic() - t0, "agree": agree,
+            "eval": ev, "pl_time_s": preset.duration_s}
+
+
+def summarise(name, res):
+    """Scenario-specific figures from the evaluated rows."""
+    preset = scenarios.get(name)
+    rows = res["eval"]["rows"]
+    ok = [r for r in rows if "err_mm" in r]
+    if preset.kind in ("circle", "grid"):
+        # static points: the positions of windows that lie on one point (after the settle)
+        used = [r for v in _windows_in_dwell(ok, preset.extra["dwell_s"], res["eval"]["k0"]).values()
+                for r in v]
+    else:
+        used = ok
+    out = {"n_results": len(rows), "n_ok": len(ok), "n_used": len(used),
+           "snr_db": preset.scenario.noise.snr_db,
+           "stats": evaluate.stats([r["err_mm"] for r in used]),
+           "crlb_mm": float(np.median([r["crlb_mm"] for r in ok if "crlb_mm" in r])) if ok else None,
+           "positions_per_s": len(ok) / preset.duration_s}
+    if preset.kind == "circle":
+        dwell = preset.extra["dwell_s"]
+        pts = _dwell_means(ok, dwell, res["eval"]["k0"])
+        c, r, resid = evaluate.fit_circle_in_plane(pts, preset.scenario.plane.as_tuple())
+        out["circle"] = {"radius_mm": r, "rmse_mm": float(np.sqrt(np.mean(resid ** 2))),
+                         "max_mm": float(np.abs(resid).max()), "n_points": len(pts)}
+    if preset.kind == "grid":
+        dwell = preset.extra["dwell_s"]
+        errs = _dwell_errors(ok, dwell, res["eval"]["k0"])
+        out["grid"] = evaluate.stats(errs)
+        out["grid"]["n_points"] = len(errs)
+    if preset.kind == "triangle":
+        est = {}
+        for aid in (1, 2, 3):
+            e = [r["est"] for r in ok if r["agent"] == aid]
+            est[aid] = np.mean(e, axis=0) if e else None
+        if all(v is not None for v in est.values()):
+            l12 = float(np.linalg.norm(est[2] - est[1]))
+            l13 = float(np.linalg.norm(est[3] - est[1]))
+            L = preset.extra["legs_mm"]
+            out["triangle"] = {"legs_mm": [l12, l13], "leg_err_mm": [abs(l12 - L), abs(l13 - L)]}
+    return out
+
+
+SETTLE_S = 0.002  # band-pass ring-down after a jump between static points (> 8 time constants)
+
+
+def _windows_in_dwell(rows, dwell_s, k0, settle_s=SETTLE_S):
+    """Group rows whose window lies wholly inside one dwell, starting at least settle_s after
+    the jump to that point: {dwell index: [rows]}."""
+    d = int(round(dwell_s * evaluate.FS))
+    settle = int(round(settle_s * evaluate.FS))
+    groups = {}
+    for r in rows:
+        s, e = r["window"]
+        k = (s - k0) // d
+        if s >= k0 and k == (e - 1 - k0) // d and (s - k0) - k * d >= settle:
+            groups.setdefault(k, []).append(r)
+    return groups
+
+
+def _dwell_means(rows, dwell_s, k0):
+    g = _windows_in_dwell(rows, dwell_s, k0)
+    return np.array([np.mean([r["est"] for r in v], axis=0) for _, v in sorted(g.items())])
+
+
+def _dwell_errors(rows, dwell_s, k0):
+    g = _windows_in_dwell(rows, dwell_s, k0)
+    errs = []
+    for _, v in sorted(g.items()):
+        est = np.mean([r["est"] for r in v], axis=0)
+        errs.append(float(np.linalg.norm(est - np.mean([r["truth"] for r in v], axis=0))))
+    return errs
+
+
+def snr_sweep(out_dir, trials=4, snrs=(0, 10, 20, 30, 40)):
+    """Error against SNR through the bit-exact model chain (equal to the RTL chain word for
+    word), beside the CRLB: a static tone agent and a static n = 9 Gold agent at 2.5 m."""
+    out = []
+    for kind in ("tone", "gold"):
+        base = scenarios.short_tone()
+        plane = Plane.tilted(2500.0)
+        if kind == "tone":
+            agent = sc.Agent(emission=sc.tone(50e3), trajectory=sc.Static((200.0, -150.0)),
+                             power_lsb=8000.0, clock_ppm=30.0)
+            run = scenarios.RunSettings(agents=({"id": 1, "band": 1},), hop_ms=10.0)
+            dur = 0.1
+        else:
+            agent = sc.Agent(emission=sc.gold(9, 7), trajectory=sc.Static((200.0, -150.0)),
+                             power_lsb=8000.0, clock_ppm=-30.0)
+            run = scenarios.RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},))
+            dur = 0.103
+        for snr in snrs:
+            errs, bounds = [], []
+            for k in range(trials):
+                s = sc.Scenario(receiver=base.scenario.receiver, plane=plane, agents=(agent,),
+                                ambient=scenarios.AMBIENT, noise=sc.Noise(snr_db=snr))
+                preset = scenarios.Preset(f"sweep_{kind}", "", s, dur, run)
+                d = Path(out_dir) / "sweep" / f"{kind}_{snr}_{k}"
+                rec = cosim.write_inputs(preset, d, seed=1000 + 17 * k + snr)
+                cfg = json.loads((d / "config.json").read_text())
+                beats = rec.adc.astype(np.int16)
+                if kind == "tone":
+                    lines = modelchain.tone_raw(beats, cfg)
+                    W = int(round(run.window_ms * 1e-3 * evaluate.FS))
+                else:
+                    lines = [x[:3] for x in modelchain.gold_raw(beats, cfg)[0]]
+                    W = 511 * 200
+                truth = rec.truth[0]
+                amp = truth.amp_lsb.mean(axis=0)
+                pos = truth.pos_mm.mean(axis=0)
+                raw = "".join(json.dumps({"t": t, "agent": a, "v": v}) + "\n" for t, a, v in lines)
+                res = cosim.solve_lines(raw, d / "config.json")
+                for p in res:
+                    if p["status"] == "ok":
+                        errs.append(float(np.linalg.norm(np.array([p["x"], p["y"], p["z"]]) - pos)))
+                b = crlb.position_crlb(amp, rec.sigma_lsb, W, lens=s.receiver.lens,
+                                       plane=plane.as_tuple(), kind="known" if kind == "gold" else "tone")
+                bounds.append(float(b["sr"]))
+            e = np.asarray(errs)
+            out.append({"kind": kind, "snr_db": snr, "n": int(e.size),
+                        "rmse_mm": float(np.sqrt(np.mean(e ** 2))) if e.size else None,
+                        "avg_mm": float(e.mean()) if e.size else None,
+                        "crlb_mm": float(np.mean(bounds))})
+            log(f"sweep {kind} SNR {snr:+d} dB: RMSE {out[-1]['rmse_mm']:.3f} mm, "
+                f"CRLB {out[-1]['crlb_mm']:.3f} mm ({e.size} positions)")
+    return out
+
+
+def plots(out, results, sweep):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = {}
+    # trajectories against the ground truth (in-plane coordinates)
+    tr = [n for n in ("spiral_tone", "spiral_gold") if n in results]
+    if tr:
+        fig, axes = plt.subplots(1, len(tr), figsize=(5.5 * len(tr), 5), squeeze=False)
+        for ax, name in zip(axes[0], tr):
+            preset = scenarios.get(name)
+            e1, e2 = preset.scenario.plane.basis()
+            rows = [r for r in results[name]["eval"]["rows"] if "est" in r]
+            est = np.array([r["est"] for r in rows])
+            tru = np.array([r["truth"] for r in rows])
+            ax.plot(tru @ e1, tru @ e2, "-", color="0.6", lw=2, label="ground truth")
+            ax.plot(est @ e1, est @ e2, ".", ms=3, label="RTL chain")
+            ax.set_title(preset.title, fontsize=9)
+            ax.set_xlabel("u [mm]")
+            ax.set_ylabel("v [mm]")
+            ax.set_aspect("equal")
+            ax.legend(fontsize=8)
+        fig.tight_layout()
+        files["trajectory"] = "trajectory.png"
+        fig.savefig(out / files["trajectory"], dpi=110)
+        plt.close(fig)
+    # error CDF per scenario
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for name, res in results.items():
+        e = np.sort([r["err_mm"] for r in res["eval"]["rows"] if "err_mm" in r])
+        if e.size:
+            ax.plot(e, np.arange(1, e.size + 1) / e.size, label=name)
+    ax.set_xscale("log")
+    ax.set_xlabel("3-D position error [mm]")
+    ax.set_ylabel("fraction of positions")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Error CDF, RTL chain (co-simulation)")
+    fig.tight_layout()
+    files["cdf"] = "error_cdf.png"
+    fig.savefig(out / files["cdf"], dpi=110)
+    plt.close(fig)
+    # error against SNR beside the CRLB
+    if sweep:
+        fig, ax = plt.subplots(figsize=(6.5, 4.5))
+        for kind, c in (("tone", "C0"), ("gold", "C1")):
+            s = [x for x in sweep if x["kind"] == kind and x["rmse_mm"] is not None]
+            ax.semilogy([x["snr_db"] for x in s], [x["rmse_mm"] for x in s], "o-", color=c,
+                        label=f"{kind}: RMSE (bit-exact chain)")
+            ax.semilogy([x["snr_db"] for x in s], [x["crlb_mm"] for x in s], "--", color=c,
+                        label=f"{kind}: CRLB")
+        ax.set_xlabel("SNR per channel per sample at the ADC [dB]")
+        ax.set_ylabel("3-D position error [mm]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title("Static agent at 2.5 m: error against SNR")
+        fig.tight_layout()
+        files["snr"] = "error_vs_snr.png"
+        fig.savefig(out / files["snr"], dpi=110)
+        plt.close(fig)
+    return files
+
+
+def fmt(x, nd=3):
+    return "–" if x is None else f"{x:.{nd}f}"
+
+
+def write_report(out, results, summ, sweep, files, client, wall_total):
+    L = ["# psdrx demo: the seed's experiments end to end through the RTL", ""]
+    L.append(f"Generated by `make demo` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+             f"{wall_total:.0f} s). Every position below went the whole way: scenario simulator "
+             "-> ADC pins of the Verilator model of `psdrx_top` -> tone or Gold path -> AXI4-Lite "
+             f"-> the `psdrx` application ({client} build) over the `sock:` backend -> electrical "
+             "calibration, eq 1-2, undistortion, AoA, plane intersection. SNR is per channel, per "
+             "sample, at the ADC input, before filtering (docs/model.md); CRLB is the rms 3-D "
+             "bound of `psdrx.crlb.position_crlb` for the window's true amplitudes.")
+    L += ["", "## Summary", ""]
+    L.append("| scenario | SNR [dB] | positions used of ok/all | avg [mm] | max [mm] | std [mm] | RMSE [mm] | CRLB [mm] | positions/s (PL time) | RTL = bit-exact model | wall [s] |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, s in summ.items():
+        st, ag = s["stats"], results[name]["agree"]
+        L.append(f"| {name} | {s['snr_db']:g} | {s['n_used']} of {s['n_ok']}/{s['n_results']} | {fmt(st.get('avg'))} | "
+                 f"{fmt(st.get('max'))} | {fmt(st.get('std'))} | {fmt(st.get('rmse'))} | "
+                 f"{fmt(s['crlb_mm'])} | {s['positions_per_s']:.0f} | {ag['n_equal']}/{ag['n_rtl']} | "
+                 f"{results[name]['wall_s']:.0f} |")
+    L += ["", "## The seed's experiments", ""]
+    if "circle" in summ and "circle" in summ["circle"]:
+        c = summ["circle"]["circle"]
+        L.append(f"**Static circle r = 500 mm at 2.5 m** (tilted plane, {c['n_points']} points, "
+                 f"SNR {summ['circle']['snr_db']:g} dB, CRLB {fmt(summ['circle']['crlb_mm'])} mm): "
+                 f"fitted radius {c['radius_mm']:.3f} mm, RMSE {c['rmse_mm']:.3f} mm, max "
+                 f"{c['max_mm']:.3f} mm (seed: 496.644 / 2.209 / 3.427 mm).")
+        L.append("")
+    for g in ("grid_tone", "grid_gold"):
+        if g in summ and "grid" in summ[g]:
+            s = summ[g]["grid"]
+            sd = SEED[g]
+            L.append(f"**{scenarios.get(g).title}** (SNR {summ[g]['snr_db']:g} dB, CRLB "
+                     f"{fmt(summ[g]['crlb_mm'])} mm, {s['n']} points): avg {fmt(s['avg'])} / max "
+                     f"{fmt(s['max'])} / std {fmt(s['std'])} mm (seed Table 8: {sd['avg']} / "
+                     f"{sd['max']} / {sd['std']} mm).")
+            L.append("")
+    if "triangle" in summ and "triangle" in summ["triangle"]:
+        t = summ["triangle"]["triangle"]
+        L.append(f"**Three agents at once** (40/60/80 kHz, 2.7 m, SNR {summ['triangle']['snr_db']:g} dB, "
+                 f"CRLB {fmt(summ['triangle']['crlb_mm'])} mm): legs {t['legs_mm'][0]:.3f} and "
+                 f"{t['legs_mm'][1]:.3f} mm, errors {t['leg_err_mm'][0]:.3f} and {t['leg_err_mm'][1]:.3f} mm "
+                 "(seed: 7.7 and 5.2 mm).")
+        L.append("")
+    pps = [summ[n]["positions_per_s"] for n in summ if n.endswith("tone") or n == "triangle"]
+    if pps:
+        L.append(f"**Update rate**: the tone path publishes a result set every hop (1 ms): "
+                 f"{max(pps):.0f} positions per second per agent in PL time (seed: 100); a 1023-chip "
+                 "Gold code gives one position per code period (20.46 ms, 49/s), a 511-chip code 98/s.")
+        L.append("")
+    L += ["## Plots", ""]
+    for key, title in (("trajectory", "Trajectories against the ground truth"),
+                       ("cdf", "Error CDF"), ("snr", "Error against SNR beside the CRLB")):
+        if key in files:
+            L += [f"![{title}]({files[key]})", ""]
+    if sweep:
+        L += ["## Error against SNR (bit-exact model chain)", "",
+              "The sweep runs the integer models of the RTL (proven equal to the RTL word for "
+              "word in every co-simulation above) on a static agent at 2.5 m, independent 10 ms "
+              "tone windows and 511-chip Gold periods.", "",
+              "| kind | SNR [dB] | positions | RMSE [mm] | CRLB [mm] | RMSE / CRLB |", "|---|---|---|---|---|---|"]
+        for x in sweep:
+            ratio = x["rmse_mm"] / x["crlb_mm"] if x["rmse_mm"] else None
+            L.append(f"| {x['kind']} | {x['snr_db']} | {x['n']} | {fmt(x['rmse_mm'])} | {fmt(x['crlb_mm'])} | {fmt(ratio, 2)} |")
+        L.append("")
+    L += ["## Why our numbers differ from the seed's", "",
+          "The seed's figures come from a real bench (Kinect or workbench ground truth, a "
+          "calibrated plane from a 5-LED template with its own errors, real lens, multipath); "
+          "ours from a simulation whose only error sources are the ones we model: white noise "
+          "at the stated SNR, quantisation, TIA imbalance (calibrated), ambient light, the "
+          "emitter clock offset and, for moving agents, the motion within a window. Our errors "
+          "therefore sit near the CRLB, far below the seed's millimetres; the seed's SNR is "
+          "undefined, ours is defined (docs/model.md).", ""]
+    (out / "report.md").write_text("\n".join(L) + "\n")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description="the seed's experiments end to end through the RTL")
+    ap.add_argument("--scenarios", default=",".join(DEFAULT))
+    ap.add_argument("--client", default="host", choices=["host", "arm"])
+    ap.add_argument("--server", default=str(cosim.TOP / "build" / "cosim" / "psdrx_cosim"))
+    ap.add_argument("--out", default=str(cosim.TOP / "build" / "demo"))
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--sweep-trials", type=int, default=3, help="0: no SNR sweep")
+    a = ap.parse_args(argv)
+    names = [n for n in a.scenarios.split(",") if n]
+    for n in names:
+        scenarios.get(n)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    results = {}
+    log(f"{len(names)} scenarios through the RTL ({a.jobs} at a time): {', '.join(names)}")
+    with ProcessPoolExecutor(max_workers=a.jobs) as ex:
+        futs = {ex.submit(run_scenario, n, out, a.server, a.client, a.seed): n for n in names}
+        for f in as_completed(futs):
+            n = futs[f]
+            try:
+                results[n] = f.result()
+            except Exception as e:  # report which scenario failed, then stop
+                log(f"{n}: FAILED: {e}")
+                return 1
+            r = results[n]
+            log(f"{n}: {r['pl_time_s'] * 1e3:.0f} ms of PL time in {r['wall_s']:.0f} s, "
+                f"{r['agree']['n_equal']}/{r['agree']['n_rtl']} result sets equal to the bit-exact model")
+    results = {n: results[n] for n in names}
+    summ = {n: summarise(n, results[n]) for n in names}
+    sweep = snr_sweep(out, trials=a.sweep_trials) if a.sweep_trials > 0 else []
+    files = plots(out, results, sweep)
+    wall_total = time.monotonic() - t0
+    write_report(out, results, summ, sweep, files, a.client, wall_total)
+    (out / "report.json").write_text(json.dumps({"summary": summ, "sweep": sweep,
+                                                 "agree": {n: results[n]["agree"] for n in names}},
+                                                indent=1) + "\n")
+    bad = [n for n in names if results[n]["agree"]["n_equal"] != results[n]["agree"]["n_rtl"]]
+    print()
+    print("\n".join(l for l in (out / "report.md").read_text().splitlines()
+                    if l.startswith("|") and "---" not in l)[:4000])
+    print(f"\nReport: {out / 'report.md'} ({wall_total:.0f} s)")
+    if bad:
+        log(f"RTL chain differs from the bit-exact model chain in: {', '.join(bad)}")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
