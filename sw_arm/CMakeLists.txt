@@ -62,6 +62,9 @@ if(PSDRX_STATIC)
 endif()
 install(TARGETS psdrx RUNTIME DESTINATION bin)
 
+# PCPA front end (seed 000): bearing estimators, locate, calibration builder, their CLI
+include(cmake/pcpa.cmake)
+
 add_executable(bench_solve bench/bench_solve.c)
 target_link_libraries(bench_solve PRIVATE psdrx_core)
 

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "psdrx/pcpa.h"
 
 #ifndef PSDRX_VERSION_STRING
 #define PSDRX_VERSION_STRING "0.1.0"
@@ -23,6 +24,9 @@ static void usage(FILE *o)
             "                        flat-field captures\n"
             "  run                   configure the PL, wait for results, stream positions\n"
             "  probe                 open a device, check MAGIC / VERSION, print ID registers\n"
+            "  bearing               PCPA: JSON lines of 16 amplitudes -> beacon bearings\n"
+            "  locate                PCPA: bearings of one instant -> x, y, heading\n"
+            "  pcpa-calibrate        PCPA: LS calibration matrix from a rotation capture\n"
             "\n"
             "  psdrx <command> --help   options of one command\n"
             "  psdrx --version          program version\n"
@@ -57,6 +61,12 @@ int main(int argc, char **argv)
         return cmd_run(argc - 1, argv + 1);
     if (!strcmp(c, "probe"))
         return cmd_probe(argc - 1, argv + 1);
+    if (!strcmp(c, "bearing"))
+        return psdrx_cmd_bearing(argc - 1, argv + 1);
+    if (!strcmp(c, "locate"))
+        return psdrx_cmd_locate(argc - 1, argv + 1);
+    if (!strcmp(c, "pcpa-calibrate"))
+        return psdrx_cmd_pcpa_calibrate(argc - 1, argv + 1);
     fprintf(stderr, "psdrx: unknown command \"%s\" (see psdrx --help)\n", c);
     return PSDRX_EXIT_USAGE;
 }
