@@ -7,8 +7,9 @@
  *   0x43C0_0000, tone path, Gold path, capture-on-read result areas, level interrupt).
  *
  * clk is FCLK_CLK0 (100 MHz), rst the synchronous active-high peripheral reset of the
- * proc_sys_reset on FCLK_RESET0_N. The ADC domain gets its own reset: rst stretched to
- * RST_STRETCH fabric cycles and synchronised into adc_clk. Pins: constraints/psdrx_microzed.xdc,
+ * proc_sys_reset on FCLK_RESET0_N. rst is stretched to RST_STRETCH fabric cycles; the
+ * stretched reset is synchronised into adc_clk for the ADC domain and resets the fabric side
+ * (frontend and core), so the fabric leaves reset after the ADC domain was reset. Pins: constraints/psdrx_microzed.xdc,
  * block diagram: docs/pl_block_diagram.md, registers: docs/regmap.md.
  */
 
@@ -37,7 +38,7 @@ module psdrx_top #
     // fabric clock cycles per ADC sample clock (10: 10 MS/s from 100 MHz)
     parameter ADC_CLK_DIV = 10,
     // fabric cycles the reset is stretched to before it enters the ADC clock domain
-    parameter RST_STRETCH = 64
+    parameter RST_STRETCH = 128
 )
 (
     (* X_INTERFACE_INFO = "xilinx.com:signal:clock:1.0 clk CLK" *)
@@ -111,8 +112,8 @@ initial begin
         $error("Error: psdrx_top: REC_AW must be 1 .. 16 (instance %m)");
         $finish;
     end
-    if (RST_STRETCH < 4 || RST_STRETCH > 1024) begin
-        $error("Error: psdrx_top: RST_STRETCH must be 4 .. 1024 (instance %m)");
+    if (RST_STRETCH < 8 * ADC_CLK_DIV || RST_STRETCH > 1024) begin
+        $error("Error: psdrx_top: RST_STRETCH must be 8*ADC_CLK_DIV .. 1024 (instance %m)");
         $finish;
     end
 end
@@ -143,6 +144,10 @@ always @(posedge clk) begin
         rst_long_reg <= 1'b0;
     end
 end
+
+// The fabric side leaves reset with the stretched reset, after the ADC domain (whose flags
+// cross back as levels) has been reset itself: no stale ADC-domain state at start-up.
+wire fab_rst = rst_long_reg;
 
 wire adc_rst;
 psdrx_sync_bit #(
@@ -178,7 +183,7 @@ wire [REC_AW:0] rec_len = (replay_len > REC_DEPTH) ? REC_DEPTH[REC_AW:0] : repla
 wire replay_addr_ok = {1'b0, replay_wr_addr} < REC_DEPTH;
 reg  replay_addr_err_reg;
 always @(posedge clk) begin
-    replay_addr_err_reg <= !rst && replay_wr_en && !replay_addr_ok;
+    replay_addr_err_reg <= !fab_rst && replay_wr_en && !replay_addr_ok;
 end
 
 psdrx_adc_frontend #(
@@ -194,7 +199,7 @@ frontend_inst (
     .adc_data(adc_data),
     .adc_otr(adc_otr),
     .clk(clk),
-    .rst(rst),
+    .rst(fab_rst),
     .cfg_adc_enable(adc_en),
     .cfg_src(src_sel),
     .cfg_tst_mode(tsrc_mode),
@@ -223,7 +228,7 @@ psdrx_core #(
 )
 core_inst (
     .clk(clk),
-    .rst(rst),
+    .rst(fab_rst),
     .s_axil_awaddr(s_axil_awaddr),
     .s_axil_awprot(s_axil_awprot),
     .s_axil_awvalid(s_axil_awvalid),
