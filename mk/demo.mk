@@ -1,7 +1,7 @@
-# The main job. Until the end-to-end co-simulation lands (issue 7), `make demo` regenerates the
-# float model's report and prints what it shows.
+# The main job: the seed's experiments end to end through the RTL (co-simulation), with the
+# report in build/demo/report.md. DEMO_ARGS passes options to psdrx.demo.report, e.g.
+#   make demo DEMO_ARGS="--scenarios spiral_tone,triangle --client arm --sweep-trials 10"
+DEMO_ARGS ?=
 .PHONY: demo
-demo: $(SETUP) model-report ## the main job: run the model report and print its summary
-	@echo
-	@echo "== psdrx demo: float reference model report =="
-	@$(PY) scripts/demo_summary.py $(BUILD)/report/model_report.md
+demo: $(COSIM_BIN) sw-host sw-arm ## the main job: the seed's experiments through the RTL -> build/demo/report.md
+	$(PY) -m psdrx.demo.report --server $(COSIM_BIN) --out $(BUILD)/demo $(DEMO_ARGS)

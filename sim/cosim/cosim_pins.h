@@ -1,8 +1,9 @@
 // ADC pin driver of the co-simulation: two dual parallel-CMOS 12-bit ADCs as psdrx_top sees
-// them (docs/adc.md). The ADC clock is 10 MHz, one tenth of the 100 MHz fabric clock: it is
-// high for five fabric cycles and low for five. The ADC updates its outputs after the falling
-// edge, so the capture register in psdrx_top samples stable data on the rising edge. A code at
-// the ends of the 12-bit range drives the channel's out-of-range (OTR) pin, as the part does.
+// them (docs/adc.md). The PL forwards the 10 MHz sample clock to the ADCs (adc_clk0_out,
+// adc_clk1_out, generated from the fabric clock by psdrx_adc_clkgen); like the part, the model
+// presents the next conversion after each falling edge of that clock, so the capture register
+// in psdrx_top samples stable data on the rising edge. A code at either end of the 12-bit
+// range drives the channel's out-of-range (OTR) pin, as the AD9238 does.
 #pragma once
 
 #include <cstdint>
@@ -12,23 +13,21 @@
 struct CosimPins {
     uint64_t next_sample = 0;  // index of the next sample quadruple to present
     bool started = false;      // the record starts once the client enables the ADC capture
-    bool adc_clk = false;
+    bool adc_clk = false;      // last seen level of the forwarded ADC clock
 };
 
-constexpr int kAdcHalfPeriod = 5;  // fabric cycles per ADC clock half period
 constexpr int kAdcBits = 12;
 
 inline void cosim_pins_init(Vpsdrx_top& top) {
-    top.adc_clk = 0;
     top.adc_data = 0;
     top.adc_otr = 0;
 }
 
-// Called once per fabric cycle, before the rising fabric edge.
-inline void cosim_pins_drive(Vpsdrx_top& top, CosimPins& p, const int16_t* samples, uint64_t n_samples,
-                             uint64_t cycle) {
-    const bool clk_next = ((cycle / kAdcHalfPeriod) & 1u) == 0;
-    if (p.adc_clk && !clk_next) {
+// Called once per fabric cycle, before the rising fabric edge, with the outputs of the last
+// evaluation.
+inline void cosim_pins_drive(Vpsdrx_top& top, CosimPins& p, const int16_t* samples, uint64_t n_samples) {
+    const bool clk_now = top.adc_clk0_out != 0;
+    if (p.adc_clk && !clk_now) {
         // Falling ADC clock edge: the ADC presents the next conversion.
         uint64_t word = 0;
         uint32_t otr = 0;
@@ -46,6 +45,5 @@ inline void cosim_pins_drive(Vpsdrx_top& top, CosimPins& p, const int16_t* sampl
         top.adc_data = word;
         top.adc_otr = otr;
     }
-    p.adc_clk = clk_next;
-    top.adc_clk = clk_next;
+    p.adc_clk = clk_now;
 }

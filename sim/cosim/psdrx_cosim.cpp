@@ -88,7 +88,7 @@ public:
         top_->clk = 0;
         Vpsdrx_top___024root* r = top_->rootp;
         if (!pins_.started && r->psdrx_top__DOT__adc_en) pins_.started = true;
-        cosim_pins_drive(*top_, pins_, samples_, n_samples_, cycle_);
+        cosim_pins_drive(*top_, pins_, samples_, n_samples_);
         top_->eval();
         if (r->psdrx_top__DOT__smp_tvalid && r->psdrx_top__DOT__smp_tready) {
             ++n_beats_;
