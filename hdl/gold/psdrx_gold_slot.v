@@ -269,17 +269,24 @@ end
 /*
  * Stage B: read-modify-write
  */
+// a + (neg ? -b : b) as one carry chain: {a, 1} + {b ^ neg, neg}, keep the upper bits
+// verilator lint_off UNUSEDSIGNAL
+function [AWD-1:0] acc_step(input [AWD-1:0] a, input [AWD-1:0] b, input neg);
+    reg [AWD:0] t;   // t[0] is the carry-in position
+    begin
+        t = {a, 1'b1} + {b ^ {AWD{neg}}, neg};
+        acc_step = t[AWD:1];
+    end
+endfunction
+// verilator lint_on UNUSEDSIGNAL
+
 wire [AWD-1:0] y_i_ext = {{(AWD-8){lane_y_i[7]}}, lane_y_i};
 wire [AWD-1:0] y_q_ext = {{(AWD-8){lane_y_q[7]}}, lane_y_q};
-wire [AWD-1:0] d_i0 = a_c0_reg ? -y_i_ext : y_i_ext;
-wire [AWD-1:0] d_q0 = a_c0_reg ? -y_q_ext : y_q_ext;
-wire [AWD-1:0] d_i1 = a_c1_reg ? -y_i_ext : y_i_ext;
-wire [AWD-1:0] d_q1 = a_c1_reg ? -y_q_ext : y_q_ext;
-wire [4*AWD-1:0] old_w = a_phase_reg ? rd1_reg : rd0_reg;
-wire [AWD-1:0] new_i0 = a_fresh_reg ? d_i0 : old_w[0*AWD +: AWD] + d_i0;
-wire [AWD-1:0] new_q0 = a_fresh_reg ? d_q0 : old_w[1*AWD +: AWD] + d_q0;
-wire [AWD-1:0] new_i1 = a_fresh_reg ? d_i1 : old_w[2*AWD +: AWD] + d_i1;
-wire [AWD-1:0] new_q1 = a_fresh_reg ? d_q1 : old_w[3*AWD +: AWD] + d_q1;
+wire [4*AWD-1:0] old_w = a_fresh_reg ? {4*AWD{1'b0}} : (a_phase_reg ? rd1_reg : rd0_reg);
+wire [AWD-1:0] new_i0 = acc_step(old_w[0*AWD +: AWD], y_i_ext, a_c0_reg);
+wire [AWD-1:0] new_q0 = acc_step(old_w[1*AWD +: AWD], y_q_ext, a_c0_reg);
+wire [AWD-1:0] new_i1 = acc_step(old_w[2*AWD +: AWD], y_i_ext, a_c1_reg);
+wire [AWD-1:0] new_q1 = acc_step(old_w[3*AWD +: AWD], y_q_ext, a_c1_reg);
 wire [4*AWD-1:0] new_w = {new_q1, new_i1, new_q0, new_i0};
 
 always @(posedge clk) begin
@@ -540,6 +547,16 @@ wire el_code = (el_u_reg[0] & scan_use_u_reg) ^ (el_v_reg[0] & scan_use_v_reg);
 
 assign el_acc = el_acc_reg;
 
+// acc + (code ? -w : w) as one carry chain per accumulator
+wire [(EW+1)*2*NCH-1:0] el_sum;
+genvar ge;
+generate
+    for (ge = 0; ge < 2*NCH; ge = ge + 1) begin : g_el
+        assign el_sum[(EW+1)*ge +: EW+1] = {el_acc_reg[EW*ge +: EW], 1'b1} +
+            {{(EW-WW){el_w[WW*ge+WW-1] ^ el_code}}, el_w[WW*ge +: WW] ^ {WW{el_code}}, el_code};
+    end
+endgenerate
+
 always @(posedge clk) begin
     if (el_start) begin
         el_u_reg <= cap_u_reg;
@@ -552,17 +569,12 @@ always @(posedge clk) begin
         end
         for (k = 0; k < 2*NCH; k = k + 1) begin
             if (el_par == tau1_reg[0]) begin
-            if (el_code) begin
-                el_acc_reg[EW*k +: EW] <= el_acc_reg[EW*k +: EW] -
-                    {{(EW-WW){el_w[WW*k+WW-1]}}, el_w[WW*k +: WW]};
-            end else begin
-                el_acc_reg[EW*k +: EW] <= el_acc_reg[EW*k +: EW] +
-                    {{(EW-WW){el_w[WW*k+WW-1]}}, el_w[WW*k +: WW]};
-            end
+                el_acc_reg[EW*k +: EW] <= el_sum[(EW+1)*k+1 +: EW];
             end
         end
     end
 end
+
 
 endmodule
 

@@ -405,8 +405,10 @@ def test_gold_path_fast(simulator):
     run_sim(simulator, "fast", FAST_TESTS)
 
 
+# n = 9 periods are 330k cycles here: affordable on Verilator only (Icarus runs the same
+# scenarios bit-exact in the fast configuration)
 @pytest.mark.slow
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", ["verilator"])
 def test_gold_path_mid(simulator):
     run_sim(simulator, "mid", ["test_multi_access", "test_single_agent"])
 
