@@ -109,8 +109,8 @@ def rtl_latency(n):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "gold.json"))
-    ap.add_argument("--periods", type=int, default=4, help="code periods per record")
-    ap.add_argument("--records", type=int, default=4, help="records per (n, SNR) point")
+    ap.add_argument("--periods", type=int, default=8, help="code periods per record")
+    ap.add_argument("--records", type=int, default=6, help="records per (n, SNR) point")
     ap.add_argument("--no-rtl", action="store_true", help="skip the RTL latency run")
     a = ap.parse_args(argv)
     t0 = time.time()

@@ -315,6 +315,30 @@ async def test_code_change(dut):
 
 
 @cocotb.test()
+async def test_overrun_flag(dut):
+    """Samples far faster than the engine can take them: tready back-pressure, and when
+    half chips come faster than the electrode pass can read the buffer the overrun flag
+    (bit 3) is raised in the published results (a defined status, never silent)."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    N = G.length(n)
+    x = G.synth_bpsk(3 * 2 * N * p.sph, p.sph, [agent(n, 3, AMP, 2.0)], sigma=20, seed=4)
+    tb = TB(dut, p)
+    tb.set_cfg(G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=9))
+    await tb.reset()
+    await tb.drive(x, gap=1)
+    await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
+    assert len(tb.results) == 3
+    assert tb.results[-1][1]["flags"] & 0x8, tb.results[-1][1]["flags"]
+    assert int(dut.stat_flags.value) & 0x8
+    dut.stat_clear.value = 1
+    await RisingEdge(dut.clk)
+    dut.stat_clear.value = 0
+    await RisingEdge(dut.clk)
+    assert int(dut.stat_flags.value) == 0
+
+
+@cocotb.test()
 async def test_multi_access(dut):
     """Three agents with different codes of the family at once, one 10 dB weaker: each slot
     finds its agent at the right phase, the fourth slot (unused code) detects nothing."""
@@ -375,7 +399,8 @@ async def test_real_timing(dut):
 SOURCES = sorted((TOP / "hdl" / "gold").glob("*.v")) + [TOP / "hdl/common/psdrx_sat_shift.v"]
 
 FAST_TESTS = ["test_single_agent", "test_noise_only", "test_full_scale",
-              "test_reset_mid_period", "test_code_change", "test_multi_access"]
+              "test_reset_mid_period", "test_code_change", "test_multi_access",
+              "test_overrun_flag"]
 
 
 def run_sim(simulator, cfg_name, tests, extra_env=None):
