@@ -5,7 +5,7 @@
  * On every res_valid pulse of the tone path: raise res_lock (the tone path's front buffer
  * then holds still), read the NCH x NBT window sums through res_rd_addr -> res_rd_data
  * (RD_LAT cycles), take res_seq, then update pub_sumsq and pub_seq in one cycle, pulse
- * pub_valid and drop the lock. The copy takes NCH*NBT + RD_LAT + 3 cycles; a set published
+ * pub_valid and drop the lock: res_valid to pub_valid is NCH*NBT + RD_LAT + 4 cycles; a set published
  * meanwhile waits behind the lock and is copied next. Entry e = band*NCH + ch of pub_sumsq
  * (64 bits each, zero-extended from RES_W) is the window sum of band `band`, channel `ch`.
  */

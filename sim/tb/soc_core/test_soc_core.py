@@ -185,6 +185,22 @@ async def test_tone_scenario(dut):
         raise AssertionError("coefficient commit still pending after enable")
     assert await tb.rd(R.FLAGS) == 0
 
+    lat = []
+
+    async def mirror_latency():
+        # fabric cycles from the tone path's res_valid to the published copy (pub_valid)
+        t0 = None
+        n = 0
+        while True:
+            await RisingEdge(dut.clk)
+            n += 1
+            if dut.tone_inst.res_valid.value == 1:
+                t0 = n
+            if dut.tone_mirror_inst.pub_valid.value == 1 and t0 is not None:
+                lat.append(n - t0)
+                t0 = None
+
+    cocotb.start_soon(mirror_latency())
     got = {}
     feeder = cocotb.start_soon(tb.feed(x))
     tb.set_pauses(0.3)
@@ -201,6 +217,9 @@ async def test_tone_scenario(dut):
         dut._log.info("tone set %d matches the model (%s)", seq, vals[1].tolist())
     await feeder
     assert sorted(got) == list(range(1, exp.shape[0] + 1)), f"sets read: {sorted(got)}"
+    # res_valid -> pub_valid takes NCH*NBT + RD_LAT + 4 cycles (psdrx_tone_mirror), whatever the data
+    dut._log.info("tone mirror latency res_valid -> published: %s cycles", lat)
+    assert lat and all(v == p.nch * p.nbt + 2 + 4 for v in lat), f"mirror latency {lat}"
     flags = await tb.rd(R.FLAGS)
     assert flags == 0, f"unexpected FLAGS 0x{flags:x}"
     st = await tb.rd(R.STATUS)
