@@ -368,6 +368,35 @@ async def test_multi_access(dut):
 
 
 @cocotb.test()
+async def test_n_change(dut):
+    """Code degree change n = 5 -> 9 applied mid-period (needs NMAX = 9): the period length,
+    the lane length and the buffer addressing switch at the next boundary, bit-exact."""
+    p = params_of(cfg_env(None))
+    if p.nmax < 9:
+        return
+    per5 = 2 * G.length(5) * p.sph
+    per9 = 2 * G.length(9) * p.sph
+    x5 = G.synth_bpsk(2 * per5, p.sph, [agent(5, 1, AMP, 7.5)], sigma=30, seed=21)
+    x9 = G.synth_bpsk(per9 + 30, p.sph, [agent(9, 3, AMP, 100.25, 1.1, 30.0)], sigma=30,
+                      seed=22)
+    x = np.concatenate([x5, x9])
+    cfg0 = G.Config(n=5, codes=(1, 2, 3, 4), acq_shift=9)
+    cfg1 = G.Config(n=9, codes=(3, 4, 5, 6), acq_shift=9)
+    tb = TB(dut, p)
+    tb.set_cfg(cfg0)
+    await tb.reset()
+    await tb.drive(x[: per5 + per5 // 2], gap=gap_of())
+    tb.set_cfg(cfg1)
+    await tb.apply()
+    await tb.drive(x[per5 + per5 // 2:], gap=gap_of())
+    await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
+    exp = G.run(x, p, cfg0, {2: cfg1})
+    compare(tb.results, exp, p.nslots)
+    assert [e.n for e in exp] == [5, 5, 9]
+    assert exp[0].slots[0].detect and exp[2].slots[0].detect
+
+
+@cocotb.test()
 async def test_real_timing(dut):
     """Product timing (SPH = 100) with the scenario simulator's n = 9 record; measures the
     latency from the last sample of a period to res_valid (written to GOLD_LATENCY_FILE)."""
@@ -435,7 +464,7 @@ def test_gold_path_fast(simulator):
 @pytest.mark.slow
 @pytest.mark.parametrize("simulator", ["verilator"])
 def test_gold_path_mid(simulator):
-    run_sim(simulator, "mid", ["test_multi_access", "test_single_agent"])
+    run_sim(simulator, "mid", ["test_multi_access", "test_single_agent", "test_n_change"])
 
 
 @pytest.mark.slow
