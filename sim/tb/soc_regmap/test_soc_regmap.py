@@ -90,3 +90,12 @@ def test_c_header_compiles(cc, tmp_path):
     subprocess.run([cc, "-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic",
                     "-I", str(ROOT / "sw_arm" / "include"), "-c", str(src), "-o", str(tmp_path / "t.o")],
                    check=True)
+
+
+@pytest.mark.skipif(shutil.which("iverilog") is None, reason="iverilog missing")
+def test_whole_top_icarus_2005(tmp_path):
+    """The whole PL (psdrx_top and every block under it) is plain Verilog-2005 for Icarus."""
+    srcs = sorted(str(p) for d in ("hdl/soc", "hdl/adc", "hdl/tone", "hdl/gold", "hdl/common")
+                  for p in (ROOT / d).glob("*.v"))
+    subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "top.vvp"), "-s", "psdrx_top"] + srcs,
+                   check=True)
