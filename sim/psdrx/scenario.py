@@ -104,10 +104,28 @@ class Grid:
         return np.stack([gx.ravel(), gy.ravel()], -1) + np.asarray(self.center_mm, dtype=float)
 
     def uv(self, t):
-        t = np.asarray(t, dtype=float)
-        p = self.points()
-        k = np.clip((t // self.dwell_s).astype(np.int64), 0, len(p) - 1)
-        return p[k]
+        return _visit(self.points(), self.dwell_s, t)
+
+
+def _visit(points, dwell_s, t):
+    """Position at times t when visiting `points` (k, 2) in turn, dwell_s at each (jumps
+    between points); after the last point it stays there."""
+    t = np.asarray(t, dtype=float)
+    k = np.clip((t // dwell_s).astype(np.int64), 0, len(points) - 1)
+    return points[k]
+
+
+@dataclass(frozen=True)
+class Points:
+    """Static points (u, v) [mm] visited in turn, dwell_s at each (static tests in one record)."""
+    points_mm: Tuple[Tuple[float, float], ...] = ((0.0, 0.0),)
+    dwell_s: float = 0.01
+
+    def points(self):
+        return np.asarray(self.points_mm, dtype=float).reshape(-1, 2)
+
+    def uv(self, t):
+        return _visit(self.points(), self.dwell_s, t)
 
 
 @dataclass(frozen=True)
@@ -141,7 +159,7 @@ class Line:
         return a + (b - a) * s
 
 
-Trajectory = Union[Static, Circle, Grid, Spiral, Line]
+Trajectory = Union[Static, Circle, Grid, Points, Spiral, Line]
 
 
 # --------------------------------------------------------------------------- scene parts

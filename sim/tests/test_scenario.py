@@ -114,6 +114,9 @@ def test_trajectories():
     assert len(g.points()) == 81
     np.testing.assert_allclose(g.uv(np.array([0.0, 0.0101, 5.0])),
                                g.points()[[0, 1, 80]])
+    pts = s.Points(((1.0, 2.0), (3.0, 4.0), (5.0, 6.0)), dwell_s=0.02)
+    np.testing.assert_allclose(pts.uv(np.array([0.0, 0.019, 0.02, 0.05, 9.0])),
+                               [[1, 2], [1, 2], [3, 4], [5, 6], [5, 6]])
     ln = s.Line((0, 0), (100, 50), 2.0).uv(np.array([0.0, 1.0, 2.0, 3.0]))
     np.testing.assert_allclose(ln, [[0, 0], [50, 25], [100, 50], [100, 50]])
     sp = s.Spiral(r0_mm=0, r1_mm=300, turns=2, duration_s=1).uv(t)

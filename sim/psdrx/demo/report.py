@@ -42,12 +42,15 @@ def run_scenario(name, out_root, server, client, seed):
     preset = scenarios.get(name)
     out = Path(out_root) / name
     t0 = time.monotonic()
-    cosim.write_inputs(preset, out, seed)
+    rec = cosim.write_inputs(preset, out, seed)
+    n_clipped = int(np.sum(rec.n_clipped))
+    if n_clipped:
+        log(f"{name}: warning: {n_clipped} ADC samples clipped (FLAGS.ADC_SAT)")
     wall = cosim.run_chain(out, server, client)
     agree = modelchain.compare(out)
     ev = evaluate.evaluate(out, preset)
     return {"name": name, "wall_s": wall, "total_s": time.monotonic() - t0, "agree": agree,
-            "eval": ev, "pl_time_s": preset.duration_s}
+            "eval": ev, "pl_time_s": preset.duration_s, "n_clipped": n_clipped}
 
 
 def summarise(name, res):

@@ -41,23 +41,6 @@ AMBIENT = sc.Ambient(dc_lsb=(60.0, 55.0, 58.0, 62.0), flicker_lsb=(8.0, 7.0, 8.0
 
 
 @dataclass(frozen=True)
-class DwellPoints:
-    """Static points visited in turn, `dwell_s` at each (the seed's static tests, run as one
-    record): in-plane coordinates (u, v) [mm]."""
-    points_mm: Tuple[Tuple[float, float], ...]
-    dwell_s: float
-
-    def points(self):
-        return np.asarray(self.points_mm, dtype=float)
-
-    def uv(self, t):
-        t = np.asarray(t, dtype=float)
-        p = self.points()
-        k = np.clip((t // self.dwell_s).astype(np.int64), 0, len(p) - 1)
-        return p[k]
-
-
-@dataclass(frozen=True)
 class RunSettings:
     """What the application programs into the PL for a preset.
 
@@ -94,10 +77,10 @@ def _gold_agent(n, index, traj, power, name, ppm=0.0):
                     clock_ppm=ppm, name=name)
 
 
-def spiral_tone(duration_s=0.5, snr_db=30.0):
+def spiral_tone(duration_s=1.0, snr_db=30.0):
     plane = Plane.tilted(4000.0, 3.0, -2.0)
-    traj = sc.Spiral(r0_mm=50.0, r1_mm=900.0, turns=1.5, duration_s=duration_s)
-    agent = _tone_agent(50e3, traj, 20000.0, "robot", ppm=35.0)
+    traj = sc.Spiral(r0_mm=20.0, r1_mm=600.0, turns=1.25, duration_s=duration_s)
+    agent = _tone_agent(50e3, traj, 16000.0, "robot", ppm=35.0)
     s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
                     noise=sc.Noise(snr_db=snr_db))
     run = RunSettings(agents=({"id": 1, "band": 1},))
@@ -105,10 +88,10 @@ def spiral_tone(duration_s=0.5, snr_db=30.0):
                   "track", "seed 5.3: 50 kHz tone, 10 ms windows, compared with Kinect")
 
 
-def spiral_gold(duration_s=0.6, snr_db=30.0):
+def spiral_gold(duration_s=1.0, snr_db=30.0):
     plane = Plane.tilted(4000.0, 3.0, -2.0)
-    traj = sc.Spiral(r0_mm=50.0, r1_mm=900.0, turns=1.5, duration_s=duration_s)
-    agent = _gold_agent(10, 3, traj, 20000.0, "robot", ppm=-40.0)
+    traj = sc.Spiral(r0_mm=20.0, r1_mm=600.0, turns=1.25, duration_s=duration_s)
+    agent = _gold_agent(10, 3, traj, 16000.0, "robot", ppm=-40.0)
     s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
                     noise=sc.Noise(snr_db=snr_db))
     run = RunSettings(gold_n=10, agents=({"id": 1, "gold_slot": 0, "gold_code": 3},))
@@ -134,9 +117,9 @@ def triangle(duration_s=0.06, snr_db=30.0):
 def circle(n_points=24, dwell_s=0.014, snr_db=30.0):
     plane = Plane.tilted(2500.0, 8.0, -5.0)
     a = 2 * np.pi * np.arange(n_points) / n_points
-    traj = DwellPoints(tuple((500.0 * np.cos(x), 500.0 * np.sin(x)) for x in a), dwell_s)
+    traj = sc.Points(tuple((500.0 * np.cos(x), 500.0 * np.sin(x)) for x in a), dwell_s)
     duration_s = n_points * dwell_s
-    agent = _tone_agent(50e3, traj, 12000.0, "ired", ppm=-20.0)
+    agent = _tone_agent(50e3, traj, 7000.0, "ired", ppm=-20.0)
     s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
                     noise=sc.Noise(snr_db=snr_db))
     run = RunSettings(agents=({"id": 1, "band": 1},))
@@ -149,7 +132,7 @@ def circle(n_points=24, dwell_s=0.014, snr_db=30.0):
 def grid_tone(dwell_s=0.014, snr_db=40.0, n=9):
     plane = Plane.tilted(1000.0)
     traj = sc.Grid(spacing_mm=200.0 / (n - 1), nx=n, ny=n, dwell_s=dwell_s)
-    agent = _tone_agent(50e3, traj, 3000.0, "ired", ppm=10.0)
+    agent = _tone_agent(50e3, traj, 1500.0, "ired", ppm=10.0)
     s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
                     noise=sc.Noise(snr_db=snr_db))
     run = RunSettings(agents=({"id": 1, "band": 1},))
@@ -161,7 +144,7 @@ def grid_tone(dwell_s=0.014, snr_db=40.0, n=9):
 def grid_gold(dwell_s=0.0225, snr_db=40.0, n=9):
     plane = Plane.tilted(1000.0)
     traj = sc.Grid(spacing_mm=200.0 / (n - 1), nx=n, ny=n, dwell_s=dwell_s)
-    agent = _gold_agent(9, 5, traj, 3000.0, "ired", ppm=-10.0)
+    agent = _gold_agent(9, 5, traj, 1500.0, "ired", ppm=-10.0)
     s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(agent,), ambient=AMBIENT,
                     noise=sc.Noise(snr_db=snr_db))
     run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 5},))
