@@ -28,8 +28,7 @@ static const char *const messages[PSDRX_PCPA_STATUS_COUNT] = {
     "the measurement carries no usable signal (all zero or no first harmonic)",
     "fewer than 3 beacons (or distinct capture bearings) are available",
     "all beacons lie on one line: the bearings do not fix the position reliably",
-    "the geometry does not fix the position (e.g. the sensor on the circle through three "
-    "beacons)",
+    "the geometry does not fix the position (e.g. the sensor on the circle through 3 beacons)",
     "the position iteration did not converge",
     "no 3 beacons agree within the inlier threshold",
     "the rotation capture leaves a gap wider than max_gap_deg between bearings",

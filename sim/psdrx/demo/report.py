@@ -68,7 +68,8 @@ def summarise(name, res):
            "snr_db": preset.scenario.noise.snr_db,
            "stats": evaluate.stats([r["err_mm"] for r in used]),
            "crlb_mm": float(np.median([r["crlb_mm"] for r in ok if "crlb_mm" in r])) if ok else None,
-           "positions_per_s": len(ok) / preset.duration_s}
+           # result sets per second and agent once the first window (or code period) is full
+           "positions_per_s": _rate(preset, ok)}
     if preset.kind == "circle":
         dwell = preset.extra["dwell_s"]
         pts = _dwell_means(ok, dwell, res["eval"]["k0"])
@@ -94,6 +95,15 @@ def summarise(name, res):
 
 
 SETTLE_S = 0.002  # band-pass ring-down after a jump between static points (> 8 time constants)
+
+
+def _rate(preset, ok):
+    r = preset.run
+    n_agents = max(1, len(r.agents))
+    gold = any("gold_slot" in a for a in r.agents)
+    first = ((1 << r.gold_n) - 1) * 200 / evaluate.FS if gold else r.window_ms * 1e-3
+    span = preset.duration_s - first
+    return len(ok) / n_agents / span if span > 0 else 0.0
 
 
 def _windows_in_dwell(rows, dwell_s, k0, settle_s=SETTLE_S):
@@ -256,7 +266,7 @@ def write_report(out, results, summ, sweep, files, client, wall_total):
              "sample, at the ADC input, before filtering (docs/model.md); CRLB is the rms 3-D "
              "bound of `psdrx.crlb.position_crlb` for the window's true amplitudes.")
     L += ["", "## Summary", ""]
-    L.append("| scenario | SNR [dB] | positions used of ok/all | avg [mm] | max [mm] | std [mm] | RMSE [mm] | CRLB [mm] | positions/s (PL time) | RTL = bit-exact model | wall [s] |")
+    L.append("| scenario | SNR [dB] | positions used of ok/all | avg [mm] | max [mm] | std [mm] | RMSE [mm] | CRLB [mm] | positions/s per agent (PL time) | RTL = bit-exact model | wall [s] |")
     L.append("|---|---|---|---|---|---|---|---|---|---|---|")
     for name, s in summ.items():
         st, ag = s["stats"], results[name]["agree"]
@@ -291,7 +301,8 @@ def write_report(out, results, summ, sweep, files, client, wall_total):
     pps = [summ[n]["positions_per_s"] for n in summ if n.endswith("tone") or n == "triangle"]
     if pps:
         L.append(f"**Update rate**: the tone path publishes a result set every hop (1 ms): "
-                 f"{max(pps):.0f} positions per second per agent in PL time (seed: 100); a 1023-chip "
+                 f"{max(pps):.0f} positions per second per agent in PL time, for every agent at once "
+                 "(seed: 100); a 1023-chip "
                  "Gold code gives one position per code period (20.46 ms, 49/s), a 511-chip code 98/s.")
         L.append("")
     L += ["## Plots", ""]
