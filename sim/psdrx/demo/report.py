@@ -38,15 +38,23 @@ def log(msg):
     print(f"[demo {time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
 
-def run_scenario(name, out_root, server, client, seed):
+def run_scenario(name, out_root, server, client, seed, reuse=False):
     preset = scenarios.get(name)
     out = Path(out_root) / name
     t0 = time.monotonic()
-    rec = cosim.write_inputs(preset, out, seed)
-    n_clipped = int(np.sum(rec.n_clipped))
-    if n_clipped:
-        log(f"{name}: warning: {n_clipped} ADC samples clipped (FLAGS.ADC_SAT)")
-    wall = cosim.run_chain(out, server, client)
+    done = out / "run.json"
+    if reuse and done.is_file() and (out / "positions.jsonl").is_file():
+        # evaluate the outputs of an earlier run of the same scenario again
+        prev = json.loads(done.read_text())
+        wall, n_clipped = prev["wall_s"], prev["n_clipped"]
+    else:
+        rec = cosim.write_inputs(preset, out, seed)
+        n_clipped = int(np.sum(rec.n_clipped))
+        if n_clipped:
+            log(f"{name}: warning: {n_clipped} ADC samples clipped (FLAGS.ADC_SAT)")
+        wall = cosim.run_chain(out, server, client)
+        done.write_text(json.dumps({"wall_s": wall, "n_clipped": n_clipped, "client": client,
+                                    "seed": seed}) + "\n")
     agree = modelchain.compare(out)
     ev = evaluate.evaluate(out, preset)
     return {"name": name, "wall_s": wall, "total_s": time.monotonic() - t0, "agree": agree,
@@ -81,6 +89,20 @@ def summarise(name, res):
         errs = _dwell_errors(ok, dwell, res["eval"]["k0"])
         out["grid"] = evaluate.stats(errs)
         out["grid"]["n_points"] = len(errs)
+    if preset.kind == "track" and len(ok) > 2:
+        # error along and across the direction of motion (a delay shows as an along-track bias)
+        T = np.array([r["truth"] for r in ok])
+        E = np.array([r["est"] for r in ok])
+        tt = np.array([r["t"] for r in ok])
+        v = np.gradient(T, axis=0)
+        speed = np.linalg.norm(v, axis=1) / np.gradient(tt)
+        u = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-12)
+        d = E - T
+        along = (d * u).sum(axis=1)
+        cross = np.linalg.norm(d - along[:, None] * u, axis=1)
+        out["track"] = {"speed_mm_s": float(speed.mean()), "along_mean_mm": float(along.mean()),
+                        "along_std_mm": float(along.std()), "cross_mean_mm": float(cross.mean()),
+                        "lag_ms": float(-along.mean() / speed.mean() * 1e3) if speed.mean() > 0 else 0.0}
     if preset.kind == "triangle":
         est = {}
         for aid in (1, 2, 3):
@@ -298,6 +320,13 @@ def write_report(out, results, summ, sweep, files, client, wall_total):
                  f"{t['legs_mm'][1]:.3f} mm, errors {t['leg_err_mm'][0]:.3f} and {t['leg_err_mm'][1]:.3f} mm "
                  "(seed: 7.7 and 5.2 mm).")
         L.append("")
+    for n in summ:
+        if "track" in summ[n]:
+            t = summ[n]["track"]
+            L.append(f"**{scenarios.get(n).title}**: mean speed {t['speed_mm_s'] / 1e3:.2f} m/s; error "
+                     f"along the track {t['along_mean_mm']:+.3f} mm (std {t['along_std_mm']:.3f} mm, a "
+                     f"lag of {t['lag_ms']:.3f} ms), across it {t['cross_mean_mm']:.3f} mm on average.")
+            L.append("")
     pps = [summ[n]["positions_per_s"] for n in summ if n.endswith("tone") or n == "triangle"]
     if pps:
         L.append(f"**Update rate**: the tone path publishes a result set every hop (1 ms): "
@@ -340,6 +369,8 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--sweep-trials", type=int, default=3, help="0: no SNR sweep")
+    ap.add_argument("--reuse", action="store_true",
+                    help="evaluate the co-simulation outputs already in --out again (no RTL run)")
     a = ap.parse_args(argv)
     names = [n for n in a.scenarios.split(",") if n]
     for n in names:
@@ -350,7 +381,8 @@ def main(argv=None):
     results = {}
     log(f"{len(names)} scenarios through the RTL ({a.jobs} at a time): {', '.join(names)}")
     with ProcessPoolExecutor(max_workers=a.jobs) as ex:
-        futs = {ex.submit(run_scenario, n, out, a.server, a.client, a.seed): n for n in names}
+        futs = {ex.submit(run_scenario, n, out, a.server, a.client, a.seed, a.reuse): n
+                for n in names}
         for f in as_completed(futs):
             n = futs[f]
             try:
