@@ -239,6 +239,108 @@ def peak_metrics(P):
     return t1, int(P[t1]), S, int(P.sum())
 
 
+@dataclass(frozen=True)
+class ParityScan:
+    """Result of one parity's streaming scan (the RTL's per-parity peak tracker).
+
+    M: first maximum of P_phi[0..N) (36 bit), l: its index (chip lag), S: maximum over the
+    lags outside l +- 1 (circular modulo N; 0 if none), nb_lo / nb_hi: P_phi[l - 1] and
+    P_phi[l + 1] (circular)."""
+    M: int
+    l: int
+    S: int
+    nb_lo: int
+    nb_hi: int
+
+
+def parity_scan(Pp):
+    """Scan of one parity's powers Pp int64 (N,) (N odd >= 5) the way the RTL streams them:
+    words q = 0 .. (N-1)/2 of two lags (2q, 2q+1; the last word's second lag l = N does not
+    exist), one word per cycle, first-argmax tracker with the prefix maxima needed for the
+    exact "max outside l +- 1" and its wrap-around fix-ups at the end.  -> ParityScan."""
+    Pp = [int(v) for v in Pp]
+    N = len(Pp)
+    if N < 5 or N % 2 == 0:
+        raise ValueError(f"gold path: parity scan needs an odd N >= 5, got {N}")
+    W = (N + 1) // 2
+    M = l = 0
+    pma = pmb = 0           # max of the words < q, < q-1
+    pma1 = pmb1 = 0         # the same without lag 0
+    pa = pb = 0             # the previous word (lags 2q-2, 2q-1)
+    lft = lft1 = 0          # max [0, l-2] and [1, l-2] captured at the argmax
+    rgt = 0                 # max [l+2, N-2] (the last lag is kept apart)
+    nb_lo = nb_hi = 0
+    hi_pending = False      # P[l+1] is the next word's first lag
+    p0 = plast = 0
+    for q in range(W):
+        last = q == W - 1
+        a = Pp[2 * q]
+        b = 0 if last else Pp[2 * q + 1]
+        gi = 1 if b > a else 0
+        gm = b if gi else a
+        if q == 0:
+            p0 = a
+        if last:
+            plast = a
+        if q == 0 or gm > M:
+            M, l = gm, 2 * q + gi
+            if gi == 0:
+                lft, lft1 = max(pmb, pa), max(pmb1, pa if q >= 2 else 0)
+                nb_lo, nb_hi, hi_pending = pb, b, False
+            else:
+                lft, lft1 = pma, pma1
+                nb_lo, hi_pending = a, True
+            rgt = 0
+        else:
+            if hi_pending:
+                nb_hi = a
+                hi_pending = False
+                if not last:
+                    rgt = max(rgt, b)
+            elif not last:
+                rgt = max(rgt, gm)
+        pmb, pmb1 = pma, pma1
+        pma = max(pma, gm)
+        pma1 = max(pma1, b if q == 0 else gm)
+        pa, pb = a, b
+    if l == 0:
+        nb_lo, S = plast, rgt
+    elif l == N - 1:
+        nb_hi, S = p0, lft1
+    else:
+        S = max(lft, rgt, plast if l <= N - 3 else 0)
+    return ParityScan(M, l, S, nb_lo, nb_hi)
+
+
+def combine_parities(r0: ParityScan, r1: ParityScan, N):
+    """Global (tau1, M1, S) over the 2N half-chip lags tau = 2l + phi from the two parity
+    scans: tau1 first argmax (ties -> smaller tau), S = max over circular |tau - tau1| > 2.
+    Same parity: the excluded lags are l1 +- 1 (-> that parity's S); other parity: the two
+    adjacent lags tau1 +- 1 ({l1-1, l1} for phi1 = 0, {l1, l1+1} for phi1 = 1): its M if its
+    argmax is outside the pair, else max(its S, its neighbour outside the pair)."""
+    ph = 1 if (r1.M > r0.M or (r1.M == r0.M and r1.l < r0.l)) else 0
+    rs, ro = (r1, r0) if ph else (r0, r1)
+    lo = (rs.l - 1) % N if ph == 0 else rs.l      # the pair of the other parity: lo, lo+1
+    hi = (lo + 1) % N
+    if ro.l == lo:
+        so = max(ro.S, ro.nb_lo)
+    elif ro.l == hi:
+        so = max(ro.S, ro.nb_hi)
+    else:
+        so = ro.M
+    return 2 * rs.l + ph, rs.M, max(rs.S, so)
+
+
+def peak_metrics_split(P):
+    """The RTL's peak detector: P int64 (2N,) -> (tau1, M1, S, SUM), two parity scans and
+    their combination (equal to peak_metrics, tested against it)."""
+    N = P.shape[0] // 2
+    r0 = parity_scan(P[0::2])
+    r1 = parity_scan(P[1::2])
+    t1, M1, S = combine_parities(r0, r1, N)
+    return t1, M1, S, int(P.sum())
+
+
 def ratios(M1, S, total, N):
     """(ratio_ps, ratio_pm) in u12.4 with the RTL's saturation rules."""
     if M1 == 0:
@@ -258,7 +360,7 @@ def correlate_period(y, w, cfg: Config, flags=0, seq=0, g0=0):
         M = _circulant(code_symbols(cfg.n, k))
         A = np.einsum("lm,mpq->lpq", M, yy)    # (N, 2, 2): [l, phi, iq]
         P = (A[..., 0] ** 2 + A[..., 1] ** 2).reshape(2 * N)   # tau = 2 l + phi
-        t1, M1, S, total = peak_metrics(P)
+        t1, M1, S, total = peak_metrics_split(P)
         l1, ph1 = t1 >> 1, t1 & 1
         E = np.einsum("m,mcq->cq", M[l1], ww[:, ph1])
         mag = tuple(isqrt(int(e[0]) ** 2 + int(e[1]) ** 2) for e in E)

@@ -104,6 +104,55 @@ def test_peak_metrics_brute_force(L2, data):
     assert S == (max(far) if far else 0) and total == P.sum()
 
 
+def _brute(P):
+    L2 = P.shape[0]
+    t1 = int(min(np.flatnonzero(P == P.max())))
+    far = [int(P[k]) for k in range(L2) if min(abs(k - t1), L2 - abs(k - t1)) > 2]
+    return t1, int(P[t1]), (max(far) if far else 0), int(P.sum())
+
+
+@st.composite
+def _powers(draw):
+    """Lag powers (2N,) for odd N >= 5 with many ties (small values) and the peak pushed to
+    the wrap-around lags (0, 1, 2N-2, 2N-1) or next to them in a good share of examples."""
+    N = draw(st.sampled_from([5, 7, 9, 15, 31, 63]))
+    top = draw(st.sampled_from([1, 3, 8, 1000, (1 << 36) - 1]))
+    P = np.array(draw(st.lists(st.integers(0, top), min_size=2 * N, max_size=2 * N)),
+                 dtype=np.int64)
+    where = draw(st.sampled_from(["none", "wrap", "near", "pair"]))
+    if where != "none":
+        k = draw(st.sampled_from([0, 1, 2, 3, 2 * N - 3, 2 * N - 2, 2 * N - 1]))
+        P[k] = top
+        if where == "near":
+            P[(k + draw(st.sampled_from([-3, -2, -1, 1, 2, 3]))) % (2 * N)] = top
+        if where == "pair":
+            P[(k + 1) % (2 * N)] = top
+            P[(k + 2 * N - 1) % (2 * N)] = top
+    return P
+
+
+@settings(max_examples=3000, deadline=None)
+@given(_powers())
+def test_parity_split_peak_equals_brute_force(P):
+    """The RTL's peak detector (two parity scans of two lags per cycle, then the exact
+    combination) gives the brute-force tau1 / M1 / S / SUM, ties and wrap-around included."""
+    assert G.peak_metrics_split(P) == _brute(P)
+
+
+@pytest.mark.parametrize("N", [5, 7, 31])
+def test_parity_split_exhaustive_small_values(N):
+    """Every argmax position and every neighbour pattern: a peak at each lag, second peaks
+    of both parities right next to and two lags away from it (ties of the peak included)."""
+    rng = np.random.default_rng(N)
+    for t in range(2 * N):
+        for d in range(-4, 5):
+            for v in (1, 2, 3):
+                P = rng.integers(0, 2, size=2 * N)
+                P[t] = 3
+                P[(t + d) % (2 * N)] = v
+                assert G.peak_metrics_split(P) == _brute(P), (t, d, v, P)
+
+
 @pytest.mark.parametrize("n", [5, 6])
 def test_transposed_equals_upsampled_correlation(n):
     """A_phi[l] = sum_m c[m-l] y[2m+phi] is the half-chip correlation of y with the code
