@@ -7,24 +7,30 @@ SW_CMAKE    := cmake -G Ninja -Wno-dev
 SW_ARM_TC   := $(SW_SRC)/cmake/arm-linux-gnueabihf.cmake
 SW_QEMU     := qemu-arm -cpu cortex-a9
 SW_STATIC   ?= ON
+SW_YYJSON   := $(BUILD)/third_party/yyjson
+# yyjson's source is fetched by scripts/setup.sh into build/ (pinned, sha256-checked); fetch it
+# again if build/ was removed after setup ran
+SW_DEPS     := $(SETUP) $(SW_YYJSON)/src/yyjson.c
+$(SW_YYJSON)/src/yyjson.c: ## fetch the pinned yyjson source (scripts/setup.sh)
+	@bash $(TOP)/scripts/setup.sh
 SW_SOURCES  := $(shell find $(SW_SRC) -name '*.c' -o -name '*.h' -o -name 'CMakeLists.txt' -o -name '*.cmake' 2>/dev/null)
 
 .PHONY: sw sw-host sw-arm sw-host-asan test-sw test-sw-host test-sw-arm sw-golden
 
 sw: sw-host sw-arm ## build the psdrx application for the host and the ARM board
 
-sw-host: $(SETUP) ## build/host/psdrx (native, -O2)
-	@$(SW_CMAKE) -S $(SW_SRC) -B $(BUILD)/host -DPSDRX_SANITIZE=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+sw-host: $(SW_DEPS) ## build/host/psdrx (native, -O2)
+	@$(SW_CMAKE) -S $(SW_SRC) -B $(BUILD)/host -DPSDRX_YYJSON_DIR=$(SW_YYJSON) -DPSDRX_SANITIZE=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DPSDRX_GOLDEN_DIR=$(SW_GOLDEN) >/dev/null
 	@cmake --build $(BUILD)/host
 
-sw-arm: $(SETUP) ## build/arm/psdrx (arm-linux-gnueabihf, cortex-a9 NEON hard-float; SW_STATIC=ON|OFF)
-	@$(SW_CMAKE) -S $(SW_SRC) -B $(BUILD)/arm -DCMAKE_TOOLCHAIN_FILE=$(SW_ARM_TC) \
+sw-arm: $(SW_DEPS) ## build/arm/psdrx (arm-linux-gnueabihf, cortex-a9 NEON hard-float; SW_STATIC=ON|OFF)
+	@$(SW_CMAKE) -S $(SW_SRC) -B $(BUILD)/arm -DPSDRX_YYJSON_DIR=$(SW_YYJSON) -DCMAKE_TOOLCHAIN_FILE=$(SW_ARM_TC) \
 	  -DPSDRX_STATIC=$(SW_STATIC) -DPSDRX_GOLDEN_DIR=$(SW_GOLDEN) >/dev/null
 	@cmake --build $(BUILD)/arm
 
-sw-host-asan: $(SETUP) ## build/sw/host-asan: native build with ASan + UBSan
-	@$(SW_CMAKE) -S $(SW_SRC) -B $(SW_BUILD)/host-asan -DPSDRX_SANITIZE=ON \
+sw-host-asan: $(SW_DEPS) ## build/sw/host-asan: native build with ASan + UBSan
+	@$(SW_CMAKE) -S $(SW_SRC) -B $(SW_BUILD)/host-asan -DPSDRX_YYJSON_DIR=$(SW_YYJSON) -DPSDRX_SANITIZE=ON \
 	  -DCMAKE_BUILD_TYPE=Debug -DPSDRX_GOLDEN_DIR=$(SW_GOLDEN) >/dev/null
 	@cmake --build $(SW_BUILD)/host-asan
 
@@ -52,7 +58,7 @@ BENCH_TARGETS += bench-app
 # Bounded libFuzzer run of the JSON input path (record parser + solve + formatter + config).
 FUZZ_SECONDS ?= 60
 define SW_FUZZ_RUN
-	@CC=clang $(SW_CMAKE) -S $(SW_SRC) -B $(SW_BUILD)/fuzz -DPSDRX_FUZZ=ON -DPSDRX_TESTS=OFF \
+	@CC=clang $(SW_CMAKE) -S $(SW_SRC) -B $(SW_BUILD)/fuzz -DPSDRX_YYJSON_DIR=$(SW_YYJSON) -DPSDRX_FUZZ=ON -DPSDRX_TESTS=OFF \
 	  -DCMAKE_BUILD_TYPE=Debug >/dev/null
 	@cmake --build $(SW_BUILD)/fuzz --target fuzz_records
 	@rm -rf $(SW_BUILD)/fuzz/corpus && mkdir -p $(SW_BUILD)/fuzz/corpus
@@ -62,10 +68,10 @@ define SW_FUZZ_RUN
 	  -max_len=4096 -print_final_stats=1 corpus 2>&1 | tail -n 6
 endef
 .PHONY: fuzz test-sw-fuzz
-fuzz: $(SETUP) sw-golden ## libFuzzer (clang, ASan/UBSan) on the JSON input for FUZZ_SECONDS (default 60)
+fuzz: $(SW_DEPS) sw-golden ## libFuzzer (clang, ASan/UBSan) on the JSON input for FUZZ_SECONDS (default 60)
 	$(call SW_FUZZ_RUN,$(FUZZ_SECONDS))
 
-test-sw-fuzz: $(SETUP) sw-golden ## short bounded fuzz run (15 s) for make test
+test-sw-fuzz: $(SW_DEPS) sw-golden ## short bounded fuzz run (15 s) for make test
 	$(call SW_FUZZ_RUN,15)
 
 # Deployment to a MicroZed (docs/deploy.md).

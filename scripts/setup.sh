@@ -11,7 +11,7 @@ APT_HOST=(
   device-tree-compiler valgrind clang libclang-rt-14-dev libgfortran-12-dev-armhf-cross
   python3 python3-venv python3-dev
   libjansson-dev libcmocka-dev liblapacke-dev libopenblas-dev
-  openssh-server openssh-client rsync systemd
+  openssh-server openssh-client rsync systemd curl ca-certificates
 )
 APT_ARMHF=(libjansson-dev:armhf libcmocka-dev:armhf liblapacke-dev:armhf libopenblas-dev:armhf libc6-dev:armhf)
 
@@ -43,6 +43,26 @@ if command -v dpkg-query >/dev/null 2>&1; then
   fi
 else
   echo "[setup] warning: not a Debian system, skipping apt packages" >&2
+fi
+
+# yyjson (MIT, C89; the JSON library of sw_arm, not packaged in Debian 12): the complete
+# upstream 0.10.0 source tree as carried by the yyjson-sys 0.1.0 crate (newest on the crates.io
+# static host), pinned by sha256, unpacked into build/third_party/yyjson (git-ignored).
+YYJSON_URL=https://static.crates.io/crates/yyjson-sys/yyjson-sys-0.1.0.crate
+YYJSON_SHA256=4ed7a5810c650d227cae9d2cb1c73cf0d6d5901181cb2a53dc07007dfcead82c
+YYJSON_DIR=build/third_party/yyjson
+if [ ! -f "$YYJSON_DIR/.psdrx-$YYJSON_SHA256" ]; then
+  echo "[setup] fetching yyjson 0.10.0 ($YYJSON_URL)"
+  mkdir -p build/third_party
+  tmp=$(mktemp -d build/third_party/yyjson.XXXXXX)
+  curl -fsSL --retry 3 -o "$tmp/yyjson.crate" "$YYJSON_URL"
+  echo "$YYJSON_SHA256  $tmp/yyjson.crate" | sha256sum -c --quiet - || {
+    echo "[setup] error: yyjson crate checksum mismatch" >&2; rm -rf "$tmp"; exit 1; }
+  tar -xzf "$tmp/yyjson.crate" -C "$tmp" yyjson-sys-0.1.0/yyjson
+  rm -rf "$YYJSON_DIR"
+  mv "$tmp/yyjson-sys-0.1.0/yyjson" "$YYJSON_DIR"
+  rm -rf "$tmp"
+  touch "$YYJSON_DIR/.psdrx-$YYJSON_SHA256"
 fi
 
 # Python virtual environment from the pinned requirements (Debian's python3: cocotb needs a

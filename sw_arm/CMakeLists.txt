@@ -51,9 +51,22 @@ else()
   set(LINALG_LIBS ${LAPACKE_LIB})
 endif()
 
+# yyjson 0.10.0 (MIT), built from source into the binary (no runtime dependency on the board):
+# fetched by scripts/setup.sh into build/third_party/yyjson (pinned URL + sha256)
+set(PSDRX_YYJSON_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../build/third_party/yyjson" CACHE PATH
+    "yyjson source tree (scripts/setup.sh fetches it)")
+if(NOT EXISTS "${PSDRX_YYJSON_DIR}/src/yyjson.c")
+  message(FATAL_ERROR "yyjson not found in ${PSDRX_YYJSON_DIR}: run scripts/setup.sh (make setup)")
+endif()
+add_library(yyjson STATIC ${PSDRX_YYJSON_DIR}/src/yyjson.c)
+target_include_directories(yyjson SYSTEM PUBLIC ${PSDRX_YYJSON_DIR}/src)
+# JSON Pointer/Patch/merge utilities are not used; third-party code: no project warnings
+target_compile_definitions(yyjson PUBLIC YYJSON_DISABLE_UTILS=1)
+target_compile_options(yyjson PRIVATE -w -O2)
+
 add_library(psdrx_core STATIC src/core.c src/calib.c src/config.c src/records.c src/regio.c src/run.c)
 target_include_directories(psdrx_core PUBLIC include ${JANSSON_INCLUDE} ${LAPACKE_INCLUDE})
-target_link_libraries(psdrx_core PUBLIC ${JANSSON_LIB} ${LINALG_LIBS} m)
+target_link_libraries(psdrx_core PUBLIC yyjson ${JANSSON_LIB} ${LINALG_LIBS} m)
 
 add_executable(psdrx cli/main.c cli/cmd_solve.c cli/cmd_calibrate.c cli/cmd_run.c)
 target_link_libraries(psdrx PRIVATE psdrx_core)
@@ -74,6 +87,7 @@ if(PSDRX_FUZZ)
   target_link_options(fuzz_records PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(fuzz_records PRIVATE psdrx_core)
   target_compile_options(psdrx_core PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  target_compile_options(yyjson PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 endif()
 
 if(PSDRX_TESTS)

@@ -1,5 +1,6 @@
 /* psdrx solve: JSON lines of electrode values -> JSON lines of positions. */
 #include <getopt.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -36,6 +37,124 @@ static void solve_usage(FILE *o)
             "  -q, --quiet         no per-line messages on stderr (only a summary)\n"
             "  -h, --help          this text\n"
             "exit codes: 0 ok, 2 usage, 3 config, 4 input/output, 5 bad lines with --strict\n");
+}
+
+/* Block I/O: input read in large blocks and split at '\n'; output lines formatted into one
+ * block and written with one fwrite per block. */
+#define SOLVE_IN_BLOCK (1u << 20)
+#define SOLVE_OUT_BLOCK (1u << 20)
+#define SOLVE_LINE_MAX 1024 /* >= the longest formatted line (11 numbers, keys, status) */
+
+typedef struct {
+    const psdrx_model *model;
+    FILE *out;
+    const char *out_path;
+    int quiet, meas, werr;
+    char *obuf;
+    size_t olen;
+    unsigned long long lineno, nbad;
+} solve_ctx;
+
+static int flush_out(solve_ctx *c)
+{
+    if (c->werr)
+        return -1;
+    if (c->olen && fwrite(c->obuf, 1, c->olen, c->out) != c->olen) {
+        fprintf(stderr, "psdrx solve: write error on output \"%s\"\n", c->out_path);
+        c->werr = 1;
+        return -1;
+    }
+    c->olen = 0;
+    return 0;
+}
+
+/* one input line (without its '\n'): parse, solve, format into the output block */
+static int solve_line(solve_ctx *c, const char *line, size_t len)
+{
+    char msg[256];
+    psdrx_record rec;
+    psdrx_position pos;
+    const char *status;
+    c->lineno++;
+    while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r'))
+        len--;
+    psdrx_rec_status rs = psdrx_record_parse(line, len, &rec, msg, sizeof msg);
+    if (rs != PSDRX_REC_OK) {
+        status = psdrx_rec_status_name(rs);
+    } else {
+        psdrx_status st = psdrx_solve(c->model, rec.v, &pos);
+        status = psdrx_status_name(st);
+        if (st != PSDRX_OK)
+            snprintf(msg, sizeof msg, "%s", psdrx_status_message(st));
+    }
+    if (status[0] != 'o' || status[1] != 'k' || status[2]) {
+        c->nbad++;
+        if (!c->quiet)
+            fprintf(stderr, "psdrx solve: line %llu: %s: %s\n", c->lineno, status, msg);
+    }
+    if (SOLVE_OUT_BLOCK - c->olen < SOLVE_LINE_MAX && flush_out(c) != 0)
+        return -1;
+    size_t n = psdrx_format_result_ex(c->obuf + c->olen, SOLVE_OUT_BLOCK - c->olen, &rec,
+                                      status, &pos, c->meas);
+    if (n == 0) {
+        fprintf(stderr, "psdrx solve: line %llu: cannot format the output line\n", c->lineno);
+        c->werr = 1;
+        return -1;
+    }
+    c->olen += n;
+    return 0;
+}
+
+/* every line of in, in order; the last line may lack its '\n' */
+static int solve_stream(solve_ctx *c, FILE *in, const char *in_path)
+{
+    size_t cap = SOLVE_IN_BLOCK, have = 0;
+    char *buf = malloc(cap);
+    c->obuf = malloc(SOLVE_OUT_BLOCK);
+    if (!buf || !c->obuf) {
+        free(buf);
+        fprintf(stderr, "psdrx solve: out of memory\n");
+        return PSDRX_EXIT_INTERNAL;
+    }
+    int rc = PSDRX_EXIT_OK;
+    for (;;) {
+        if (have == cap) { /* one line longer than the buffer: grow it */
+            char *nb = cap <= SIZE_MAX / 2 ? realloc(buf, cap * 2) : NULL;
+            if (!nb) {
+                fprintf(stderr, "psdrx solve: out of memory (line %llu longer than %zu bytes)\n",
+                        c->lineno + 1, cap);
+                rc = PSDRX_EXIT_INTERNAL;
+                break;
+            }
+            buf = nb;
+            cap *= 2;
+        }
+        size_t got = fread(buf + have, 1, cap - have, in);
+        have += got;
+        int eof = got == 0;
+        char *p = buf, *end = buf + have, *nl;
+        while ((nl = memchr(p, '\n', (size_t)(end - p))) != NULL) {
+            if (solve_line(c, p, (size_t)(nl - p)) != 0)
+                goto io_err;
+            p = nl + 1;
+        }
+        have = (size_t)(end - p);
+        memmove(buf, p, have);
+        if (eof) {
+            if (ferror(in)) {
+                fprintf(stderr, "psdrx solve: read error on input \"%s\"\n", in_path);
+                rc = PSDRX_EXIT_IO;
+            } else if (have && solve_line(c, buf, have) != 0) {
+                goto io_err;
+            }
+            break;
+        }
+    }
+    free(buf);
+    return rc;
+io_err:
+    free(buf);
+    return PSDRX_EXIT_IO;
 }
 
 int cmd_solve(int argc, char **argv)
@@ -83,52 +202,17 @@ int cmd_solve(int argc, char **argv)
         cli_close(in);
         return PSDRX_EXIT_IO;
     }
-    static char obuf[1 << 16];
-    setvbuf(out, obuf, _IOFBF, sizeof obuf);
-
-    char *line = NULL;
-    size_t cap = 0;
-    ssize_t len;
-    unsigned long long lineno = 0, nbad = 0;
-    char msg[256], res[512];
-    psdrx_record rec;
-    psdrx_position pos;
-    int rc = PSDRX_EXIT_OK;
-    while ((len = getline(&line, &cap, in)) >= 0) {
-        lineno++;
-        while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r'))
-            len--;
-        const char *status;
-        psdrx_rec_status rs = psdrx_record_parse(line, (size_t)len, &rec, msg, sizeof msg);
-        if (rs != PSDRX_REC_OK) {
-            status = psdrx_rec_status_name(rs);
-        } else {
-            psdrx_status st = psdrx_solve(&cfg.model, rec.v, &pos);
-            status = psdrx_status_name(st);
-            if (st != PSDRX_OK)
-                snprintf(msg, sizeof msg, "%s", psdrx_status_message(st));
-        }
-        if (strcmp(status, "ok") != 0) {
-            nbad++;
-            if (!quiet)
-                fprintf(stderr, "psdrx solve: line %llu: %s: %s\n", lineno, status, msg);
-        }
-        size_t n = psdrx_format_result_ex(res, sizeof res, &rec, status, &pos, meas);
-        if (n == 0 || fwrite(res, 1, n, out) != n) {
-            fprintf(stderr, "psdrx solve: write error on output \"%s\"\n", out_path);
-            rc = PSDRX_EXIT_IO;
-            break;
-        }
-    }
-    if (rc == PSDRX_EXIT_OK && ferror(in)) {
-        fprintf(stderr, "psdrx solve: read error on input \"%s\"\n", in_path);
+    solve_ctx c = {.model = &cfg.model, .out = out, .out_path = out_path, .quiet = quiet,
+                   .meas = meas};
+    int rc = solve_stream(&c, in, in_path);
+    if (flush_out(&c) != 0 && rc == PSDRX_EXIT_OK)
         rc = PSDRX_EXIT_IO;
-    }
-    free(line);
-    if (fflush(out) != 0 && rc == PSDRX_EXIT_OK) {
+    if (!c.werr && fflush(out) != 0 && rc == PSDRX_EXIT_OK) {
         fprintf(stderr, "psdrx solve: write error on output \"%s\"\n", out_path);
         rc = PSDRX_EXIT_IO;
     }
+    free(c.obuf);
+    unsigned long long nbad = c.nbad, lineno = c.lineno;
     if (nbad)
         fprintf(stderr, "psdrx solve: %llu of %llu lines not ok\n", nbad, lineno);
     cli_close(in);

@@ -1,10 +1,14 @@
-/* psdrx JSON-lines records (jansson parser, snprintf formatter). */
+/* psdrx JSON-lines records: yyjson reader (duplicate keys rejected here) and a formatter whose
+ * numbers come from yyjson's shortest round-trip writer. */
 #include "psdrx/records.h"
 
-#include <jansson.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+
+#include <yyjson.h>
 
 static const char *const rec_names[] = {"ok", "bad_json", "missing_field", "bad_field",
                                         "non_finite"};
@@ -16,76 +20,254 @@ const char *psdrx_rec_status_name(psdrx_rec_status st)
     return rec_names[st];
 }
 
-static psdrx_rec_status num_field(json_t *v, double *out)
+/* ---- reader ---- */
+
+/* Bytes of the on-stack pool the reader allocates from: enough for lines of ~2 KiB (the
+ * input copy plus the value array); longer lines fall back to malloc. */
+#define PARSE_POOL_WORDS 1024
+
+static int key_cmp(const void *a, const void *b)
 {
-    if (!json_is_number(v))
+    yyjson_val *ka = *(yyjson_val *const *)a, *kb = *(yyjson_val *const *)b;
+    size_t la = yyjson_get_len(ka), lb = yyjson_get_len(kb);
+    if (la != lb)
+        return la < lb ? -1 : 1;
+    return memcmp(yyjson_get_str(ka), yyjson_get_str(kb), la);
+}
+
+/* 1 if the object has two equal keys (after unescaping, as JSON defines equality), -1 if out
+ * of memory. Small objects pairwise, large ones by sorting (no quadratic blow-up). */
+static int obj_has_duplicates(yyjson_val *obj)
+{
+    size_t n = yyjson_obj_size(obj);
+    if (n < 2)
+        return 0;
+    yyjson_val *small[16], **keys = small;
+    if (n > sizeof small / sizeof small[0]) {
+        keys = malloc(n * sizeof *keys);
+        if (!keys)
+            return -1;
+    }
+    size_t i = 0, idx, max;
+    yyjson_val *k, *v;
+    yyjson_obj_foreach(obj, idx, max, k, v) {
+        (void)v;
+        keys[i++] = k;
+    }
+    int dup = 0;
+    if (keys == small) {
+        for (size_t a = 0; a < n && !dup; a++)
+            for (size_t b = a + 1; b < n && !dup; b++)
+                dup = key_cmp(&keys[a], &keys[b]) == 0;
+    } else {
+        qsort(keys, n, sizeof *keys, key_cmp);
+        for (size_t a = 1; a < n && !dup; a++)
+            dup = key_cmp(&keys[a - 1], &keys[a]) == 0;
+        free(keys);
+    }
+    return dup;
+}
+
+/* Duplicate keys anywhere in the document (the values of an immutable yyjson document are one
+ * contiguous array starting at the root: a flat scan, no recursion on deep nesting). */
+static int doc_has_duplicates(yyjson_doc *doc)
+{
+    yyjson_val *v = yyjson_doc_get_root(doc);
+    size_t n = yyjson_doc_get_val_count(doc);
+    for (size_t i = 0; i < n; i++, v++) {
+        if (yyjson_is_obj(v)) {
+            int d = obj_has_duplicates(v);
+            if (d)
+                return d;
+        }
+    }
+    return 0;
+}
+
+static psdrx_rec_status num_field(yyjson_val *v, double *out)
+{
+    if (!yyjson_is_num(v))
         return PSDRX_REC_BAD_FIELD;
-    *out = json_number_value(v);
+    *out = yyjson_get_num(v);
     return isfinite(*out) ? PSDRX_REC_OK : PSDRX_REC_NONFINITE;
+}
+
+/* agent: a JSON integer literal that fits a signed 64-bit integer */
+static int int_field(yyjson_val *v, long long *out)
+{
+    if (yyjson_is_sint(v)) {
+        *out = (long long)yyjson_get_sint(v);
+        return 1;
+    }
+    if (yyjson_is_uint(v) && yyjson_get_uint(v) <= (uint64_t)INT64_MAX) {
+        *out = (long long)yyjson_get_uint(v);
+        return 1;
+    }
+    return 0;
+}
+
+static psdrx_rec_status fields(yyjson_val *root, psdrx_record *rec, char *msg, size_t msglen)
+{
+    if (!yyjson_is_obj(root)) {
+        snprintf(msg, msglen, "line is not a JSON object");
+        return PSDRX_REC_BAD_JSON;
+    }
+    yyjson_val *t = yyjson_obj_getn(root, "t", 1);
+    yyjson_val *ag = yyjson_obj_getn(root, "agent", 5);
+    yyjson_val *v = yyjson_obj_getn(root, "v", 1);
+    if (t && yyjson_is_num(t) && isfinite(yyjson_get_num(t))) {
+        rec->t = yyjson_get_num(t);
+        rec->has_t = 1;
+    }
+    if (ag && int_field(ag, &rec->agent))
+        rec->has_agent = 1;
+    if (!t || !ag || !v) {
+        snprintf(msg, msglen, "missing field \"%s\"", !t ? "t" : !ag ? "agent" : "v");
+        return PSDRX_REC_MISSING;
+    }
+    psdrx_rec_status st;
+    if ((st = num_field(t, &rec->t)) != PSDRX_REC_OK) {
+        snprintf(msg, msglen, "field \"t\" must be a finite number");
+        return st;
+    }
+    if (!rec->has_agent) {
+        snprintf(msg, msglen, "field \"agent\" must be an integer (64-bit signed range)");
+        return PSDRX_REC_BAD_FIELD;
+    }
+    if (!yyjson_is_arr(v) || yyjson_arr_size(v) != PSDRX_NCH) {
+        snprintf(msg, msglen, "field \"v\" must be an array of 4 numbers [X1, X2, Y1, Y2]");
+        return PSDRX_REC_BAD_FIELD;
+    }
+    size_t i, max;
+    yyjson_val *e;
+    yyjson_arr_foreach(v, i, max, e) {
+        if ((st = num_field(e, &rec->v[i])) != PSDRX_REC_OK) {
+            snprintf(msg, msglen, "field \"v\"[%zu] must be a finite number", i);
+            return st;
+        }
+    }
+    return PSDRX_REC_OK;
 }
 
 psdrx_rec_status psdrx_record_parse(const char *line, size_t len, psdrx_record *rec, char *msg,
                                     size_t msglen)
 {
-    json_error_t je;
     memset(rec, 0, sizeof *rec);
     msg[0] = '\0';
-    json_t *root = json_loadb(line, len, JSON_REJECT_DUPLICATES,
-                              &je);
-    if (!root) {
-        /* jansson rejects 1e999 with "real number overflow": a non-finite value */
-        if (strstr(je.text, "overflow")) {
-            snprintf(msg, msglen, "number out of range (non-finite): %s", je.text);
+    /* strict RFC 8259: no NaN/Infinity literals, comments, trailing commas or garbage after
+       the object, valid UTF-8; yyjson copies the line (it need not be NUL-terminated) */
+    uint64_t pool[PARSE_POOL_WORDS];
+    yyjson_alc alc;
+    yyjson_alc_pool_init(&alc, pool, sizeof pool);
+    yyjson_read_err err;
+    yyjson_doc *doc = yyjson_read_opts((char *)(uintptr_t)line, len, YYJSON_READ_NOFLAG, &alc,
+                                       &err);
+    if (!doc && err.code == YYJSON_READ_ERROR_MEMORY_ALLOCATION)
+        doc = yyjson_read_opts((char *)(uintptr_t)line, len, YYJSON_READ_NOFLAG, NULL, &err);
+    if (!doc) {
+        if (err.code == YYJSON_READ_ERROR_MEMORY_ALLOCATION) {
+            snprintf(msg, msglen, "out of memory reading a %zu-byte line", len);
+            return PSDRX_REC_BAD_JSON;
+        }
+        /* yyjson rejects 1e999 with "number is infinity when parsed as double" */
+        if (err.code == YYJSON_READ_ERROR_INVALID_NUMBER && strstr(err.msg, "infinity")) {
+            snprintf(msg, msglen, "number out of range (non-finite) at column %zu: %s",
+                     err.pos + 1, err.msg);
             return PSDRX_REC_NONFINITE;
         }
-        snprintf(msg, msglen, "invalid JSON at column %d: %s", je.column, je.text);
+        snprintf(msg, msglen, "invalid JSON at column %zu: %s", err.pos + 1, err.msg);
         return PSDRX_REC_BAD_JSON;
     }
-    psdrx_rec_status st = PSDRX_REC_OK;
-    if (!json_is_object(root)) {
-        snprintf(msg, msglen, "line is not a JSON object");
+    psdrx_rec_status st;
+    int dup = doc_has_duplicates(doc);
+    if (dup) {
+        snprintf(msg, msglen, dup > 0 ? "invalid JSON: duplicate object key"
+                                      : "out of memory checking duplicate keys");
         st = PSDRX_REC_BAD_JSON;
-        goto out;
+    } else {
+        st = fields(yyjson_doc_get_root(doc), rec, msg, msglen);
     }
-    json_t *t = json_object_get(root, "t");
-    json_t *ag = json_object_get(root, "agent");
-    json_t *v = json_object_get(root, "v");
-    if (t && json_is_number(t) && isfinite(json_number_value(t))) {
-        rec->t = json_number_value(t);
-        rec->has_t = 1;
-    }
-    if (ag && json_is_integer(ag)) {
-        rec->agent = json_integer_value(ag);
-        rec->has_agent = 1;
-    }
-    if (!t || !ag || !v) {
-        snprintf(msg, msglen, "missing field \"%s\"", !t ? "t" : !ag ? "agent" : "v");
-        st = PSDRX_REC_MISSING;
-        goto out;
-    }
-    if ((st = num_field(t, &rec->t)) != PSDRX_REC_OK) {
-        snprintf(msg, msglen, "field \"t\" must be a finite number");
-        goto out;
-    }
-    if (!json_is_integer(ag)) {
-        snprintf(msg, msglen, "field \"agent\" must be an integer");
-        st = PSDRX_REC_BAD_FIELD;
-        goto out;
-    }
-    if (!json_is_array(v) || json_array_size(v) != PSDRX_NCH) {
-        snprintf(msg, msglen, "field \"v\" must be an array of 4 numbers [X1, X2, Y1, Y2]");
-        st = PSDRX_REC_BAD_FIELD;
-        goto out;
-    }
-    for (size_t i = 0; i < PSDRX_NCH; i++) {
-        if ((st = num_field(json_array_get(v, i), &rec->v[i])) != PSDRX_REC_OK) {
-            snprintf(msg, msglen, "field \"v\"[%zu] must be a finite number", i);
-            goto out;
-        }
-    }
-out:
-    json_decref(root);
+    yyjson_doc_free(doc);
     return st;
+}
+
+/* ---- formatter ---- */
+
+/* A one-shot allocator over a small buffer: the writer's single allocation for one number. */
+typedef struct {
+    char buf[64];
+    int busy;
+} num_scratch;
+
+static void *scr_malloc(void *ctx, size_t size)
+{
+    num_scratch *s = ctx;
+    if (s->busy || size > sizeof s->buf)
+        return NULL;
+    s->busy = 1;
+    return s->buf;
+}
+
+static void *scr_realloc(void *ctx, void *ptr, size_t old, size_t size)
+{
+    num_scratch *s = ctx;
+    (void)old;
+    return ptr == s->buf && size <= sizeof s->buf ? ptr : NULL;
+}
+
+static void scr_free(void *ctx, void *ptr)
+{
+    num_scratch *s = ctx;
+    if (ptr == s->buf)
+        s->busy = 0;
+}
+
+typedef struct {
+    char *p, *end;
+    int full;
+    num_scratch scr;
+    yyjson_alc alc;
+} out_buf;
+
+static void put(out_buf *o, const char *s, size_t n)
+{
+    if (o->full || (size_t)(o->end - o->p) < n) {
+        o->full = 1;
+        return;
+    }
+    memcpy(o->p, s, n);
+    o->p += n;
+}
+
+#define PUT_LIT(o, s) put((o), (s), sizeof(s) - 1)
+
+/* one value through yyjson's number writer: shortest representation that reads back to the
+ * same double (integral values as "2500.0"); NaN/inf (never on an ok line) as null */
+static void put_val(out_buf *o, yyjson_mut_val *val)
+{
+    size_t n = 0;
+    char *s = yyjson_mut_val_write_opts(val, YYJSON_WRITE_INF_AND_NAN_AS_NULL, &o->alc, &n,
+                                        NULL);
+    if (!s) {
+        o->full = 1;
+        return;
+    }
+    put(o, s, n);
+    o->alc.free(o->alc.ctx, s);
+}
+
+static void put_real(out_buf *o, double d)
+{
+    yyjson_mut_val val;
+    yyjson_mut_set_real(&val, d);
+    put_val(o, &val);
+}
+
+static void put_sint(out_buf *o, long long i)
+{
+    yyjson_mut_val val;
+    yyjson_mut_set_sint(&val, (int64_t)i);
+    put_val(o, &val);
 }
 
 size_t psdrx_format_result(char *buf, size_t buflen, const psdrx_record *rec,
@@ -97,35 +279,54 @@ size_t psdrx_format_result(char *buf, size_t buflen, const psdrx_record *rec,
 size_t psdrx_format_result_ex(char *buf, size_t buflen, const psdrx_record *rec,
                               const char *status, const psdrx_position *pos, int with_meas)
 {
-    int n = 0;
-    char tbuf[32], abuf[32];
-    if (rec && rec->has_t)
-        snprintf(tbuf, sizeof tbuf, "%.17g", rec->t);
-    else
-        strcpy(tbuf, "null");
-    if (rec && rec->has_agent)
-        snprintf(abuf, sizeof abuf, "%lld", rec->agent);
-    else
-        strcpy(abuf, "null");
-    if (strcmp(status, "ok") == 0 && pos && with_meas) {
-        n = snprintf(buf, buflen,
-                     "{\"t\": %s, \"agent\": %s, \"x\": %.17g, \"y\": %.17g, \"z\": %.17g, "
-                     "\"theta_x\": %.17g, \"theta_y\": %.17g, \"impact\": [%.17g, %.17g], "
-                     "\"meas\": [%.17g, %.17g], \"status\": \"ok\"}\n",
-                     tbuf, abuf, pos->x, pos->y, pos->z, pos->theta_x, pos->theta_y,
-                     pos->impact_x, pos->impact_y, pos->meas_x, pos->meas_y);
-    } else if (strcmp(status, "ok") == 0 && pos) {
-        n = snprintf(buf, buflen,
-                     "{\"t\": %s, \"agent\": %s, \"x\": %.17g, \"y\": %.17g, \"z\": %.17g, "
-                     "\"theta_x\": %.17g, \"theta_y\": %.17g, \"impact\": [%.17g, %.17g], "
-                     "\"status\": \"ok\"}\n",
-                     tbuf, abuf, pos->x, pos->y, pos->z, pos->theta_x, pos->theta_y,
-                     pos->impact_x, pos->impact_y);
-    } else {
-        n = snprintf(buf, buflen, "{\"t\": %s, \"agent\": %s, \"status\": \"%s\"}\n", tbuf,
-                     abuf, status);
-    }
-    if (n < 0 || (size_t)n >= buflen)
+    if (!buf || buflen == 0)
         return 0;
-    return (size_t)n;
+    out_buf o = {.p = buf, .end = buf + buflen - 1}; /* room for the NUL */
+    o.alc = (yyjson_alc){scr_malloc, scr_realloc, scr_free, &o.scr};
+    PUT_LIT(&o, "{\"t\": ");
+    if (rec && rec->has_t)
+        put_real(&o, rec->t);
+    else
+        PUT_LIT(&o, "null");
+    PUT_LIT(&o, ", \"agent\": ");
+    if (rec && rec->has_agent)
+        put_sint(&o, rec->agent);
+    else
+        PUT_LIT(&o, "null");
+    if (strcmp(status, "ok") == 0 && pos) {
+        PUT_LIT(&o, ", \"x\": ");
+        put_real(&o, pos->x);
+        PUT_LIT(&o, ", \"y\": ");
+        put_real(&o, pos->y);
+        PUT_LIT(&o, ", \"z\": ");
+        put_real(&o, pos->z);
+        PUT_LIT(&o, ", \"theta_x\": ");
+        put_real(&o, pos->theta_x);
+        PUT_LIT(&o, ", \"theta_y\": ");
+        put_real(&o, pos->theta_y);
+        PUT_LIT(&o, ", \"impact\": [");
+        put_real(&o, pos->impact_x);
+        PUT_LIT(&o, ", ");
+        put_real(&o, pos->impact_y);
+        if (with_meas) {
+            PUT_LIT(&o, "], \"meas\": [");
+            put_real(&o, pos->meas_x);
+            PUT_LIT(&o, ", ");
+            put_real(&o, pos->meas_y);
+        }
+        PUT_LIT(&o, "], \"status\": \"ok\"}\n");
+    } else {
+        /* status names are fixed identifiers: no escaping needed, but never trust it blindly */
+        size_t n = strlen(status);
+        for (size_t i = 0; i < n; i++)
+            if (status[i] == '"' || status[i] == '\\' || (unsigned char)status[i] < 0x20)
+                return 0;
+        PUT_LIT(&o, ", \"status\": \"");
+        put(&o, status, n);
+        PUT_LIT(&o, "\"}\n");
+    }
+    if (o.full)
+        return 0;
+    *o.p = '\0';
+    return (size_t)(o.p - buf);
 }

@@ -210,6 +210,28 @@ def check_help_and_exits(exe, tmp):
         raise Fail(f"missing input: exit {rc}, expected 4")
 
 
+def check_block_io(exe, tmp):
+    """solve's block reader: CRLF, a last line without newline, a line longer than the 1 MiB
+    input block, many lines across block boundaries, --output to a file."""
+    p = good_cfg(tmp)
+    ok = '{"t": 0.5, "agent": 3, "v": [0.1, 0.4, 0.3, 0.2]}'
+    longl = '{"t": 1, "agent": 4, "pad": "' + "x" * (3 << 20) + '", "v": [0.1, 0.4, 0.3, 0.2]}'
+    inp = ok + "\r\n" + longl + "\n" + "\n".join([ok] * 30000) + "\n{bad\n" + ok
+    fin, fout = os.path.join(tmp, "blk.jsonl"), os.path.join(tmp, "blk.out.jsonl")
+    open(fin, "w").write(inp)
+    rc, out, err = run(exe + ["solve", "--config", p, "--input", fin, "--output", fout])
+    got = open(fout).read().splitlines() if os.path.exists(fout) else []
+    if rc != 0 or out or len(got) != 30004:
+        raise Fail(f"block I/O: exit {rc}, {len(got)} lines for 30004: {err[-300:]}")
+    st = [json.loads(l)["status"] for l in got]
+    if st[:2] != ["ok", "ok"] or st[-2:] != ["bad_json", "ok"] or st.count("ok") != 30003:
+        raise Fail(f"block I/O: statuses {st[:3]} ... {st[-3:]}")
+    if json.loads(got[1])["agent"] != 4 or "line 30003: bad_json" not in err:
+        raise Fail(f"block I/O: long line or bad-line message wrong: {got[1]} {err[-300:]}")
+    if len(set(got[2:-2])) != 1 or json.loads(got[0]) != json.loads(got[2]):
+        raise Fail("block I/O: identical input lines give different output lines")
+
+
 def check_run(exe, fake_pl, tmp, native):
     """psdrx run against the fake PL (sock:), --record / replay:, --raw | solve, --udp."""
     import socket
@@ -334,6 +356,7 @@ def main():
             check_bad_lines(exe, tmp)
             check_calibrate(exe, a.golden, tmp)
             check_help_and_exits(exe, tmp)
+            check_block_io(exe, tmp)
             if a.fake_pl:
                 check_run(exe, a.fake_pl, tmp, not a.emulator)
     except Fail as e:

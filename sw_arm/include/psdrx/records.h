@@ -1,6 +1,8 @@
 /*
  * psdrx JSON-lines records: parse one input line {"t": s, "agent": id, "v": [X1,X2,Y1,Y2]}
- * (jansson) and format one output line (no allocation; caller's buffer).
+ * (yyjson, strict RFC 8259, duplicate keys rejected) and format one output line into the
+ * caller's buffer (numbers by yyjson's shortest round-trip writer; no allocation).
+ * Both are reentrant (no global state).
  */
 #ifndef PSDRX_RECORDS_H
 #define PSDRX_RECORDS_H
@@ -30,13 +32,15 @@ typedef struct {
     int has_t, has_agent;             /* for error lines: which fields could be read */
 } psdrx_record;
 
-/* Parse one line (len bytes, need not be NUL-terminated). msg gets a human-readable reason. */
+/* Parse one line (len bytes, need not be NUL-terminated). msg gets a human-readable reason.
+ * Lines up to ~2 KiB are parsed from an on-stack pool, longer ones with malloc. */
 psdrx_rec_status psdrx_record_parse(const char *line, size_t len, psdrx_record *rec, char *msg,
                                     size_t msglen);
 
 /* Format an output line (with '\n'); pos is used only when status is "ok".
  * Returns the number of bytes written (excluding the NUL), or 0 if buf is too small
- * (>= 512 bytes always suffices). */
+ * (>= 512 bytes always suffices). Numbers: the shortest text that reads back to the same
+ * double (integral values as "2500.0"); `agent` as an integer; t/agent null when absent. */
 size_t psdrx_format_result(char *buf, size_t buflen, const psdrx_record *rec,
                            const char *status, const psdrx_position *pos);
 /* Same, with "meas": [x, y] (measured impact point of eq 1-2, before undistortion) added to
