@@ -10,7 +10,10 @@ Measures (one host core, `taskset -c 0` when available):
   c_cli:        `psdrx solve --input records.jsonl --output /dev/null` (JSON parse + solve +
                 format, end to end)
   instructions per position: valgrind --tool=callgrind total Ir for M and 2M records, the
-                difference divided by M (start-up cost cancels), for the library and the CLI.
+                difference divided by M (start-up cost cancels), for the library and the CLI;
+                for the CLI also split (callgrind_annotate, inclusive) into the JSON reader
+                psdrx_record_parse, psdrx_solve and the formatter psdrx_format_result_ex (the
+                rest: line splitting, block I/O).
 Writes OUTDIR/app.json and prints a table. Targets: >= 1e6 positions/s, <= 2000 instr/pos.
 """
 
@@ -44,13 +47,30 @@ def pin():
     return ["taskset", "-c", "0"] if shutil.which("taskset") else []
 
 
-def callgrind_ir(cmd):
-    out = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"]
-                         + cmd, capture_output=True, text=True)
+STAGES = ("psdrx_record_parse", "psdrx_solve", "psdrx_format_result_ex")
+
+
+def callgrind_ir(cmd, outfile=None):
+    """Total instructions (Ir) of cmd under callgrind; with outfile, also the inclusive Ir of
+    each function in STAGES (dict)."""
+    out = subprocess.run(["valgrind", "--tool=callgrind",
+                          f"--callgrind-out-file={outfile or '/dev/null'}"] + cmd,
+                         capture_output=True, text=True)
     m = re.search(r"Collected : (\d+)", out.stderr) or re.search(r"refs:\s+([\d,]+)", out.stderr)
     if out.returncode != 0 or not m:
         raise RuntimeError(f"valgrind failed: {out.stderr[-500:]}")
-    return int(m.group(1).replace(",", ""))
+    total = int(m.group(1).replace(",", ""))
+    if not outfile:
+        return total
+    ann = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", outfile],
+                         capture_output=True, text=True, check=True).stdout
+    stages = {}
+    for f in STAGES:
+        mm = re.search(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*:" + f + r"\s", ann, re.M)
+        if not mm:
+            raise RuntimeError(f"callgrind_annotate: no line for {f}")
+        stages[f] = int(mm.group(1).replace(",", ""))
+    return total, stages
 
 
 def main():
@@ -112,10 +132,13 @@ def main():
             if i >= m:
                 break
             fo.write(line)
-    ir_cli = (callgrind_ir([exe, "solve", "--config", cfg_path, "--input", jl_vg, "--output",
-                            "/dev/null"])
-              - callgrind_ir([exe, "solve", "--config", cfg_path, "--input", head, "--output",
-                              "/dev/null"])) / m
+    cli = [exe, "solve", "--config", cfg_path, "--output", "/dev/null", "--input"]
+    cg2, cg1 = os.path.join(a.outdir, "callgrind.2m.out"), os.path.join(a.outdir, "callgrind.m.out")
+    tot2, st2 = callgrind_ir(cli + [jl_vg], cg2)
+    tot1, st1 = callgrind_ir(cli + [head], cg1)
+    ir_cli = (tot2 - tot1) / m
+    split = {f: (st2[f] - st1[f]) / m for f in STAGES}
+    split["other"] = ir_cli - sum(split.values())
     res = {
         "records": a.records,
         "host_cpu": next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo")
@@ -125,20 +148,41 @@ def main():
         "c_cli_positions_per_s": a.records / t_cli,
         "c_library_instructions_per_position": ir_lib,
         "c_cli_instructions_per_position": ir_cli,
+        "c_cli_instructions_split": {"parse": split["psdrx_record_parse"],
+                                     "solve": split["psdrx_solve"],
+                                     "format": split["psdrx_format_result_ex"],
+                                     "other": split["other"]},
+        "c_cli_over_numpy": (a.records / t_cli) / (a.records / t_np),
+        "c_library_over_numpy": lib["positions_per_s"] / (a.records / t_np),
+        "meets": {"c_cli_positions_per_s": a.records / t_cli >= TARGET_PPS,
+                  "c_cli_instructions_per_position": ir_cli <= TARGET_INSTR,
+                  "c_library_positions_per_s": lib["positions_per_s"] >= TARGET_PPS,
+                  "c_library_instructions_per_position": ir_lib <= TARGET_INSTR},
+        "json_library": "yyjson 0.10.0",
+        "load_average_1min": os.getloadavg()[0],
         "valgrind_records": m,
         "targets": {"positions_per_s": TARGET_PPS, "instructions_per_position": TARGET_INSTR},
         "command": "make bench-app",
     }
     json.dump(res, open(os.path.join(a.outdir, "app.json"), "w"), indent=2)
-    print(f"psdrx bench-app ({a.records} records, one core, {res['host_cpu']})")
-    print(f"  {'path':<34}{'positions/s':>14}{'instr/position':>16}")
-    print(f"  {'numpy reference (vectorised)':<34}{res['numpy_positions_per_s']:>14.3g}{'-':>16}")
+    ok = lambda b: "meets" if b else "MISSES"
+    print(f"psdrx bench-app ({a.records} records, one core, {res['host_cpu']}, "
+          f"load {res['load_average_1min']:.2f})")
+    print(f"  {'path':<34}{'positions/s':>14}{'x numpy':>9}{'instr/position':>16}")
+    print(f"  {'numpy reference (vectorised)':<34}{res['numpy_positions_per_s']:>14.3g}"
+          f"{1.0:>9.2f}{'-':>16}")
     print(f"  {'C library psdrx_solve()':<34}{res['c_library_positions_per_s']:>14.3g}"
-          f"{ir_lib:>16.0f}")
+          f"{res['c_library_over_numpy']:>9.2f}{ir_lib:>16.0f}")
     print(f"  {'C CLI psdrx solve (JSON in/out)':<34}{res['c_cli_positions_per_s']:>14.3g}"
-          f"{ir_cli:>16.0f}")
-    print(f"  targets: >= {TARGET_PPS:.0e} positions/s, <= {TARGET_INSTR} instructions/position"
-          f" -> {os.path.join(a.outdir, 'app.json')}")
+          f"{res['c_cli_over_numpy']:>9.2f}{ir_cli:>16.0f}")
+    sp = res["c_cli_instructions_split"]
+    print(f"  CLI instructions per line: parse {sp['parse']:.0f}, solve {sp['solve']:.0f}, "
+          f"format {sp['format']:.0f}, other {sp['other']:.0f}")
+    mt = res["meets"]
+    print(f"  targets: >= {TARGET_PPS:.0e} positions/s (library {ok(mt['c_library_positions_per_s'])}"
+          f", CLI {ok(mt['c_cli_positions_per_s'])}), <= {TARGET_INSTR} instructions/position "
+          f"(library {ok(mt['c_library_instructions_per_position'])}, CLI "
+          f"{ok(mt['c_cli_instructions_per_position'])}) -> {os.path.join(a.outdir, 'app.json')}")
     return 0
 
 
