@@ -1,8 +1,10 @@
 """Calibration: electrical (gains, offsets, noise floor) and the plane of motion (eq 6-12).
 
-Electrical model: a raw per-channel value v_raw = gain_c * v_true + offset_c, so
-``electrical`` returns (v_raw - offset) / gain.  For tone amplitudes (band-pass output) the
-ADC offset does not pass the filter; use offset = 0 there (the default in receiver.solve).
+Electrical model: a raw per-channel value v_raw = v_true / gain_c + offset_c, i.e. gain_c is
+the per-channel correction factor, and ``electrical`` returns gain * (v_raw - offset): the same
+convention as issue 6 and the application's CONFIG.json (``electrical.gain``, docs/app.md), so
+the numbers carry over unchanged.  For tone amplitudes (band-pass output) the ADC offset does
+not pass the filter; use offset = 0 there (the default in receiver.solve).
 
 Plane calibration (seed section 3.1): a template of >= 5 IREDs (4 is the mathematical minimum)
 at known planar coordinates (Xt, Yt) [mm]; their measured impact points (x, y) [mm] are
@@ -26,10 +28,11 @@ def _vec4(a, name):
 
 
 def electrical(v_raw, gain, offset):
-    """Electrically calibrated values (v_raw - offset) / gain.
+    """Electrically calibrated values gain * (v_raw - offset) (issue 6, docs/app.md).
 
-    v_raw (..., 4); gain, offset (4,) or scalars.  Raises ValueError for non-finite input or
-    a non-positive gain."""
+    v_raw (..., 4) raw values; gain (4,) or scalar, dimensionless correction factors; offset
+    (4,) or scalar, same unit as v_raw.  Raises ValueError for non-finite input or a
+    non-positive gain."""
     v = np.asarray(v_raw, dtype=float)
     if v.ndim < 1 or v.shape[-1] != 4:
         raise ValueError(f"electrical: expected shape (..., 4), got {v.shape}")
@@ -39,7 +42,7 @@ def electrical(v_raw, gain, offset):
     if np.any(g <= 0):
         raise ValueError(f"electrical: gains must be positive, got {g}")
     o = _vec4(offset, "offset")
-    return (v - o) / g
+    return g * (v - o)
 
 
 def remove_noise_floor(ms, floor):
@@ -60,8 +63,11 @@ def electrical_from_captures(dark, flat):
 
     dark: no light on the PSD -> offset = per-channel mean [LSB], noise_var = per-channel
     variance [LSB^2].  flat: a modulated source centred on the PSD (equal photocurrent on the
-    four electrodes) -> gain_c = AC rms of (flat - dark mean) with the dark variance removed,
-    normalised to mean 1.  Returns dict(gain=(4,), offset=(4,), noise_var=(4,))."""
+    four electrodes) -> F_c = AC rms of (flat - dark mean) with the dark variance removed,
+    gain_c = mean(F) / F_c (the correction factor of ``electrical``: equal calibrated values
+    on the four channels; the reciprocals 1/gain_c average 1, as the application's
+    calibrate-electrical --mode adc).  Returns dict(gain=(4,), offset=(4,) [LSB],
+    noise_var=(4,) [LSB^2])."""
     dark = np.asarray(dark, dtype=float)
     flat = np.asarray(flat, dtype=float)
     for name, a in (("dark", dark), ("flat", flat)):
@@ -76,7 +82,7 @@ def electrical_from_captures(dark, flat):
         raise ValueError("electrical_from_captures: no signal above the dark noise in the flat "
                          f"capture on channel(s) {np.flatnonzero(ac <= 0).tolist()}")
     rms = np.sqrt(ac)
-    return dict(gain=rms / rms.mean(), offset=offset, noise_var=noise_var)
+    return dict(gain=rms.mean() / rms, offset=offset, noise_var=noise_var)
 
 
 def _normaliser(p):

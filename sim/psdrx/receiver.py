@@ -265,7 +265,8 @@ def gold_correlate(adc, cfg=GoldConfig()):
 @dataclass(frozen=True)
 class SolveConfig:
     """lens; plane (A, B, C, D) or Plane; gain, offset (4,) electrical calibration of the
-    amplitudes (offset 0 for band-pass amplitudes); lx_mm, ly_mm PSD active area."""
+    amplitudes, v = gain * (v_raw - offset) (calib.electrical; the CONFIG.json convention;
+    offset 0 for band-pass amplitudes); lx_mm, ly_mm PSD active area."""
     lens: Lens = field(default_factory=Lens)
     plane: Tuple[float, float, float, float] = (0.0, 0.0, 1.0, -2500.0)
     gain: Tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)

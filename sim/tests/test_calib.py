@@ -101,7 +101,9 @@ def test_bad_inputs():
 
 def test_electrical_and_noise_floor():
     v = np.array([[10.0, 20.0, 30.0, 40.0]])
-    np.testing.assert_allclose(calib.electrical(v, [1, 2, 3, 4], [0, 0, 0, 4]), [[10, 10, 10, 9]])
+    # V = gain * (V_raw - offset), the application's convention (issue 6)
+    np.testing.assert_allclose(calib.electrical(v, [1, 0.5, 0.25, 2], [0, 0, 0, 4]),
+                               [[10, 10, 7.5, 72]])
     with pytest.raises(ValueError):
         calib.electrical(v, [1, 0, 1, 1], 0)
     with pytest.raises(ValueError):
@@ -124,7 +126,11 @@ def test_electrical_from_captures_recovers_imbalance():
     flat = s.simulate(flat_sc, n_samples=200_000, seed=1).adc
     cal = calib.electrical_from_captures(dark, flat)
     g = rx.gains()
-    np.testing.assert_allclose(cal["gain"], g / g.mean(), rtol=2e-3)
+    # correction factors: gain * g equalises the channels, reciprocals average 1
+    np.testing.assert_allclose(cal["gain"], g.mean() / g, rtol=2e-3)
+    assert np.mean(1.0 / cal["gain"]) == pytest.approx(1.0, rel=1e-12)
+    flat_cal = calib.electrical(flat.std(axis=0), cal["gain"], 0.0)
+    assert np.ptp(flat_cal) / flat_cal.mean() < 3e-3
     np.testing.assert_allclose(cal["offset"], off, atol=0.05)
     np.testing.assert_allclose(cal["noise_var"], 4.0 + 1 / 12, rtol=0.03)
     with pytest.raises(ValueError, match="no signal"):

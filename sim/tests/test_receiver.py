@@ -19,7 +19,7 @@ def _scenario(agents, snr=None, quantize=False, ambient=s.Ambient()):
 
 def _solve_cfg():
     return r.SolveConfig(lens=LENS, plane=PLANE.as_tuple(),
-                         gain=s.Receiver(imbalance=IMB).gains())
+                         gain=1.0 / s.Receiver(imbalance=IMB).gains())
 
 
 @pytest.mark.parametrize("uv", [(0.0, 0.0), (300.0, -200.0), (-550.0, 480.0)])
@@ -186,7 +186,7 @@ def test_gain_error_moves_the_spot_by_l_eps_over_8_and_calibration_removes_it():
     raw = r.solve_full(amp, r.SolveConfig())
     assert raw["impact"][0] == pytest.approx(9.0 * eps / 8, rel=1e-3)
     assert raw["impact"][1] == pytest.approx(9.0 * eps / 8, rel=1e-3)
-    cal = r.solve_full(amp, r.SolveConfig(gain=rx.gains()))
+    cal = r.solve_full(amp, r.SolveConfig(gain=1.0 / rx.gains()))
     assert np.abs(cal["impact"]).max() < 1e-9
 
 

@@ -13,13 +13,12 @@ Writes into OUTDIR (never committed; `make test-sw` puts it under build/sw/golde
   plane.json       {"cases": [{"name", "lens": {...}, "template": [[Xt,Yt]...],
                      "impact": [[x,y]...], "plane": [4], "R": [[3]x3], "t": [3],
                      "H": [[3]x3], "rms_residual_mm", "rms_reproj_mm"}]}
-  electrical.json  {"cases": [{"dark": [[4]...], "flat": [[4]...], "gain": [4] (C convention
-                     V = gain (V_raw - offset), i.e. 1 / the model's gain), "offset": [4],
+  electrical.json  {"cases": [{"dark": [[4]...], "flat": [[4]...], "gain": [4], "offset": [4],
                      "noise_var": [4]}]}
 
 Conventions (docs/architecture.md): channel order [X1, X2, Y1, Y2]; mm; rad.
-The model's electrical convention is v = (v_raw - offset) / gain_model; the app's config uses
-V = gain (V_raw - offset), so gain_config = 1 / gain_model (converted here).
+Electrical calibration: V = gain (V_raw - offset) in the model (psdrx.calib.electrical) and in
+the app's config alike: the gains are written as the model uses them.
 """
 
 import argparse
@@ -88,7 +87,7 @@ def solve_cases(rng, n):
                                  (1 - u) * (1 + w)]) / 4
             amp = rng.uniform(0.5, 2000.0)
             vtrue = frac * amp
-            vraw = vtrue * cfg_m["gain"] + cfg_m["offset"]
+            vraw = vtrue / cfg_m["gain"] + cfg_m["offset"]
             if i % 97 == 5:
                 vraw = np.array(offset, float) - rng.uniform(0, 1, 4)  # no signal
             st, out = status_of(vraw, cfg_m, lens, plane)
@@ -100,7 +99,7 @@ def solve_cases(rng, n):
                   "lens": {"f_mm": lens.f_mm, "cx_mm": lens.cx_mm, "cy_mm": lens.cy_mm,
                            "k1": lens.k1, "k2": lens.k2},
                   "plane": list(plane.as_tuple()),
-                  "electrical": {"gain": [1.0 / g for g in gain_m],
+                  "electrical": {"gain": [float(g) for g in gain_m],
                                  "offset": [float(o) for o in offset]}}
         cases.append(dict(name=name, config=config, records=recs))
     return cases
@@ -150,7 +149,7 @@ def electrical_cases(rng):
         flat = np.round(flat)
         r = calib.electrical_from_captures(dark, flat)
         cases.append(dict(dark=dark.tolist(), flat=flat.tolist(),
-                          gain=(1.0 / np.asarray(r["gain"])).tolist(),
+                          gain=np.asarray(r["gain"]).tolist(),
                           offset=np.asarray(r["offset"]).tolist(),
                           noise_var=np.asarray(r["noise_var"]).tolist()))
     return cases
