@@ -1,7 +1,8 @@
 # SoC integration: register map (regs/psdrx.rdl -> Verilog/C/Python/Markdown), AXI4-Lite
 # register block, psdrx_top, device-tree overlay, Vivado bitstream for the MicroZed.
 
-SOC_CTRL_SRCS := hdl/soc/psdrx_ctrl.v hdl/soc/psdrx_regs.v hdl/soc/psdrx_axil_slave.v
+SOC_CTRL_SRCS := hdl/soc/psdrx_ctrl.v hdl/soc/psdrx_regs.v hdl/soc/psdrx_axil_slave.v \
+                 hdl/soc/psdrx_snap_ram.v
 REGMAP_OUT    := hdl/soc/psdrx_regs.v hdl/soc/psdrx_ctrl.v sw_arm/include/psdrx_regs.h \
                  sim/psdrx/regs.py docs/regmap.md
 

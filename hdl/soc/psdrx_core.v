@@ -1,11 +1,16 @@
 /*
  * psdrx_core: everything of the PL behind the sample-source mux.
  *
- *   AXI4-Lite (M_AXI_GP0) -> psdrx_ctrl (register file, capture-on-read snapshots, irq)
+ *   AXI4-Lite (M_AXI_GP0) -> psdrx_ctrl (register file, RAM-backed capture-on-read
+ *   snapshots, irq)
  *   sample stream s_axis (ADC capture or test source, selected in psdrx_top)
  *     -> psdrx_tone_path (band-pass bank + sliding sum of squares) -> psdrx_tone_mirror
- *     -> psdrx_gold_path (Gold correlators, all lags)
+ *        (streams each set into the TONE_RES snapshot RAM)
+ *     -> psdrx_gold_path (Gold correlators, all lags) -> Gold writer below (streams each
+ *        period's result vectors into the GOLD_RES snapshot RAM)
  *   results -> TONE_RES / GOLD_RES areas, events -> IRQ_STATUS, sticky flags -> FLAGS.
+ * A result event (IRQ_STATUS, STATUS.*_VALID) is raised when the set is committed, i.e.
+ * when a SEQ read returns it.
  *
  * The stream is broadcast to both paths: a beat is taken when every enabled path is
  * ready (a disabled path does not hold the stream). Test-source configuration and the
@@ -147,6 +152,7 @@ initial begin
 end
 
 // ------------------------------------------------------------------ register block
+reg dp_rst_reg, gold_rst_reg;
 wire       ctrl_tone_en, ctrl_gold_en, ctrl_adc_en, ctrl_src_sel, ctrl_soft_rst;
 wire       irq_en_tone, irq_en_gold, irq_en_flags;
 wire       irq_status_tone, irq_status_gold, irq_status_flags;
@@ -168,7 +174,12 @@ wire [31:0] tsrc_value_lo_value, tsrc_value_hi_value;
 wire        replay_data_hi_data_swmod;
 wire [15:0] replay_addr_addr;
 
-wire [4095:0] tone_res_set, gold_res_set;
+wire        tone_res_wr_en, tone_res_wr_commit;
+wire [6:0]  tone_res_wr_addr;
+wire [31:0] tone_res_wr_data;
+reg         gold_res_wr_en_reg, gold_res_wr_commit_reg;
+reg  [6:0]  gold_res_wr_addr_reg;
+reg  [31:0] gold_res_wr_data_reg;
 wire status_tone_valid, status_gold_valid, status_src_active, status_flags_any;
 wire status_tone_coef_pending, status_gold_cfg_pending;
 wire ev_tone, ev_gold;
@@ -199,8 +210,16 @@ psdrx_ctrl ctrl_inst (
     .s_axil_rvalid(s_axil_rvalid),
     .s_axil_rready(s_axil_rready),
     .irq(irq),
-    .tone_res_set(tone_res_set),
-    .gold_res_set(gold_res_set),
+    .tone_res_wr_en(tone_res_wr_en),
+    .tone_res_wr_addr(tone_res_wr_addr),
+    .tone_res_wr_data(tone_res_wr_data),
+    .tone_res_wr_commit(tone_res_wr_commit),
+    .tone_res_clear(dp_rst_reg),
+    .gold_res_wr_en(gold_res_wr_en_reg),
+    .gold_res_wr_addr(gold_res_wr_addr_reg),
+    .gold_res_wr_data(gold_res_wr_data_reg),
+    .gold_res_wr_commit(gold_res_wr_commit_reg),
+    .gold_res_clear(dp_rst_reg),
     .scratch_value(scratch_value),
     .caps0_nch(8'd4),
     .caps0_nbands(NBANDS[7:0]),
@@ -287,7 +306,6 @@ assign replay_wr_addr = replay_addr_addr;
 assign replay_wr_data = {replay_data_hi_data, replay_data_lo_data};
 
 // ------------------------------------------------------------------ data-path resets
-reg dp_rst_reg, gold_rst_reg;
 always @(posedge clk) begin
     dp_rst_reg <= rst || ctrl_soft_rst;
     gold_rst_reg <= rst || ctrl_soft_rst || !ctrl_gold_en;
@@ -378,17 +396,16 @@ wire unused_tone_mon = &{1'b0, tone_mon_valid, tone_mon_band, tone_mon_last, ton
                          tone_coef_addr_addr, tone_hop_samples, tone_window_hops};
 assign status_tone_coef_pending = tone_coef_pending;
 
-wire [64*NCH*NBT-1:0] tone_pub_sumsq;
-wire [31:0]           tone_pub_seq;
-wire                  tone_pub_valid;
-
+// TONE_RES: word 0 SEQ, word 0x40 + 2e (+1) = SUMSQ[e] LO (HI), e = band*NCH + ch
 psdrx_tone_mirror #(
     .NCH(NCH),
     .NBT(NBT),
     .BW(BW),
     .CHW(CHW),
     .RES_W(RES_W),
-    .RD_LAT(2)
+    .RD_LAT(2),
+    .WA_W(7),
+    .WBASE(64)
 )
 tone_mirror_inst (
     .clk(clk),
@@ -398,17 +415,12 @@ tone_mirror_inst (
     .res_rd_data(tone_rd_data),
     .res_seq(tone_seq),
     .res_valid(tone_valid),
-    .pub_sumsq(tone_pub_sumsq),
-    .pub_seq(tone_pub_seq),
-    .pub_valid(tone_pub_valid)
+    .wr_en(tone_res_wr_en),
+    .wr_addr(tone_res_wr_addr),
+    .wr_data(tone_res_wr_data),
+    .wr_commit(tone_res_wr_commit)
 );
-
-// TONE_RES: word 0 SEQ, word 0x40 + 2e (+1) = SUMSQ[e] LO (HI)
-assign tone_res_set[31:0] = tone_pub_seq;
-assign tone_res_set[32*64-1:32] = {(32*63){1'b0}};
-assign tone_res_set[32*64 +: 64*NCH*NBT] = tone_pub_sumsq;
-assign tone_res_set[4095:32*64+64*NCH*NBT] = {(4096-32*64-64*NCH*NBT){1'b0}};
-assign ev_tone = tone_pub_valid;
+assign ev_tone = tone_res_wr_commit;
 
 // ------------------------------------------------------------------ Gold path
 wire                      gold_valid;
@@ -462,45 +474,87 @@ gold_inst (
 wire unused_gold_cfg = &{1'b0, gold_code_index, gold_cfg_slot_en};
 assign status_gold_cfg_pending = gold_cfg_pending;
 
-reg gold_have_reg, tone_have_reg;
+// GOLD_RES writer: on every res_valid the period's result vectors (stable until the next
+// res_valid) are streamed into the snapshot RAM, one word per cycle: INFO (word 1), then
+// slot s words 0x40 + 16 s + j, j = 0 .. 12 (MAG[0..3] LO/HI, PEAK_LAG, PEAK2, PEAK_MEAN,
+// DET, CODE), then SEQ (word 0, periods published = res_seq + 1) with the commit.
+// A res_valid during the stream restarts it (never happens at the code-period rates).
+reg             gw_busy_reg, gw_info_reg;
+reg [1:0]       gw_slot_reg;
+reg [3:0]       gw_j_reg;
+reg             gold_have_reg, tone_have_reg;
+
+// word j of slot gw_slot_reg: one AND-OR mux over constant part-selects (an index
+// expression with a multiplication would synthesise as a wide shifter)
+reg [31:0] gw_slot_word;
+integer gi;
+always @* begin
+    gw_slot_word = 32'd0;
+    for (gi = 0; gi < NSLOTS; gi = gi + 1) begin
+        if ({30'd0, gw_slot_reg} == gi) begin
+            case (gw_j_reg)
+                4'd0: gw_slot_word[MW-1:0] = gold_mag[MW*(gi*NCH + 0) +: MW];
+                4'd2: gw_slot_word[MW-1:0] = gold_mag[MW*(gi*NCH + 1) +: MW];
+                4'd4: gw_slot_word[MW-1:0] = gold_mag[MW*(gi*NCH + 2) +: MW];
+                4'd6: gw_slot_word[MW-1:0] = gold_mag[MW*(gi*NCH + 3) +: MW];
+                4'd8: gw_slot_word[10:0] = gold_lag[11*gi +: 11];
+                4'd9: gw_slot_word[15:0] = gold_ps[16*gi +: 16];
+                4'd10: gw_slot_word[15:0] = gold_pm[16*gi +: 16];
+                4'd11: gw_slot_word[1:0] = {gold_en_res[gi], gold_det[gi]};
+                4'd12: gw_slot_word[10:0] = gold_code[11*gi +: 11];
+                default: gw_slot_word = 32'd0;
+            endcase
+        end
+    end
+end
+
 always @(posedge clk) begin
     if (dp_rst_reg) begin
+        gw_busy_reg <= 1'b0;
+        gw_info_reg <= 1'b0;
+        gw_slot_reg <= 2'd0;
+        gw_j_reg <= 4'd0;
+        gold_res_wr_en_reg <= 1'b0;
+        gold_res_wr_commit_reg <= 1'b0;
         gold_have_reg <= 1'b0;
         tone_have_reg <= 1'b0;
     end else begin
-        gold_have_reg <= gold_have_reg || gold_valid;
-        tone_have_reg <= tone_have_reg || tone_pub_valid;
+        gold_res_wr_en_reg <= 1'b0;
+        gold_res_wr_commit_reg <= 1'b0;
+        gold_have_reg <= gold_have_reg || gold_res_wr_commit_reg;
+        tone_have_reg <= tone_have_reg || tone_res_wr_commit;
+        if (gold_valid) begin
+            gw_busy_reg <= 1'b1;
+            gw_info_reg <= 1'b1;
+            gw_slot_reg <= 2'd0;
+            gw_j_reg <= 4'd0;
+        end else if (gw_busy_reg) begin
+            gold_res_wr_en_reg <= 1'b1;
+            if (gw_info_reg) begin
+                gw_info_reg <= 1'b0;
+                gold_res_wr_addr_reg <= 7'd1;
+                gold_res_wr_data_reg <= {16'd0, gold_res_flags, 4'd0, gold_n};
+            end else if (gw_j_reg == 4'd13) begin
+                gw_busy_reg <= 1'b0;
+                gold_res_wr_addr_reg <= 7'd0;
+                gold_res_wr_data_reg <= gold_seq + 32'd1;
+                gold_res_wr_commit_reg <= 1'b1;
+            end else begin
+                gold_res_wr_addr_reg <= {1'b1, gw_slot_reg, gw_j_reg};
+                gold_res_wr_data_reg <= gw_slot_word;
+                if (gw_j_reg == 4'd12 && {30'd0, gw_slot_reg} != NSLOTS - 1) begin
+                    gw_j_reg <= 4'd0;
+                    gw_slot_reg <= gw_slot_reg + 1'b1;
+                end else begin
+                    gw_j_reg <= gw_j_reg + 4'd1;
+                end
+            end
+        end
     end
 end
 assign status_tone_valid = tone_have_reg;
 assign status_gold_valid = gold_have_reg;
-assign ev_gold = gold_valid;
-
-// GOLD_RES: word 0 SEQ (periods published = res_seq + 1), word 1 INFO, slot s at 0x40 + 16 s
-wire [31:0] gold_seq_word = gold_have_reg ? gold_seq + 32'd1 : 32'd0;
-assign gold_res_set[31:0] = gold_seq_word;
-assign gold_res_set[63:32] = {16'd0, gold_res_flags, 4'd0, gold_n};
-assign gold_res_set[32*64-1:64] = {(32*62){1'b0}};
-genvar gs, gm;
-generate
-    for (gs = 0; gs < MAP_NSLOTS; gs = gs + 1) begin : g_gold_slot
-        localparam W0 = 32 * (64 + 16 * gs);
-        if (gs < NSLOTS) begin : g_used
-            for (gm = 0; gm < 4; gm = gm + 1) begin : g_mag
-                assign gold_res_set[W0 + 64*gm +: 64] = {{(64-MW){1'b0}}, gold_mag[MW*(gs*NCH + gm) +: MW]};
-            end
-            assign gold_res_set[W0 + 32*8 +: 32] = {21'd0, gold_lag[11*gs +: 11]};
-            assign gold_res_set[W0 + 32*9 +: 32] = {16'd0, gold_ps[16*gs +: 16]};
-            assign gold_res_set[W0 + 32*10 +: 32] = {16'd0, gold_pm[16*gs +: 16]};
-            assign gold_res_set[W0 + 32*11 +: 32] = {30'd0, gold_en_res[gs], gold_det[gs]};
-            assign gold_res_set[W0 + 32*12 +: 32] = {21'd0, gold_code[11*gs +: 11]};
-            assign gold_res_set[W0 + 32*13 +: 32*3] = {(32*3){1'b0}};
-        end else begin : g_unused
-            assign gold_res_set[W0 +: 32*16] = {(32*16){1'b0}};
-        end
-    end
-endgenerate
-// (the four slot windows fill GOLD_RES up to word 127)
+assign ev_gold = gold_res_wr_commit_reg;
 
 // ------------------------------------------------------------------ sticky flags
 // block conditions (levels) -> rising edges set FLAGS bits; clearing a FLAGS bit also

@@ -141,7 +141,10 @@ always @(posedge clk) begin
     if (rst) begin
         scratch_value_reg <= 32'd0;
     end else begin
-        scratch_value_reg <= wr_scratch ? ((scratch_value_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : scratch_value_reg;
+        if (wr_scratch && reg_wr_strb[0]) scratch_value_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_scratch && reg_wr_strb[1]) scratch_value_reg[15:8] <= reg_wr_data[15:8];
+        if (wr_scratch && reg_wr_strb[2]) scratch_value_reg[23:16] <= reg_wr_data[23:16];
+        if (wr_scratch && reg_wr_strb[3]) scratch_value_reg[31:24] <= reg_wr_data[31:24];
     end
 end
 assign scratch_value = scratch_value_reg;
@@ -152,7 +155,7 @@ always @(posedge clk) begin
     if (rst) begin
         ctrl_tone_en_reg <= 1'd0;
     end else begin
-        ctrl_tone_en_reg <= wr_ctrl ? ((ctrl_tone_en_reg & ~wr_mask[0]) | (reg_wr_data[0] & wr_mask[0])) : ctrl_tone_en_reg;
+        if (wr_ctrl && reg_wr_strb[0]) ctrl_tone_en_reg <= reg_wr_data[0];
     end
 end
 reg ctrl_gold_en_reg;
@@ -160,7 +163,7 @@ always @(posedge clk) begin
     if (rst) begin
         ctrl_gold_en_reg <= 1'd0;
     end else begin
-        ctrl_gold_en_reg <= wr_ctrl ? ((ctrl_gold_en_reg & ~wr_mask[1]) | (reg_wr_data[1] & wr_mask[1])) : ctrl_gold_en_reg;
+        if (wr_ctrl && reg_wr_strb[0]) ctrl_gold_en_reg <= reg_wr_data[1];
     end
 end
 reg ctrl_adc_en_reg;
@@ -168,7 +171,7 @@ always @(posedge clk) begin
     if (rst) begin
         ctrl_adc_en_reg <= 1'd0;
     end else begin
-        ctrl_adc_en_reg <= wr_ctrl ? ((ctrl_adc_en_reg & ~wr_mask[2]) | (reg_wr_data[2] & wr_mask[2])) : ctrl_adc_en_reg;
+        if (wr_ctrl && reg_wr_strb[0]) ctrl_adc_en_reg <= reg_wr_data[2];
     end
 end
 reg ctrl_src_sel_reg;
@@ -176,7 +179,7 @@ always @(posedge clk) begin
     if (rst) begin
         ctrl_src_sel_reg <= 1'd0;
     end else begin
-        ctrl_src_sel_reg <= wr_ctrl ? ((ctrl_src_sel_reg & ~wr_mask[4]) | (reg_wr_data[4] & wr_mask[4])) : ctrl_src_sel_reg;
+        if (wr_ctrl && reg_wr_strb[0]) ctrl_src_sel_reg <= reg_wr_data[4];
     end
 end
 reg ctrl_soft_rst_reg;
@@ -199,7 +202,7 @@ always @(posedge clk) begin
     if (rst) begin
         irq_en_tone_reg <= 1'd0;
     end else begin
-        irq_en_tone_reg <= wr_irq_en ? ((irq_en_tone_reg & ~wr_mask[0]) | (reg_wr_data[0] & wr_mask[0])) : irq_en_tone_reg;
+        if (wr_irq_en && reg_wr_strb[0]) irq_en_tone_reg <= reg_wr_data[0];
     end
 end
 reg irq_en_gold_reg;
@@ -207,7 +210,7 @@ always @(posedge clk) begin
     if (rst) begin
         irq_en_gold_reg <= 1'd0;
     end else begin
-        irq_en_gold_reg <= wr_irq_en ? ((irq_en_gold_reg & ~wr_mask[1]) | (reg_wr_data[1] & wr_mask[1])) : irq_en_gold_reg;
+        if (wr_irq_en && reg_wr_strb[0]) irq_en_gold_reg <= reg_wr_data[1];
     end
 end
 reg irq_en_flags_reg;
@@ -215,7 +218,7 @@ always @(posedge clk) begin
     if (rst) begin
         irq_en_flags_reg <= 1'd0;
     end else begin
-        irq_en_flags_reg <= wr_irq_en ? ((irq_en_flags_reg & ~wr_mask[2]) | (reg_wr_data[2] & wr_mask[2])) : irq_en_flags_reg;
+        if (wr_irq_en && reg_wr_strb[0]) irq_en_flags_reg <= reg_wr_data[2];
     end
 end
 assign irq_en_tone = irq_en_tone_reg;
@@ -324,7 +327,7 @@ always @(posedge clk) begin
     if (rst) begin
         tone_window_hops_reg <= 6'd10;
     end else begin
-        tone_window_hops_reg <= wr_tone_window ? ((tone_window_hops_reg & ~wr_mask[5:0]) | (reg_wr_data[5:0] & wr_mask[5:0])) : tone_window_hops_reg;
+        if (wr_tone_window && reg_wr_strb[0]) tone_window_hops_reg[5:0] <= reg_wr_data[5:0];
     end
 end
 assign tone_window_hops = tone_window_hops_reg;
@@ -335,7 +338,8 @@ always @(posedge clk) begin
     if (rst) begin
         tone_hop_samples_reg <= 12'd400;
     end else begin
-        tone_hop_samples_reg <= wr_tone_hop ? ((tone_hop_samples_reg & ~wr_mask[11:0]) | (reg_wr_data[11:0] & wr_mask[11:0])) : tone_hop_samples_reg;
+        if (wr_tone_hop && reg_wr_strb[0]) tone_hop_samples_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_tone_hop && reg_wr_strb[1]) tone_hop_samples_reg[11:8] <= reg_wr_data[11:8];
     end
 end
 assign tone_hop_samples = tone_hop_samples_reg;
@@ -346,7 +350,8 @@ always @(posedge clk) begin
     if (rst) begin
         tone_coef_addr_addr_reg <= 16'd0;
     end else begin
-        tone_coef_addr_addr_reg <= wr_tone_coef_addr ? ((tone_coef_addr_addr_reg & ~wr_mask[15:0]) | (reg_wr_data[15:0] & wr_mask[15:0])) : tone_coef_addr_addr_reg;
+        if (wr_tone_coef_addr && reg_wr_strb[0]) tone_coef_addr_addr_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_tone_coef_addr && reg_wr_strb[1]) tone_coef_addr_addr_reg[15:8] <= reg_wr_data[15:8];
     end
 end
 assign tone_coef_addr_addr = tone_coef_addr_addr_reg;
@@ -359,7 +364,10 @@ always @(posedge clk) begin
         tone_coef_data_data_reg <= 32'd0;
         tone_coef_data_data_swmod_reg <= 1'b0;
     end else begin
-        tone_coef_data_data_reg <= wr_tone_coef_data ? ((tone_coef_data_data_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tone_coef_data_data_reg;
+        if (wr_tone_coef_data && reg_wr_strb[0]) tone_coef_data_data_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_tone_coef_data && reg_wr_strb[1]) tone_coef_data_data_reg[15:8] <= reg_wr_data[15:8];
+        if (wr_tone_coef_data && reg_wr_strb[2]) tone_coef_data_data_reg[23:16] <= reg_wr_data[23:16];
+        if (wr_tone_coef_data && reg_wr_strb[3]) tone_coef_data_data_reg[31:24] <= reg_wr_data[31:24];
         tone_coef_data_data_swmod_reg <= wr_tone_coef_data && (|wr_mask[31:0]);
     end
 end
@@ -383,7 +391,7 @@ always @(posedge clk) begin
     if (rst) begin
         gold_cfg_n_reg <= 4'd10;
     end else begin
-        gold_cfg_n_reg <= wr_gold_cfg ? ((gold_cfg_n_reg & ~wr_mask[3:0]) | (reg_wr_data[3:0] & wr_mask[3:0])) : gold_cfg_n_reg;
+        if (wr_gold_cfg && reg_wr_strb[0]) gold_cfg_n_reg[3:0] <= reg_wr_data[3:0];
     end
 end
 reg [3:0] gold_cfg_slot_en_reg;
@@ -391,7 +399,7 @@ always @(posedge clk) begin
     if (rst) begin
         gold_cfg_slot_en_reg <= 4'd0;
     end else begin
-        gold_cfg_slot_en_reg <= wr_gold_cfg ? ((gold_cfg_slot_en_reg & ~wr_mask[11:8]) | (reg_wr_data[11:8] & wr_mask[11:8])) : gold_cfg_slot_en_reg;
+        if (wr_gold_cfg && reg_wr_strb[1]) gold_cfg_slot_en_reg[3:0] <= reg_wr_data[11:8];
     end
 end
 reg [3:0] gold_cfg_acq_shift_reg;
@@ -399,7 +407,7 @@ always @(posedge clk) begin
     if (rst) begin
         gold_cfg_acq_shift_reg <= 4'd8;
     end else begin
-        gold_cfg_acq_shift_reg <= wr_gold_cfg ? ((gold_cfg_acq_shift_reg & ~wr_mask[19:16]) | (reg_wr_data[19:16] & wr_mask[19:16])) : gold_cfg_acq_shift_reg;
+        if (wr_gold_cfg && reg_wr_strb[2]) gold_cfg_acq_shift_reg[3:0] <= reg_wr_data[19:16];
     end
 end
 assign gold_cfg_n = gold_cfg_n_reg;
@@ -412,7 +420,8 @@ always @(posedge clk) begin
     if (rst) begin
         gold_thresh_peak2_reg <= 16'd32;
     end else begin
-        gold_thresh_peak2_reg <= wr_gold_thresh ? ((gold_thresh_peak2_reg & ~wr_mask[15:0]) | (reg_wr_data[15:0] & wr_mask[15:0])) : gold_thresh_peak2_reg;
+        if (wr_gold_thresh && reg_wr_strb[0]) gold_thresh_peak2_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_gold_thresh && reg_wr_strb[1]) gold_thresh_peak2_reg[15:8] <= reg_wr_data[15:8];
     end
 end
 reg [15:0] gold_thresh_mean_reg;
@@ -420,7 +429,8 @@ always @(posedge clk) begin
     if (rst) begin
         gold_thresh_mean_reg <= 16'd256;
     end else begin
-        gold_thresh_mean_reg <= wr_gold_thresh ? ((gold_thresh_mean_reg & ~wr_mask[31:16]) | (reg_wr_data[31:16] & wr_mask[31:16])) : gold_thresh_mean_reg;
+        if (wr_gold_thresh && reg_wr_strb[2]) gold_thresh_mean_reg[7:0] <= reg_wr_data[23:16];
+        if (wr_gold_thresh && reg_wr_strb[3]) gold_thresh_mean_reg[15:8] <= reg_wr_data[31:24];
     end
 end
 assign gold_thresh_peak2 = gold_thresh_peak2_reg;
@@ -443,7 +453,8 @@ always @(posedge clk) begin
     if (rst) begin
         gold_code_0_index_reg <= 11'd0;
     end else begin
-        gold_code_0_index_reg <= wr_gold_code_0 ? ((gold_code_0_index_reg & ~wr_mask[10:0]) | (reg_wr_data[10:0] & wr_mask[10:0])) : gold_code_0_index_reg;
+        if (wr_gold_code_0 && reg_wr_strb[0]) gold_code_0_index_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_gold_code_0 && reg_wr_strb[1]) gold_code_0_index_reg[10:8] <= reg_wr_data[10:8];
     end
 end
 wire wr_gold_code_1 = reg_wr_en && (wr_word == 14'h0085);
@@ -452,7 +463,8 @@ always @(posedge clk) begin
     if (rst) begin
         gold_code_1_index_reg <= 11'd0;
     end else begin
-        gold_code_1_index_reg <= wr_gold_code_1 ? ((gold_code_1_index_reg & ~wr_mask[10:0]) | (reg_wr_data[10:0] & wr_mask[10:0])) : gold_code_1_index_reg;
+        if (wr_gold_code_1 && reg_wr_strb[0]) gold_code_1_index_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_gold_code_1 && reg_wr_strb[1]) gold_code_1_index_reg[10:8] <= reg_wr_data[10:8];
     end
 end
 wire wr_gold_code_2 = reg_wr_en && (wr_word == 14'h0086);
@@ -461,7 +473,8 @@ always @(posedge clk) begin
     if (rst) begin
         gold_code_2_index_reg <= 11'd0;
     end else begin
-        gold_code_2_index_reg <= wr_gold_code_2 ? ((gold_code_2_index_reg & ~wr_mask[10:0]) | (reg_wr_data[10:0] & wr_mask[10:0])) : gold_code_2_index_reg;
+        if (wr_gold_code_2 && reg_wr_strb[0]) gold_code_2_index_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_gold_code_2 && reg_wr_strb[1]) gold_code_2_index_reg[10:8] <= reg_wr_data[10:8];
     end
 end
 wire wr_gold_code_3 = reg_wr_en && (wr_word == 14'h0087);
@@ -470,7 +483,8 @@ always @(posedge clk) begin
     if (rst) begin
         gold_code_3_index_reg <= 11'd0;
     end else begin
-        gold_code_3_index_reg <= wr_gold_code_3 ? ((gold_code_3_index_reg & ~wr_mask[10:0]) | (reg_wr_data[10:0] & wr_mask[10:0])) : gold_code_3_index_reg;
+        if (wr_gold_code_3 && reg_wr_strb[0]) gold_code_3_index_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_gold_code_3 && reg_wr_strb[1]) gold_code_3_index_reg[10:8] <= reg_wr_data[10:8];
     end
 end
 assign gold_code_index = {gold_code_3_index_reg, gold_code_2_index_reg, gold_code_1_index_reg, gold_code_0_index_reg};
@@ -481,7 +495,7 @@ always @(posedge clk) begin
     if (rst) begin
         tsrc_ctrl_mode_reg <= 3'd0;
     end else begin
-        tsrc_ctrl_mode_reg <= wr_tsrc_ctrl ? ((tsrc_ctrl_mode_reg & ~wr_mask[2:0]) | (reg_wr_data[2:0] & wr_mask[2:0])) : tsrc_ctrl_mode_reg;
+        if (wr_tsrc_ctrl && reg_wr_strb[0]) tsrc_ctrl_mode_reg[2:0] <= reg_wr_data[2:0];
     end
 end
 assign tsrc_ctrl_mode = tsrc_ctrl_mode_reg;
@@ -492,7 +506,8 @@ always @(posedge clk) begin
     if (rst) begin
         tsrc_rate_cycles_reg <= 16'd10;
     end else begin
-        tsrc_rate_cycles_reg <= wr_tsrc_rate ? ((tsrc_rate_cycles_reg & ~wr_mask[15:0]) | (reg_wr_data[15:0] & wr_mask[15:0])) : tsrc_rate_cycles_reg;
+        if (wr_tsrc_rate && reg_wr_strb[0]) tsrc_rate_cycles_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_tsrc_rate && reg_wr_strb[1]) tsrc_rate_cycles_reg[15:8] <= reg_wr_data[15:8];
     end
 end
 assign tsrc_rate_cycles = tsrc_rate_cycles_reg;
@@ -503,7 +518,10 @@ always @(posedge clk) begin
     if (rst) begin
         tsrc_value_lo_value_reg <= 32'd0;
     end else begin
-        tsrc_value_lo_value_reg <= wr_tsrc_value_lo ? ((tsrc_value_lo_value_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tsrc_value_lo_value_reg;
+        if (wr_tsrc_value_lo && reg_wr_strb[0]) tsrc_value_lo_value_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_tsrc_value_lo && reg_wr_strb[1]) tsrc_value_lo_value_reg[15:8] <= reg_wr_data[15:8];
+        if (wr_tsrc_value_lo && reg_wr_strb[2]) tsrc_value_lo_value_reg[23:16] <= reg_wr_data[23:16];
+        if (wr_tsrc_value_lo && reg_wr_strb[3]) tsrc_value_lo_value_reg[31:24] <= reg_wr_data[31:24];
     end
 end
 assign tsrc_value_lo_value = tsrc_value_lo_value_reg;
@@ -514,7 +532,10 @@ always @(posedge clk) begin
     if (rst) begin
         tsrc_value_hi_value_reg <= 32'd0;
     end else begin
-        tsrc_value_hi_value_reg <= wr_tsrc_value_hi ? ((tsrc_value_hi_value_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : tsrc_value_hi_value_reg;
+        if (wr_tsrc_value_hi && reg_wr_strb[0]) tsrc_value_hi_value_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_tsrc_value_hi && reg_wr_strb[1]) tsrc_value_hi_value_reg[15:8] <= reg_wr_data[15:8];
+        if (wr_tsrc_value_hi && reg_wr_strb[2]) tsrc_value_hi_value_reg[23:16] <= reg_wr_data[23:16];
+        if (wr_tsrc_value_hi && reg_wr_strb[3]) tsrc_value_hi_value_reg[31:24] <= reg_wr_data[31:24];
     end
 end
 assign tsrc_value_hi_value = tsrc_value_hi_value_reg;
@@ -525,7 +546,9 @@ always @(posedge clk) begin
     if (rst) begin
         replay_len_len_reg <= 17'd1;
     end else begin
-        replay_len_len_reg <= wr_replay_len ? ((replay_len_len_reg & ~wr_mask[16:0]) | (reg_wr_data[16:0] & wr_mask[16:0])) : replay_len_len_reg;
+        if (wr_replay_len && reg_wr_strb[0]) replay_len_len_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_replay_len && reg_wr_strb[1]) replay_len_len_reg[15:8] <= reg_wr_data[15:8];
+        if (wr_replay_len && reg_wr_strb[2]) replay_len_len_reg[16] <= reg_wr_data[16];
     end
 end
 assign replay_len_len = replay_len_len_reg;
@@ -536,7 +559,8 @@ always @(posedge clk) begin
     if (rst) begin
         replay_addr_addr_reg <= 16'd0;
     end else begin
-        replay_addr_addr_reg <= wr_replay_addr ? ((replay_addr_addr_reg & ~wr_mask[15:0]) | (reg_wr_data[15:0] & wr_mask[15:0])) : replay_addr_addr_reg;
+        if (wr_replay_addr && reg_wr_strb[0]) replay_addr_addr_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_replay_addr && reg_wr_strb[1]) replay_addr_addr_reg[15:8] <= reg_wr_data[15:8];
     end
 end
 assign replay_addr_addr = replay_addr_addr_reg;
@@ -547,7 +571,10 @@ always @(posedge clk) begin
     if (rst) begin
         replay_data_lo_data_reg <= 32'd0;
     end else begin
-        replay_data_lo_data_reg <= wr_replay_data_lo ? ((replay_data_lo_data_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : replay_data_lo_data_reg;
+        if (wr_replay_data_lo && reg_wr_strb[0]) replay_data_lo_data_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_replay_data_lo && reg_wr_strb[1]) replay_data_lo_data_reg[15:8] <= reg_wr_data[15:8];
+        if (wr_replay_data_lo && reg_wr_strb[2]) replay_data_lo_data_reg[23:16] <= reg_wr_data[23:16];
+        if (wr_replay_data_lo && reg_wr_strb[3]) replay_data_lo_data_reg[31:24] <= reg_wr_data[31:24];
     end
 end
 assign replay_data_lo_data = replay_data_lo_data_reg;
@@ -560,7 +587,10 @@ always @(posedge clk) begin
         replay_data_hi_data_reg <= 32'd0;
         replay_data_hi_data_swmod_reg <= 1'b0;
     end else begin
-        replay_data_hi_data_reg <= wr_replay_data_hi ? ((replay_data_hi_data_reg & ~wr_mask[31:0]) | (reg_wr_data[31:0] & wr_mask[31:0])) : replay_data_hi_data_reg;
+        if (wr_replay_data_hi && reg_wr_strb[0]) replay_data_hi_data_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_replay_data_hi && reg_wr_strb[1]) replay_data_hi_data_reg[15:8] <= reg_wr_data[15:8];
+        if (wr_replay_data_hi && reg_wr_strb[2]) replay_data_hi_data_reg[23:16] <= reg_wr_data[23:16];
+        if (wr_replay_data_hi && reg_wr_strb[3]) replay_data_hi_data_reg[31:24] <= reg_wr_data[31:24];
         replay_data_hi_data_swmod_reg <= wr_replay_data_hi && (|wr_mask[31:0]);
     end
 end

@@ -18,8 +18,11 @@ Supported subset (anything else is rejected with an error naming the register):
     sw=rw hw=r/na                              -> storage, output port <reg>_<field>
       + onwrite=woclr (write 1 to clear), + hwset (input <reg>_<field>_hwset),
       + singlepulse (one-cycle pulse, reads 0), + swmod (output <reg>_<field>_swmod pulse)
-  top-level `external regfile`s of read-only registers -> read port <name>_rd_en/_rd_addr/
-    _rd_data (word index inside the regfile; the block answers one cycle after rd_en).
+  top-level `external regfile`s of read-only registers -> RAM-backed capture-on-read
+    snapshot in psdrx_ctrl (psdrx_snap_ram: writer / published / latched banks) with a
+    producer port <name>_wr_en/_wr_addr/_wr_data/_wr_commit/_clear (word index inside the
+    regfile, word 0 = the sequence counter); psdrx_regs reads it through <name>_rd_en/
+    _rd_addr/_rd_data (the RAM answers one cycle after rd_en).
 """
 import argparse
 import difflib
@@ -339,7 +342,18 @@ def gen_verilog(regs, externals):
                 if f.swmod:
                     w(f"        {fn}_swmod_reg <= 1'b0;")
                 w("    end else begin")
-                w(f"        {fn}_reg <= {nxt};")
+                if f.singlepulse or f.woclr or f.hwset:
+                    w(f"        {fn}_reg <= {nxt};")
+                else:
+                    # plain read/write field: one clock enable per byte lane, no data mux
+                    for b in range(f.lsb // 8, f.msb // 8 + 1):
+                        lo, hi = max(f.lsb, 8 * b), min(f.msb, 8 * b + 7)
+                        dsl = f"[{hi}:{lo}]" if hi > lo else f"[{lo}]"
+                        if f.width > 1:
+                            rsl = f"[{hi - f.lsb}:{lo - f.lsb}]" if hi > lo else f"[{lo - f.lsb}]"
+                        else:
+                            rsl = ""
+                        w(f"        if (wr_{vn} && reg_wr_strb[{b}]) {fn}_reg{rsl} <= reg_wr_data{dsl};")
                 if f.swmod:
                     w(f"        {fn}_swmod_reg <= wr_{vn} && (|{wm});")
                 w("    end")
@@ -529,9 +543,13 @@ def gen_ctrl(regs, externals):
     w(f"// {BANNER}")
     w("//")
     w("// psdrx_ctrl: the PS-facing control block of the PL. AXI4-Lite slave (psdrx_axil_slave)")
-    w("// -> register file (psdrx_regs) -> flat field ports; one capture-on-read buffer of the")
-    w("// mapped words per result area, fed by <area>_set (word k at [32*k +: 32], word 0 =")
-    w("// the area's sequence counter); level interrupt irq = |(IRQ_STATUS & IRQ_EN), registered.")
+    w("// -> register file (psdrx_regs) -> flat field ports; one RAM-backed capture-on-read")
+    w("// snapshot per result area (psdrx_snap_ram: three banks, writer / published / latched).")
+    w("// The producer streams a whole set into <area>_wr_* (word index in the area, one word")
+    w("// per cycle, word 0 = the area's sequence counter) and pulses <area>_wr_commit; reading")
+    w("// word 0 (SEQ) latches the newest committed set, the other words return that set;")
+    w("// <area>_clear forgets every set (the area reads 0 until the next commit).")
+    w("// Level interrupt irq = |(IRQ_STATUS & IRQ_EN), registered.")
     w("")
     w("`resetall")
     w("`timescale 1ns / 1ps")
@@ -566,10 +584,15 @@ def gen_ctrl(regs, externals):
     w("    output wire                    irq,")
     w("")
     w("    /*")
-    w("     * Published result sets (capture-on-read)")
+    w("     * Result-set producers (capture-on-read snapshots)")
     w("     */")
     for e in externals:
-        w(f"    input  wire [{32 * (e.size // 4) - 1}:0]          {e.name.lower()}_set,")
+        en = e.name.lower()
+        w(f"    input  wire                    {en}_wr_en,")
+        w(f"    input  wire [{e.addr_bits - 1}:0]{' ' * (17 - len(str(e.addr_bits - 1)))}{en}_wr_addr,")
+        w(f"    input  wire [31:0]             {en}_wr_data,")
+        w(f"    input  wire                    {en}_wr_commit,")
+        w(f"    input  wire                    {en}_clear,")
     w("")
     w("    /*")
     w("     * Register fields")
@@ -613,40 +636,33 @@ def gen_ctrl(regs, externals):
     w("")
     for e in externals:
         en = e.name.lower()
-        nw = e.size // 4
         words = sorted({(a - e.base) // 4 for r in e.regs for _, a in r.elements()})
         if words[0] != 0:
             raise RegmapError(f"{e.name}: word 0 must be the sequence counter")
         ab = e.addr_bits
         w(f"// ---------------------------------------------------------------- {e.name}")
-        w(f"// capture-on-read buffer: reading word 0 (SEQ) returns the live counter and latches")
-        w(f"// the {len(words) - 1} other mapped words of {en}_set; their reads return the latch.")
+        w(f"// RAM-backed capture-on-read snapshot: {len(words)} mapped words (word 0 = SEQ) in")
+        w(f"// three banks of 2^{ab} words; reading word 0 latches the newest committed set.")
         w(f"wire             {en}_rd_en;")
         w(f"wire [{ab - 1}:0]      {en}_rd_addr;")
         w(f"wire [31:0]      {en}_rd_data;")
-        w(f"reg  [31:0]      {en}_rd_data_reg;")
-        for k in words[1:]:
-            w(f"reg  [31:0]      {en}_buf_{k};")
-        unused = [k for k in range(nw) if k not in words]
-        if unused:
-            w(f"wire unused_{en}_set = &{{1'b0, " + ", ".join(f"{en}_set[{32 * k + 31}:{32 * k}]" for k in unused) + "};")
-        w("always @(posedge clk) begin")
-        w(f"    if ({en}_rd_en && {en}_rd_addr == {ab}'d0) begin")
-        for k in words[1:]:
-            w(f"        {en}_buf_{k} <= {en}_set[{32 * k + 31}:{32 * k}];")
-        w("    end")
-        w("    if (rst) begin")
-        w(f"        {en}_rd_data_reg <= 32'd0;")
-        w(f"    end else if ({en}_rd_en) begin")
-        w(f"        case ({en}_rd_addr)")
-        w(f"            {ab}'d0: {en}_rd_data_reg <= {en}_set[31:0];")
-        for k in words[1:]:
-            w(f"            {ab}'d{k}: {en}_rd_data_reg <= {en}_buf_{k};")
-        w(f"            default: {en}_rd_data_reg <= 32'd0;")
-        w("        endcase")
-        w("    end")
-        w("end")
-        w(f"assign {en}_rd_data = {en}_rd_data_reg;")
+        w("")
+        w("psdrx_snap_ram #(")
+        w(f"    .IDX_W({ab})")
+        w(")")
+        w(f"{en}_snap_inst (")
+        w("    .clk(clk),")
+        w("    .rst(rst),")
+        w(f"    .wr_en({en}_wr_en),")
+        w(f"    .wr_idx({en}_wr_addr),")
+        w(f"    .wr_data({en}_wr_data),")
+        w(f"    .wr_commit({en}_wr_commit),")
+        w(f"    .clear({en}_clear),")
+        w(f"    .rd_en({en}_rd_en),")
+        w(f"    .rd_latch({en}_rd_addr == {ab}'d0),")
+        w(f"    .rd_idx({en}_rd_addr),")
+        w(f"    .rd_data({en}_rd_data)")
+        w(");")
         w("")
     w("psdrx_regs #(")
     w("    .ADDR_WIDTH(AW)")
@@ -830,6 +846,19 @@ def gen_md(top: AddrmapNode, regs, externals):
       "words you need: they all belong to the set numbered `SEQ`, even if the block publishes a "
       "new set meanwhile. `SEQ` = 0 means nothing published yet; a jump of more than 1 between "
       "two reads means sets were missed.")
+    w("- **How a result area is built** (generated `psdrx_ctrl`, one `psdrx_snap_ram` per "
+      "`external regfile` of the RDL): a RAM of three banks of 2^k 32-bit words (k = word-index "
+      "width of the area; yosys maps it to one RAMB18). The producer in the PL streams a whole "
+      "result set into the writer bank, one word per cycle at the word's index in the area "
+      "(`<area>_wr_en/_wr_addr/_wr_data`), then commits it (`<area>_wr_commit`): the writer bank "
+      "becomes the published bank and the writer moves to the one bank that is neither published "
+      "nor latched by the reader. Reading `SEQ` latches the published bank; every other read of "
+      "the area is a RAM read of the latched bank (same bus latency as any register). The writer "
+      "never writes a bank a reader can see, so any number of sets may be published while "
+      "software holds one. The interrupt event and STATUS.*_VALID follow the commit. "
+      "Before the first commit after reset (or after CTRL.SOFT_RST, which clears the areas) every "
+      "word of the area reads 0; words the bitstream does not produce (bands or slots beyond "
+      "CAPS0) are never written and read 0.")
     w("- C: `sw_arm/include/psdrx_regs.h` (`PSDRX_<REG>_OFFSET`, arrays `PSDRX_<REG>_OFFSET(i)`, "
       "fields `PSDRX_<REG>_<FIELD>_SHIFT/_MASK`). Python: `psdrx.regs`.")
     w("")

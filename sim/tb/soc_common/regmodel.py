@@ -57,6 +57,18 @@ class RegModel:
         assert len(words) == e["words"]
         e["pub"] = [int(w) & 0xFFFFFFFF for w in words]
 
+    def clear(self, area):
+        """<area>_clear: every set is forgotten; the area reads 0 until the next set."""
+        e = self.ext[area]
+        e["pub"] = [0] * e["words"]
+        e["buf"] = [0] * e["words"]
+
+    def ext_words(self, area):
+        """Word indices (inside the area) of the mapped words of `area`, ascending."""
+        e = self.ext[area]
+        return sorted((a - e["base"]) // 4 for a, (n, _) in self.addr.items()
+                      if R.REGISTERS[n]["ext"] == area)
+
     # ------------------------------------------------------------------ bus side
     def _ext_of(self, addr):
         for name, e in self.ext.items():

@@ -188,7 +188,7 @@ async def test_tone_scenario(dut):
     lat = []
 
     async def mirror_latency():
-        # fabric cycles from the tone path's res_valid to the published copy (pub_valid)
+        # fabric cycles from the tone path's res_valid to the snapshot commit (wr_commit)
         t0 = None
         n = 0
         while True:
@@ -196,7 +196,7 @@ async def test_tone_scenario(dut):
             n += 1
             if dut.tone_inst.res_valid.value == 1:
                 t0 = n
-            if dut.tone_mirror_inst.pub_valid.value == 1 and t0 is not None:
+            if dut.tone_mirror_inst.wr_commit.value == 1 and t0 is not None:
                 lat.append(n - t0)
                 t0 = None
 
@@ -217,9 +217,9 @@ async def test_tone_scenario(dut):
         dut._log.info("tone set %d matches the model (%s)", seq, vals[1].tolist())
     await feeder
     assert sorted(got) == list(range(1, exp.shape[0] + 1)), f"sets read: {sorted(got)}"
-    # res_valid -> pub_valid takes NCH*NBT + RD_LAT + 4 cycles (psdrx_tone_mirror), whatever the data
-    dut._log.info("tone mirror latency res_valid -> published: %s cycles", lat)
-    assert lat and all(v == p.nch * p.nbt + 2 + 4 for v in lat), f"mirror latency {lat}"
+    # res_valid -> wr_commit takes 2*NCH*NBT + RD_LAT + 4 cycles (psdrx_tone_mirror), whatever the data
+    dut._log.info("tone mirror latency res_valid -> committed: %s cycles", lat)
+    assert lat and all(v == 2 * p.nch * p.nbt + 2 + 4 for v in lat), f"mirror latency {lat}"
     flags = await tb.rd(R.FLAGS)
     assert flags == 0, f"unexpected FLAGS 0x{flags:x}"
     st = await tb.rd(R.STATUS)
@@ -317,7 +317,7 @@ async def test_gold_multi_access(dut):
 
 
 SOURCES = (["hdl/soc/psdrx_core.v", "hdl/soc/psdrx_tone_mirror.v", "hdl/soc/psdrx_ctrl.v",
-            "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v"]
+            "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v", "hdl/soc/psdrx_snap_ram.v"]
            + sorted(str(p.relative_to(Path(__file__).resolve().parents[3]))
                     for d in ("hdl/tone", "hdl/gold", "hdl/common")
                     for p in (Path(__file__).resolve().parents[3] / d).glob("*.v")))

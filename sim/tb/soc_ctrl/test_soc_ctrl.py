@@ -1,5 +1,7 @@
-"""cocotb testbench of psdrx_ctrl: AXI4-Lite slave + generated register file + capture-on-read
-snapshots + level interrupt, against the integer register model (soc_common/regmodel.py).
+"""cocotb testbench of psdrx_ctrl: AXI4-Lite slave + generated register file + RAM-backed
+capture-on-read snapshots + level interrupt, against the integer register model
+(soc_common/regmodel.py). Result sets are streamed into the <area>_wr_* ports word by word
+(random order, random gaps) and committed, as psdrx_core's producers do.
 
 Every read word, every write response, every field output port, the interrupt and the
 number of pulses on every pulse port are compared with the model; AXI pauses on all five
@@ -58,7 +60,8 @@ class TB:
         for name, fld in self.hwset_ports:
             getattr(dut, RegModel.port(name, fld) + "_hwset").value = 0
         for area in self.model.ext:
-            getattr(dut, area.lower() + "_set").value = 0
+            for sig in ("wr_en", "wr_addr", "wr_data", "wr_commit", "clear"):
+                getattr(dut, f"{area.lower()}_{sig}").value = 0
         self.pulse_count = {p: 0 for p in self.model.pulse_ports()}
         cocotb.start_soon(self._pulse_monitor())
 
@@ -128,12 +131,43 @@ class TB:
         await ClockCycles(self.dut.clk, 2)
         self.check_ports(f"after hwset {name}.{fld}")
 
-    def publish(self, area, words):
+    async def publish(self, area, words, gap=0.3, commit_with_last=None):
+        """Stream the mapped words of `words` (all the area's words, word 0 = SEQ) into the
+        area's write port in random order with random idle cycles, then commit (in the
+        cycle of the last word or after it). The model takes the set at the commit edge."""
+        dut, rng = self.dut, self.rng
+        en = area.lower()
+        h_en, h_addr, h_data, h_commit = (getattr(dut, f"{en}_{s}") for s in
+                                          ("wr_en", "wr_addr", "wr_data", "wr_commit"))
+        order = self.model.ext_words(area)
+        rng.shuffle(order)
+        if commit_with_last is None:
+            commit_with_last = rng.random() < 0.5
+        await FallingEdge(dut.clk)
+        for n, k in enumerate(order):
+            while rng.random() < gap:
+                h_en.value = 0
+                await FallingEdge(dut.clk)
+            h_en.value = 1
+            h_addr.value = k
+            h_data.value = int(words[k]) & 0xFFFFFFFF
+            if n == len(order) - 1 and commit_with_last:
+                h_commit.value = 1
+            await FallingEdge(dut.clk)
+            h_commit.value = 0
+        h_en.value = 0
+        if not commit_with_last:
+            h_commit.value = 1
+            await FallingEdge(dut.clk)
+            h_commit.value = 0
         self.model.set_pub(area, words)
-        v = 0
-        for k, w in enumerate(words):
-            v |= (int(w) & 0xFFFFFFFF) << (32 * k)
-        getattr(self.dut, area.lower() + "_set").value = v
+
+    async def clear(self, area):
+        await FallingEdge(self.dut.clk)
+        getattr(self.dut, area.lower() + "_clear").value = 1
+        await FallingEdge(self.dut.clk)
+        getattr(self.dut, area.lower() + "_clear").value = 0
+        self.model.clear(area)
 
 
 def set_words(area, seq):
@@ -209,7 +243,10 @@ async def test_random_access(dut):
             await tb.pulse_hwset(name, fld, 1)
         else:
             area = rng.choice(sorted(tb.model.ext))
-            tb.publish(area, [rng.getrandbits(32) for _ in range(R.__dict__[area + "_SIZE"] // 4)])
+            if rng.random() < 0.1:
+                await tb.clear(area)
+            else:
+                await tb.publish(area, [rng.getrandbits(32) for _ in range(R.__dict__[area + "_SIZE"] // 4)])
     tb.check_ports("end")
 
 
@@ -386,28 +423,43 @@ async def test_snapshot_no_mix(dut):
     for area in sorted(tb.model.ext):
         base = R.__dict__[area + "_BASE"]
         words = [a for a, (n, _) in tb.model.addr.items() if R.REGISTERS[n]["ext"] == area and a != base]
-        tb.publish(area, set_words(area, 1))
+        for a in [base] + sorted(words)[:3]:
+            assert await tb.read(a) == 0        # nothing published yet: the area reads 0
+        await tb.publish(area, set_words(area, 1))
         assert await tb.read(base) == 1
         await tb.read(words[0])
-        tb.publish(area, set_words(area, 2))    # new set mid-read
-        for a in sorted(words)[1:]:
-            await tb.read(a)                    # model: still set 1
-        assert await tb.read(base) == 2
+        # the writer publishes three sets while the reader holds set 1 (the writer must
+        # rotate through the two banks the reader does not hold)
+        for k, seq in enumerate((2, 3, 4)):
+            await tb.publish(area, set_words(area, seq))
+            for a in sorted(words)[1 + 4 * k: 5 + 4 * k]:
+                await tb.read(a)                # model: still set 1
+        for a in sorted(words)[13:]:
+            await tb.read(a)
+        assert await tb.read(base) == 4
         for a in sorted(words):
             await tb.read(a)
+        await tb.clear(area)
+        assert await tb.read(words[0]) == 0     # clear also forgets the latched set
+        assert await tb.read(base) == 0
+        await tb.publish(area, set_words(area, 5))
+        assert await tb.read(base) == 5
 
     # free-running publisher against a reader with random pauses
     tb.set_pauses(0.5)
     stop = False
     mixed_reads = 0
-    seq_pub = {a: 2 for a in tb.model.ext}
+    seq_pub = {a: 5 for a in tb.model.ext}
+    publishes = {a: 0 for a in tb.model.ext}
+    held_multi = 0
 
     async def publisher(area):
         while not stop:
-            await ClockCycles(dut.clk, tb.rng.randrange(5, 60))
-            await FallingEdge(dut.clk)
+            if tb.rng.random() < 0.5:
+                await ClockCycles(dut.clk, tb.rng.randrange(1, 20))
             seq_pub[area] += 1
-            tb.publish(area, set_words(area, seq_pub[area]))
+            await tb.publish(area, set_words(area, seq_pub[area]), gap=tb.rng.choice([0.0, 0.0, 0.2]))
+            publishes[area] += 1
 
     pubs = [cocotb.start_soon(publisher(a)) for a in sorted(tb.model.ext)]
     for rnd in range(24):
@@ -418,17 +470,21 @@ async def test_snapshot_no_mix(dut):
         seq = int.from_bytes(resp.data, "little")
         exp_all = set_words(area, seq)
         cand = [a for a, (n, _) in tb.model.addr.items() if R.REGISTERS[n]["ext"] == area and a != base]
-        for a in tb.rng.sample(cand, 6):
+        p0 = publishes[area]
+        for a in tb.rng.sample(cand, 12):
             r = await tb.axil.read(a, 4)
             got = int.from_bytes(r.data, "little")
             k = (a - base) // 4
             assert got == exp_all[k], f"{area} word {k}: 0x{got:08x} not from set {seq}"
         if seq_pub[area] != seq:
             mixed_reads += 1
+        if publishes[area] - p0 >= 2:
+            held_multi += 1
     stop = True
     for p in pubs:
         await p
     assert mixed_reads > 5, f"only {mixed_reads} sets were republished mid-read: test too weak"
+    assert held_multi > 3, f"only {held_multi} reads saw >= 2 publishes while holding a set"
     # resync the model with the hardware state for the final port check
     tb.check_ports("end")
 
@@ -452,7 +508,8 @@ async def test_pulses(dut):
     assert tb.pulse_count["tone_commit_commit"] == 3
 
 
-SOURCES = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v"]
+SOURCES = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
+           "hdl/soc/psdrx_snap_ram.v"]
 
 
 @pytest.mark.parametrize("simulator", ["icarus", "verilator"])

@@ -15,7 +15,8 @@ import gen  # noqa: E402
 
 from psdrx import regs as R  # noqa: E402
 
-SOC_V = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v"]
+SOC_V = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
+         "hdl/soc/psdrx_snap_ram.v"]
 
 
 def test_generated_files_up_to_date():
