@@ -31,23 +31,44 @@ typedef struct {
     int raw;
 } emit_ctx;
 
+/* One output line per agent and result set (and one per PL restart, without agent).
+ * Positions mode: the `psdrx solve` format; "adc_saturated" carries the position like "ok".
+ * Raw mode: {"t", "agent", "v"} for ok, plus "status" for adc_saturated; other statuses
+ * (no_signal, not_detected, pl_restart, solver errors) give {"t", "agent", "status"}. */
 static int emit_line(void *vctx, double t, int agent, const char *status,
                      const psdrx_position *pos, const double *v)
 {
     emit_ctx *c = vctx;
-    psdrx_record rec = {.t = t, .agent = agent, .has_t = 1, .has_agent = 1};
+    psdrx_record rec = {.t = t, .agent = agent, .has_t = 1,
+                        .has_agent = agent != PSDRX_RUN_NO_AGENT};
     char buf[512];
     size_t n;
+    int ok = strcmp(status, "ok") == 0, sat = strcmp(status, "adc_saturated") == 0;
     if (c->raw) {
         /* raw amplitudes: input of psdrx solve and calibrate-electrical */
         int k;
-        if (v)
-            k = snprintf(buf, sizeof buf, "{\"t\": %.17g, \"agent\": %d, \"v\": [%.17g, %.17g, "
-                         "%.17g, %.17g]}\n", t, agent, v[0], v[1], v[2], v[3]);
+        char abuf[24];
+        if (rec.has_agent)
+            snprintf(abuf, sizeof abuf, "%d", agent);
         else
-            k = snprintf(buf, sizeof buf, "{\"t\": %.17g, \"agent\": %d, \"status\": \"%s\"}\n",
-                         t, agent, status);
+            strcpy(abuf, "null");
+        if (v && (ok || sat))
+            k = snprintf(buf, sizeof buf, "{\"t\": %.17g, \"agent\": %s, \"v\": [%.17g, %.17g, "
+                         "%.17g, %.17g]%s%s%s}\n", t, abuf, v[0], v[1], v[2], v[3],
+                         sat ? ", \"status\": \"" : "", sat ? status : "", sat ? "\"" : "");
+        else
+            k = snprintf(buf, sizeof buf, "{\"t\": %.17g, \"agent\": %s, \"status\": \"%s\"}\n",
+                         t, abuf, status);
         n = k > 0 && (size_t)k < sizeof buf ? (size_t)k : 0;
+    } else if (sat) {
+        /* the ok line with its status replaced (psdrx_format_result prints a position only
+         * for "ok") */
+        static const char tail[] = "\"status\": \"ok\"}\n";
+        n = psdrx_format_result(buf, sizeof buf - 16, &rec, "ok", pos);
+        if (n >= sizeof tail - 1 && strcmp(buf + n - (sizeof tail - 1), tail) == 0) {
+            n -= sizeof tail - 1;
+            n += (size_t)snprintf(buf + n, sizeof buf - n, "\"status\": \"adc_saturated\"}\n");
+        }
     } else {
         n = psdrx_format_result(buf, sizeof buf, &rec, status, pos);
     }
@@ -108,7 +129,10 @@ static void run_usage(FILE *o)
             "interrupts, then for every result set: waits for the interrupt (missed interrupts\n"
             "are reported), reads the snapshot (SEQ first; lost sets are reported), computes\n"
             "every agent's position and writes one JSON line per agent and set, the same\n"
-            "format as `psdrx solve` (t = PL time of the set in s).\n"
+            "format as `psdrx solve` (t = PL time of the set in s). Fault statuses\n"
+            "(docs/faults.md): no_signal (tone below run.min_snr_db over its noise floor),\n"
+            "not_detected (Gold), adc_saturated (position computed, window may hold clipped\n"
+            "samples), pl_restart (one line without agent; the PL is reprogrammed).\n"
             "\n"
             "  -d, --device SPEC    uio:NAME (board, e.g. uio:psdrx), sock:PATH (co-simulation),\n"
             "                       replay:TRACE (recorded session), devmem:ADDR (opt-in)\n"
@@ -117,7 +141,8 @@ static void run_usage(FILE *o)
             "  -u, --udp HOST:PORT  also send every line as one UDP datagram (numeric address\n"
             "                       recommended with the static binary; PORT numeric)\n"
             "  -n, --count N        stop after N result sets (default: until SIGINT/SIGTERM)\n"
-            "  -t, --timeout-ms MS  error if no interrupt within MS (default 2000)\n"
+            "  -t, --timeout-ms MS  no interrupt within MS: a PL restart if its configuration is\n"
+            "                       lost (reprogrammed), else an error (default 2000)\n"
             "      --no-configure   do not program the PL (it is already running)\n"
             "      --record TRACE   record every register access (replay with replay:TRACE)\n"
             "      --allow-devmem   permit the devmem: backend (/dev/mem, bypasses the kernel)\n"
@@ -225,7 +250,8 @@ int cmd_run(int argc, char **argv)
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
-    psdrx_run_opts ro = {.max_snapshots = count, .timeout_ms = timeout_ms, .stop = &g_stop};
+    psdrx_run_opts ro = {.max_snapshots = count, .timeout_ms = timeout_ms,
+                         .configure = configure, .stop = &g_stop};
     psdrx_run_stats st;
     if (psdrx_run_loop(d, &cfg, &caps, &ro, emit_line, &ec, &st, err, sizeof err)) {
         fprintf(stderr, "psdrx run: %s\n", err);
@@ -235,8 +261,10 @@ int cmd_run(int argc, char **argv)
     }
     fprintf(stderr,
             "psdrx run: %llu result sets, %llu positions, %llu sets lost, %llu interrupts "
-            "missed, %llu spurious\n",
-            st.snapshots, st.positions, st.lost_sets, st.missed_irqs, st.spurious);
+            "missed, %llu spurious; %llu no_signal, %llu not_detected, %llu adc_saturated, "
+            "%llu PL restarts\n",
+            st.snapshots, st.positions, st.lost_sets, st.missed_irqs, st.spurious, st.no_signal,
+            st.not_detected, st.saturated, st.restarts);
 close:
     psdrx_dev_close(d);
 out:

@@ -122,7 +122,8 @@ static int get_uint(ctx_t *c, json_t *obj, const char *sect, const char *key, un
 static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
 {
     static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
-                                       "gold_n", "gold_thresh", "gold_acq_shift", "tone_coefs", NULL};
+                                       "gold_n", "gold_thresh", "gold_acq_shift", "tone_coefs",
+                                       "min_snr_db", NULL};
     if (check_keys(c, run, "run", keys))
         return -1;
     r->present = 1;
@@ -134,6 +135,11 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
     double k = r->window_ms / r->hop_ms;
     if (fabs(k - floor(k + 0.5)) > 1e-9 || k < 1.0)
         return fail(c, "\"run.window_ms\" must be a whole multiple of \"run.hop_ms\"");
+    /* run.min_snr_db: tone no_signal threshold (added for the fault cases, sw_arm/src/run.c) */
+    if (get_num(c, run, "run", "min_snr_db", &r->min_snr_db, 0, 10.0))
+        return -1;
+    if (!isfinite(r->min_snr_db) || r->min_snr_db < -30.0 || r->min_snr_db > 60.0)
+        return fail(c, "key \"run.min_snr_db\" must be in -30 .. 60 dB");
     json_t *nb = json_object_get(run, "noise_band");
     if (nb && !json_is_boolean(nb))
         return fail(c, "key \"run.noise_band\" must be true or false");

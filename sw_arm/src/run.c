@@ -147,6 +147,8 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
      * first sample. */
     WR(PSDRX_CTRL_OFFSET, (tone ? PSDRX_CTRL_TONE_EN_MASK : 0u) |
                               (gold ? PSDRX_CTRL_GOLD_EN_MASK : 0u) | PSDRX_CTRL_ADC_EN_MASK);
+    /* last: a reset during the configuration leaves SCRATCH at its reset value */
+    WR(PSDRX_SCRATCH_OFFSET, PSDRX_RUN_SIGNATURE);
     return PSDRX_DEV_OK;
 }
 
@@ -160,10 +162,85 @@ static int read64(psdrx_dev *d, uint32_t lo_off, uint32_t hi_off, double *out, c
     return PSDRX_DEV_OK;
 }
 
-/* check a SEQ value against the previous one; returns 1 if it is a new set */
-static int seq_step(uint32_t seq, int *have, uint32_t *last, psdrx_run_stats *st,
-                    const char *area)
+/* State of one run: sequence counters, the PL time seen, the saturation intervals and the
+ * epoch (PL time before the last restart). Times are PL time since the paths were enabled [s]. */
+#define SAT_MAX 64
+typedef struct {
+    int have_t, have_g;
+    uint32_t last_t, last_g;
+    double t_seen;       /* end of the newest set read since the (re)enable */
+    double flags_lo;     /* t_seen when FLAGS was last read (or cleared by the configuration) */
+    int open;            /* a FLAGS read saw ADC_SAT; upper end not known yet */
+    double open_lo;
+    double sat_lo[SAT_MAX], sat_hi[SAT_MAX];
+    unsigned nsat, sat_next;
+    uint32_t last_fl;
+    double epoch;        /* added to every t: PL time accumulated before the last restart */
+    int restart;         /* restart detected: reprogram before the next wait */
+} run_state;
+
+static void state_enable(run_state *rs)
 {
+    double epoch = rs->epoch;
+    memset(rs, 0, sizeof *rs);
+    rs->epoch = epoch;
+    rs->flags_lo = -INFINITY; /* FLAGS cleared before the paths were enabled */
+}
+
+/* A FLAGS read: if it saw ADC_SAT, saturated samples arrived after the previous read, whose
+ * PL time was at least flags_lo; the interval stays open until the next set is read. */
+static void sat_note_read(run_state *rs, uint32_t fl)
+{
+    if ((fl & PSDRX_FLAGS_ADC_SAT_MASK) && !rs->open) {
+        rs->open = 1;
+        rs->open_lo = rs->flags_lo;
+    }
+    rs->flags_lo = rs->t_seen;
+}
+
+/* A set ending at t_end with period T was read after the FLAGS read: the read happened before
+ * the next set (t_end + T) was published, which bounds the open interval. */
+static void sat_close(run_state *rs, double t_end, double T)
+{
+    if (!rs->open)
+        return;
+    double lo = rs->open_lo, hi = t_end + T + PSDRX_RUN_PUBLISH_MARGIN_S;
+    rs->open = 0;
+    unsigned last = (rs->sat_next + SAT_MAX - 1) % SAT_MAX;
+    if (rs->nsat && lo <= rs->sat_hi[last]) { /* continues the previous interval */
+        if (hi > rs->sat_hi[last])
+            rs->sat_hi[last] = hi;
+        return;
+    }
+    rs->sat_lo[rs->sat_next] = lo;
+    rs->sat_hi[rs->sat_next] = hi;
+    rs->sat_next = (rs->sat_next + 1) % SAT_MAX;
+    if (rs->nsat < SAT_MAX)
+        rs->nsat++;
+}
+
+/* may the window (a, b] contain a saturated sample? */
+static int sat_hit(const run_state *rs, double a, double b)
+{
+    if (rs->open && b > rs->open_lo)
+        return 1;
+    for (unsigned i = 0; i < rs->nsat; i++)
+        if (rs->sat_lo[i] < b && rs->sat_hi[i] > a)
+            return 1;
+    return 0;
+}
+
+/* check a SEQ value against the previous one; returns 1 if it is a new set; a SEQ below the
+ * previous one means the PL was reset (rs->restart) */
+static int seq_step(uint32_t seq, int *have, uint32_t *last, psdrx_run_stats *st,
+                    run_state *rs, const char *area)
+{
+    if (*have && seq < *last) {
+        fprintf(stderr, "psdrx run: %s SEQ went back from %u to %u: PL restarted\n", area,
+                *last, seq);
+        rs->restart = 1;
+        return 0;
+    }
     if (seq == 0 || (*have && seq == *last))
         return 0;
     if (*have && seq - *last > 1u) {
@@ -177,21 +254,27 @@ static int seq_step(uint32_t seq, int *have, uint32_t *last, psdrx_run_stats *st
 }
 
 static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c,
-                   psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st, int *have, uint32_t *last,
+                   psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st, run_state *rs,
                    int *stop_req, char *err, size_t errlen)
 {
     const psdrx_run_config *r = &cfg->run;
     uint32_t seq;
     RD(PSDRX_TONE_RES_SEQ_OFFSET, seq); /* latches the set */
-    if (!seq_step(seq, have, last, st, "tone"))
+    if (!seq_step(seq, &rs->have_t, &rs->last_t, st, rs, "tone"))
         return PSDRX_DEV_OK;
     st->snapshots++;
     /* Set SEQ (1, 2, ...) is the window of hops SEQ-1 .. SEQ+K-2 (K hops per window): t is the
      * PL time of the end of that window since the paths were enabled. */
-    double t = ((double)seq + (double)llround(r->window_ms / r->hop_ms) - 1.0) *
-               (double)llround(r->hop_ms * 1e-3 * PSDRX_FS_HZ) / PSDRX_FS_HZ;
+    double hop_s = (double)llround(r->hop_ms * 1e-3 * PSDRX_FS_HZ) / PSDRX_FS_HZ;
+    double k = (double)llround(r->window_ms / r->hop_ms);
+    double t = ((double)seq + k - 1.0) * hop_s;
+    sat_close(rs, t, hop_s);
+    if (t > rs->t_seen)
+        rs->t_seen = t;
+    int sat = sat_hit(rs, t - k * hop_s, t);
+    int use_noise = r->noise_band && c->noise_band;
     double noise[4] = {0, 0, 0, 0};
-    if (r->noise_band && c->noise_band)
+    if (use_noise)
         for (unsigned ch = 0; ch < 4; ch++) {
             unsigned i = c->nbands * 4 + ch;
             int rc = read64(d, PSDRX_TONE_RES_SUMSQ_LO_OFFSET(i), PSDRX_TONE_RES_SUMSQ_HI_OFFSET(i),
@@ -199,10 +282,11 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
             if (rc)
                 return rc;
         }
+    double thr = pow(10.0, r->min_snr_db / 10.0);
     for (unsigned a = 0; a < r->n_agents && !*stop_req; a++) {
         if (r->agent[a].kind != 0)
             continue;
-        double v[4];
+        double v[4], sig = 0.0, floor_p = 0.0;
         for (unsigned ch = 0; ch < 4; ch++) {
             unsigned i = r->agent[a].band * 4 + ch;
             double ss;
@@ -210,29 +294,50 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
                             PSDRX_TONE_RES_SUMSQ_HI_OFFSET(i), &ss, err, errlen);
             if (rc)
                 return rc;
-            double net = ss - r->noise_k[r->agent[a].band] * noise[ch];
+            double fl = use_noise ? r->noise_k[r->agent[a].band] * noise[ch] : 0.0;
+            double net = ss - fl;
             v[ch] = net > 0.0 ? sqrt(net) : 0.0;
+            sig += net;
+            floor_p += fl;
         }
+        /* no_signal: the floor-removed band power below min_snr_db over the noise floor the
+         * noise-reference band measured in this band (without a noise band: no power) */
+        const char *status;
         psdrx_position pos;
-        psdrx_status s = psdrx_solve(&cfg->model, v, &pos);
+        if (!(sig > 0.0) || sig < thr * floor_p) {
+            status = "no_signal";
+            st->no_signal++;
+        } else {
+            psdrx_status s = psdrx_solve(&cfg->model, v, &pos);
+            status = psdrx_status_name(s);
+            if (s == PSDRX_OK && sat) {
+                status = "adc_saturated";
+                st->saturated++;
+            }
+        }
         st->positions++;
-        if (emit(ctx, t, r->agent[a].id, psdrx_status_name(s), &pos, v))
+        if (emit(ctx, rs->epoch + t, r->agent[a].id, status, &pos, v))
             *stop_req = 1;
     }
     return PSDRX_DEV_OK;
 }
 
 static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, void *ctx,
-                   psdrx_run_stats *st, int *have, uint32_t *last, int *stop_req, char *err,
+                   psdrx_run_stats *st, run_state *rs, int *stop_req, char *err,
                    size_t errlen)
 {
     const psdrx_run_config *r = &cfg->run;
     uint32_t seq;
     RD(PSDRX_GOLD_RES_SEQ_OFFSET, seq);
-    if (!seq_step(seq, have, last, st, "Gold"))
+    if (!seq_step(seq, &rs->have_g, &rs->last_g, st, rs, "Gold"))
         return PSDRX_DEV_OK;
     st->snapshots++;
-    double t = (double)seq * (double)((1u << r->gold_n) - 1u) * 200.0 / PSDRX_FS_HZ;
+    double P = (double)((1u << r->gold_n) - 1u) * 200.0 / PSDRX_FS_HZ;
+    double t = (double)seq * P;
+    sat_close(rs, t, P);
+    if (t > rs->t_seen)
+        rs->t_seen = t;
+    int sat = sat_hit(rs, t - P, t);
     for (unsigned a = 0; a < r->n_agents && !*stop_req; a++) {
         if (r->agent[a].kind != 1)
             continue;
@@ -245,6 +350,7 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, vo
         int have_v = 0;
         if (!(det & PSDRX_GOLD_RES_SLOT_DET_DETECT_MASK)) {
             status = "not_detected";
+            st->not_detected++;
         } else {
             have_v = 1;
             for (unsigned ch = 0; ch < 4; ch++) {
@@ -253,12 +359,78 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, vo
                 if (rc)
                     return rc;
             }
-            status = psdrx_status_name(psdrx_solve(&cfg->model, v, &pos));
+            psdrx_status ps = psdrx_solve(&cfg->model, v, &pos);
+            status = psdrx_status_name(ps);
+            if (ps == PSDRX_OK && sat) {
+                status = "adc_saturated";
+                st->saturated++;
+            }
         }
         st->positions++;
-        if (emit(ctx, t, r->agent[a].id, status, &pos, have_v ? v : NULL))
+        if (emit(ctx, rs->epoch + t, r->agent[a].id, status, &pos, have_v ? v : NULL))
             *stop_req = 1;
     }
+    return PSDRX_DEV_OK;
+}
+
+/* FLAGS at every interrupt, before the sets are read (the saturation rule, docs/faults.md):
+ * read, clear what was seen (W1C), note the read for the ADC_SAT intervals. */
+static int read_flags(psdrx_dev *d, run_state *rs, psdrx_run_stats *st, char *err,
+                      size_t errlen)
+{
+    uint32_t fl;
+    RD(PSDRX_FLAGS_OFFSET, fl);
+    if (fl) {
+        st->flags_seen |= fl;
+        if (fl & ~rs->last_fl)
+            fprintf(stderr, "psdrx run: PL FLAGS 0x%08x (docs/regmap.md)\n", fl);
+        WR(PSDRX_FLAGS_OFFSET, fl);
+    }
+    rs->last_fl = fl;
+    sat_note_read(rs, fl);
+    return PSDRX_DEV_OK;
+}
+
+/* Is the PL still configured by us? Sets rs->restart when the SCRATCH signature is gone. */
+static int check_signature(psdrx_dev *d, run_state *rs, char *err, size_t errlen)
+{
+    uint32_t sig;
+    RD(PSDRX_SCRATCH_OFFSET, sig);
+    if (sig != PSDRX_RUN_SIGNATURE) {
+        fprintf(stderr, "psdrx run: SCRATCH 0x%08x, not the signature 0x%08x: PL restarted\n",
+                sig, PSDRX_RUN_SIGNATURE);
+        rs->restart = 1;
+    }
+    return PSDRX_DEV_OK;
+}
+
+/* After a PL reset or reload: one pl_restart line, the same capabilities, the configuration
+ * again, and a new epoch (the PL time restarts at 0 with the paths). */
+static int handle_restart(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *caps,
+                          psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st, run_state *rs,
+                          int *stop_req, char *err, size_t errlen)
+{
+    double t = rs->epoch + rs->t_seen;
+    st->restarts++;
+    if (emit(ctx, t, PSDRX_RUN_NO_AGENT, "pl_restart", NULL, NULL))
+        *stop_req = 1;
+    psdrx_pl_caps now;
+    int rc = psdrx_pl_read_caps(d, &now, err, errlen);
+    if (rc)
+        return rc;
+    if (memcmp(&now, caps, sizeof now) != 0) {
+        snprintf(err, errlen, "the PL restarted with other capabilities (%u bands, %u slots, "
+                              "DECIM %u; was %u, %u, %u): restart psdrx run",
+                 now.nbands, now.nslots, now.decim, caps->nbands, caps->nslots, caps->decim);
+        return PSDRX_DEV_E_ID;
+    }
+    rc = psdrx_pl_configure(d, cfg, caps, err, errlen);
+    if (rc)
+        return rc;
+    fprintf(stderr, "psdrx run: PL reprogrammed after restart %llu (t = %.6f s)\n",
+            st->restarts, t);
+    rs->epoch = t;
+    state_enable(rs);
     return PSDRX_DEV_OK;
 }
 
@@ -267,12 +439,21 @@ int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
                    char *err, size_t errlen)
 {
     memset(st, 0, sizeof *st);
-    int have_t = 0, have_g = 0, stop_req = 0, polling = 0;
-    uint32_t last_t = 0, last_g = 0;
+    int stop_req = 0, polling = 0;
+    run_state rs = {0};
+    state_enable(&rs);
     int tone = 0, gold = 0;
     for (unsigned i = 0; i < cfg->run.n_agents; i++)
         cfg->run.agent[i].kind ? (gold = 1) : (tone = 1);
     while (!stop_req && !(o->stop && *o->stop)) {
+        if (rs.restart) {
+            int rc = handle_restart(d, cfg, caps, emit, ctx, st, &rs, &stop_req, err, errlen);
+            if (rc == PSDRX_DEV_E_EOF)
+                return PSDRX_DEV_OK;
+            if (rc)
+                return rc;
+            continue;
+        }
         if (o->max_snapshots && st->snapshots >= o->max_snapshots)
             break;
         uint32_t cnt = 0, missed = 0, irq = 0;
@@ -287,6 +468,20 @@ int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
                 return PSDRX_DEV_OK;
             if (rc == PSDRX_DEV_E_TIMEOUT && o->stop && *o->stop)
                 break;
+            if (rc == PSDRX_DEV_E_TIMEOUT && o->configure) {
+                /* a reset PL has its interrupts disabled: was it reset? */
+                char msg[160];
+                snprintf(msg, sizeof msg, "%s", psdrx_dev_error(d));
+                int rc2 = check_signature(d, &rs, err, errlen);
+                if (rc2 == PSDRX_DEV_E_EOF)
+                    return PSDRX_DEV_OK;
+                if (rc2)
+                    return rc2;
+                if (rs.restart)
+                    continue;
+                snprintf(err, errlen, "%s (PL clocked and enabled? source active?)", msg);
+                return rc;
+            }
             if (rc) {
                 snprintf(err, errlen, "%s%s", psdrx_dev_error(d),
                          rc == PSDRX_DEV_E_TIMEOUT ? " (PL clocked and enabled? source active?)"
@@ -297,18 +492,9 @@ int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
                 st->missed_irqs += missed;
                 fprintf(stderr, "psdrx run: %u interrupt(s) missed (count %u)\n", missed, cnt);
             }
-            uint32_t fl;
             int rc2 = psdrx_dev_read32(d, PSDRX_IRQ_STATUS_OFFSET, &irq);
             if (rc2 == PSDRX_DEV_OK)
                 rc2 = psdrx_dev_write32(d, PSDRX_IRQ_STATUS_OFFSET, irq); /* W1C */
-            if (rc2 == PSDRX_DEV_OK && (irq & PSDRX_IRQ_STATUS_FLAGS_MASK)) {
-                rc2 = psdrx_dev_read32(d, PSDRX_FLAGS_OFFSET, &fl);
-                if (rc2 == PSDRX_DEV_OK) {
-                    st->flags_seen |= fl;
-                    fprintf(stderr, "psdrx run: PL FLAGS 0x%08x (docs/regmap.md)\n", fl);
-                    rc2 = psdrx_dev_write32(d, PSDRX_FLAGS_OFFSET, fl);
-                }
-            }
             if (rc2 == PSDRX_DEV_E_EOF)
                 return PSDRX_DEV_OK;
             if (rc2) {
@@ -320,17 +506,19 @@ int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
             nanosleep(&ts, NULL);
             irq = PSDRX_IRQ_STATUS_TONE_MASK | PSDRX_IRQ_STATUS_GOLD_MASK;
         }
+        int rc = o->configure ? check_signature(d, &rs, err, errlen) : PSDRX_DEV_OK;
+        if (rc == PSDRX_DEV_OK && !rs.restart)
+            rc = read_flags(d, &rs, st, err, errlen);
         unsigned long long before = st->snapshots;
-        int rc = PSDRX_DEV_OK;
-        if (tone && (irq & PSDRX_IRQ_STATUS_TONE_MASK))
-            rc = do_tone(d, cfg, caps, emit, ctx, st, &have_t, &last_t, &stop_req, err, errlen);
-        if (rc == PSDRX_DEV_OK && gold && (irq & PSDRX_IRQ_STATUS_GOLD_MASK))
-            rc = do_gold(d, cfg, emit, ctx, st, &have_g, &last_g, &stop_req, err, errlen);
+        if (rc == PSDRX_DEV_OK && !rs.restart && tone && (irq & PSDRX_IRQ_STATUS_TONE_MASK))
+            rc = do_tone(d, cfg, caps, emit, ctx, st, &rs, &stop_req, err, errlen);
+        if (rc == PSDRX_DEV_OK && !rs.restart && gold && (irq & PSDRX_IRQ_STATUS_GOLD_MASK))
+            rc = do_gold(d, cfg, emit, ctx, st, &rs, &stop_req, err, errlen);
         if (rc == PSDRX_DEV_E_EOF)
             return PSDRX_DEV_OK;
         if (rc)
             return rc;
-        if (!polling && st->snapshots == before)
+        if (!polling && !rs.restart && st->snapshots == before)
             st->spurious++;
     }
     return PSDRX_DEV_OK;

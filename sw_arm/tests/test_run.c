@@ -1,6 +1,9 @@
 /* Test of the run loop against the in-process sock server: configuration writes, tone and
  * Gold snapshots -> positions (compared with the geometry that produced them), lost sets,
- * missed interrupts, and a replay of the recorded session giving identical output. */
+ * missed interrupts, and a replay of the recorded session giving identical output; the fault
+ * statuses (docs/faults.md): no_signal against run.min_snr_db, adc_saturated from FLAGS by the
+ * interval rule (tone and Gold), pl_restart after a PL reset (SCRATCH lost) and after SEQ
+ * going backwards. */
 #include <math.h>
 #include <pthread.h>
 #include <setjmp.h>
@@ -43,7 +46,7 @@ typedef struct {
 static int sink(void *ctx, double t, int agent, const char *status, const psdrx_position *pos,
                 const double *v)
 {
-    if (!strcmp(status, "not_detected"))
+    if (!strcmp(status, "not_detected") || !strcmp(status, "pl_restart"))
         assert_null(v);
     else
         assert_non_null(v);
@@ -53,7 +56,7 @@ static int sink(void *ctx, double t, int agent, const char *status, const psdrx_
         l->t = t;
         l->agent = agent;
         snprintf(l->status, sizeof l->status, "%s", status);
-        if (!strcmp(status, "ok"))
+        if (!strcmp(status, "ok") || !strcmp(status, "adc_saturated"))
             l->pos = *pos;
     }
     return 0;
@@ -255,8 +258,302 @@ static void test_run_sock_and_replay(void **state)
     assert_int_equal(system(cmd), 0);
 }
 
+/* ------------------------------------------------------------------ fault statuses */
+
+static const char *CFG_TONE =
+    "{\"psd\": {\"lx_mm\": 9, \"ly_mm\": 9}, \"lens\": {\"f_mm\": 16, \"cx_mm\": 0, \"cy_mm\": "
+    "0, \"k1\": 0, \"k2\": 0}, \"plane\": [0, 0, 1, -2000], \"electrical\": {\"gain\": [1, 1, 1, "
+    "1], \"offset\": [0, 0, 0, 0]}, \"run\": {\"window_ms\": 10, \"hop_ms\": 2, \"agents\": "
+    "[{\"id\": 11, \"band\": 0}, {\"id\": 12, \"band\": 2}]}}";
+static const char *CFG_GOLD =
+    "{\"psd\": {\"lx_mm\": 9, \"ly_mm\": 9}, \"lens\": {\"f_mm\": 16, \"cx_mm\": 0, \"cy_mm\": "
+    "0, \"k1\": 0, \"k2\": 0}, \"plane\": [0, 0, 1, -2000], \"electrical\": {\"gain\": [1, 1, 1, "
+    "1], \"offset\": [0, 0, 0, 0]}, \"run\": {\"agents\": [{\"id\": 21, \"gold_slot\": 1, "
+    "\"gold_code\": 7}], \"gold_n\": 9}}";
+
+#define NOISE 1000.0
+
+typedef struct {
+    sock_server *srv;
+    unsigned nsets;
+    int mode; /* 0 tone faults, 1 Gold saturation, 2 PL reset, 3 SEQ backwards */
+    uint32_t defaults[0x4000];
+} fault_arg;
+
+/* wait until the client read the last set and cleared the interrupt (its FLAGS read, which
+ * comes before the SEQ read, is then done) */
+static void wait_idle(sock_server *s)
+{
+    for (int i = 0; i < 3000; i++) {
+        pthread_mutex_lock(&s->mu);
+        int busy = s->irq_level || s->tone_unread || s->gold_unread;
+        pthread_mutex_unlock(&s->mu);
+        if (!busy)
+            return;
+        usleep(1000);
+    }
+}
+
+/* snr_db < 0: noise only in the band; else the agent's band power snr_db over its floor */
+static void tone_set(sock_server *s, unsigned seq, unsigned k, double snr_db_a0)
+{
+    uint64_t ss[20] = {0};
+    for (unsigned a = 0; a < 2; a++) {
+        double x, y, v[4];
+        spot(a, k, &x, &y);
+        double amp = 4.0e5;
+        if (a == 0 && snr_db_a0 > -900.0) {
+            /* sum_c v_c^2 = 10^(snr/10) * 4 NOISE: amp^2 / 16 * sum of squared fractions */
+            double fr[4], q = 0;
+            split(x, y, 1.0, fr);
+            for (unsigned c = 0; c < 4; c++)
+                q += fr[c] * fr[c];
+            amp = snr_db_a0 < 0 ? 0.0 : sqrt(pow(10.0, snr_db_a0 / 10.0) * 4 * NOISE / q);
+        }
+        split(x, y, amp, v);
+        unsigned band = a ? 2 : 0;
+        for (unsigned c = 0; c < 4; c++)
+            ss[band * 4 + c] = (uint64_t)llround(v[c] * v[c] + NOISE);
+    }
+    for (unsigned c = 0; c < 4; c++)
+        ss[4 * 4 + c] = (uint64_t)NOISE;
+    sock_server_publish_tone(s, seq, ss, 20, 0);
+}
+
+static void gold_set(sock_server *s, unsigned g)
+{
+    uint64_t mag[16] = {0};
+    double x, y, v[4];
+    spot(2, g, &x, &y);
+    split(x, y, 7.0e8, v);
+    for (unsigned c = 0; c < 4; c++)
+        mag[4 + c] = (uint64_t)llround(v[c]);
+    sock_server_publish_gold(s, g, mag, 4, 2u);
+}
+
+static void set_adc_sat(sock_server *s)
+{
+    wait_idle(s);
+    pthread_mutex_lock(&s->mu);
+    s->regs[PSDRX_FLAGS_OFFSET / 4] |= PSDRX_FLAGS_ADC_SAT_MASK;
+    pthread_mutex_unlock(&s->mu);
+}
+
+static void *fault_publisher(void *arg)
+{
+    fault_arg *fa = arg;
+    sock_server *s = fa->srv;
+    if (fa->mode == 1) {
+        for (unsigned g = 1; g <= fa->nsets; g++) {
+            if (g == 4)
+                set_adc_sat(s); /* saturated samples between the reads of periods 3 and 4 */
+            gold_set(s, g);
+        }
+        return NULL;
+    }
+    if (fa->mode == 0) {
+        for (unsigned k = 1; k <= fa->nsets; k++) {
+            if (k == 6)
+                set_adc_sat(s); /* saturated samples between the reads of sets 5 and 6 */
+            double snr = -1000.0;          /* full signal */
+            if (k == 3 || k == 4)
+                snr = -1.0;                /* noise only */
+            else if (k == 5)
+                snr = 8.0;                 /* below min_snr_db = 10 */
+            else if (k == 14)
+                snr = 12.0;                /* above */
+            tone_set(s, k, k, snr);
+        }
+        return NULL;
+    }
+    for (unsigned k = 1; k <= 6; k++)
+        tone_set(s, k, k, -1000.0);
+    wait_idle(s);
+    if (fa->mode == 3) { /* SEQ back to 1 with the configuration in place */
+        tone_set(s, 1, 1, -1000.0);
+        return NULL;
+    }
+    /* PL reset: every register back to its default, nothing published, no interrupt */
+    pthread_mutex_lock(&s->mu);
+    memcpy(s->regs, fa->defaults, sizeof s->regs);
+    memset(s->pub, 0, sizeof s->pub);
+    s->irq_level = 0;
+    pthread_mutex_unlock(&s->mu);
+    /* wait until the client reprogrammed the PL (the signature is its last write) */
+    for (int i = 0; i < 5000; i++) {
+        pthread_mutex_lock(&s->mu);
+        int done = s->regs[PSDRX_SCRATCH_OFFSET / 4] == PSDRX_RUN_SIGNATURE;
+        pthread_mutex_unlock(&s->mu);
+        if (done)
+            break;
+        usleep(1000);
+    }
+    for (unsigned k = 1; k <= 6; k++)
+        tone_set(s, k, 6 + k, -1000.0);
+    return NULL;
+}
+
+static int run_fault(const char *cfg_text, int mode, unsigned nsets, unsigned long long max_sets,
+                     sink_t *out, psdrx_run_stats *st, sock_server *srv, char *err)
+{
+    char dir[] = "/tmp/psdrx-runf-XXXXXX";
+    assert_non_null(mkdtemp(dir));
+    char sp[128], spec[160];
+    snprintf(sp, sizeof sp, "%s/pl.sock", dir);
+    snprintf(spec, sizeof spec, "sock:%s", sp);
+    psdrx_config cfg;
+    assert_int_equal(psdrx_config_parse(cfg_text, "cfg", &cfg, err, 640), 0);
+    assert_int_equal(sock_server_start(srv, sp), 0);
+    sock_server_set_caps(srv, 4, 1, 4, 3);
+    static fault_arg fa;
+    fa.srv = srv;
+    fa.nsets = nsets;
+    fa.mode = mode;
+    memcpy(fa.defaults, srv->regs, sizeof fa.defaults);
+    psdrx_dev *d;
+    assert_int_equal(psdrx_dev_open(spec, NULL, &d, err, 640), 0);
+    psdrx_pl_caps caps;
+    assert_int_equal(psdrx_pl_read_caps(d, &caps, err, 640), 0);
+    assert_int_equal(psdrx_pl_configure(d, &cfg, &caps, err, 640), 0);
+    assert_int_equal(srv->regs[PSDRX_SCRATCH_OFFSET / 4], PSDRX_RUN_SIGNATURE);
+    pthread_t th;
+    pthread_create(&th, NULL, fault_publisher, &fa);
+    memset(out, 0, sizeof *out);
+    psdrx_run_opts ro = {.max_snapshots = max_sets, .timeout_ms = 300, .configure = 1};
+    int rc = psdrx_run_loop(d, &cfg, &caps, &ro, sink, out, st, err, 640);
+    pthread_join(th, NULL);
+    psdrx_dev_close(d);
+    sock_server_stop(srv);
+    char cmd[200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    assert_int_equal(system(cmd), 0);
+    return rc;
+}
+
+static void check_pos(const line_t *l, unsigned a, unsigned k)
+{
+    double x, y;
+    spot(a, k, &x, &y);
+    assert_true(fabs(l->pos.impact_x - x) < 1e-3 && fabs(l->pos.impact_y - y) < 1e-3);
+}
+
+static void test_run_tone_faults(void **state)
+{
+    (void)state;
+    static sock_server srv;
+    static sink_t out;
+    psdrx_run_stats st;
+    char err[640];
+    const unsigned N = 16;
+    int rc = run_fault(CFG_TONE, 0, N, N, &out, &st, &srv, err);
+    if (rc)
+        fail_msg("run loop: %s", err);
+    assert_int_equal(out.n, 2 * N);
+    for (unsigned i = 0; i < out.n; i++) {
+        const line_t *l = &out.l[i];
+        unsigned k = (unsigned)llround(l->t / 2e-3) - 4u; /* t = (SEQ + 4) * 2 ms */
+        /* FLAGS read at set 6 saw ADC_SAT; the read before it (at set 5) came after set 4
+         * (t = 16 ms) and the read itself before set 7 (t = 22 ms, + 0.1 ms margin): every
+         * window (t - 10 ms, t] meeting (16, 22.1] ms from set 6 on: sets 6 .. 12 */
+        int sat = k >= 6 && k <= 12;
+        const char *want = sat ? "adc_saturated" : "ok";
+        if (l->agent == 11 && (k == 3 || k == 4 || k == 5))
+            want = "no_signal";
+        if (strcmp(l->status, want) != 0)
+            fail_msg("set %u agent %d: status %s, expected %s", k, l->agent, l->status, want);
+        if (strcmp(want, "no_signal") != 0)
+            check_pos(l, l->agent == 11 ? 0 : 1, k);
+    }
+    assert_int_equal(st.no_signal, 3);
+    assert_int_equal(st.saturated, 14);
+    assert_true(st.flags_seen & PSDRX_FLAGS_ADC_SAT_MASK);
+    assert_int_equal(st.restarts, 0);
+}
+
+static void test_run_gold_saturation(void **state)
+{
+    (void)state;
+    static sock_server srv;
+    static sink_t out;
+    psdrx_run_stats st;
+    char err[640];
+    int rc = run_fault(CFG_GOLD, 1, 8, 8, &out, &st, &srv, err);
+    if (rc)
+        fail_msg("run loop: %s", err);
+    assert_int_equal(out.n, 8);
+    const double P = 511 * 200 / 10e6;
+    for (unsigned i = 0; i < out.n; i++) {
+        const line_t *l = &out.l[i];
+        unsigned g = (unsigned)llround(l->t / P);
+        /* the read at period 4 saw ADC_SAT, the read before came after period 2 (20.44 ms),
+         * the read itself before period 5 (51.1 ms + 0.1 ms): periods 4, 5 and 6 */
+        const char *want = g >= 4 && g <= 6 ? "adc_saturated" : "ok";
+        if (strcmp(l->status, want) != 0)
+            fail_msg("period %u: status %s, expected %s", g, l->status, want);
+        check_pos(l, 2, g);
+    }
+    assert_int_equal(st.saturated, 3);
+}
+
+static void test_run_pl_restart(void **state)
+{
+    (void)state;
+    static sock_server srv;
+    static sink_t out;
+    psdrx_run_stats st;
+    char err[640];
+    int rc = run_fault(CFG_TONE, 2, 6, 12, &out, &st, &srv, err);
+    if (rc)
+        fail_msg("run loop: %s", err);
+    assert_int_equal(st.restarts, 1);
+    assert_int_equal(out.n, 2 * 12 + 1);
+    /* 6 sets, the restart line at the end of the last window read (t = (6 + 4) * 2 ms), then
+     * the sets of the new enable on the new epoch */
+    const line_t *r = &out.l[12];
+    assert_string_equal(r->status, "pl_restart");
+    assert_int_equal(r->agent, PSDRX_RUN_NO_AGENT);
+    assert_true(fabs(r->t - 0.020) < 1e-12);
+    for (unsigned i = 0; i < out.n; i++) {
+        if (i == 12)
+            continue;
+        const line_t *l = &out.l[i];
+        unsigned seq = i < 12 ? i / 2 + 1 : (i - 13) / 2 + 1;
+        double t = (i < 12 ? 0.0 : 0.020) + (seq + 4) * 2e-3;
+        assert_true(fabs(l->t - t) < 1e-12);
+        assert_string_equal(l->status, "ok");
+        check_pos(l, l->agent == 11 ? 0 : 1, i < 12 ? seq : seq + 6);
+    }
+    assert_int_equal(st.lost_sets, 0);
+    /* the configuration is back in the registers */
+    assert_int_equal(srv.regs[PSDRX_TONE_WINDOW_OFFSET / 4], 5);
+    assert_int_equal(srv.regs[PSDRX_IRQ_EN_OFFSET / 4], PSDRX_IRQ_EN_TONE_MASK);
+    assert_int_equal(srv.regs[PSDRX_CTRL_OFFSET / 4],
+                     PSDRX_CTRL_TONE_EN_MASK | PSDRX_CTRL_ADC_EN_MASK);
+}
+
+static void test_run_seq_backwards(void **state)
+{
+    (void)state;
+    static sock_server srv;
+    static sink_t out;
+    psdrx_run_stats st;
+    char err[640];
+    /* SEQ 1 after 6: a restart; after the reprogramming nothing comes: a timeout error, as
+     * without a fault (the configuration is in place) */
+    int rc = run_fault(CFG_TONE, 3, 6, 0, &out, &st, &srv, err);
+    assert_int_equal(rc, PSDRX_DEV_E_TIMEOUT);
+    assert_non_null(strstr(err, "within 300 ms"));
+    assert_int_equal(st.restarts, 1);
+    assert_int_equal(out.n, 2 * 6 + 1);
+    assert_string_equal(out.l[12].status, "pl_restart");
+}
+
 int main(void)
 {
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_run_sock_and_replay)};
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_run_sock_and_replay),
+                                       cmocka_unit_test(test_run_tone_faults),
+                                       cmocka_unit_test(test_run_gold_saturation),
+                                       cmocka_unit_test(test_run_pl_restart),
+                                       cmocka_unit_test(test_run_seq_backwards)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

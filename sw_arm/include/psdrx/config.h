@@ -34,6 +34,8 @@ typedef struct {
     int noise_band;                   /* 1: subtract the PL's noise-reference band (default) */
     double noise_k[PSDRX_MAX_BANDS];  /* noise-power gain of band b relative to the reference
                                          band (default 1): V^2 = SUMSQ_b - noise_k[b] SUMSQ_ref */
+    double min_snr_db;                /* tone band power over its noise floor below which a set
+                                         is "no_signal" [dB], default 10 (sw_arm/src/run.c) */
     int gold_n;                       /* 9 or 10 */
     unsigned gold_thresh_peak2, gold_thresh_mean;   /* GOLD_THRESH fields (docs/gold_path.md) */
     unsigned gold_acq_shift;          /* GOLD_CFG.ACQ_SHIFT: right shift of the acquisition sum */

@@ -7,7 +7,15 @@
  * noise-reference band is subtracted when CAPS2.NOISE_BAND and run.noise_band; k_b = run.noise_k[b],
  * default 1); Gold agent on
  * slot s: V_c = MAG[s][c] (already sqrt(I^2 + Q^2)); then the config's electrical calibration.
- * Time stamps: t = SEQ * hop / fs (tone), SEQ * (2^n - 1) * 200 / fs (Gold), fs = 10 MS/s.
+ * Time stamps: t = end of the set's window, (SEQ + K - 1) * hop / fs (tone, K hops per window),
+ * SEQ * (2^n - 1) * 200 / fs (Gold), fs = 10 MS/s, plus the epoch after a PL restart.
+ *
+ * Fault statuses (docs/faults.md): a tone set whose floor-removed band power is below
+ * run.min_snr_db over its noise floor is "no_signal"; a Gold slot without detection is
+ * "not_detected"; a set whose window may contain a saturated ADC sample (FLAGS.ADC_SAT, read
+ * and cleared at every interrupt) is "adc_saturated" (position still computed); a PL that lost
+ * its configuration (SCRATCH signature gone, or SEQ going backwards) gives one "pl_restart"
+ * line (agent PSDRX_RUN_NO_AGENT), is reprogrammed and the run continues.
  * Register map v1.2: TONE_HOP = hop in decimated samples (hop_ms * fs / CAPS2.DECIM, whole),
  * TONE_WINDOW = window_ms / hop_ms hops (1 .. 32), written while CTRL.TONE_EN = 0.
  */
@@ -24,6 +32,13 @@ extern "C" {
 #endif
 
 #define PSDRX_FS_HZ 10e6
+/* written to SCRATCH by psdrx_pl_configure: its loss means the PL was reset or reloaded */
+#define PSDRX_RUN_SIGNATURE 0x5053524Eu
+/* agent argument of the emit callback for a line that concerns no agent (pl_restart) */
+#define PSDRX_RUN_NO_AGENT (-2147483647 - 1)
+/* upper bound of the PL's publish latency (last sample of a window -> SEQ), added to the
+ * saturation interval; measured 67 cycles (tone) and 32.4 us (Gold n = 10) */
+#define PSDRX_RUN_PUBLISH_MARGIN_S 100e-6
 
 typedef struct {
     unsigned nch, nbands, nslots, adc_bits;
@@ -36,6 +51,10 @@ typedef struct {
     unsigned long long lost_sets;     /* SEQ jumps > 1 */
     unsigned long long missed_irqs;   /* interrupt count jumps > 1 */
     unsigned long long spurious;      /* interrupts with no new set */
+    unsigned long long no_signal;     /* tone lines with status no_signal */
+    unsigned long long not_detected;  /* Gold lines with status not_detected */
+    unsigned long long saturated;     /* lines with status adc_saturated */
+    unsigned long long restarts;      /* PL restarts handled (pl_restart lines) */
     uint32_t flags_seen;              /* OR of FLAGS read */
 } psdrx_run_stats;
 
@@ -47,7 +66,9 @@ typedef int (*psdrx_emit_fn)(void *ctx, double t, int agent, const char *status,
 typedef struct {
     unsigned long long max_snapshots; /* 0: until stopped */
     int timeout_ms;                   /* per interrupt wait */
-    int configure;                    /* 1: program the PL first */
+    int configure;                    /* 1: the caller programmed the PL with
+                                         psdrx_pl_configure: watch the SCRATCH signature and
+                                         reprogram the PL after a restart */
     volatile int *stop;               /* set asynchronously to stop (may be NULL) */
 } psdrx_run_opts;
 
