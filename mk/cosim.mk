@@ -32,3 +32,10 @@ cosim: $(COSIM_BIN) sw-host sw-arm ## run one scenario end to end through the RT
 test-cosim: $(COSIM_BIN) sw-host sw-arm ## short co-simulations: RTL = bit-exact model, ARM = host client, float-reference tolerance
 	$(PY) -m pytest -q -p no:cacheprovider sim/cosim/test_cosim.py
 TEST_TARGETS += test-cosim
+
+# Fault cases through the whole chain (docs/faults.md): FoV exit, occlusion (tone and Gold),
+# ADC saturation, neighbouring tones, PL restart; one pytest per scenario, two at a time.
+.PHONY: test-faults
+test-faults: $(COSIM_BIN) sw-host ## fault cases end to end: no_signal / not_detected, adc_saturated, neighbours, pl_restart
+	$(PY) -m pytest -q -n 2 -p no:cacheprovider sim/cosim/test_faults.py
+TEST_TARGETS += test-faults

@@ -12,7 +12,14 @@
 // psdrx_core (little-endian uint64 {X1, X2, Y1, Y2} lanes, in order): the bit-exact model
 // chain replays exactly these beats.
 //
-// Usage: psdrx_cosim --socket PATH --samples FILE [--beats FILE] [--idle-cycles N] [--quiet]
+// Fault hook (docs/cosim_protocol.md, "Fault hooks"): --pl-reset-at-sample N resets the whole
+// PL (rst high for 16 fabric cycles, as at power-on: every register back to its default,
+// SEQ back to 0) when the ADC is about to present sample N of the record, between two bus
+// transactions. The record keeps running through the reset (the emitters do not stop). Every
+// reset is logged as a JSON line to --events FILE.
+//
+// Usage: psdrx_cosim --socket PATH --samples FILE [--beats FILE] [--events FILE]
+//                    [--pl-reset-at-sample N[,N...]] [--idle-cycles N] [--quiet]
 #include <cerrno>
 #include <cinttypes>
 #include <csignal>
@@ -22,6 +29,7 @@
 #include <cstring>
 #include <memory>
 #include <string>
+#include <vector>
 #include <sys/mman.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -49,6 +57,8 @@ struct Options {
     std::string socket_path;
     std::string samples_path;
     std::string beats_path;
+    std::string events_path;
+    std::vector<uint64_t> reset_at;  // sample indices of scheduled PL resets (ascending)
     uint64_t idle_cycles = 16;  // PS-side gap per transaction (GP0 latency, cycles)
     bool quiet = false;
 };
@@ -64,6 +74,13 @@ public:
                 std::exit(2);
             }
         }
+        if (!opt_.events_path.empty()) {
+            events_ = std::fopen(opt_.events_path.c_str(), "w");
+            if (!events_) {
+                std::fprintf(stderr, "psdrx_cosim: cannot write %s: %s\n", opt_.events_path.c_str(), std::strerror(errno));
+                std::exit(2);
+            }
+        }
         cosim_pins_init(*top_);
         top_->rst = 1;
         for (int i = 0; i < 16; ++i) tick();
@@ -73,6 +90,7 @@ public:
     ~Sim() {
         top_->final();
         if (beats_) std::fclose(beats_);
+        if (events_) std::fclose(events_);
         if (samples_ && samples_ != MAP_FAILED) munmap(const_cast<int16_t*>(samples_), samples_bytes_);
     }
 
@@ -81,6 +99,7 @@ public:
     uint64_t samples_total() const { return n_samples_; }
     uint64_t samples_fed() const { return pins_.next_sample; }
     uint64_t beats() const { return n_beats_; }
+    uint64_t resets() const { return next_reset_; }
     bool input_ended() const { return pins_.next_sample >= n_samples_; }
 
     // One fabric clock cycle; the ADC pins advance with their own clock (cosim_pins.h).
@@ -188,6 +207,7 @@ public:
                 if (cycle_ >= end_at) return ST_END;
             }
             if (cycle_ >= limit) return ST_TIMEOUT;
+            maybe_reset();
             // Run in bursts: the interrupt is checked every cycle inside tick().
             for (int i = 0; i < 64 && !irq_prev_; ++i) tick();
         }
@@ -197,6 +217,25 @@ public:
 private:
     void idle() {
         for (uint64_t i = 0; i < opt_.idle_cycles; ++i) tick();
+        maybe_reset();
+    }
+    // A scheduled PL reset whose sample has come: applied only between bus transactions (a
+    // PS-driven reset waits for the GP port to be idle), 16 cycles as at power-on.
+    void maybe_reset() {
+        if (next_reset_ >= opt_.reset_at.size() || pins_.next_sample < opt_.reset_at[next_reset_]) return;
+        ++next_reset_;
+        if (!opt_.quiet)
+            std::fprintf(stderr, "psdrx_cosim: PL reset at cycle %" PRIu64 ", sample %" PRIu64 ", beat %" PRIu64 "\n",
+                         cycle_, pins_.next_sample, n_beats_);
+        if (events_) {
+            std::fprintf(events_, "{\"event\": \"pl_reset\", \"cycle\": %" PRIu64 ", \"sample\": %" PRIu64
+                         ", \"beat\": %" PRIu64 "}\n", cycle_, pins_.next_sample, n_beats_);
+            std::fflush(events_);
+        }
+        top_->rst = 1;
+        for (int i = 0; i < 16; ++i) tick();
+        top_->rst = 0;
+        for (int i = 0; i < 16; ++i) tick();
     }
     int32_t hung(const char* what, uint32_t addr) {
         std::fprintf(stderr, "psdrx_cosim: AXI4-Lite %s at 0x%04x did not complete in %" PRIu64 " cycles\n",
@@ -237,6 +276,8 @@ private:
     uint64_t n_samples_ = 0;
     CosimPins pins_;
     std::FILE* beats_ = nullptr;
+    std::FILE* events_ = nullptr;
+    size_t next_reset_ = 0;
     uint64_t n_beats_ = 0;
     uint64_t cycle_ = 0;
     uint64_t irq_count_ = 0;
@@ -282,10 +323,14 @@ void put_le32(uint8_t* b, uint32_t v) {
 
 void usage(FILE* f) {
     std::fprintf(f,
-                 "usage: psdrx_cosim --socket PATH --samples FILE [--beats FILE] [--idle-cycles N] [--quiet]\n"
+                 "usage: psdrx_cosim --socket PATH --samples FILE [--beats FILE] [--events FILE]\n"
+                 "                   [--pl-reset-at-sample N[,N...]] [--idle-cycles N] [--quiet]\n"
                  "  Serves the Verilator model of psdrx_top on the UNIX socket PATH (sock: protocol,\n"
                  "  docs/cosim_protocol.md), fed with the int16 [X1,X2,Y1,Y2] samples of FILE at 10 MS/s.\n"
                  "  --beats FILE     write every sample beat that entered psdrx_core (uint64 LE)\n"
+                 "  --events FILE    write the fault events (PL resets) as JSON lines\n"
+                 "  --pl-reset-at-sample N[,N...]  reset the whole PL when the ADC reaches sample N\n"
+                 "                   (fault hook: every register back to its default, SEQ to 0)\n"
                  "  --idle-cycles N  fabric cycles before each bus transaction (PS-side latency, default 16)\n"
                  "  --quiet          no statistics on exit\n"
                  "Exit status: 0 after the client disconnected, 2 on bad arguments or files.\n");
@@ -307,6 +352,24 @@ int main(int argc, char** argv) {
         if (a == "--socket") opt.socket_path = next("--socket");
         else if (a == "--samples") opt.samples_path = next("--samples");
         else if (a == "--beats") opt.beats_path = next("--beats");
+        else if (a == "--events") opt.events_path = next("--events");
+        else if (a == "--pl-reset-at-sample") {
+            std::string v = next("--pl-reset-at-sample");
+            size_t pos = 0;
+            while (pos <= v.size()) {
+                size_t comma = v.find(',', pos);
+                std::string item = v.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+                char* end = nullptr;
+                unsigned long long n = std::strtoull(item.c_str(), &end, 10);
+                if (item.empty() || *end || (!opt.reset_at.empty() && n <= opt.reset_at.back())) {
+                    std::fprintf(stderr, "psdrx_cosim: --pl-reset-at-sample needs ascending sample indices, got '%s'\n", v.c_str());
+                    return 2;
+                }
+                opt.reset_at.push_back(n);
+                if (comma == std::string::npos) break;
+                pos = comma + 1;
+            }
+        }
         else if (a == "--idle-cycles") opt.idle_cycles = std::strtoull(next("--idle-cycles").c_str(), nullptr, 10);
         else if (a == "--quiet") opt.quiet = true;
         else if (a == "-h" || a == "--help") { usage(stdout); return 0; }
@@ -375,8 +438,8 @@ int main(int argc, char** argv) {
     ::unlink(opt.socket_path.c_str());
     if (!opt.quiet)
         std::fprintf(stderr, "psdrx_cosim: %" PRIu64 " requests, %" PRIu64 " cycles (%.3f ms PL time), %" PRIu64
-                     " of %" PRIu64 " samples fed, %" PRIu64 " beats, %" PRIu64 " interrupts\n",
+                     " of %" PRIu64 " samples fed, %" PRIu64 " beats, %" PRIu64 " interrupts, %" PRIu64 " PL resets\n",
                      n_req, sim.cycle(), double(sim.cycle()) / kCyclesPerMs, sim.samples_fed(), sim.samples_total(),
-                     sim.beats(), sim.irq_count());
+                     sim.beats(), sim.irq_count(), uint64_t(sim.resets()));
     return 0;
 }

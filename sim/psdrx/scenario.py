@@ -206,6 +206,10 @@ class Agent:
     an on-axis emitter facing the receiver at ref_distance_mm (before TIA gain).  mod_depth:
     m in P0 (1 + m e(t)).  clock_ppm: emitter clock offset.  phase_rad: carrier phase (None:
     uniform random).  code_offset_chips: Gold code phase at t = 0 in chips (None: random).
+    occlusions: intervals ((t0, t1), ...) [s] during which the emitter is blocked (the fault
+    case "agent occluded"): the light fades out linearly over [t0, t0 + occlusion_edge_s],
+    none reaches the receiver until t1 - occlusion_edge_s, and it fades back in until t1 (an
+    occluder crossing the emitter's lens; occlusion_edge_s = 0: a hard edge).
     """
     emission: Union[Tone, Gold] = field(default_factory=Tone)
     trajectory: Trajectory = field(default_factory=Static)
@@ -217,6 +221,22 @@ class Agent:
     lambert_m: float = 1.0
     ref_distance_mm: float = 1000.0
     name: str = ""
+    occlusions: Tuple[Tuple[float, float], ...] = ()
+    occlusion_edge_s: float = 1e-3
+
+    def visible(self, t):
+        """Fraction of the emitter's light not occluded at times t (n,) [s] -> float (n,) in
+        [0, 1] (1: not occluded)."""
+        t = np.asarray(t, dtype=float)
+        vis = np.ones(t.shape)
+        e = self.occlusion_edge_s
+        for t0, t1 in self.occlusions:
+            if e > 0:
+                f = np.clip(np.maximum(t0 + e - t, t - (t1 - e)) / e, 0.0, 1.0)
+            else:
+                f = np.where((t >= t0) & (t < t1), 0.0, 1.0)
+            vis = np.minimum(vis, f)
+        return vis
 
 
 @dataclass(frozen=True)
@@ -227,6 +247,16 @@ class Ambient:
     flicker_lsb: Tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     flicker_hz: float = 100.0
     harmonics: Tuple[float, ...] = (0.3, 0.1)
+
+
+@dataclass(frozen=True)
+class Flash:
+    """A strong ambient light pulse (e.g. a camera flash or sunlight through a door) adding
+    level_lsb per channel at the ADC input for t0_s <= t < t1_s: large enough, it drives the
+    lanes to the rails (the fault case "ADC saturation", FLAGS.ADC_SAT in the PL)."""
+    t0_s: float
+    t1_s: float
+    level_lsb: Tuple[float, float, float, float] = (4000.0, 4000.0, 4000.0, 4000.0)
 
 
 @dataclass(frozen=True)
@@ -252,6 +282,7 @@ class Scenario:
     ambient: Ambient = field(default_factory=Ambient)
     noise: Noise = field(default_factory=Noise)
     multipath: Optional[Multipath] = None
+    flashes: Tuple[Flash, ...] = ()
 
 
 @dataclass
@@ -260,8 +291,9 @@ class AgentTruth:
     t_s (m,), pos_mm (m, 3) receiver frame, uv_mm (m, 2) in-plane, impact_ideal_mm (m, 2),
     impact_mm (m, 2) measured (distorted, NaN when out of FoV), in_fov (m,) bool,
     amp_lsb (m, 4) noise-free peak AC amplitude per channel at the ADC input (after TIA
-    gain; 0 out of FoV), freq_hz actual emitted (carrier) frequency, phase_rad,
-    code_offset_chips (Gold) and p_s_lsb2 (m,) the agent's P_s of the SNR definition."""
+    gain; 0 out of FoV or occluded), freq_hz actual emitted (carrier) frequency, phase_rad,
+    code_offset_chips (Gold), p_s_lsb2 (m,) the agent's P_s of the SNR definition and
+    visible (m,) fraction of the light not occluded (Agent.occlusions) at t_s."""
     t_s: np.ndarray
     pos_mm: np.ndarray
     uv_mm: np.ndarray
@@ -273,6 +305,7 @@ class AgentTruth:
     freq_hz: float
     phase_rad: float
     code_offset_chips: Optional[float]
+    visible: Optional[np.ndarray] = None
 
 
 @dataclass
@@ -361,6 +394,18 @@ def _validate(sc):
             raise ValueError(f"Agent {a.name!r}: clock_ppm {a.clock_ppm} out of range")
         if not (0 < a.mod_depth <= 1):
             raise ValueError(f"Agent {a.name!r}: mod_depth must be in (0, 1]")
+        for iv in a.occlusions:
+            if (len(iv) != 2 or not all(np.isfinite(iv)) or not np.isfinite(a.occlusion_edge_s)
+                    or a.occlusion_edge_s < 0 or not iv[0] + 2 * a.occlusion_edge_s <= iv[1]):
+                raise ValueError(f"Agent {a.name!r}: occlusions must be (t0, t1) [s] with "
+                                 f"t0 + 2 occlusion_edge_s <= t1, got {iv} (edge "
+                                 f"{a.occlusion_edge_s} s)")
+    for fl in sc.flashes:
+        if not (np.isfinite(fl.t0_s) and np.isfinite(fl.t1_s) and fl.t0_s < fl.t1_s):
+            raise ValueError(f"Flash: need t0_s < t1_s [s], got {fl.t0_s}, {fl.t1_s}")
+        lv = np.asarray(fl.level_lsb, dtype=float)
+        if lv.shape != (4,) or not np.all(np.isfinite(lv)):
+            raise ValueError(f"Flash: level_lsb must be 4 finite values, got {fl.level_lsb}")
     if sc.noise.snr_db is not None:
         if not np.isfinite(sc.noise.snr_db):
             raise ValueError("Noise: snr_db must be finite (or None for no noise)")
@@ -432,6 +477,10 @@ def simulate_chunks(sc, n_samples, seed=0, chunk=1 << 18, truth_step=1000):
             for h, r in enumerate(amb.harmonics, start=2):
                 fw = fw + r * np.sin(2 * np.pi * h * amb.flicker_hz * t)
             v += fw[:, None] * fl
+        for fl_ in sc.flashes:
+            on = (t >= fl_.t0_s) & (t < fl_.t1_s)
+            if np.any(on):
+                v[on] += np.asarray(fl_.level_lsb, dtype=float)
         pos = k / truth_step
         for ai, a in enumerate(sc.agents):
             ph, co = phases[ai]
@@ -443,6 +492,8 @@ def simulate_chunks(sc, n_samples, seed=0, chunk=1 << 18, truth_step=1000):
                 amp = np.empty((m_, 4))
                 for c in range(4):
                     amp[:, c] = np.interp(pos, np.arange(n_truth), amp_tab[:, c])
+                if a.occlusions:
+                    amp *= a.visible(t - delay)[:, None]
                 if not np.any(amp):
                     continue
                 e = _emission(a, (t - delay) * scale, ph, co, chips[ai])
@@ -465,10 +516,13 @@ def simulate_chunks(sc, n_samples, seed=0, chunk=1 << 18, truth_step=1000):
             f = a.emission.freq_hz * scale
         else:
             f = a.emission.carrier_hz * scale
+        vis = a.visible(t_truth)
+        amp_v = amp * vis[:, None]
         truth.append(AgentTruth(t_s=t_truth, pos_mm=P, uv_mm=uv, impact_ideal_mm=imp_i,
-                                impact_mm=imp_m, in_fov=fov, amp_lsb=amp,
-                                p_s_lsb2=np.mean(amp ** 2, axis=-1) / 2, freq_hz=f,
-                                phase_rad=phases[ai][0], code_offset_chips=phases[ai][1]))
+                                impact_mm=imp_m, in_fov=fov, amp_lsb=amp_v,
+                                p_s_lsb2=np.mean(amp_v ** 2, axis=-1) / 2, freq_hz=f,
+                                phase_rad=phases[ai][0], code_offset_chips=phases[ai][1],
+                                visible=vis))
     yield "truth", truth, sigma, n_clip
 
 

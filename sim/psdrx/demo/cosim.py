@@ -66,7 +66,8 @@ def write_inputs(preset, out, seed):
     rec.adc.astype("<i2").tofile(out / "samples.bin")
     truth = {}
     for k, t in enumerate(rec.truth):
-        for f in ("t_s", "pos_mm", "uv_mm", "impact_mm", "impact_ideal_mm", "in_fov", "amp_lsb"):
+        for f in ("t_s", "pos_mm", "uv_mm", "impact_mm", "impact_ideal_mm", "in_fov", "amp_lsb",
+                  "visible"):
             truth[f"a{k}_{f}"] = getattr(t, f)
     np.savez(out / "truth.npz", sigma_lsb=rec.sigma_lsb, n_clipped=rec.n_clipped, **truth)
     cfg_path = out / "config.json"
@@ -126,16 +127,24 @@ def client_cmd(client):
     raise CosimError(f"unknown client {client!r} (host or arm)")
 
 
-def run_chain(out, server, client="host", timeout_s=3600):
+def run_chain(out, server, client="host", timeout_s=3600, pl_reset_at_s=(), irq_timeout_ms=200):
     """Start the co-simulation server on out/pl.sock, run `psdrx run --raw` against it until
-    the sample record ends, then `psdrx solve` on the raw amplitudes."""
+    the sample record ends, then `psdrx solve` on the raw amplitudes.
+
+    pl_reset_at_s: record times [s] at which the server resets the whole PL (fault hook, the
+    events go to out/events.jsonl); irq_timeout_ms: `psdrx run --timeout-ms` (PL time: after a
+    PL reset the application notices the lost configuration when this wait times out)."""
     sock = out / "pl.sock"
     if sock.exists():
         sock.unlink()
     srv_log = open(out / "server.log", "w")
     t0 = time.monotonic()
-    srv = subprocess.Popen([str(server), "--socket", str(sock), "--samples", str(out / "samples.bin"),
-                            "--beats", str(out / "beats.bin")], stderr=srv_log)
+    srv_cmd = [str(server), "--socket", str(sock), "--samples", str(out / "samples.bin"),
+               "--beats", str(out / "beats.bin"), "--events", str(out / "events.jsonl")]
+    if pl_reset_at_s:
+        srv_cmd += ["--pl-reset-at-sample",
+                    ",".join(str(int(round(t * sc.FS))) for t in sorted(pl_reset_at_s))]
+    srv = subprocess.Popen(srv_cmd, stderr=srv_log)
     try:
         for _ in range(600):
             if sock.exists() or srv.poll() is not None:
@@ -144,7 +153,8 @@ def run_chain(out, server, client="host", timeout_s=3600):
         if not sock.exists():
             raise CosimError(f"co-simulation server did not start (see {out / 'server.log'})")
         cmd = client_cmd(client) + ["run", "--device", f"sock:{sock}", "--config",
-                                    str(out / "config.json"), "--raw", "--timeout-ms", "200",
+                                    str(out / "config.json"), "--raw", "--timeout-ms",
+                                    str(int(irq_timeout_ms)),
                                     "--output", str(out / "raw.jsonl")]
         with open(out / "client.log", "w") as log:
             rc = subprocess.run(cmd, stderr=log, timeout=timeout_s).returncode
@@ -163,6 +173,17 @@ def run_chain(out, server, client="host", timeout_s=3600):
         subprocess.run(client_cmd("host") + ["solve", "--config", str(out / "config.json")],
                        stdin=fin, stdout=fout, stderr=subprocess.DEVNULL, check=False)
     return wall
+
+
+def chain_args(preset):
+    """run_chain keyword arguments a preset asks for (fault hooks: a scheduled PL reset and
+    the application's interrupt timeout)."""
+    kw = {}
+    if preset.extra.get("pl_reset_at_s"):
+        kw["pl_reset_at_s"] = tuple(preset.extra["pl_reset_at_s"])
+    if preset.extra.get("irq_timeout_ms"):
+        kw["irq_timeout_ms"] = preset.extra["irq_timeout_ms"]
+    return kw
 
 
 def read_jsonl(path):
@@ -184,7 +205,7 @@ def main(argv=None):
         t0 = time.monotonic()
         write_inputs(preset, out, a.seed)
         t_sim = time.monotonic() - t0
-        wall = run_chain(out, Path(a.server), a.client)
+        wall = run_chain(out, Path(a.server), a.client, **chain_args(preset))
     except (CosimError, ValueError) as e:
         print(f"cosim: error: {e}", file=sys.stderr)
         return 1

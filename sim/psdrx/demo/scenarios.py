@@ -15,6 +15,17 @@ CONFIG.json: tone window/hop, bands, Gold family and slots). The seed's experime
   short_gold      one Gold agent, 42 ms    }
   multi_gold      three Gold codes at once, one 10 dB weaker (multi-access)
 
+Fault cases (docs/faults.md), each short enough for `make test` (sim/cosim/test_faults.py):
+
+  fault_fov            a tone agent steps out of the field of view and back (no_signal)
+  fault_occlusion      a tone agent occluded for 25 ms (no_signal), a second one unaffected
+  fault_occlusion_gold a Gold agent occluded for 33 ms (not_detected)
+  fault_saturation     a 3 ms flash drives every lane to the rail (adc_saturated)
+  fault_neighbour      agents on 50 and 40 kHz plus an unconfigured 45 kHz stranger 6 dB
+                       stronger; the baselines with the same noise: fault_neighbour_pair (the
+                       two agents, no stranger) and fault_neighbour_alone (the 50 kHz one)
+  fault_restart        the PL is reset at 35 ms (pl_restart; the application reprograms it)
+
 Lengths mm, times s, SNR per channel per sample at the ADC (docs/model.md).
 """
 
@@ -193,6 +204,118 @@ def multi_gold(duration_s=0.0615, snr_db=30.0):
                   duration_s, run, "track")
 
 
+# --------------------------------------------------------------------------- fault cases
+# The agents of the fault cases: 2.5 m plane, a 50 kHz agent near the axis and an 80 kHz one
+# off axis (short_tone's), fixed carrier phases so that scenarios that differ only in one agent
+# draw the same noise (the random generator is not used for the phases).
+FAULT_PLANE = Plane.tilted(2500.0, 4.0, 0.0)
+FAULT_TONE_RUN = RunSettings(agents=({"id": 1, "band": 1}, {"id": 2, "band": 3}))
+
+
+def _fault_tone(freq, traj, power, name, ppm, phase, occlusions=()):
+    return sc.Agent(emission=sc.tone(freq), trajectory=traj, power_lsb=power, clock_ppm=ppm,
+                    name=name, phase_rad=phase, occlusions=tuple(occlusions))
+
+
+def _fault_scenario(agents, flashes=()):
+    return sc.Scenario(receiver=RECEIVER, plane=FAULT_PLANE, agents=tuple(agents),
+                       ambient=AMBIENT, noise=sc.Noise(snr_db=30.0), flashes=tuple(flashes))
+
+
+def fault_fov(dwell_s=0.03):
+    """Agent 1 (50 kHz) stays 30 ms at a point, steps out of the field of view (1.1 m off
+    axis at 2.5 m: the spot is off the sensor) for 30 ms, and comes back to another point for
+    30 ms; agent 2 (80 kHz) stays in view."""
+    traj = sc.Points(((120.0, -80.0), (1100.0, -80.0), (-200.0, 150.0)), dwell_s)
+    a1 = _fault_tone(50e3, traj, 8000.0, "tone50", 25.0, 0.3)
+    a2 = _fault_tone(80e3, sc.Static((-300.0, 220.0)), 6000.0, "tone80", -60.0, 1.1)
+    return Preset("fault_fov", "Fault: a 50 kHz agent leaves the field of view for 30 ms",
+                  _fault_scenario((a1, a2)), 3 * dwell_s, FAULT_TONE_RUN, "fault",
+                  extra={"fault": "fov", "absent_s": ((dwell_s, 2 * dwell_s),)})
+
+
+def fault_occlusion(t0_s=0.03, t1_s=0.055, duration_s=0.085):
+    """Agent 1 (50 kHz, static) is occluded from 30 to 55 ms (1 ms fades at both ends);
+    agent 2 (80 kHz) is not."""
+    a1 = _fault_tone(50e3, sc.Static((120.0, -80.0)), 8000.0, "tone50", 25.0, 0.3,
+                     occlusions=((t0_s, t1_s),))
+    a2 = _fault_tone(80e3, sc.Static((-300.0, 220.0)), 6000.0, "tone80", -60.0, 1.1)
+    return Preset("fault_occlusion", f"Fault: a 50 kHz agent occluded from {t0_s * 1e3:g} to "
+                  f"{t1_s * 1e3:g} ms", _fault_scenario((a1, a2)), duration_s, FAULT_TONE_RUN,
+                  "fault", extra={"fault": "occlusion", "absent_s": ((t0_s, t1_s),)})
+
+
+def fault_occlusion_gold(t0_s=0.022, t1_s=0.055, periods=8):
+    """A 511-chip Gold agent (10.22 ms periods) occluded from 22 to 55 ms."""
+    ag = sc.Agent(emission=sc.gold(9, 7), trajectory=sc.Static((-150.0, 60.0)),
+                  power_lsb=8000.0, clock_ppm=-30.0, name="gold7", phase_rad=0.7,
+                  code_offset_chips=100.0, occlusions=((t0_s, t1_s),))
+    run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},))
+    return Preset("fault_occlusion_gold", f"Fault: a 511-chip Gold agent occluded from "
+                  f"{t0_s * 1e3:g} to {t1_s * 1e3:g} ms", _fault_scenario((ag,)),
+                  periods * 511 * 200 / 10e6, run, "fault",
+                  extra={"fault": "occlusion", "absent_s": ((t0_s, t1_s),)})
+
+
+def fault_saturation(t0_s=0.04, t1_s=0.043, duration_s=0.08):
+    """A 3 ms flash (+4000 LSB on every lane) drives the ADC to its upper rail."""
+    a1 = _fault_tone(50e3, sc.Static((120.0, -80.0)), 8000.0, "tone50", 25.0, 0.3)
+    a2 = _fault_tone(80e3, sc.Static((-300.0, 220.0)), 6000.0, "tone80", -60.0, 1.1)
+    return Preset("fault_saturation", f"Fault: a {1e3 * (t1_s - t0_s):g} ms flash saturates the "
+                  "ADC", _fault_scenario((a1, a2), flashes=(sc.Flash(t0_s, t1_s),)), duration_s,
+                  FAULT_TONE_RUN, "fault", extra={"fault": "saturation"})
+
+
+def _neighbour_agents():
+    # half short_tone's power: the three together stay inside the ADC range
+    a1 = _fault_tone(50e3, sc.Static((120.0, -80.0)), 4000.0, "tone50", 25.0, 0.3)
+    a2 = _fault_tone(40e3, sc.Static((-300.0, 220.0)), 4000.0, "tone40", -45.0, 1.1)
+    stranger = _fault_tone(45e3, sc.Static((300.0, 300.0)), 8000.0, "stranger45", 60.0, 2.0)
+    return a1, a2, stranger
+
+
+def fault_neighbour(duration_s=0.06):
+    """Agents on 50 kHz (band 1) and 40 kHz (band 0), and a stranger on an unconfigured 45 kHz
+    tone with twice the amplitude (+6 dB) between them."""
+    a1, a2, stranger = _neighbour_agents()
+    run = RunSettings(agents=({"id": 1, "band": 1}, {"id": 2, "band": 0}))
+    return Preset("fault_neighbour", "Fault: agents on 50 and 40 kHz and an unconfigured 45 kHz "
+                  "stranger 6 dB stronger", _fault_scenario((a1, a2, stranger)), duration_s, run,
+                  "fault", extra={"fault": "neighbour",
+                                  "baselines": ("fault_neighbour_pair", "fault_neighbour_alone")})
+
+
+def fault_neighbour_pair(duration_s=0.06):
+    """fault_neighbour without the stranger: the 50 and 40 kHz agents (same noise)."""
+    a1, a2, _ = _neighbour_agents()
+    run = RunSettings(agents=({"id": 1, "band": 1}, {"id": 2, "band": 0}))
+    return Preset("fault_neighbour_pair", "Baseline: the 50 and 40 kHz agents of fault_neighbour "
+                  "without the stranger", _fault_scenario((a1, a2)), duration_s, run, "fault",
+                  extra={"fault": "baseline"})
+
+
+def fault_neighbour_alone(duration_s=0.06):
+    """fault_neighbour's 50 kHz agent alone, with the same noise (the baseline)."""
+    a1, _, _ = _neighbour_agents()
+    run = RunSettings(agents=({"id": 1, "band": 1},))
+    return Preset("fault_neighbour_alone", "Baseline: the 50 kHz agent of fault_neighbour alone",
+                  _fault_scenario((a1,)), duration_s, run, "fault",
+                  extra={"fault": "baseline"})
+
+
+def fault_restart(reset_s=0.035, duration_s=0.1):
+    """The PL is reset (every register to its default) at 35 ms; the application notices it
+    when its 20 ms interrupt wait times out, reprograms the PL and goes on."""
+    a1 = _fault_tone(50e3, sc.Static((120.0, -80.0)), 8000.0, "tone50", 25.0, 0.3)
+    a2 = _fault_tone(80e3, sc.Static((-300.0, 220.0)), 6000.0, "tone80", -60.0, 1.1)
+    return Preset("fault_restart", f"Fault: PL reset at {reset_s * 1e3:g} ms",
+                  _fault_scenario((a1, a2)), duration_s, FAULT_TONE_RUN, "fault",
+                  extra={"fault": "restart", "pl_reset_at_s": (reset_s,), "irq_timeout_ms": 20})
+
+
+FAULTS = ("fault_fov", "fault_occlusion", "fault_occlusion_gold", "fault_saturation",
+          "fault_neighbour", "fault_restart")
+
 PRESETS = {
     "spiral_tone": spiral_tone,
     "spiral_gold": spiral_gold,
@@ -203,6 +326,14 @@ PRESETS = {
     "short_tone": short_tone,
     "short_gold": short_gold,
     "multi_gold": multi_gold,
+    "fault_fov": fault_fov,
+    "fault_occlusion": fault_occlusion,
+    "fault_occlusion_gold": fault_occlusion_gold,
+    "fault_saturation": fault_saturation,
+    "fault_neighbour": fault_neighbour,
+    "fault_neighbour_pair": fault_neighbour_pair,
+    "fault_neighbour_alone": fault_neighbour_alone,
+    "fault_restart": fault_restart,
 }
 
 
