@@ -265,9 +265,9 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
     st->snapshots++;
     /* Set SEQ (1, 2, ...) is the window of hops SEQ-1 .. SEQ+K-2 (K hops per window): t is the
      * PL time of the end of that window since the paths were enabled. */
-    double hop_s = (double)llround(r->hop_ms * 1e-3 * PSDRX_FS_HZ) / PSDRX_FS_HZ;
+    double hop_n = (double)llround(r->hop_ms * 1e-3 * PSDRX_FS_HZ), hop_s = hop_n / PSDRX_FS_HZ;
     double k = (double)llround(r->window_ms / r->hop_ms);
-    double t = ((double)seq + k - 1.0) * hop_s;
+    double t = ((double)seq + k - 1.0) * hop_n / PSDRX_FS_HZ; /* as the model chain rounds it */
     sat_close(rs, t, hop_s);
     if (t > rs->t_seen)
         rs->t_seen = t;
@@ -333,7 +333,7 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, vo
         return PSDRX_DEV_OK;
     st->snapshots++;
     double P = (double)((1u << r->gold_n) - 1u) * 200.0 / PSDRX_FS_HZ;
-    double t = (double)seq * P;
+    double t = (double)seq * (double)((1u << r->gold_n) - 1u) * 200.0 / PSDRX_FS_HZ;
     sat_close(rs, t, P);
     if (t > rs->t_seen)
         rs->t_seen = t;
