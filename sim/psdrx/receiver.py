@@ -42,7 +42,7 @@ class ToneConfig:
     window: int = 100_000
     hop: Optional[int] = None
     skip: int = 0
-    noise_hz: Optional[float] = 45e3
+    noise_hz: Optional[float] = 70e3
 
     def __post_init__(self):
         if self.decim < 1 or int(self.decim) != self.decim:

@@ -62,11 +62,24 @@ def test_tone_amplitude_scale_and_band_separation():
     for b, tr in enumerate(rec.truth):
         # Neighbour tones 10 kHz away leak at about -40 dB through the 2 kHz band-pass.
         np.testing.assert_allclose(plain["amp"][:, b, :], tr.amp_lsb[[0, 0]], rtol=0.015)
-        # The 45 kHz noise band sits 5 kHz from the 40 and 50 kHz tones (-28 dB leak), so its
-        # "floor" holds tone power: a known bias of floor removal with neighbouring tones.
-        np.testing.assert_allclose(out["amp"][:, b, :], tr.amp_lsb[[0, 0]], rtol=0.05)
+        # The default noise band (70 kHz) is 10 kHz from the 60 and 80 kHz tones (about -40 dB
+        # leak, as between tone bands): floor removal costs < 0.5 % (the former 45 kHz band, 5 kHz
+        # from 40 and 50 kHz, let -28 dB of tone power into the floor: up to 4 %, 4 mm).
+        np.testing.assert_allclose(out["amp"][:, b, :], tr.amp_lsb[[0, 0]], rtol=0.005)
         pos = r.solve(out["amp"][:, b, :], r.SolveConfig(plane=sc.plane.as_tuple()))
-        assert np.abs(pos - tr.pos_mm[0]).max() < 10.0       # crosstalk bound, mm
+        assert np.abs(pos - tr.pos_mm[0]).max() < 1.0        # crosstalk bound, mm
+
+
+def test_default_noise_band_is_shared_and_clear_of_the_tones():
+    """One default noise-reference band (70 kHz) for the float receiver, the bit-exact tone
+    model and sw_arm/tools/tone_coefs.py, 10 kHz from the nearest default tone."""
+    from psdrx.hw import tone
+    cfg = r.ToneConfig()
+    assert cfg.noise_hz == tone.DEFAULT_NOISE_HZ == 70e3
+    assert tuple(cfg.freqs_hz) == tuple(tone.DEFAULT_TONES_HZ)
+    assert min(abs(f - cfg.noise_hz) for f in cfg.freqs_hz) == 10e3
+    spacing = np.diff(sorted(cfg.freqs_hz)).min()
+    assert min(abs(f - cfg.noise_hz) for f in cfg.freqs_hz) >= spacing
 
 
 def test_noise_floor_removal_unbiased():

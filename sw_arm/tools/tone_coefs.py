@@ -4,7 +4,7 @@ the bit-exact model (psdrx.hw.tone.bank_coefs: band-pass per tone + the noise-re
 
 Usage (on the host, from the repository root):
   PYTHONPATH=sim .venv/bin/python sw_arm/tools/tone_coefs.py CONFIG.json \
-      [--tones 40000 50000 60000 80000] [--noise 45000] [--bw 2000] [--nsec 2] [--decim 25] \
+      [--tones 40000 50000 60000 80000] [--noise 70000] [--bw 2000] [--nsec 2] [--decim 25] \
       [-o OUT.json]
 Band b of the PL gets tones[b]; the last band is the noise reference (CAPS2.NOISE_BAND). The
 words are written in TONE_COEF_ADDR order b * COEFS_PER_BAND + (s * 4 + k), k = alpha, beta,
@@ -26,7 +26,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("config")
     ap.add_argument("--tones", type=float, nargs="+", default=list(tone.DEFAULT_TONES_HZ))
-    ap.add_argument("--noise", type=float, default=tone.DEFAULT_NOISE_HZ)
+    ap.add_argument("--noise", type=float, default=tone.DEFAULT_NOISE_HZ,
+                    help="noise-reference band centre [Hz] (default %(default)g: 10 kHz from the "
+                         "60 and 80 kHz tones, as far as the tone bands are from each other)")
     ap.add_argument("--bw", type=float, default=tone.DEFAULT_BW_HZ)
     ap.add_argument("--nsec", type=int, default=2)
     ap.add_argument("--decim", type=int, default=25)

@@ -24,7 +24,7 @@ import numpy as np
 FS_ADC = 10e6
 #: default tone bands (Hz) and the noise-reference band, as in psdrx.receiver.ToneConfig
 DEFAULT_TONES_HZ = (40e3, 50e3, 60e3, 80e3)
-DEFAULT_NOISE_HZ = 45e3
+DEFAULT_NOISE_HZ = 70e3
 DEFAULT_BW_HZ = 2000.0
 
 
