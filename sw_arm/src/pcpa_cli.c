@@ -249,11 +249,164 @@ static void strip(char *line, ssize_t *len)
         (*len)--;
 }
 
-/* common option parsing: -c config, -i input, -o output, -q, -h, plus extra options */
+/* ---------------------------------------------------------------- shared command scaffolding
+ * Every PCPA subcommand: the options -c/--config, -i/--input, -o/--output, -h/--help (bearing
+ * and locate also --strict, -q/--quiet) plus its own; PCPA.json; the input and output streams;
+ * a JSON-lines loop; the same end (read/write errors, summary, --strict, exit code). */
 typedef struct {
-    const char *cfg, *in, *out;
+    const char *name;                  /* "bearing", "locate", "pcpa-calibrate" */
+    void (*usage)(FILE *);
+    int records;                       /* 1: --strict / --quiet exist (per-line statuses) */
+    const char *cfg_path, *in_path, *out_path;
     int quiet, strict;
-} io_opts;
+    pcpa_config cfg;
+    FILE *in, *out;
+    char *line;
+    size_t cap;
+    unsigned long long lineno;
+} pcpa_cmd;
+
+/* the command's own options: returns 0, or the exit code to stop with */
+typedef int (*pcpa_opt_fn)(void *ctx, int opt, const char *arg);
+
+#define PCPA_MAX_OPTS 16
+
+/* Parses argv: common options, then `extra` (NULL-terminated long options) and extra_short
+ * (getopt short options, "" for none) through fn. Returns -1 to go on, or the exit code
+ * (0 after --help, EX_USAGE). */
+static int cmd_args(pcpa_cmd *c, int argc, char **argv, const struct option *extra,
+                    const char *extra_short, pcpa_opt_fn fn, void *ctx)
+{
+    static const struct option common[] = {
+        {"config", required_argument, NULL, 'c'}, {"input", required_argument, NULL, 'i'},
+        {"output", required_argument, NULL, 'o'}, {"help", no_argument, NULL, 'h'},
+        {"strict", no_argument, NULL, 's'},       {"quiet", no_argument, NULL, 'q'}};
+    struct option all[PCPA_MAX_OPTS];
+    size_t k = 0, ncommon = c->records ? 6 : 4;
+    for (size_t i = 0; i < ncommon; i++)
+        all[k++] = common[i];
+    for (; extra && extra->name && k + 1 < PCPA_MAX_OPTS; extra++)
+        all[k++] = *extra;
+    all[k] = (struct option){NULL, 0, NULL, 0};
+    char shortopts[32];
+    snprintf(shortopts, sizeof shortopts, "%s%s", c->records ? "c:i:o:qh" : "c:i:o:h",
+             extra_short);
+    c->in_path = c->out_path = "-";
+    int o;
+    optind = 1;
+    while ((o = getopt_long(argc, argv, shortopts, all, NULL)) != -1) {
+        switch (o) {
+        case 'c': c->cfg_path = optarg; break;
+        case 'i': c->in_path = optarg; break;
+        case 'o': c->out_path = optarg; break;
+        case 's': c->strict = 1; break;
+        case 'q': c->quiet = 1; break;
+        case 'h': c->usage(stdout); return EX_OK;
+        case '?': c->usage(stderr); return EX_USAGE;
+        default: {
+            int rc = fn ? fn(ctx, o, optarg) : EX_USAGE;
+            if (rc)
+                return rc;
+        }
+        }
+    }
+    if (optind != argc || !c->cfg_path) {
+        fprintf(stderr, "psdrx %s: %s\n", c->name,
+                !c->cfg_path ? "--config is required" : "unexpected argument");
+        c->usage(stderr);
+        return EX_USAGE;
+    }
+    return -1;
+}
+
+/* a finite number option (> 0 when positive): 0, or EX_USAGE with a message */
+static int opt_number(const char *cmd, const char *opt, const char *arg, int positive,
+                      double *out)
+{
+    char *end;
+    double v = strtod(arg, &end);
+    if (*end || end == arg || !isfinite(v) || (positive && !(v > 0.0))) {
+        fprintf(stderr, "psdrx %s: --%s must be a number%s\n", cmd, opt, positive ? " > 0" : "");
+        return EX_USAGE;
+    }
+    *out = v;
+    return 0;
+}
+
+/* PCPA.json -> c->cfg; EX_CONFIG (message on stderr) or 0 */
+static int cmd_load(pcpa_cmd *c)
+{
+    char err[512];
+    if (load_config(c->cfg_path, &c->cfg, err, sizeof err)) {
+        fprintf(stderr, "psdrx %s: config error: %s\n", c->name, err);
+        return EX_CONFIG;
+    }
+    return 0;
+}
+
+/* config-level error after loading: message, config freed, EX_CONFIG */
+static int cmd_config_error(pcpa_cmd *c, const char *msg)
+{
+    fprintf(stderr, "psdrx %s: config error: %s\n", c->name, msg);
+    free_config(&c->cfg);
+    return EX_CONFIG;
+}
+
+/* opens the input (and the output when want_out): 0 or EX_IO (message on stderr) */
+static int cmd_open(pcpa_cmd *c, int want_out)
+{
+    c->in = open_file(c->in_path, "r", c->name, "input");
+    if (c->in && want_out) {
+        c->out = open_file(c->out_path, "w", c->name, "output");
+        if (!c->out) {
+            close_file(c->in);
+            c->in = NULL;
+        }
+    }
+    return c->in ? 0 : EX_IO;
+}
+
+/* next input line without its line end (NUL-terminated), or NULL at the end of the input */
+static char *cmd_next_line(pcpa_cmd *c, size_t *len)
+{
+    ssize_t n = getline(&c->line, &c->cap, c->in);
+    if (n < 0)
+        return NULL;
+    c->lineno++;
+    strip(c->line, &n);
+    c->line[n] = '\0';
+    *len = (size_t)n;
+    return c->line;
+}
+
+/* The common end: read error on the input, write error on the output, "N of M UNIT not ok",
+ * streams closed, config freed, --strict. rc: the status so far. */
+static int cmd_finish(pcpa_cmd *c, int rc, unsigned long long nbad, unsigned long long total,
+                      const char *unit)
+{
+    if (c->in && ferror(c->in) && rc == EX_OK) {
+        fprintf(stderr, "psdrx %s: read error on input \"%s\"\n", c->name, c->in_path);
+        rc = EX_IO;
+    }
+    free(c->line);
+    c->line = NULL;
+    if (c->out && (fflush(c->out) != 0 || ferror(c->out)) && rc == EX_OK) {
+        fprintf(stderr, "psdrx %s: write error on output \"%s\"\n", c->name, c->out_path);
+        rc = EX_IO;
+    }
+    if (nbad)
+        fprintf(stderr, "psdrx %s: %llu of %llu %s not ok\n", c->name, nbad, total, unit);
+    close_file(c->in);
+    if (c->out && c->out != stdout && fclose(c->out) != 0 && rc == EX_OK) {
+        fprintf(stderr, "psdrx %s: write error on output \"%s\"\n", c->name, c->out_path);
+        rc = EX_IO;
+    }
+    c->in = c->out = NULL;
+    free_config(&c->cfg);
+    if (rc == EX_OK && c->strict && nbad)
+        rc = EX_RECORDS;
+    return rc;
+}
 
 /* ---------------------------------------------------------------- bearing */
 static void bearing_usage(FILE *o)
@@ -323,83 +476,55 @@ static const char *parse_bearing_line(const char *line, size_t len, size_t n, do
     return st;
 }
 
+static int bearing_opt(void *ctx, int o, const char *arg)
+{
+    if (o != 'm')
+        return EX_USAGE;
+    *(const char **)ctx = arg;
+    return 0;
+}
+
 int psdrx_cmd_bearing(int argc, char **argv)
 {
-    static const struct option opts[] = {
-        {"config", required_argument, NULL, 'c'}, {"method", required_argument, NULL, 'm'},
-        {"input", required_argument, NULL, 'i'},  {"output", required_argument, NULL, 'o'},
-        {"strict", no_argument, NULL, 's'},       {"quiet", no_argument, NULL, 'q'},
-        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
-    io_opts io = {NULL, "-", "-", 0, 0};
+    static const struct option extra[] = {{"method", required_argument, NULL, 'm'},
+                                          {NULL, 0, NULL, 0}};
+    pcpa_cmd c = {.name = "bearing", .usage = bearing_usage, .records = 1};
     const char *method_s = NULL;
-    int o;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, "c:m:i:o:qh", opts, NULL)) != -1) {
-        switch (o) {
-        case 'c': io.cfg = optarg; break;
-        case 'm': method_s = optarg; break;
-        case 'i': io.in = optarg; break;
-        case 'o': io.out = optarg; break;
-        case 's': io.strict = 1; break;
-        case 'q': io.quiet = 1; break;
-        case 'h': bearing_usage(stdout); return EX_OK;
-        default: bearing_usage(stderr); return EX_USAGE;
-        }
-    }
-    if (optind != argc || !io.cfg) {
-        fprintf(stderr, "psdrx bearing: %s\n",
-                !io.cfg ? "--config is required" : "unexpected argument");
-        bearing_usage(stderr);
-        return EX_USAGE;
-    }
-    pcpa_config cfg;
-    char err[512];
-    if (load_config(io.cfg, &cfg, err, sizeof err)) {
-        fprintf(stderr, "psdrx bearing: config error: %s\n", err);
-        return EX_CONFIG;
-    }
-    if (method_s && parse_method(method_s, &cfg.method)) {
+    int rc = cmd_args(&c, argc, argv, extra, "m:", bearing_opt, &method_s);
+    if (rc >= 0 || (rc = cmd_load(&c)) != 0)
+        return rc;
+    if (method_s && parse_method(method_s, &c.cfg.method)) {
         fprintf(stderr, "psdrx bearing: --method must be ls or fd\n");
-        free_config(&cfg);
+        free_config(&c.cfg);
         return EX_USAGE;
     }
-    if (cfg.method == METHOD_LS && !cfg.has_cal) {
-        fprintf(stderr, "psdrx bearing: config error: method ls needs \"calibration\" "
-                        "(build it with psdrx pcpa-calibrate)\n");
-        free_config(&cfg);
-        return EX_CONFIG;
-    }
-    FILE *in = open_file(io.in, "r", "bearing", "input");
-    FILE *out = in ? open_file(io.out, "w", "bearing", "output") : NULL;
-    if (!in || !out) {
-        close_file(in);
-        free_config(&cfg);
+    if (c.cfg.method == METHOD_LS && !c.cfg.has_cal)
+        return cmd_config_error(&c, "method ls needs \"calibration\" (build it with psdrx "
+                                    "pcpa-calibrate)");
+    if (cmd_open(&c, 1)) {
+        free_config(&c.cfg);
         return EX_IO;
     }
-    const char *mname = cfg.method == METHOD_LS ? "ls" : "fd";
-    char *line = NULL;
-    size_t cap = 0;
-    ssize_t len;
-    unsigned long long lineno = 0, nbad = 0;
+    const char *mname = c.cfg.method == METHOD_LS ? "ls" : "fd";
+    unsigned long long nbad = 0;
     double v[PSDRX_PCPA_MAX_CH];
-    char msg[256];
-    while ((len = getline(&line, &cap, in)) >= 0) {
-        lineno++;
-        strip(line, &len);
+    char msg[256], *line;
+    size_t len;
+    while ((line = cmd_next_line(&c, &len)) != NULL) {
         double t = 0.0, b = NAN;
         long long beacon = 0;
         int has_t, has_b;
-        const char *st = parse_bearing_line(line, (size_t)len, cfg.n, &t, &has_t, &beacon,
-                                            &has_b, v, msg, sizeof msg);
+        const char *st = parse_bearing_line(line, len, c.cfg.n, &t, &has_t, &beacon, &has_b, v,
+                                            msg, sizeof msg);
         if (!st) {
             psdrx_pcpa_status ps;
-            if (cfg.method == METHOD_LS) {
+            if (c.cfg.method == METHOD_LS) {
                 psdrx_pcpa_ls_result r;
-                ps = psdrx_pcpa_bearing_ls(&cfg.cal, v, &r);
+                ps = psdrx_pcpa_bearing_ls(&c.cfg.cal, v, &r);
                 b = r.bearing_deg;
             } else {
                 psdrx_pcpa_fd_result r;
-                ps = psdrx_pcpa_bearing_fd(cfg.n, v, &r);
+                ps = psdrx_pcpa_bearing_fd(c.cfg.n, v, &r);
                 b = r.bearing_deg;
             }
             st = psdrx_pcpa_status_name(ps);
@@ -411,38 +536,20 @@ int psdrx_cmd_bearing(int argc, char **argv)
         if (strcmp(st, "ok")) {
             nbad++;
             b = NAN;
-            if (!io.quiet)
-                fprintf(stderr, "psdrx bearing: line %llu: %s: %s\n", lineno, st, msg);
+            if (!c.quiet)
+                fprintf(stderr, "psdrx bearing: line %llu: %s: %s\n", c.lineno, st, msg);
         }
-        fputs("{\"t\": ", out);
-        put_num(out, has_t ? t : NAN);
+        fputs("{\"t\": ", c.out);
+        put_num(c.out, has_t ? t : NAN);
         if (has_b)
-            fprintf(out, ", \"beacon\": %lld", beacon);
+            fprintf(c.out, ", \"beacon\": %lld", beacon);
         else
-            fputs(", \"beacon\": null", out);
-        fputs(", \"bearing_deg\": ", out);
-        put_num(out, b);
-        fprintf(out, ", \"method\": \"%s\", \"status\": \"%s\"}\n", mname, st);
+            fputs(", \"beacon\": null", c.out);
+        fputs(", \"bearing_deg\": ", c.out);
+        put_num(c.out, b);
+        fprintf(c.out, ", \"method\": \"%s\", \"status\": \"%s\"}\n", mname, st);
     }
-    int rc = EX_OK;
-    if (ferror(in)) {
-        fprintf(stderr, "psdrx bearing: read error on input \"%s\"\n", io.in);
-        rc = EX_IO;
-    }
-    free(line);
-    if ((fflush(out) != 0 || ferror(out)) && rc == EX_OK) {
-        fprintf(stderr, "psdrx bearing: write error on output \"%s\"\n", io.out);
-        rc = EX_IO;
-    }
-    if (nbad)
-        fprintf(stderr, "psdrx bearing: %llu of %llu lines not ok\n", nbad, lineno);
-    close_file(in);
-    if (out != stdout && fclose(out) != 0 && rc == EX_OK)
-        rc = EX_IO;
-    free_config(&cfg);
-    if (rc == EX_OK && io.strict && nbad)
-        rc = EX_RECORDS;
-    return rc;
+    return cmd_finish(&c, EX_OK, nbad, c.lineno, "lines");
 }
 
 /* ---------------------------------------------------------------- locate */
@@ -523,91 +630,64 @@ static int emit_instant(FILE *out, const instant *g, const pcpa_config *cfg, int
     return 0;
 }
 
+typedef struct {
+    int robust;                        /* -1: the config's */
+    double inlier;                     /* NaN: the config's */
+} locate_opts;
+
+static int locate_opt(void *ctx, int o, const char *arg)
+{
+    locate_opts *lo = ctx;
+    switch (o) {
+    case 'r': lo->robust = 1; return 0;
+    case 'n': lo->robust = 0; return 0;
+    case 'd': return opt_number("locate", "inlier-deg", arg, 1, &lo->inlier);
+    default: return EX_USAGE;
+    }
+}
+
 int psdrx_cmd_locate(int argc, char **argv)
 {
-    static const struct option opts[] = {
-        {"config", required_argument, NULL, 'c'}, {"input", required_argument, NULL, 'i'},
-        {"output", required_argument, NULL, 'o'}, {"robust", no_argument, NULL, 'r'},
-        {"no-robust", no_argument, NULL, 'n'},    {"inlier-deg", required_argument, NULL, 'd'},
-        {"strict", no_argument, NULL, 's'},       {"quiet", no_argument, NULL, 'q'},
-        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
-    io_opts io = {NULL, "-", "-", 0, 0};
-    int robust = -1, o;
-    double inlier = NAN;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, "c:i:o:qh", opts, NULL)) != -1) {
-        switch (o) {
-        case 'c': io.cfg = optarg; break;
-        case 'i': io.in = optarg; break;
-        case 'o': io.out = optarg; break;
-        case 'r': robust = 1; break;
-        case 'n': robust = 0; break;
-        case 'd': {
-            char *end;
-            inlier = strtod(optarg, &end);
-            if (*end || !(inlier > 0.0) || !isfinite(inlier)) {
-                fprintf(stderr, "psdrx locate: --inlier-deg must be a number > 0\n");
-                return EX_USAGE;
-            }
-            break;
-        }
-        case 's': io.strict = 1; break;
-        case 'q': io.quiet = 1; break;
-        case 'h': locate_usage(stdout); return EX_OK;
-        default: locate_usage(stderr); return EX_USAGE;
-        }
-    }
-    if (optind != argc || !io.cfg) {
-        fprintf(stderr, "psdrx locate: %s\n",
-                !io.cfg ? "--config is required" : "unexpected argument");
-        locate_usage(stderr);
-        return EX_USAGE;
-    }
-    pcpa_config cfg;
-    char err[512];
-    if (load_config(io.cfg, &cfg, err, sizeof err)) {
-        fprintf(stderr, "psdrx locate: config error: %s\n", err);
-        return EX_CONFIG;
-    }
-    if (cfg.nb < 3) {
-        fprintf(stderr, "psdrx locate: config error: \"beacons\" must list >= 3 beacons\n");
-        free_config(&cfg);
-        return EX_CONFIG;
-    }
-    if (robust >= 0)
-        cfg.robust = robust;
-    if (isfinite(inlier))
-        cfg.inlier_deg = inlier;
-    FILE *in = open_file(io.in, "r", "locate", "input");
-    FILE *out = in ? open_file(io.out, "w", "locate", "output") : NULL;
-    if (!in || !out) {
-        close_file(in);
-        free_config(&cfg);
+    static const struct option extra[] = {{"robust", no_argument, NULL, 'r'},
+                                          {"no-robust", no_argument, NULL, 'n'},
+                                          {"inlier-deg", required_argument, NULL, 'd'},
+                                          {NULL, 0, NULL, 0}};
+    pcpa_cmd c = {.name = "locate", .usage = locate_usage, .records = 1};
+    locate_opts lo = {-1, NAN};
+    int rc = cmd_args(&c, argc, argv, extra, "", locate_opt, &lo);
+    if (rc >= 0 || (rc = cmd_load(&c)) != 0)
+        return rc;
+    if (c.cfg.nb < 3)
+        return cmd_config_error(&c, "\"beacons\" must list >= 3 beacons");
+    if (lo.robust >= 0)
+        c.cfg.robust = lo.robust;
+    if (isfinite(lo.inlier))
+        c.cfg.inlier_deg = lo.inlier;
+    if (cmd_open(&c, 1)) {
+        free_config(&c.cfg);
         return EX_IO;
     }
-    char *line = NULL;
-    size_t cap = 0;
-    ssize_t len;
-    unsigned long long lineno = 0, nbad = 0, ninst = 0;
+    const pcpa_config *cfg = &c.cfg;
+    unsigned long long nbad = 0, ninst = 0;
     instant g;
     int open = 0;
-    while ((len = getline(&line, &cap, in)) >= 0) {
-        lineno++;
-        strip(line, &len);
+    char *line;
+    size_t len;
+    while ((line = cmd_next_line(&c, &len)) != NULL) {
         json_error_t je;
-        json_t *root = json_loadb(line, (size_t)len, JSON_REJECT_DUPLICATES, &je);
+        json_t *root = json_loadb(line, len, JSON_REJECT_DUPLICATES, &je);
         json_t *jt = root ? json_object_get(root, "t") : NULL;
         if (!root || !json_is_object(root) || !json_is_number(jt)) {
-            if (!io.quiet)
+            if (!c.quiet)
                 fprintf(stderr, "psdrx locate: line %llu: bad_json: needs an object with a "
                                 "numeric \"t\"; skipped\n",
-                        lineno);
+                        c.lineno);
             json_decref(root);
             continue;
         }
         double t = json_number_value(jt);
         if (open && t != g.t) {
-            emit_instant(out, &g, &cfg, io.quiet, &nbad);
+            emit_instant(c.out, &g, cfg, c.quiet, &nbad);
             ninst++;
             open = 0;
         }
@@ -623,12 +703,12 @@ int psdrx_cmd_locate(int argc, char **argv)
             why = "status not ok";
         else if (!json_is_integer(jb) || !json_is_number(jd))
             why = "needs integer \"beacon\" and numeric \"bearing_deg\"";
-        size_t bi = cfg.nb;
+        size_t bi = cfg->nb;
         if (!why) {
-            for (bi = 0; bi < cfg.nb; bi++)
-                if (cfg.id[bi] == json_integer_value(jb))
+            for (bi = 0; bi < cfg->nb; bi++)
+                if (cfg->id[bi] == json_integer_value(jb))
                     break;
-            if (bi == cfg.nb)
+            if (bi == cfg->nb)
                 why = "beacon not in the config";
         }
         if (!why)
@@ -638,38 +718,22 @@ int psdrx_cmd_locate(int argc, char **argv)
         if (!why && g.k >= PSDRX_PCPA_MAX_BEACONS)
             why = "too many beacons in one instant";
         if (why) {
-            if (!io.quiet)
-                fprintf(stderr, "psdrx locate: line %llu: %s; skipped\n", lineno, why);
+            if (!c.quiet)
+                fprintf(stderr, "psdrx locate: line %llu: %s; skipped\n", c.lineno, why);
         } else {
-            g.id[g.k] = cfg.id[bi];
-            g.bx[g.k] = cfg.bx[bi];
-            g.by[g.k] = cfg.by[bi];
+            g.id[g.k] = cfg->id[bi];
+            g.bx[g.k] = cfg->bx[bi];
+            g.by[g.k] = cfg->by[bi];
             g.b[g.k] = json_number_value(jd);
             g.k++;
         }
         json_decref(root);
     }
     if (open) {
-        emit_instant(out, &g, &cfg, io.quiet, &nbad);
+        emit_instant(c.out, &g, cfg, c.quiet, &nbad);
         ninst++;
     }
-    int rc = EX_OK;
-    if (ferror(in))
-        rc = EX_IO;
-    free(line);
-    if ((fflush(out) != 0 || ferror(out)) && rc == EX_OK)
-        rc = EX_IO;
-    if (rc != EX_OK)
-        fprintf(stderr, "psdrx locate: input/output error\n");
-    if (nbad)
-        fprintf(stderr, "psdrx locate: %llu of %llu instants not ok\n", nbad, ninst);
-    close_file(in);
-    if (out != stdout && fclose(out) != 0 && rc == EX_OK)
-        rc = EX_IO;
-    free_config(&cfg);
-    if (rc == EX_OK && io.strict && nbad)
-        rc = EX_RECORDS;
-    return rc;
+    return cmd_finish(&c, EX_OK, nbad, ninst, "instants");
 }
 
 /* ---------------------------------------------------------------- pcpa-calibrate */
@@ -697,82 +761,55 @@ static void calib_usage(FILE *o)
             "exit codes: 0 ok, 2 usage, 3 config, 4 input/output, 6 calibration failed\n");
 }
 
+typedef struct {
+    long m;
+    double beacon_deg, max_gap;
+} calib_opts;
+
+static int calib_opt(void *ctx, int o, const char *arg)
+{
+    calib_opts *co = ctx;
+    char *end;
+    switch (o) {
+    case 'M':
+        co->m = strtol(arg, &end, 10);
+        if (*end || co->m < 3 || co->m > PSDRX_PCPA_MAX_M) {
+            fprintf(stderr, "psdrx pcpa-calibrate: --m must be an integer in 3..%d\n",
+                    PSDRX_PCPA_MAX_M);
+            return EX_USAGE;
+        }
+        return 0;
+    case 'b': return opt_number("pcpa-calibrate", "beacon-deg", arg, 0, &co->beacon_deg);
+    case 'g': return opt_number("pcpa-calibrate", "max-gap-deg", arg, 1, &co->max_gap);
+    default: return EX_USAGE;
+    }
+}
+
 int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
 {
-    static const struct option opts[] = {
-        {"config", required_argument, NULL, 'c'}, {"input", required_argument, NULL, 'i'},
-        {"output", required_argument, NULL, 'o'}, {"m", required_argument, NULL, 'M'},
-        {"beacon-deg", required_argument, NULL, 'b'},
-        {"max-gap-deg", required_argument, NULL, 'g'},
-        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
-    io_opts io = {NULL, "-", "-", 0, 0};
-    long m = 360;
-    double beacon_deg = 0.0, max_gap = 10.0;
-    int o;
-    char *end;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, "c:i:o:h", opts, NULL)) != -1) {
-        switch (o) {
-        case 'c': io.cfg = optarg; break;
-        case 'i': io.in = optarg; break;
-        case 'o': io.out = optarg; break;
-        case 'M':
-            m = strtol(optarg, &end, 10);
-            if (*end || m < 3 || m > PSDRX_PCPA_MAX_M) {
-                fprintf(stderr, "psdrx pcpa-calibrate: --m must be an integer in 3..%d\n",
-                        PSDRX_PCPA_MAX_M);
-                return EX_USAGE;
-            }
-            break;
-        case 'b':
-            beacon_deg = strtod(optarg, &end);
-            if (*end || !isfinite(beacon_deg)) {
-                fprintf(stderr, "psdrx pcpa-calibrate: --beacon-deg must be a number\n");
-                return EX_USAGE;
-            }
-            break;
-        case 'g':
-            max_gap = strtod(optarg, &end);
-            if (*end || !(max_gap > 0.0) || !isfinite(max_gap)) {
-                fprintf(stderr, "psdrx pcpa-calibrate: --max-gap-deg must be a number > 0\n");
-                return EX_USAGE;
-            }
-            break;
-        case 'h': calib_usage(stdout); return EX_OK;
-        default: calib_usage(stderr); return EX_USAGE;
-        }
-    }
-    if (optind != argc || !io.cfg) {
-        fprintf(stderr, "psdrx pcpa-calibrate: %s\n",
-                !io.cfg ? "--config is required" : "unexpected argument");
-        calib_usage(stderr);
-        return EX_USAGE;
-    }
-    pcpa_config cfg;
-    char err[512];
-    if (load_config(io.cfg, &cfg, err, sizeof err)) {
-        fprintf(stderr, "psdrx pcpa-calibrate: config error: %s\n", err);
-        return EX_CONFIG;
-    }
-    size_t n = cfg.n;
-    free_config(&cfg);
-    FILE *in = open_file(io.in, "r", "pcpa-calibrate", "input");
-    if (!in)
+    static const struct option extra[] = {{"m", required_argument, NULL, 'M'},
+                                          {"beacon-deg", required_argument, NULL, 'b'},
+                                          {"max-gap-deg", required_argument, NULL, 'g'},
+                                          {NULL, 0, NULL, 0}};
+    pcpa_cmd c = {.name = "pcpa-calibrate", .usage = calib_usage, .records = 0};
+    calib_opts co = {360, 0.0, 10.0};
+    int rc = cmd_args(&c, argc, argv, extra, "", calib_opt, &co);
+    if (rc >= 0 || (rc = cmd_load(&c)) != 0)
+        return rc;
+    const long m = co.m;
+    const double beacon_deg = co.beacon_deg, max_gap = co.max_gap;
+    size_t n = c.cfg.n;
+    free_config(&c.cfg);
+    if (cmd_open(&c, 0))
         return EX_IO;
-    size_t cap_n = 0, cnt = 0;
+    size_t cap_n = 0, cnt = 0, len;
     double *bear = NULL, *vec = NULL;
-    char *line = NULL;
-    size_t cap = 0;
-    ssize_t len;
-    unsigned long long lineno = 0;
-    int rc = EX_OK;
-    while ((len = getline(&line, &cap, in)) >= 0) {
-        lineno++;
-        strip(line, &len);
+    char *line;
+    while ((line = cmd_next_line(&c, &len)) != NULL) {
         if (len == 0)
             continue;
         json_error_t je;
-        json_t *root = json_loadb(line, (size_t)len, JSON_REJECT_DUPLICATES, &je);
+        json_t *root = json_loadb(line, len, JSON_REJECT_DUPLICATES, &je);
         json_t *ja = root ? json_object_get(root, "angle_deg") : NULL;
         json_t *jbr = root ? json_object_get(root, "bearing_deg") : NULL;
         json_t *jv = root ? json_object_get(root, "v") : NULL;
@@ -805,7 +842,7 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
             fprintf(stderr,
                     "psdrx pcpa-calibrate: line %llu: needs {\"angle_deg\" or \"bearing_deg\", "
                     "\"v\": [%zu numbers]}\n",
-                    lineno, n);
+                    c.lineno, n);
             json_decref(root);
             rc = EX_CALIB;
             break;
@@ -815,12 +852,7 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
         cnt++;
         json_decref(root);
     }
-    free(line);
-    if (rc == EX_OK && ferror(in)) {
-        fprintf(stderr, "psdrx pcpa-calibrate: read error on input \"%s\"\n", io.in);
-        rc = EX_IO;
-    }
-    close_file(in);
+    rc = cmd_finish(&c, rc, 0, 0, "lines"); /* input: read error, closed */
     double *r = NULL;
     if (rc == EX_OK) {
         r = malloc(n * (size_t)m * sizeof(double));
@@ -838,27 +870,22 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
         }
     }
     if (rc == EX_OK) {
-        FILE *out = open_file(io.out, "w", "pcpa-calibrate", "output");
-        if (!out) {
+        c.out = open_file(c.out_path, "w", c.name, "output");
+        if (!c.out) {
             rc = EX_IO;
         } else {
-            fprintf(out, "{\"m\": %ld, \"n\": %zu, \"captures\": %zu, \"R\": [", m, n, cnt);
+            fprintf(c.out, "{\"m\": %ld, \"n\": %zu, \"captures\": %zu, \"R\": [", m, n, cnt);
             for (size_t i = 0; i < n; i++) {
-                fputs(i ? ",\n  [" : "\n  [", out);
+                fputs(i ? ",\n  [" : "\n  [", c.out);
                 for (long j = 0; j < m; j++) {
                     if (j)
-                        fputs(", ", out);
-                    put_num(out, r[i * (size_t)m + (size_t)j]);
+                        fputs(", ", c.out);
+                    put_num(c.out, r[i * (size_t)m + (size_t)j]);
                 }
-                fputc(']', out);
+                fputc(']', c.out);
             }
-            fputs("]}\n", out);
-            if (fflush(out) != 0 || ferror(out))
-                rc = EX_IO;
-            if (out != stdout && fclose(out) != 0)
-                rc = EX_IO;
-            if (rc == EX_IO)
-                fprintf(stderr, "psdrx pcpa-calibrate: write error on output \"%s\"\n", io.out);
+            fputs("]}\n", c.out);
+            rc = cmd_finish(&c, rc, 0, 0, "lines"); /* output: write error, closed */
         }
     }
     free(r);
