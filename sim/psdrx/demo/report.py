@@ -8,7 +8,9 @@ equal word for word). An SNR sweep through the bit-exact model chain gives the e
 SNR beside the CRLB. Output: build/demo/report.md, report.json and PNG plots.
 
     python -m psdrx.demo.report [--scenarios spiral_tone,spiral_gold,...] [--client host|arm]
-        [--jobs 2] [--out build/demo] [--sweep-trials N]
+        [--jobs 2] [--out build/demo] [--sweep-trials N] [--faults all|none|fault_fov,...]
+
+The fault cases (docs/faults.md) run beside the experiments and get their own section.
 """
 
 import argparse
@@ -23,7 +25,7 @@ import numpy as np
 from .. import crlb
 from .. import scenario as sc
 from ..geometry import Plane
-from . import cosim, evaluate, modelchain, scenarios
+from . import cosim, evaluate, faults, modelchain, scenarios
 
 DEFAULT = ("triangle", "spiral_tone", "spiral_gold", "circle", "grid_tone", "grid_gold")
 SEED = {
@@ -52,13 +54,90 @@ def run_scenario(name, out_root, server, client, seed, reuse=False):
         n_clipped = int(np.sum(rec.n_clipped))
         if n_clipped:
             log(f"{name}: warning: {n_clipped} ADC samples clipped (FLAGS.ADC_SAT)")
-        wall = cosim.run_chain(out, server, client)
+        wall = cosim.run_chain(out, server, client, **cosim.chain_args(preset))
         done.write_text(json.dumps({"wall_s": wall, "n_clipped": n_clipped, "client": client,
                                     "seed": seed}) + "\n")
     agree = modelchain.compare(out)
     ev = evaluate.evaluate(out, preset)
     return {"name": name, "wall_s": wall, "total_s": time.monotonic() - t0, "agree": agree,
             "eval": ev, "pl_time_s": preset.duration_s, "n_clipped": n_clipped}
+
+
+# expected statuses of the fault cases (docs/faults.md)
+FAULT_EXPECT = {
+    "fov": "no_signal while the spot is off the sensor, ok before and after",
+    "occlusion": "no_signal (tone) / not_detected (Gold) while occluded, ok before and after",
+    "saturation": "adc_saturated for every window that may hold a clipped sample, position kept",
+    "neighbour": "ok throughout; positions within the stated bound of the baselines",
+    "baseline": "ok (baseline of fault_neighbour, same noise)",
+    "restart": "one pl_restart line, the PL reprogrammed, ok again",
+}
+
+
+def run_fault(name, out_root, server, client, seed, reuse=False):
+    """One fault scenario through the RTL, classified window by window (psdrx.demo.faults)."""
+    preset = scenarios.get(name)
+    out = Path(out_root) / "faults" / name
+    t0 = time.monotonic()
+    done = out / "run.json"
+    if reuse and done.is_file():
+        wall = json.loads(done.read_text())["wall_s"]
+    else:
+        cosim.write_inputs(preset, out, seed)
+        wall = cosim.run_chain(out, server, client, **cosim.chain_args(preset))
+        done.write_text(json.dumps({"wall_s": wall, "client": client, "seed": seed}) + "\n")
+    rows = faults.classify(out, preset)
+    return {"name": name, "wall_s": wall, "total_s": time.monotonic() - t0, "rows": rows,
+            "violations": faults.check_rows(rows), "summary": faults.summary(rows)}
+
+
+def _displacement(rows, base, agent):
+    b = {round(r["t"], 9): r for r in base if r["agent"] == agent and "est" in r}
+    return [float(np.linalg.norm(np.array(r["est"]) - np.array(b[round(r["t"], 9)]["est"])))
+            for r in rows if r["agent"] == agent and "est" in r and round(r["t"], 9) in b]
+
+
+def fault_section(fres):
+    """The "Fault cases" section of the report (list of markdown lines)."""
+    L = ["## Fault cases", "",
+         "Each fault is a scenario through the same chain (`sim/psdrx/demo/scenarios.py`, "
+         "rules in docs/faults.md); every window is classified from what the scenario did during "
+         "it (in the beats the PL consumed) and its status checked against the rule "
+         "(`psdrx.demo.faults`). Errors: mean 3-D error of the ok positions [mm] and in CRLB "
+         "units, before the first and after the last window the fault touched.", "",
+         "| scenario | expected | agent | windows lit / dark / saturated / transition | observed statuses | rule violations | error before [mm] (CRLB) | error after [mm] (CRLB) | wall [s] |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in fres.items():
+        kind = scenarios.get(name).extra.get("fault", "")
+        s = r["summary"]
+        for aid in [k for k in s if k != "pl_restart"]:
+            v = s[aid]
+            st = ", ".join(f"{k} {n}" for k, n in sorted(v["statuses"].items()))
+            if s["pl_restart"]:
+                st += f", pl_restart {s['pl_restart']} (run)"
+            b, a = v["before"], v["after"]
+            ex = [x["expect"] for x in r["rows"] if x["agent"] == aid]
+            win = " / ".join(str(ex.count(e)) for e in ("ok", "absent", "adc_saturated", "any"))
+            L.append(f"| {name} | {FAULT_EXPECT.get(kind, '')} | {aid} | {win} | {st} | "
+                     f"{len(r['violations'])} | {fmt(b.get('avg'))} ({fmt(v['before_crlb'], 2)}) | "
+                     f"{fmt(a.get('avg'))} ({fmt(v['after_crlb'], 2)}) | {r['wall_s']:.0f} |")
+    L.append("")
+    if all(n in fres for n in ("fault_neighbour", "fault_neighbour_pair", "fault_neighbour_alone")):
+        rows, pair, alone = (fres[n]["rows"] for n in ("fault_neighbour", "fault_neighbour_pair",
+                                                        "fault_neighbour_alone"))
+        d_pair = _displacement(pair, alone, 1)[1:]
+        d1 = _displacement(rows, pair, 1)[1:]
+        d2 = _displacement(rows, pair, 2)[1:]
+        if d_pair and d1 and d2:
+            L.append(f"**Neighbouring tones** (after the first window, same noise): the configured "
+                     f"40 kHz neighbour moves the 50 kHz agent by {np.mean(d_pair):.3f} mm on "
+                     f"average (max {max(d_pair):.3f} mm) against the agent alone; the unconfigured "
+                     f"45 kHz stranger, 6 dB stronger, moves it by {np.mean(d1):.3f} mm (max "
+                     f"{max(d1):.3f}) and the 40 kHz agent by {np.mean(d2):.3f} mm (max "
+                     f"{max(d2):.3f}): the 4th-order band-passes pass about -29 dB of a tone 5 kHz "
+                     "off, a bias towards the stranger's spot. Statuses stay ok.")
+            L.append("")
+    return L
 
 
 def summarise(name, res):
@@ -278,7 +357,7 @@ def fmt(x, nd=3):
     return "–" if x is None else f"{x:.{nd}f}"
 
 
-def write_report(out, results, summ, sweep, files, client, wall_total):
+def write_report(out, results, summ, sweep, files, client, wall_total, fres=None):
     L = ["# psdrx demo: the seed's experiments end to end through the RTL", ""]
     L.append(f"Generated by `make demo` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
              f"{wall_total:.0f} s). Every position below went the whole way: scenario simulator "
@@ -349,6 +428,8 @@ def write_report(out, results, summ, sweep, files, client, wall_total):
             ratio = x["rmse_mm"] / x["crlb_mm"] if x["rmse_mm"] else None
             L.append(f"| {x['kind']} | {x['snr_db']} | {x['n']} | {fmt(x['rmse_mm'])} | {fmt(x['crlb_mm'])} | {fmt(ratio, 2)} |")
         L.append("")
+    if fres:
+        L += fault_section(fres)
     L += ["## Why our numbers differ from the seed's", "",
           "The seed's figures come from a real bench (Kinect or workbench ground truth, a "
           "calibrated plane from a 5-LED template with its own errors, real lens, multipath); "
@@ -369,39 +450,61 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--sweep-trials", type=int, default=3, help="0: no SNR sweep")
+    ap.add_argument("--faults", default="all",
+                    help="fault scenarios (comma list of " + ", ".join(scenarios.FAULTS) +
+                    "), all (default) or none")
     ap.add_argument("--reuse", action="store_true",
                     help="evaluate the co-simulation outputs already in --out again (no RTL run)")
     a = ap.parse_args(argv)
     names = [n for n in a.scenarios.split(",") if n]
     for n in names:
         scenarios.get(n)
+    fnames = (list(scenarios.FAULTS) if a.faults == "all" else
+              [] if a.faults == "none" else [n for n in a.faults.split(",") if n])
+    if "fault_neighbour" in fnames:
+        fnames += ["fault_neighbour_pair", "fault_neighbour_alone"]
+    for n in fnames:
+        if not n.startswith("fault_"):
+            ap.error(f"--faults: {n} is not a fault scenario ({', '.join(scenarios.FAULTS)})")
+        scenarios.get(n)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    results = {}
-    log(f"{len(names)} scenarios through the RTL ({a.jobs} at a time): {', '.join(names)}")
+    results, fres = {}, {}
+    log(f"{len(names)} scenarios and {len(fnames)} fault cases through the RTL ({a.jobs} at a "
+        f"time): {', '.join(names + fnames)}")
     with ProcessPoolExecutor(max_workers=a.jobs) as ex:
         futs = {ex.submit(run_scenario, n, out, a.server, a.client, a.seed, a.reuse): n
                 for n in names}
+        futs.update({ex.submit(run_fault, n, out, a.server, a.client, a.seed, a.reuse): n
+                     for n in fnames})
         for f in as_completed(futs):
             n = futs[f]
             try:
-                results[n] = f.result()
+                res = f.result()
             except Exception as e:  # report which scenario failed, then stop
                 log(f"{n}: FAILED: {e}")
                 return 1
-            r = results[n]
+            if n in fnames:
+                fres[n] = res
+                log(f"{n}: {res['wall_s']:.0f} s, {len(res['violations'])} fault-rule violations")
+                continue
+            results[n] = r = res
             log(f"{n}: {r['pl_time_s'] * 1e3:.0f} ms of PL time in {r['wall_s']:.0f} s, "
                 f"{r['agree']['n_equal']}/{r['agree']['n_rtl']} result sets equal to the bit-exact model")
     results = {n: results[n] for n in names}
+    fres = {n: fres[n] for n in fnames}
     summ = {n: summarise(n, results[n]) for n in names}
     sweep = snr_sweep(out, trials=a.sweep_trials) if a.sweep_trials > 0 else []
     files = plots(out, results, sweep)
     wall_total = time.monotonic() - t0
-    write_report(out, results, summ, sweep, files, a.client, wall_total)
+    write_report(out, results, summ, sweep, files, a.client, wall_total, fres)
     (out / "report.json").write_text(json.dumps({"summary": summ, "sweep": sweep,
-                                                 "agree": {n: results[n]["agree"] for n in names}},
-                                                indent=1) + "\n")
+                                                 "agree": {n: results[n]["agree"] for n in names},
+                                                 "faults": {n: {"summary": fres[n]["summary"],
+                                                                "violations": fres[n]["violations"]}
+                                                            for n in fnames}},
+                                                indent=1, default=str) + "\n")
     bad = [n for n in names if results[n]["agree"]["n_equal"] != results[n]["agree"]["n_rtl"]]
     print()
     print("\n".join(l for l in (out / "report.md").read_text().splitlines()
@@ -409,6 +512,10 @@ def main(argv=None):
     print(f"\nReport: {out / 'report.md'} ({wall_total:.0f} s)")
     if bad:
         log(f"RTL chain differs from the bit-exact model chain in: {', '.join(bad)}")
+        return 1
+    fbad = [n for n in fnames if fres[n]["violations"]]
+    if fbad:
+        log(f"fault rules violated in: {', '.join(fbad)} (report.json)")
         return 1
     return 0
 
