@@ -160,7 +160,7 @@ reg [7:0] y_i_reg, y_q_reg;
 reg [QW-1:0] q_reg;
 reg commit_reg;
 reg [3:0] sticky_reg;
-reg ph_reg, fresh_reg, bnd_reg, scan_reg;
+reg ph_reg, fresh_reg, bnd_reg, scan_reg, fin_reg;
 reg [NMAX-1:0] m_reg;
 
 wire [NMAX:0] cur_len = ({{NMAX{1'b0}}, 1'b1} << cur_n_reg) - 1'b1;
@@ -258,6 +258,7 @@ always @(posedge clk) begin
             fresh_reg <= (hc_reg[NMAX:1] == 0);
             bnd_reg <= (hc_reg == 0);
             scan_reg <= (hc_reg == {cur_len[NMAX-1:0], 1'b0} - 1'b1);
+            fin_reg <= (hc_reg[NMAX:1] == cur_len[NMAX-1:0] - 1'b1);
             q_reg <= 0;
             e_state_reg <= E_LANE;
         end
@@ -340,7 +341,7 @@ generate
             .lane_phase(ph_reg),
             .lane_fresh(fresh_reg),
             .lane_boundary(bnd_reg),
-            .lane_scan(scan_reg),
+            .lane_scan(fin_reg),
             .lane_y_i(y_i_reg),
             .lane_y_q(y_q_reg),
             .pk_done(pk_done[g]),

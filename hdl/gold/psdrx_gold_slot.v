@@ -298,68 +298,70 @@ always @(posedge clk) begin
     end
 end
 
-// scan: p0 = even lag 2q (tau 4q), p1 = odd lag 2q (4q+1), p2 = even 2q+1, p3 = odd 2q+1
-reg c_valid_reg, c_first_reg, c_last_reg;
+// scan of the final update of each parity (m = N-1): the two lags l = 2q, 2q+1 of the word
+// being written; parity 0 is final one half chip before parity 1
+reg c_valid_reg, c_first_reg, c_last_reg, c_phase_reg;
 reg [QW-1:0] c_q_reg;
 reg [NMAX-1:0] c_u_reg, c_v_reg;
-reg [8*AWD-1:0] c_v_vals;   // {q3,i3,q2,i2,q1,i1,q0,i0}
+reg [4*AWD-1:0] c_v_vals;   // {q1, i1, q0, i0}
 
 always @(posedge clk) begin
     c_valid_reg <= a_valid_reg && a_scan_reg;
     c_first_reg <= a_first_reg;
     c_last_reg <= a_last_reg;
+    c_phase_reg <= a_phase_reg;
     c_q_reg <= a_q_reg;
     c_u_reg <= a_u_reg;
     c_v_reg <= a_v_reg;
-    c_v_vals[0*AWD +: 2*AWD] <= rd0_reg[0 +: 2*AWD];
-    c_v_vals[2*AWD +: 2*AWD] <= new_w[0 +: 2*AWD];
+    c_v_vals[0 +: 2*AWD] <= new_w[0 +: 2*AWD];
     // the second lag of the last word is l = N (does not exist): power 0
-    c_v_vals[4*AWD +: 2*AWD] <= a_last_reg ? {2*AWD{1'b0}} : rd0_reg[2*AWD +: 2*AWD];
-    c_v_vals[6*AWD +: 2*AWD] <= a_last_reg ? {2*AWD{1'b0}} : new_w[2*AWD +: 2*AWD];
+    c_v_vals[2*AWD +: 2*AWD] <= a_last_reg ? {2*AWD{1'b0}} : new_w[2*AWD +: 2*AWD];
     if (rst) begin
         c_valid_reg <= 1'b0;
     end
 end
 
 /*
- * Stage C/D: squares, powers
+ * Stage C/D: squares, powers (2 lags per cycle)
  */
-reg [4*36-1:0] sq_reg;         // I^2 of the four lags
-reg [4*AWD-1:0] qd_reg;        // Q of the four lags, one stage later
-reg d_valid_reg, d_first_reg, d_last_reg;
+reg [2*36-1:0] sq_reg;         // I^2 of the two lags
+reg [2*AWD-1:0] qd_reg;        // Q of the two lags, one stage later
+reg d_valid_reg, d_first_reg, d_last_reg, d_phase_reg;
 reg [QW-1:0] d_q_reg;
 reg [NMAX-1:0] d_u_reg, d_v_reg;
-reg [4*36-1:0] pw_reg;
-reg e_valid_reg, e_first_reg, e_last_reg;
+reg [2*36-1:0] pw_reg;
+reg e_valid_reg, e_first_reg, e_last_reg, e_phase_reg;
 reg [QW-1:0] e_q_reg;
 reg [NMAX-1:0] e_u_reg, e_v_reg;
 
 // P = I^2 + Q^2 as multiply, then multiply-add (the add fits the DSP48 post-adder)
-wire [4*36-1:0] qsq;
+wire [2*36-1:0] qsq;
 genvar gq;
 generate
-    for (gq = 0; gq < 4; gq = gq + 1) begin : g_qsq
+    for (gq = 0; gq < 2; gq = gq + 1) begin : g_qsq
         assign qsq[36*gq +: 36] = $signed(qd_reg[AWD*gq +: AWD]) * $signed(qd_reg[AWD*gq +: AWD]);
     end
 endgenerate
 integer k;
 always @(posedge clk) begin
-    for (k = 0; k < 4; k = k + 1) begin
+    for (k = 0; k < 2; k = k + 1) begin
         sq_reg[36*k +: 36] <= $signed(c_v_vals[2*AWD*k +: AWD]) * $signed(c_v_vals[2*AWD*k +: AWD]);
         qd_reg[AWD*k +: AWD] <= c_v_vals[2*AWD*k+AWD +: AWD];
     end
     d_valid_reg <= c_valid_reg;
     d_first_reg <= c_first_reg;
     d_last_reg <= c_last_reg;
+    d_phase_reg <= c_phase_reg;
     d_q_reg <= c_q_reg;
     d_u_reg <= c_u_reg;
     d_v_reg <= c_v_reg;
-    for (k = 0; k < 4; k = k + 1) begin
+    for (k = 0; k < 2; k = k + 1) begin
         pw_reg[36*k +: 36] <= sq_reg[36*k +: 36] + qsq[36*k +: 36];
     end
     e_valid_reg <= d_valid_reg;
     e_first_reg <= d_first_reg;
     e_last_reg <= d_last_reg;
+    e_phase_reg <= d_phase_reg;
     e_q_reg <= d_q_reg;
     e_u_reg <= d_u_reg;
     e_v_reg <= d_v_reg;
@@ -370,166 +372,231 @@ always @(posedge clk) begin
 end
 
 /*
- * Stage E: group maximum (first argmax of the four)
+ * Stage E: word maximum (first argmax of the two lags) and the sum
  */
-wire [35:0] p0 = pw_reg[0 +: 36];
-wire [35:0] p1 = pw_reg[36 +: 36];
-wire [35:0] p2 = pw_reg[72 +: 36];
-wire [35:0] p3 = pw_reg[108 +: 36];
-wire sel01 = p1 > p0;
-wire sel23 = p3 > p2;
-wire [35:0] m01 = sel01 ? p1 : p0;
-wire [35:0] m23 = sel23 ? p3 : p2;
-wire selh = m23 > m01;
-
-reg f_valid_reg, f_first_reg, f_last_reg;
+reg f_valid_reg, f_first_reg, f_last_reg, f_phase_reg;
 reg [QW-1:0] f_q_reg;
 reg [NMAX-1:0] f_u_reg, f_v_reg;
-reg [4*36-1:0] f_pw_reg;
-reg [35:0] f_gmax_reg;
-reg [1:0] f_gj_reg;
-reg [37:0] f_gsum_reg;
+reg [35:0] f_a_reg, f_b_reg, f_gm_reg;
+reg f_gi_reg;
+reg [SUMW-1:0] sum_reg;
 
 always @(posedge clk) begin
     f_valid_reg <= e_valid_reg;
     f_first_reg <= e_first_reg;
     f_last_reg <= e_last_reg;
+    f_phase_reg <= e_phase_reg;
     f_q_reg <= e_q_reg;
     f_u_reg <= e_u_reg;
     f_v_reg <= e_v_reg;
-    f_pw_reg <= pw_reg;
-    f_gmax_reg <= selh ? m23 : m01;
-    f_gj_reg <= selh ? {1'b1, sel23} : {1'b0, sel01};
-    f_gsum_reg <= {2'b00, p0} + {2'b00, p1} + {2'b00, p2} + {2'b00, p3};
+    f_a_reg <= pw_reg[0 +: 36];
+    f_b_reg <= pw_reg[36 +: 36];
+    f_gi_reg <= pw_reg[36 +: 36] > pw_reg[0 +: 36];
+    f_gm_reg <= (pw_reg[36 +: 36] > pw_reg[0 +: 36]) ? pw_reg[36 +: 36] : pw_reg[0 +: 36];
+    if (e_valid_reg) begin
+        sum_reg <= ((e_first_reg && !e_phase_reg) ? {SUMW{1'b0}} : sum_reg) +
+                   {{(SUMW-37){1'b0}}, {1'b0, pw_reg[0 +: 36]} + {1'b0, pw_reg[36 +: 36]}};
+    end
     if (rst) begin
         f_valid_reg <= 1'b0;
     end
 end
 
 /*
- * Stage F: peak tracker
+ * Stage F: per-parity peak tracker (model: parity_scan)
+ *   M, l first argmax; pma1 / pmb1 max of the lags [1, 2q-1] / [1, 2q-3]; pa1, pb the
+ *   previous word (pa1 = 0 for lag 0); lx, ly the left part max[1, l-2] as two values;
+ *   rgt the right part max[l+2, N-1] (without lag N-1 when l = 0); nb_lo, nb_hi the
+ *   circular neighbours; p0 lag 0 (the end check adds it where it is outside l +- 1).
  */
-reg [35:0] m1_reg;
-reg [NMAX:0] tau1_reg;
-reg [QW-1:0] q1_reg;
-reg [35:0] smid_reg, pm_run_reg, gm_d1_reg;
-reg [SUMW-1:0] sum_reg;
-reg [4*36-1:0] g_prev_reg, g_pk_reg, g_next_reg, g_0_reg, g_l_reg;
-reg [4*36-1:0] g_hist_reg;
-reg [QW-1:0] last_q_reg;
-reg has_prev_reg, has_next_reg, need_next_reg;
-reg [NMAX-1:0] cap_u_reg, cap_v_reg;
+reg [35:0] t_m_reg, t_pma1_reg, t_pmb1_reg, t_pa1_reg, t_pb_reg, t_lx_reg, t_ly_reg;
+reg [35:0] t_rgt_reg, t_nblo_reg, t_nbhi_reg, t_p0_reg;
+reg [NMAX-1:0] t_l_reg;
+reg t_hip_reg;
+reg [NMAX-1:0] t_cu_reg, t_cv_reg;
+
+// parity 0 result kept while parity 1 is scanned
+reg [35:0] z_m_reg, z_lx_reg, z_ly_reg, z_rgt_reg, z_nblo_reg, z_nbhi_reg, z_p0_reg;
+reg [NMAX-1:0] z_l_reg;
+reg [NMAX-1:0] z_cu_reg, z_cv_reg;
+reg z_cap_reg, end_go_reg;
+
 reg scan_use_u_reg, scan_use_v_reg;
 reg [3:0] scan_n_reg;
 reg [NMAX-1:0] s_m1_reg, s_m2_reg, s_top_reg;
 
-// end check of the 20 candidates of the five captured groups
-reg chk_busy_reg;
-reg [4:0] chk_cnt_reg;
-reg done_reg;
-
-wire upd = f_first_reg || (f_gmax_reg > m1_reg);
-wire [QW+1:0] q_plus2 = {2'b00, q1_reg} + 2;
+wire t_upd = f_first_reg || (f_gm_reg > t_m_reg);
+wire [35:0] t_pma1_e = f_first_reg ? 36'd0 : t_pma1_reg;
+wire [35:0] t_pmax_in = f_first_reg ? f_b_reg : f_gm_reg;
+// the next word's first lag is P[l+1] after an argmax at a second lag; on the last word
+// (b = 0) gm = a = lag N-1, which is the left neighbour of l = 0 (circular)
+wire [35:0] t_rgt_in = t_hip_reg ? f_b_reg : f_gm_reg;
+wire t_wrap_lo = f_last_reg && (t_l_reg == 0);
 
 always @(posedge clk) begin
-    done_reg <= 1'b0;
+    z_cap_reg <= 1'b0;
+    end_go_reg <= 1'b0;
     if (f_valid_reg) begin
-        g_hist_reg <= f_pw_reg;
-        gm_d1_reg <= f_gmax_reg;
         if (f_first_reg) begin
-            pm_run_reg <= 0;
-            g_0_reg <= f_pw_reg;
-            sum_reg <= {{(SUMW-38){1'b0}}, f_gsum_reg};
+            t_p0_reg <= f_a_reg;
+        end
+        if (f_last_reg) begin
+            z_cap_reg <= !f_phase_reg;
+            end_go_reg <= f_phase_reg;
+        end
+        if (f_first_reg && f_phase_reg) begin
             scan_use_u_reg <= cur_use_u_reg;
             scan_use_v_reg <= cur_use_v_reg;
             scan_n_reg <= cur_n_reg;
             s_m1_reg <= c_m1_reg;
             s_m2_reg <= c_m2_reg;
             s_top_reg <= c_top_reg;
-        end else begin
-            sum_reg <= sum_reg + {{(SUMW-38){1'b0}}, f_gsum_reg};
-            if (f_q_reg >= 2 && gm_d1_reg > pm_run_reg) begin
-                pm_run_reg <= gm_d1_reg;
-            end
         end
-        if (upd) begin
-            m1_reg <= f_gmax_reg;
-            tau1_reg <= {f_q_reg, f_gj_reg};
-            q1_reg <= f_q_reg;
-            g_pk_reg <= f_pw_reg;
-            g_prev_reg <= g_hist_reg;
-            has_prev_reg <= !f_first_reg;
-            has_next_reg <= 1'b0;
-            need_next_reg <= 1'b1;
-            smid_reg <= f_first_reg ? 36'd0 : pm_run_reg;
-            if (f_gj_reg[1]) begin
-                cap_u_reg <= f_u_reg;
-                cap_v_reg <= f_v_reg;
+        if (t_upd) begin
+            t_m_reg <= f_gm_reg;
+            t_l_reg <= {f_q_reg, f_gi_reg};
+            t_rgt_reg <= 36'd0;
+            if (f_gi_reg) begin
+                t_lx_reg <= t_pma1_e;
+                t_ly_reg <= 36'd0;
+                t_nblo_reg <= f_a_reg;
+                t_hip_reg <= 1'b1;
+                t_cu_reg <= f_u_reg;
+                t_cv_reg <= f_v_reg;
             end else begin
-                cap_u_reg <= fwd(f_u_reg, c_m1_reg, c_top_reg);
-                cap_v_reg <= fwd(f_v_reg, c_m2_reg, c_top_reg);
+                t_lx_reg <= f_first_reg ? 36'd0 : t_pmb1_reg;
+                t_ly_reg <= f_first_reg ? 36'd0 : t_pa1_reg;
+                t_nblo_reg <= t_pb_reg;
+                // l = N-1 (last word): the right neighbour is lag 0
+                t_nbhi_reg <= f_last_reg ? t_p0_reg : f_b_reg;
+                t_hip_reg <= 1'b0;
+                t_cu_reg <= fwd(f_u_reg, c_m1_reg, c_top_reg);
+                t_cv_reg <= fwd(f_v_reg, c_m2_reg, c_top_reg);
             end
         end else begin
-            if (need_next_reg) begin
-                g_next_reg <= f_pw_reg;
-                has_next_reg <= 1'b1;
-                need_next_reg <= 1'b0;
+            if (t_hip_reg) begin
+                t_nbhi_reg <= f_a_reg;
+                t_hip_reg <= 1'b0;
             end
-            if (!f_last_reg && {2'b00, f_q_reg} >= q_plus2 && f_gmax_reg > smid_reg) begin
-                smid_reg <= f_gmax_reg;
+            if (t_wrap_lo) begin
+                t_nblo_reg <= f_a_reg;
+            end else if (t_rgt_in > t_rgt_reg) begin
+                t_rgt_reg <= t_rgt_in;
             end
         end
-        if (f_last_reg) begin
-            g_l_reg <= f_pw_reg;
-            last_q_reg <= f_q_reg;
-            chk_busy_reg <= 1'b1;
-            chk_cnt_reg <= 0;
-        end
-    end else if (chk_busy_reg) begin
-        if (cand_ok && cand_val > smid_reg) begin
-            smid_reg <= cand_val;
-        end
-        chk_cnt_reg <= chk_cnt_reg + 1'b1;
-        if (chk_cnt_reg == 5'd19) begin
-            chk_busy_reg <= 1'b0;
-            done_reg <= 1'b1;
-        end
+        t_pmb1_reg <= t_pma1_e;
+        t_pma1_reg <= (t_pmax_in > t_pma1_e) ? t_pmax_in : t_pma1_e;
+        t_pa1_reg <= f_first_reg ? 36'd0 : f_a_reg;
+        t_pb_reg <= f_b_reg;
+    end
+    if (z_cap_reg) begin
+        z_m_reg <= t_m_reg;
+        z_l_reg <= t_l_reg;
+        z_lx_reg <= t_lx_reg;
+        z_ly_reg <= t_ly_reg;
+        z_rgt_reg <= t_rgt_reg;
+        z_nblo_reg <= t_nblo_reg;
+        z_nbhi_reg <= t_nbhi_reg;
+        z_p0_reg <= t_p0_reg;
+        z_cu_reg <= t_cu_reg;
+        z_cv_reg <= t_cv_reg;
     end
     if (rst) begin
-        chk_busy_reg <= 1'b0;
-        done_reg <= 1'b0;
-        need_next_reg <= 1'b0;
+        z_cap_reg <= 1'b0;
+        end_go_reg <= 1'b0;
     end
 end
 
-// candidate chk_cnt: group chk_cnt[4:2] (prev, peak, next, first, last), lag chk_cnt[1:0]
-reg [4*36-1:0] cand_grp;
-reg [QW-1:0] cand_q;
-reg cand_present;
+/*
+ * End check (serial, one comparator; model: combine_parities): the parity of the peak
+ * (M first, ties -> smaller tau = 2l + phi, compared as {M, ~l}), then the second peak
+ * as the maximum of candidates enabled by that parity: the peak's parity contributes
+ * its S (rgt, lx, ly, lag 0 if outside l +- 1); the other parity its M if its argmax is
+ * outside the excluded pair {tau1 - 1, tau1 + 1}, else its S and the neighbour of its
+ * argmax outside the pair.
+ */
+localparam XW = 36 + NMAX;
+reg [3:0] e_st_reg;
+reg e_busy_reg, done_reg, e_ph_reg;
+reg [XW-1:0] e_acc_reg;
+reg [35:0] m1_reg, smid_reg;
+reg [NMAX:0] tau1_reg;
+reg [NMAX-1:0] cap_u_reg, cap_v_reg;
+
+wire [NMAX-1:0] n_len = (({{(NMAX-1){1'b0}}, 1'b1} << scan_n_reg) - 1'b1);   // N
+wire [NMAX-1:0] n_m1 = n_len - 1'b1;
+wire [NMAX-1:0] n_m2 = n_len - {{(NMAX-2){1'b0}}, 2'd2};
+// lag 0 is neither the peak nor a circular neighbour of it
+wire z_c0 = (z_l_reg >= 2) && (z_l_reg <= n_m2);
+wire t_c0 = (t_l_reg >= 2) && (t_l_reg <= n_m2);
+// the pair {lo, lo + 1} excluded in the other parity
+wire [NMAX-1:0] rs_l = e_ph_reg ? t_l_reg : z_l_reg;
+wire [NMAX-1:0] ro_l = e_ph_reg ? z_l_reg : t_l_reg;
+wire [NMAX-1:0] pr_lo = e_ph_reg ? rs_l : ((rs_l == 0) ? n_m1 : rs_l - 1'b1);
+wire [NMAX-1:0] pr_hi = (pr_lo == n_m1) ? {NMAX{1'b0}} : pr_lo + 1'b1;
+wire ro_lo = (ro_l == pr_lo);
+wire ro_hi = (ro_l == pr_hi);
+wire ro_in = ro_lo || ro_hi;
+// parity 0 (z) / parity 1 (t) candidate enables
+wire z_s_en = !e_ph_reg || ro_in;
+wire t_s_en = e_ph_reg || ro_in;
+
+reg [35:0] e_val;
+reg e_en, e_load;
 always @* begin
-    case (chk_cnt_reg[4:2])
-        3'd0:    begin cand_grp = g_prev_reg; cand_q = q1_reg - 1'b1; cand_present = has_prev_reg; end
-        3'd1:    begin cand_grp = g_pk_reg;   cand_q = q1_reg;        cand_present = 1'b1; end
-        3'd2:    begin cand_grp = g_next_reg; cand_q = q1_reg + 1'b1; cand_present = has_next_reg; end
-        3'd3:    begin cand_grp = g_0_reg;    cand_q = {QW{1'b0}};    cand_present = 1'b1; end
-        default: begin cand_grp = g_l_reg;    cand_q = last_q_reg;    cand_present = 1'b1; end
+    e_load = 1'b0;
+    e_en = 1'b1;
+    case (e_st_reg)
+        4'd2:  begin e_load = 1'b1; e_val = z_rgt_reg; e_en = z_s_en; end
+        4'd3:  begin e_val = z_lx_reg;   e_en = z_s_en; end
+        4'd4:  begin e_val = z_ly_reg;   e_en = z_s_en; end
+        4'd5:  begin e_val = z_p0_reg;   e_en = z_s_en && z_c0; end
+        4'd6:  begin e_val = z_m_reg;    e_en = e_ph_reg && !ro_in; end
+        4'd7:  begin e_val = z_nblo_reg; e_en = e_ph_reg && ro_lo; end
+        4'd8:  begin e_val = z_nbhi_reg; e_en = e_ph_reg && ro_hi; end
+        4'd9:  begin e_val = t_rgt_reg;  e_en = t_s_en; end
+        4'd10: begin e_val = t_lx_reg;   e_en = t_s_en; end
+        4'd11: begin e_val = t_ly_reg;   e_en = t_s_en; end
+        4'd12: begin e_val = t_p0_reg;   e_en = t_s_en && t_c0; end
+        4'd13: begin e_val = t_m_reg;    e_en = !e_ph_reg && !ro_in; end
+        4'd14: begin e_val = t_nblo_reg; e_en = !e_ph_reg && ro_lo; end
+        4'd15: begin e_val = t_nbhi_reg; e_en = !e_ph_reg && ro_hi; end
+        4'd0:  begin e_load = 1'b1; e_val = z_m_reg; end
+        default: e_val = t_m_reg;
     endcase
 end
-reg [35:0] cand_val;
-always @* begin
-    case (chk_cnt_reg[1:0])
-        2'd0:    cand_val = cand_grp[0 +: 36];
-        2'd1:    cand_val = cand_grp[36 +: 36];
-        2'd2:    cand_val = cand_grp[72 +: 36];
-        default: cand_val = cand_grp[108 +: 36];
-    endcase
+wire [NMAX-1:0] e_tag = (e_st_reg == 4'd0) ? ~z_l_reg : (e_st_reg == 4'd1) ? ~t_l_reg : {NMAX{1'b0}};
+wire [XW-1:0] e_cand = e_en ? {e_val, e_tag} : {XW{1'b0}};
+wire [XW-1:0] e_acc_eff = e_load ? {XW{1'b0}} : e_acc_reg;
+wire e_gt = e_cand > e_acc_eff;
+wire [XW-1:0] e_max = e_gt ? e_cand : e_acc_eff;
+
+always @(posedge clk) begin
+    done_reg <= 1'b0;
+    if (end_go_reg) begin
+        e_busy_reg <= 1'b1;
+        e_st_reg <= 4'd0;
+    end else if (e_busy_reg) begin
+        e_acc_reg <= e_max;
+        e_st_reg <= e_st_reg + 1'b1;
+        if (e_st_reg == 4'd1) begin
+            e_ph_reg <= e_gt;
+        end
+        if (e_st_reg == 4'd15) begin
+            e_busy_reg <= 1'b0;
+            done_reg <= 1'b1;
+            smid_reg <= e_max[XW-1 -: 36];
+            m1_reg <= e_ph_reg ? t_m_reg : z_m_reg;
+            tau1_reg <= {rs_l, e_ph_reg};
+            cap_u_reg <= e_ph_reg ? t_cu_reg : z_cu_reg;
+            cap_v_reg <= e_ph_reg ? t_cv_reg : z_cv_reg;
+        end
+    end
+    if (rst) begin
+        e_busy_reg <= 1'b0;
+        done_reg <= 1'b0;
+    end
 end
-wire [NMAX:0] cand_tau = {cand_q, chk_cnt_reg[1:0]};
-wire [NMAX:0] nlags = (({{NMAX{1'b0}}, 1'b1} << (scan_n_reg + 4'd1)) - {{(NMAX-1){1'b0}}, 2'd2});
-wire [NMAX:0] cand_d = (cand_tau > tau1_reg) ? cand_tau - tau1_reg : tau1_reg - cand_tau;
-wire [NMAX:0] cand_dw = nlags - cand_d;
-wire cand_far = (cand_d > 2) && (cand_dw > 2);
-wire cand_ok = cand_present && (cand_tau < nlags) && cand_far;
 
 assign pk_done = done_reg;
 assign pk_lag = tau1_reg;

@@ -254,61 +254,57 @@ class ParityScan:
 
 
 def parity_scan(Pp):
-    """Scan of one parity's powers Pp int64 (N,) (N odd >= 5) the way the RTL streams them:
-    words q = 0 .. (N-1)/2 of two lags (2q, 2q+1; the last word's second lag l = N does not
-    exist), one word per cycle, first-argmax tracker with the prefix maxima needed for the
-    exact "max outside l +- 1" and its wrap-around fix-ups at the end.  -> ParityScan."""
+    """Scan of one parity's powers Pp int64 (N,) (N odd >= 5) exactly as the RTL streams
+    them: words q = 0 .. (N-1)/2 of two lags (2q, 2q+1; the last word's second lag l = N
+    does not exist and counts as 0), one word per cycle.  Tracked per word: first argmax
+    (M, l), the prefix maxima of the lags 1 .. 2q-1 / 1 .. 2q-3 (lag 0 is kept apart as
+    P0), the left part max[1, l-2] captured as two values (lx, ly), the running right part
+    max[l+2, N-1] (lag N-1 goes to the left neighbour instead when l = 0) and the
+    circular neighbours.  The RTL's serial end check adds P0 where it is outside l +- 1.
+    -> ParityScan."""
     Pp = [int(v) for v in Pp]
     N = len(Pp)
     if N < 5 or N % 2 == 0:
         raise ValueError(f"gold path: parity scan needs an odd N >= 5, got {N}")
     W = (N + 1) // 2
     M = l = 0
-    pma = pmb = 0           # max of the words < q, < q-1
-    pma1 = pmb1 = 0         # the same without lag 0
-    pa = pb = 0             # the previous word (lags 2q-2, 2q-1)
-    lft = lft1 = 0          # max [0, l-2] and [1, l-2] captured at the argmax
-    rgt = 0                 # max [l+2, N-2] (the last lag is kept apart)
+    pma1 = pmb1 = 0         # max of lags [1, 2q-1] and [1, 2q-3]
+    pa1 = pb = 0            # previous word's lags 2q-2 (0 if that is lag 0) and 2q-1
+    lx = ly = 0             # max[1, l-2] = max(lx, ly), captured at the argmax
+    rgt = 0                 # max [l+2, N-1]
     nb_lo = nb_hi = 0
     hi_pending = False      # P[l+1] is the next word's first lag
-    p0 = plast = 0
+    p0 = 0
     for q in range(W):
-        last = q == W - 1
+        first, last = q == 0, q == W - 1
         a = Pp[2 * q]
         b = 0 if last else Pp[2 * q + 1]
         gi = 1 if b > a else 0
         gm = b if gi else a
-        if q == 0:
+        if first:
+            pma1 = pmb1 = pa1 = 0
             p0 = a
-        if last:
-            plast = a
-        if q == 0 or gm > M:
+        if first or gm > M:
             M, l = gm, 2 * q + gi
             if gi == 0:
-                lft, lft1 = max(pmb, pa), max(pmb1, pa if q >= 2 else 0)
-                nb_lo, nb_hi, hi_pending = pb, b, False
+                # l = N - 1 (last word): the right neighbour is lag 0
+                lx, ly, nb_lo, nb_hi = pmb1, pa1, pb, (p0 if last else b)
+                hi_pending = False
             else:
-                lft, lft1 = pma, pma1
-                nb_lo, hi_pending = a, True
+                lx, ly, nb_lo, hi_pending = pma1, 0, a, True
             rgt = 0
         else:
+            rin = b if hi_pending else gm
             if hi_pending:
-                nb_hi = a
-                hi_pending = False
-                if not last:
-                    rgt = max(rgt, b)
-            elif not last:
-                rgt = max(rgt, gm)
-        pmb, pmb1 = pma, pma1
-        pma = max(pma, gm)
-        pma1 = max(pma1, b if q == 0 else gm)
-        pa, pb = a, b
-    if l == 0:
-        nb_lo, S = plast, rgt
-    elif l == N - 1:
-        nb_hi, S = p0, lft1
-    else:
-        S = max(lft, rgt, plast if l <= N - 3 else 0)
+                nb_hi, hi_pending = a, False
+            if last and l == 0:
+                nb_lo = a          # lag N-1 is the left neighbour of lag 0
+            else:
+                rgt = max(rgt, rin)
+        pmb1 = pma1
+        pma1 = max(pma1, b if first else gm)
+        pa1, pb = (0 if first else a), b
+    S = max(rgt, lx, ly, p0 if 2 <= l <= N - 2 else 0)
     return ParityScan(M, l, S, nb_lo, nb_hi)
 
 
