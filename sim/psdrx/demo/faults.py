@@ -65,8 +65,17 @@ def segments(out_dir):
     segs = [{"beat0": 0, "k0": evaluate.beat_offset(samples, beats)}]
     for ev in _jsonl(out_dir / "events.jsonl"):
         if ev.get("event") == "pl_reset":
+            # a sample already in the capture pipeline at the reset may still enter the core
+            # (before the paths are enabled again): skip up to 16 such beats
             b0 = int(ev["beat"])
-            segs.append({"beat0": b0, "k0": _find_offset(samples, beats[b0:], int(ev["sample"]))})
+            for skip in range(17):
+                try:
+                    k0 = _find_offset(samples, beats[b0 + skip:], int(ev["sample"]))
+                    break
+                except FaultEvalError:
+                    if skip == 16:
+                        raise
+            segs.append({"beat0": b0 + skip, "k0": k0, "stale_beats": skip})
     return segs, samples, beats
 
 
