@@ -38,3 +38,15 @@ bitstream: ## Vivado: block design + synth + impl + timing check -> bitstream, .
 # The whole PL top (ADC frontend + core: register block, tone path, Gold path).
 SOC_TOP_SRCS := $(sort $(wildcard hdl/soc/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/common/*.v))
 $(eval $(call hdl_block,soc_top,psdrx_top,$(SOC_TOP_SRCS),,))
+
+# The whole PL except the Gold path: psdrx_top with psdrx_gold_path read as a black box
+# (its result vectors are free inputs), i.e. what the register block, tone path, ADC
+# frontend and glue cost on their own. Key soc_top_nogold in build/synth/utilization.json.
+SOC_NOGOLD_SRCS := $(sort $(wildcard hdl/soc/*.v hdl/adc/*.v hdl/tone/*.v hdl/common/*.v))
+.PHONY: synth-soc_top_nogold
+synth-soc_top_nogold: $(SETUP) ## yosys: psdrx_top with the Gold path as a black box -> build/synth/soc_top_nogold.stat.json
+	@mkdir -p $(BUILD)/synth
+	@echo "[synth] soc_top_nogold (yosys synth_xilinx -family xc7, psdrx_gold_path black box)"
+	@$(YOSYS) -q -l $(BUILD)/synth/soc_top_nogold.log \
+	  -p "read_verilog -lib hdl/gold/psdrx_gold_path.v; read_verilog -defer $(SOC_NOGOLD_SRCS); hierarchy -top psdrx_top; synth_xilinx -family xc7 -flatten; tee -q -o $(BUILD)/synth/soc_top_nogold.stat.json stat -json"
+SYNTH_TARGETS += synth-soc_top_nogold
