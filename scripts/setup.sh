@@ -10,10 +10,10 @@ APT_HOST=(
   gcc g++ gcc-arm-linux-gnueabihf g++-arm-linux-gnueabihf qemu-user
   device-tree-compiler valgrind clang libclang-rt-14-dev libgfortran-12-dev-armhf-cross
   python3 python3-venv python3-dev
-  libjansson-dev libcmocka-dev liblapacke-dev libopenblas-dev
+  libcmocka-dev liblapacke-dev libopenblas-dev
   openssh-server openssh-client rsync systemd curl ca-certificates
 )
-APT_ARMHF=(libjansson-dev:armhf libcmocka-dev:armhf liblapacke-dev:armhf libopenblas-dev:armhf libc6-dev:armhf)
+APT_ARMHF=(libcmocka-dev:armhf liblapacke-dev:armhf libopenblas-dev:armhf libc6-dev:armhf)
 
 missing=()
 need_pkgs() {

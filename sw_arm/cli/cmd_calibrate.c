@@ -1,57 +1,61 @@
 /* psdrx calibrate-plane / calibrate-electrical. */
 #include <getopt.h>
-#include <jansson.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
 #include "psdrx/config.h"
+#include "psdrx/json.h"
 
-#define JSON_FLAGS (JSON_REAL_PRECISION(17) | JSON_INDENT(2))
+/* pretty output, two-space indent, shortest round-trip numbers, newline at the end */
+#define JSON_FLAGS (YYJSON_WRITE_PRETTY_TWO_SPACES | YYJSON_WRITE_NEWLINE_AT_END)
 
-static json_t *vec_json(const double *v, size_t n)
-{
-    json_t *a = json_array();
-    for (size_t i = 0; i < n; i++)
-        json_array_append_new(a, json_real(v[i]));
-    return a;
-}
-
-/* Write obj (stolen) to path ("-" stdout). Returns exit code. */
-static int emit(json_t *obj, const char *path, const char *who)
+/* Write doc to path ("-" stdout) and free it. Returns exit code. */
+static int emit(yyjson_mut_doc *doc, const char *path, const char *who)
 {
     int rc = PSDRX_EXIT_OK;
     FILE *f = cli_open(path, "w", "output");
     if (!f) {
-        json_decref(obj);
+        yyjson_mut_doc_free(doc);
         return PSDRX_EXIT_IO;
     }
-    if (json_dumpf(obj, f, JSON_FLAGS) != 0 || fputc('\n', f) == EOF || fflush(f) != 0) {
-        fprintf(stderr, "psdrx %s: write error on \"%s\"\n", who, path);
+    yyjson_write_err we;
+    if (!yyjson_mut_write_fp(f, doc, JSON_FLAGS, NULL, &we) || fflush(f) != 0) {
+        fprintf(stderr, "psdrx %s: write error on \"%s\"%s%s\n", who, path,
+                we.code ? ": " : "", we.code ? we.msg : "");
         rc = PSDRX_EXIT_IO;
     }
     if (f != stdout && fclose(f) != 0)
         rc = PSDRX_EXIT_IO;
-    json_decref(obj);
+    yyjson_mut_doc_free(doc);
     return rc;
 }
 
-/* Copy the config at cfg_path with one key replaced and write it to out_path. */
+/* Copy the config at cfg_path with one top-level key set to a copy of value and write it to
+ * out_path (the other keys, their order and values unchanged). */
 static int update_config(const char *cfg_path, const char *out_path, const char *key,
-                         json_t *value, const char *who)
+                         const yyjson_mut_val *value, const char *who)
 {
-    json_error_t je;
-    json_t *root = json_load_file(cfg_path, JSON_REJECT_DUPLICATES, &je);
-    if (!root) {
-        fprintf(stderr, "psdrx %s: cannot re-read \"%s\": %s\n", who, cfg_path, je.text);
-        json_decref(value);
+    psdrx_json_error je;
+    yyjson_doc *doc = psdrx_json_read_file(cfg_path, &je);
+    if (!doc) {
+        fprintf(stderr, "psdrx %s: cannot re-read \"%s\": %s\n", who, cfg_path, je.msg);
         return PSDRX_EXIT_CONFIG;
     }
-    json_object_set_new(root, key, value);
-    int rc = emit(root, out_path, who);
-    return rc;
+    yyjson_mut_doc *m = yyjson_doc_mut_copy(doc, NULL);
+    yyjson_doc_free(doc);
+    yyjson_mut_val *root = m ? yyjson_mut_doc_get_root(m) : NULL;
+    yyjson_mut_val *v = root ? yyjson_mut_val_mut_copy(m, (yyjson_mut_val *)(uintptr_t)value)
+                             : NULL;
+    if (!yyjson_mut_is_obj(root) || !v || !yyjson_mut_obj_put(root, yyjson_mut_str(m, key), v)) {
+        fprintf(stderr, "psdrx %s: cannot update \"%s\" (out of memory)\n", who, cfg_path);
+        yyjson_mut_doc_free(m);
+        return PSDRX_EXIT_INTERNAL;
+    }
+    return emit(m, out_path, who);
 }
 
 static void plane_usage(FILE *o)
@@ -112,19 +116,19 @@ int cmd_calibrate_plane(int argc, char **argv)
         fprintf(stderr, "psdrx calibrate-plane: config error: %s\n", err);
         return PSDRX_EXIT_CONFIG;
     }
-    json_error_t je;
-    json_t *root = json_load_file(tpl_path, JSON_REJECT_DUPLICATES, &je);
-    if (!root) {
-        fprintf(stderr, "psdrx calibrate-plane: %s: %s (line %d)\n", tpl_path, je.text, je.line);
+    psdrx_json_error je;
+    yyjson_doc *doc = psdrx_json_read_file(tpl_path, &je);
+    if (!doc) {
+        fprintf(stderr, "psdrx calibrate-plane: %s: %s (line %zu)\n", tpl_path, je.msg, je.line);
         return PSDRX_EXIT_IO;
     }
-    json_t *pts = json_object_get(root, "points");
-    if (!json_is_array(pts)) {
+    yyjson_val *pts = yyjson_obj_get(yyjson_doc_get_root(doc), "points");
+    if (!yyjson_is_arr(pts)) {
         fprintf(stderr, "psdrx calibrate-plane: %s: key \"points\" must be an array\n", tpl_path);
-        json_decref(root);
+        yyjson_doc_free(doc);
         return PSDRX_EXIT_IO;
     }
-    size_t n = json_array_size(pts);
+    size_t n = yyjson_arr_size(pts);
     double (*txy)[2] = calloc(n ? n : 1, sizeof *txy);
     double (*ixy)[2] = calloc(n ? n : 1, sizeof *ixy);
     int rc = PSDRX_EXIT_OK;
@@ -132,14 +136,16 @@ int cmd_calibrate_plane(int argc, char **argv)
         rc = PSDRX_EXIT_INTERNAL;
         goto out;
     }
-    for (size_t i = 0; i < n; i++) {
-        json_t *p = json_array_get(pts, i);
+    size_t i, imax;
+    yyjson_val *p;
+    yyjson_arr_foreach(pts, i, imax, p) {
         const char *keys[2] = {"template", "impact"};
         double *dst[2] = {txy[i], ixy[i]};
         for (int k = 0; k < 2; k++) {
-            json_t *a = json_is_object(p) ? json_object_get(p, keys[k]) : NULL;
-            if (!json_is_array(a) || json_array_size(a) != 2 ||
-                !json_is_number(json_array_get(a, 0)) || !json_is_number(json_array_get(a, 1))) {
+            yyjson_val *a = yyjson_obj_get(p, keys[k]);
+            if (!yyjson_is_arr(a) || yyjson_arr_size(a) != 2 ||
+                !psdrx_json_get_finite(yyjson_arr_get(a, 0), &dst[k][0]) ||
+                !psdrx_json_get_finite(yyjson_arr_get(a, 1), &dst[k][1])) {
                 fprintf(stderr,
                         "psdrx calibrate-plane: %s: points[%zu].%s must be an array of 2 "
                         "numbers\n",
@@ -147,8 +153,6 @@ int cmd_calibrate_plane(int argc, char **argv)
                 rc = PSDRX_EXIT_IO;
                 goto out;
             }
-            dst[k][0] = json_number_value(json_array_get(a, 0));
-            dst[k][1] = json_number_value(json_array_get(a, 1));
         }
     }
     psdrx_plane_cal cal;
@@ -162,27 +166,43 @@ int cmd_calibrate_plane(int argc, char **argv)
         rc = PSDRX_EXIT_CALIB;
         goto out;
     }
-    json_t *res = json_object();
-    json_object_set_new(res, "plane", vec_json(cal.plane, 4));
-    json_t *R = json_array(), *H = json_array();
-    for (int i = 0; i < 3; i++) {
-        json_array_append_new(R, vec_json(cal.R[i], 3));
-        json_array_append_new(H, vec_json(cal.H[i], 3));
+    yyjson_mut_doc *res = yyjson_mut_doc_new(NULL);
+    yyjson_mut_val *ro = res ? yyjson_mut_obj(res) : NULL;
+    yyjson_mut_val *R = res ? yyjson_mut_arr(res) : NULL, *H = res ? yyjson_mut_arr(res) : NULL;
+    yyjson_mut_val *plane = res ? yyjson_mut_arr_with_real(res, cal.plane, 4) : NULL;
+    int ok = ro && R && H && plane;
+    for (int r = 0; ok && r < 3; r++)
+        ok = yyjson_mut_arr_append(R, yyjson_mut_arr_with_real(res, cal.R[r], 3)) &&
+             yyjson_mut_arr_append(H, yyjson_mut_arr_with_real(res, cal.H[r], 3));
+    if (ok) {
+        yyjson_mut_doc_set_root(res, ro);
+        ok = yyjson_mut_obj_add_val(res, ro, "plane", plane) &&
+             yyjson_mut_obj_add_val(res, ro, "R", R) &&
+             yyjson_mut_obj_add_val(res, ro, "t", yyjson_mut_arr_with_real(res, cal.t, 3)) &&
+             yyjson_mut_obj_add_real(res, ro, "rms_residual_mm", cal.rms_residual_mm) &&
+             yyjson_mut_obj_add_real(res, ro, "max_residual_mm", cal.max_residual_mm) &&
+             yyjson_mut_obj_add_real(res, ro, "rms_reproj_mm", cal.rms_reproj_mm) &&
+             yyjson_mut_obj_add_val(res, ro, "H", H) &&
+             yyjson_mut_obj_add_int(res, ro, "n_points", (int64_t)n);
     }
-    json_object_set_new(res, "R", R);
-    json_object_set_new(res, "t", vec_json(cal.t, 3));
-    json_object_set_new(res, "rms_residual_mm", json_real(cal.rms_residual_mm));
-    json_object_set_new(res, "max_residual_mm", json_real(cal.max_residual_mm));
-    json_object_set_new(res, "rms_reproj_mm", json_real(cal.rms_reproj_mm));
-    json_object_set_new(res, "H", H);
-    json_object_set_new(res, "n_points", json_integer((json_int_t)n));
+    if (!ok) {
+        fprintf(stderr, "psdrx calibrate-plane: out of memory\n");
+        yyjson_mut_doc_free(res);
+        rc = PSDRX_EXIT_INTERNAL;
+        goto out;
+    }
+    /* the config gets the same plane (copied before emit frees res) */
+    yyjson_mut_doc *pdoc = wcfg ? yyjson_mut_doc_new(NULL) : NULL;
+    yyjson_mut_val *pcopy = pdoc ? yyjson_mut_val_mut_copy(pdoc, plane) : NULL;
     rc = emit(res, out_path, "calibrate-plane");
     if (rc == PSDRX_EXIT_OK && wcfg)
-        rc = update_config(cfg_path, wcfg, "plane", vec_json(cal.plane, 4), "calibrate-plane");
+        rc = pcopy ? update_config(cfg_path, wcfg, "plane", pcopy, "calibrate-plane")
+                   : PSDRX_EXIT_INTERNAL;
+    yyjson_mut_doc_free(pdoc);
 out:
     free(txy);
     free(ixy);
-    json_decref(root);
+    yyjson_doc_free(doc);
     return rc;
 }
 
@@ -200,18 +220,18 @@ static size_t load_capture(const char *path, double (**out)[PSDRX_NCH])
     unsigned long lineno = 0;
     while ((len = getline(&line, &lcap, f)) >= 0) {
         lineno++;
-        json_error_t je;
-        json_t *r = json_loadb(line, (size_t)len, 0, &je);
-        json_t *a = r ? json_object_get(r, "v") : NULL;
-        int ok = json_is_array(a) && json_array_size(a) == PSDRX_NCH;
+        psdrx_json_error je;
+        yyjson_doc *r = psdrx_json_read(line, (size_t)len, NULL, &je);
+        yyjson_val *a = r ? yyjson_obj_get(yyjson_doc_get_root(r), "v") : NULL;
+        int ok = yyjson_is_arr(a) && yyjson_arr_size(a) == PSDRX_NCH;
         double tmp[PSDRX_NCH];
-        for (size_t i = 0; ok && i < PSDRX_NCH; i++) {
-            json_t *e = json_array_get(a, i);
-            ok = json_is_number(e) && isfinite(json_number_value(e));
+        size_t i, imax;
+        yyjson_val *e;
+        yyjson_arr_foreach(a, i, imax, e) {
             if (ok)
-                tmp[i] = json_number_value(e);
+                ok = psdrx_json_get_finite(e, &tmp[i]);
         }
-        json_decref(r);
+        yyjson_doc_free(r);
         if (!ok) {
             fprintf(stderr, "psdrx calibrate-electrical: %s: line %lu: need {\"v\": [4 finite "
                             "numbers]}\n",
@@ -343,18 +363,30 @@ int cmd_calibrate_electrical(int argc, char **argv)
                 psdrx_status_name(st), psdrx_status_message(st), nd, nf);
         return PSDRX_EXIT_CALIB;
     }
-    json_t *e = json_object();
-    json_object_set_new(e, "gain", vec_json(el.gain, 4));
-    json_object_set_new(e, "offset", vec_json(el.offset, 4));
-    json_object_set_new(e, "noise_floor", vec_json(el.noise_floor, 4));
-    json_t *res = json_object();
-    json_object_set(res, "electrical", e);
-    json_object_set_new(res, "noise_var", vec_json(nvar, 4));
-    json_object_set_new(res, "n_dark", json_integer((json_int_t)nd));
-    json_object_set_new(res, "n_flat", json_integer((json_int_t)nf));
+    yyjson_mut_doc *res = yyjson_mut_doc_new(NULL);
+    yyjson_mut_val *ro = res ? yyjson_mut_obj(res) : NULL, *e = res ? yyjson_mut_obj(res) : NULL;
+    int ok = ro && e && yyjson_mut_obj_add_val(res, e, "gain",
+                                              yyjson_mut_arr_with_real(res, el.gain, 4)) &&
+             yyjson_mut_obj_add_val(res, e, "offset", yyjson_mut_arr_with_real(res, el.offset, 4)) &&
+             yyjson_mut_obj_add_val(res, e, "noise_floor",
+                                    yyjson_mut_arr_with_real(res, el.noise_floor, 4)) &&
+             yyjson_mut_obj_add_val(res, ro, "electrical", e) &&
+             yyjson_mut_obj_add_val(res, ro, "noise_var", yyjson_mut_arr_with_real(res, nvar, 4)) &&
+             yyjson_mut_obj_add_int(res, ro, "n_dark", (int64_t)nd) &&
+             yyjson_mut_obj_add_int(res, ro, "n_flat", (int64_t)nf);
+    /* the config gets the same "electrical" object (copied before emit frees res) */
+    yyjson_mut_doc *edoc = ok && wcfg ? yyjson_mut_doc_new(NULL) : NULL;
+    yyjson_mut_val *ecopy = edoc ? yyjson_mut_val_mut_copy(edoc, e) : NULL;
+    if (!ok || (wcfg && !ecopy)) {
+        fprintf(stderr, "psdrx calibrate-electrical: out of memory\n");
+        yyjson_mut_doc_free(res);
+        yyjson_mut_doc_free(edoc);
+        return PSDRX_EXIT_INTERNAL;
+    }
+    yyjson_mut_doc_set_root(res, ro);
     int rc = emit(res, out_path, "calibrate-electrical");
     if (rc == PSDRX_EXIT_OK && wcfg)
-        rc = update_config(cfg_path, wcfg, "electrical", json_incref(e), "calibrate-electrical");
-    json_decref(e);
+        rc = update_config(cfg_path, wcfg, "electrical", ecopy, "calibrate-electrical");
+    yyjson_mut_doc_free(edoc);
     return rc;
 }

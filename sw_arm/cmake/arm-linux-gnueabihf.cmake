@@ -1,5 +1,5 @@
 # CMake toolchain: Zynq-7000 PS (dual Cortex-A9, NEON, hard float) with Debian's
-# gcc-arm-linux-gnueabihf and the :armhf multiarch libraries (jansson, cmocka, lapacke).
+# gcc-arm-linux-gnueabihf and the :armhf multiarch libraries (cmocka, lapacke; yyjson is built from source).
 set(CMAKE_SYSTEM_NAME Linux)
 set(CMAKE_SYSTEM_PROCESSOR arm)
 set(CMAKE_C_COMPILER arm-linux-gnueabihf-gcc)

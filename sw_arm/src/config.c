@@ -1,12 +1,13 @@
-/* psdrx configuration loader (jansson). */
+/* psdrx configuration loader (yyjson through psdrx/json.h: strict, duplicate keys rejected). */
 #include "psdrx/config.h"
 
-#include <jansson.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
+
+#include "psdrx/json.h"
 
 typedef struct {
     const char *file;
@@ -26,10 +27,10 @@ static int fail(ctx_t *c, const char *fmt, ...)
     return -1;
 }
 
-static int get_num(ctx_t *c, json_t *obj, const char *sect, const char *key, double *out,
+static int get_num(ctx_t *c, yyjson_val *obj, const char *sect, const char *key, double *out,
                    int required, double dflt)
 {
-    json_t *v = json_object_get(obj, key);
+    yyjson_val *v = yyjson_obj_get(obj, key);
     if (!v) {
         if (!required) {
             *out = dflt;
@@ -37,19 +38,19 @@ static int get_num(ctx_t *c, json_t *obj, const char *sect, const char *key, dou
         }
         return fail(c, "missing key \"%s.%s\"", sect, key);
     }
-    if (!json_is_number(v))
+    if (!yyjson_is_num(v))
         return fail(c, "key \"%s.%s\" must be a number", sect, key);
-    double d = json_number_value(v);
+    double d = yyjson_get_num(v);
     if (!isfinite(d))
         return fail(c, "key \"%s.%s\" is not finite", sect, key);
     *out = d;
     return 0;
 }
 
-static int get_vec(ctx_t *c, json_t *obj, const char *sect, const char *key, double *out,
+static int get_vec(ctx_t *c, yyjson_val *obj, const char *sect, const char *key, double *out,
                    size_t n, int required, double dflt)
 {
-    json_t *a = obj ? json_object_get(obj, key) : NULL;
+    yyjson_val *a = obj ? yyjson_obj_get(obj, key) : NULL;
     if (!a) {
         if (!required) {
             for (size_t i = 0; i < n; i++)
@@ -58,25 +59,25 @@ static int get_vec(ctx_t *c, json_t *obj, const char *sect, const char *key, dou
         }
         return fail(c, "missing key \"%s%s%s\"", sect, *sect ? "." : "", key);
     }
-    if (!json_is_array(a) || json_array_size(a) != n)
+    if (!yyjson_is_arr(a) || yyjson_arr_size(a) != n)
         return fail(c, "key \"%s%s%s\" must be an array of %zu numbers", sect, *sect ? "." : "",
                     key, n);
     for (size_t i = 0; i < n; i++) {
-        json_t *v = json_array_get(a, i);
-        if (!json_is_number(v) || !isfinite(json_number_value(v)))
+        yyjson_val *v = yyjson_arr_get(a, i);
+        if (!yyjson_is_num(v) || !isfinite(yyjson_get_num(v)))
             return fail(c, "key \"%s%s%s\"[%zu] must be a finite number", sect, *sect ? "." : "",
                         key, i);
-        out[i] = json_number_value(v);
+        out[i] = yyjson_get_num(v);
     }
     return 0;
 }
 
-static int check_keys(ctx_t *c, json_t *obj, const char *sect, const char *const *allowed)
+static int check_keys(ctx_t *c, yyjson_val *obj, const char *sect, const char *const *allowed)
 {
-    const char *key;
-    json_t *val;
-    json_object_foreach(obj, key, val)
-    {
+    size_t idx, max;
+    yyjson_val *k, *val;
+    yyjson_obj_foreach(obj, idx, max, k, val) {
+        const char *key = yyjson_get_str(k);
         int ok = 0;
         for (const char *const *a = allowed; *a; a++)
             if (strcmp(*a, key) == 0)
@@ -87,39 +88,40 @@ static int check_keys(ctx_t *c, json_t *obj, const char *sect, const char *const
     return 0;
 }
 
-static json_t *get_section(ctx_t *c, json_t *root, const char *sect, int required, int *rc)
+static yyjson_val *get_section(ctx_t *c, yyjson_val *root, const char *sect, int required, int *rc)
 {
-    json_t *s = json_object_get(root, sect);
+    yyjson_val *s = yyjson_obj_get(root, sect);
     *rc = 0;
     if (!s) {
         if (required)
             *rc = fail(c, "missing section \"%s\"", sect);
         return NULL;
     }
-    if (!json_is_object(s)) {
+    if (!yyjson_is_obj(s)) {
         *rc = fail(c, "section \"%s\" must be an object", sect);
         return NULL;
     }
     return s;
 }
 
-static int get_uint(ctx_t *c, json_t *obj, const char *sect, const char *key, unsigned *out,
+static int get_uint(ctx_t *c, yyjson_val *obj, const char *sect, const char *key, unsigned *out,
                     int required, unsigned dflt, unsigned max)
 {
-    json_t *v = json_object_get(obj, key);
+    yyjson_val *v = yyjson_obj_get(obj, key);
     if (!v) {
         if (required)
             return fail(c, "missing key \"%s.%s\"", sect, key);
         *out = dflt;
         return 0;
     }
-    if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > (json_int_t)max)
+    long long iv;
+    if (!psdrx_json_get_int(v, &iv) || iv < 0 || iv > (long long)max)
         return fail(c, "key \"%s.%s\" must be an integer in 0 .. %u", sect, key, max);
-    *out = (unsigned)json_integer_value(v);
+    *out = (unsigned)iv;
     return 0;
 }
 
-static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
+static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
 {
     static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
                                        "gold_n", "gold_thresh", "gold_acq_shift", "tone_coefs",
@@ -140,24 +142,24 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
         return -1;
     if (!isfinite(r->min_snr_db) || r->min_snr_db < -30.0 || r->min_snr_db > 60.0)
         return fail(c, "key \"run.min_snr_db\" must be in -30 .. 60 dB");
-    json_t *nb = json_object_get(run, "noise_band");
-    if (nb && !json_is_boolean(nb))
+    yyjson_val *nb = yyjson_obj_get(run, "noise_band");
+    if (nb && !yyjson_is_bool(nb))
         return fail(c, "key \"run.noise_band\" must be true or false");
-    r->noise_band = nb ? json_is_true(nb) : 1;
+    r->noise_band = nb ? yyjson_is_true(nb) : 1;
     for (int b = 0; b < PSDRX_MAX_BANDS; b++)
         r->noise_k[b] = 1.0;
-    json_t *nk = json_object_get(run, "noise_k");
+    yyjson_val *nk = yyjson_obj_get(run, "noise_k");
     if (nk) {
-        if (!json_is_array(nk) || json_array_size(nk) < 1 || json_array_size(nk) > PSDRX_MAX_BANDS)
+        if (!yyjson_is_arr(nk) || yyjson_arr_size(nk) < 1 || yyjson_arr_size(nk) > PSDRX_MAX_BANDS)
             return fail(c, "key \"run.noise_k\" must be an array of 1 .. %d numbers (one per "
                            "band)",
                         PSDRX_MAX_BANDS);
-        for (size_t b = 0; b < json_array_size(nk); b++) {
-            json_t *v = json_array_get(nk, b);
-            if (!json_is_number(v) || !(json_number_value(v) >= 0.0) ||
-                !isfinite(json_number_value(v)))
+        for (size_t b = 0; b < yyjson_arr_size(nk); b++) {
+            yyjson_val *v = yyjson_arr_get(nk, b);
+            if (!yyjson_is_num(v) || !(yyjson_get_num(v) >= 0.0) ||
+                !isfinite(yyjson_get_num(v)))
                 return fail(c, "key \"run.noise_k\"[%zu] must be a finite number >= 0", b);
-            r->noise_k[b] = json_number_value(v);
+            r->noise_k[b] = yyjson_get_num(v);
         }
     }
     unsigned gn = 0;
@@ -172,60 +174,61 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
     r->gold_thresh_mean = 0x100;
     if (get_uint(c, run, "run", "gold_acq_shift", &r->gold_acq_shift, 0, 8, 15))
         return -1;
-    json_t *th = json_object_get(run, "gold_thresh");
+    yyjson_val *th = yyjson_obj_get(run, "gold_thresh");
     if (th) {
         static const char *const tk[] = {"peak2", "mean", NULL};
-        if (!json_is_object(th) || check_keys(c, th, "run.gold_thresh", tk) ||
+        if (!yyjson_is_obj(th) || check_keys(c, th, "run.gold_thresh", tk) ||
             get_uint(c, th, "run.gold_thresh", "peak2", &r->gold_thresh_peak2, 1, 0, 0xffff) ||
             get_uint(c, th, "run.gold_thresh", "mean", &r->gold_thresh_mean, 1, 0, 0xffff))
-            return th && !json_is_object(th) ? fail(c, "\"run.gold_thresh\" must be an object")
+            return th && !yyjson_is_obj(th) ? fail(c, "\"run.gold_thresh\" must be an object")
                                               : -1;
     }
-    json_t *tc = json_object_get(run, "tone_coefs");
+    yyjson_val *tc = yyjson_obj_get(run, "tone_coefs");
     if (tc) {
-        if (!json_is_array(tc) || json_array_size(tc) == 0 ||
-            json_array_size(tc) > PSDRX_MAX_BANDS)
+        if (!yyjson_is_arr(tc) || yyjson_arr_size(tc) == 0 ||
+            yyjson_arr_size(tc) > PSDRX_MAX_BANDS)
             return fail(c, "key \"run.tone_coefs\" must be an array of 1 .. %d bands",
                         PSDRX_MAX_BANDS);
-        r->n_coef_bands = (unsigned)json_array_size(tc);
-        for (size_t b = 0; b < json_array_size(tc); b++) {
-            json_t *band = json_array_get(tc, b);
-            size_t n = json_is_array(band) ? json_array_size(band) : 0;
+        r->n_coef_bands = (unsigned)yyjson_arr_size(tc);
+        for (size_t b = 0; b < yyjson_arr_size(tc); b++) {
+            yyjson_val *band = yyjson_arr_get(tc, b);
+            size_t n = yyjson_is_arr(band) ? yyjson_arr_size(band) : 0;
             if (n == 0 || n > PSDRX_MAX_COEFS || (b > 0 && n != r->n_coefs))
                 return fail(c, "\"run.tone_coefs\"[%zu] must be an array of 1 .. %d words, the "
                                "same count for every band",
                             b, PSDRX_MAX_COEFS);
             r->n_coefs = (unsigned)n;
             for (size_t i = 0; i < n; i++) {
-                json_t *w = json_array_get(band, i);
-                if (!json_is_integer(w) || json_integer_value(w) < -2147483648LL ||
-                    json_integer_value(w) > 4294967295LL)
+                yyjson_val *w = yyjson_arr_get(band, i);
+                long long wv;
+                if (!psdrx_json_get_int(w, &wv) || wv < -2147483648LL || wv > 4294967295LL)
                     return fail(c, "\"run.tone_coefs\"[%zu][%zu] must be a 32-bit integer", b,
                                 i);
-                r->coefs[b][i] = (unsigned)(uint32_t)json_integer_value(w);
+                r->coefs[b][i] = (unsigned)(uint32_t)wv;
             }
         }
     }
-    json_t *ag = json_object_get(run, "agents");
-    if (!ag || !json_is_array(ag) || json_array_size(ag) == 0)
+    yyjson_val *ag = yyjson_obj_get(run, "agents");
+    if (!ag || !yyjson_is_arr(ag) || yyjson_arr_size(ag) == 0)
         return fail(c, "key \"run.agents\" must be a non-empty array");
-    if (json_array_size(ag) > PSDRX_MAX_AGENTS)
+    if (yyjson_arr_size(ag) > PSDRX_MAX_AGENTS)
         return fail(c, "key \"run.agents\": at most %d agents", PSDRX_MAX_AGENTS);
-    r->n_agents = (unsigned)json_array_size(ag);
-    for (size_t i = 0; i < json_array_size(ag); i++) {
-        json_t *a = json_array_get(ag, i);
+    r->n_agents = (unsigned)yyjson_arr_size(ag);
+    for (size_t i = 0; i < yyjson_arr_size(ag); i++) {
+        yyjson_val *a = yyjson_arr_get(ag, i);
         static const char *const akeys[] = {"id", "band", "gold_slot", "gold_code", NULL};
         char sect[48];
         snprintf(sect, sizeof sect, "run.agents[%zu]", i);
-        if (!json_is_object(a))
+        if (!yyjson_is_obj(a))
             return fail(c, "\"%s\" must be an object", sect);
         if (check_keys(c, a, sect, akeys))
             return -1;
-        json_t *id = json_object_get(a, "id");
-        if (!json_is_integer(id))
+        long long idv;
+        if (!psdrx_json_get_int(yyjson_obj_get(a, "id"), &idv) || idv < INT32_MIN ||
+            idv > INT32_MAX)
             return fail(c, "key \"%s.id\" must be an integer", sect);
-        r->agent[i].id = (int)json_integer_value(id);
-        json_t *band = json_object_get(a, "band"), *slot = json_object_get(a, "gold_slot");
+        r->agent[i].id = (int)idv;
+        yyjson_val *band = yyjson_obj_get(a, "band"), *slot = yyjson_obj_get(a, "gold_slot");
         if ((band != NULL) == (slot != NULL))
             return fail(c, "\"%s\" needs exactly one of \"band\" (tone) or \"gold_slot\" "
                            "(Gold code)",
@@ -234,7 +237,7 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
             r->agent[i].kind = 0;
             if (get_uint(c, a, sect, "band", &r->agent[i].band, 1, 0, PSDRX_MAX_BANDS - 1))
                 return -1;
-            if (json_object_get(a, "gold_code"))
+            if (yyjson_obj_get(a, "gold_code"))
                 return fail(c, "\"%s\": \"gold_code\" needs \"gold_slot\"", sect);
         } else {
             r->agent[i].kind = 1;
@@ -253,22 +256,22 @@ static int parse_run(ctx_t *c, json_t *run, psdrx_run_config *r)
     return 0;
 }
 
-static int parse_root(ctx_t *c, json_t *root, psdrx_config *cfg)
+static int parse_root(ctx_t *c, yyjson_val *root, psdrx_config *cfg)
 {
     memset(cfg, 0, sizeof *cfg);
-    if (!json_is_object(root))
+    if (!yyjson_is_obj(root))
         return fail(c, "top level must be a JSON object");
     int rc;
-    json_t *psd = get_section(c, root, "psd", 1, &rc);
+    yyjson_val *psd = get_section(c, root, "psd", 1, &rc);
     if (rc)
         return -1;
-    json_t *lens = get_section(c, root, "lens", 1, &rc);
+    yyjson_val *lens = get_section(c, root, "lens", 1, &rc);
     if (rc)
         return -1;
-    json_t *el = get_section(c, root, "electrical", 1, &rc);
+    yyjson_val *el = get_section(c, root, "electrical", 1, &rc);
     if (rc)
         return -1;
-    json_t *run = get_section(c, root, "run", 0, &rc);
+    yyjson_val *run = get_section(c, root, "run", 0, &rc);
     if (rc)
         return -1;
     static const char *const kpsd[] = {"lx_mm", "ly_mm", NULL};
@@ -304,30 +307,31 @@ static int parse_root(ctx_t *c, json_t *root, psdrx_config *cfg)
     return 0;
 }
 
+static int parse_doc(ctx_t *c, yyjson_doc *doc, const psdrx_json_error *je, psdrx_config *cfg)
+{
+    if (!doc) {
+        if (je->status == PSDRX_JSON_E_IO)
+            return fail(c, "cannot read: %s", je->msg);
+        return fail(c, "invalid JSON at line %zu column %zu: %s", je->line, je->column, je->msg);
+    }
+    int rc = parse_root(c, yyjson_doc_get_root(doc), cfg);
+    yyjson_doc_free(doc);
+    return rc;
+}
+
 int psdrx_config_parse(const char *text, const char *name, psdrx_config *cfg, char *err,
                        size_t errlen)
 {
     ctx_t c = {name, err, errlen};
-    json_error_t je;
-    json_t *root = json_loads(text, JSON_REJECT_DUPLICATES, &je);
-    if (!root)
-        return fail(&c, "invalid JSON at line %d column %d: %s", je.line, je.column, je.text);
-    int rc = parse_root(&c, root, cfg);
-    json_decref(root);
-    return rc;
+    psdrx_json_error je;
+    yyjson_doc *doc = psdrx_json_read(text, strlen(text), NULL, &je);
+    return parse_doc(&c, doc, &je, cfg);
 }
 
 int psdrx_config_load(const char *path, psdrx_config *cfg, char *err, size_t errlen)
 {
     ctx_t c = {path, err, errlen};
-    json_error_t je;
-    json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &je);
-    if (!root) {
-        if (je.line < 0 || je.position == 0)
-            return fail(&c, "cannot read: %s", je.text);
-        return fail(&c, "invalid JSON at line %d column %d: %s", je.line, je.column, je.text);
-    }
-    int rc = parse_root(&c, root, cfg);
-    json_decref(root);
-    return rc;
+    psdrx_json_error je;
+    yyjson_doc *doc = psdrx_json_read_file(path, &je);
+    return parse_doc(&c, doc, &je, cfg);
 }

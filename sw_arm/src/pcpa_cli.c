@@ -2,12 +2,12 @@
  * The math is in src/pcpa.c; this file holds the PCPA.json parser and the JSON-lines I/O. */
 #include <errno.h>
 #include <getopt.h>
-#include <jansson.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "psdrx/json.h"
 #include "psdrx/pcpa.h"
 
 /* exit codes: the same values as sw_arm/cli/cli.h (kept local so that this file links
@@ -53,6 +53,20 @@ static void close_file(FILE *f)
         fclose(f);
 }
 
+/* JSON integer in the signed 64-bit range (is_int) and its value (0 otherwise) */
+static int is_int(yyjson_val *v)
+{
+    long long x;
+    return psdrx_json_get_int(v, &x);
+}
+
+static long long int_val(yyjson_val *v)
+{
+    long long x = 0;
+    psdrx_json_get_int(v, &x);
+    return x;
+}
+
 static int parse_method(const char *s, pcpa_method *m)
 {
     if (!strcmp(s, "ls"))
@@ -65,16 +79,16 @@ static int parse_method(const char *s, pcpa_method *m)
 }
 
 /* calibration object {"m": M, "R": [[M numbers] x N]} -> cal */
-static int parse_calibration(json_t *c, size_t n, psdrx_pcpa_cal *cal, char *err, size_t el)
+static int parse_calibration(yyjson_val *c, size_t n, psdrx_pcpa_cal *cal, char *err, size_t el)
 {
-    json_t *r = json_object_get(c, "R");
-    if (!json_is_array(r) || json_array_size(r) != n) {
+    yyjson_val *r = yyjson_obj_get(c, "R");
+    if (!yyjson_is_arr(r) || yyjson_arr_size(r) != n) {
         snprintf(err, el, "calibration.R must be an array of %zu rows (one per channel)", n);
         return -1;
     }
-    size_t m = json_array_size(json_array_get(r, 0));
-    json_t *mj = json_object_get(c, "m");
-    if (mj && (!json_is_integer(mj) || (size_t)json_integer_value(mj) != m)) {
+    size_t m = yyjson_arr_size(yyjson_arr_get(r, 0));
+    yyjson_val *mj = yyjson_obj_get(c, "m");
+    if (mj && (!is_int(mj) || (size_t)int_val(mj) != m)) {
         snprintf(err, el, "calibration.m does not match the row length %zu", m);
         return -1;
     }
@@ -88,20 +102,20 @@ static int parse_calibration(json_t *c, size_t n, psdrx_pcpa_cal *cal, char *err
         return -1;
     }
     for (size_t i = 0; i < n; i++) {
-        json_t *row = json_array_get(r, i);
-        if (!json_is_array(row) || json_array_size(row) != m) {
+        yyjson_val *row = yyjson_arr_get(r, i);
+        if (!yyjson_is_arr(row) || yyjson_arr_size(row) != m) {
             snprintf(err, el, "calibration.R row %zu must have %zu numbers", i, m);
             free(buf);
             return -1;
         }
         for (size_t j = 0; j < m; j++) {
-            json_t *x = json_array_get(row, j);
-            if (!json_is_number(x)) {
+            yyjson_val *x = yyjson_arr_get(row, j);
+            if (!yyjson_is_num(x)) {
                 snprintf(err, el, "calibration.R[%zu][%zu] is not a number", i, j);
                 free(buf);
                 return -1;
             }
-            buf[i * m + j] = json_number_value(x);
+            buf[i * m + j] = yyjson_get_num(x);
         }
     }
     psdrx_pcpa_status st = psdrx_pcpa_cal_init(cal, n, m, buf);
@@ -121,52 +135,53 @@ static int load_config(const char *path, pcpa_config *cfg, char *err, size_t el)
     cfg->method = METHOD_LS;
     cfg->robust = 0;
     cfg->inlier_deg = 3.0;
-    json_error_t je;
-    json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &je);
-    if (!root) {
-        snprintf(err, el, "%.300s:%d: %.150s", path, je.line, je.text);
+    psdrx_json_error je;
+    yyjson_doc *doc = psdrx_json_read_file(path, &je);
+    if (!doc) {
+        snprintf(err, el, "%.300s:%zu: %.150s", path, je.line, je.msg);
         return -1;
     }
+    yyjson_val *root = yyjson_doc_get_root(doc);
     int rc = -1;
-    if (!json_is_object(root)) {
+    if (!yyjson_is_obj(root)) {
         snprintf(err, el, "%s: top level must be an object", path);
         goto out;
     }
-    json_t *n = json_object_get(root, "n_channels");
+    yyjson_val *n = yyjson_obj_get(root, "n_channels");
     if (n) {
-        if (!json_is_integer(n) || json_integer_value(n) < 3 ||
-            json_integer_value(n) > PSDRX_PCPA_MAX_CH) {
+        if (!is_int(n) || int_val(n) < 3 ||
+            int_val(n) > PSDRX_PCPA_MAX_CH) {
             snprintf(err, el, "n_channels must be an integer in 3..%d", PSDRX_PCPA_MAX_CH);
             goto out;
         }
-        cfg->n = (size_t)json_integer_value(n);
+        cfg->n = (size_t)int_val(n);
     }
-    json_t *m = json_object_get(root, "method");
-    if (m && (!json_is_string(m) || parse_method(json_string_value(m), &cfg->method))) {
+    yyjson_val *m = yyjson_obj_get(root, "method");
+    if (m && (!yyjson_is_str(m) || parse_method(yyjson_get_str(m), &cfg->method))) {
         snprintf(err, el, "method must be \"ls\" or \"fd\"");
         goto out;
     }
-    json_t *c = json_object_get(root, "calibration");
-    if (c && json_is_string(c)) {
+    yyjson_val *c = yyjson_obj_get(root, "calibration");
+    if (c && yyjson_is_str(c)) {
         /* path relative to the config file's directory */
         char p[4096];
-        const char *cp = json_string_value(c);
+        const char *cp = yyjson_get_str(c);
         const char *slash = strrchr(path, '/');
         if (cp[0] != '/' && slash)
             snprintf(p, sizeof p, "%.*s/%s", (int)(slash - path), path, cp);
         else
             snprintf(p, sizeof p, "%s", cp);
-        json_t *cf = json_load_file(p, JSON_REJECT_DUPLICATES, &je);
+        yyjson_doc *cf = psdrx_json_read_file(p, &je);
         if (!cf) {
-            snprintf(err, el, "calibration file %.300s:%d: %.150s", p, je.line, je.text);
+            snprintf(err, el, "calibration file %.300s:%zu: %.150s", p, je.line, je.msg);
             goto out;
         }
-        int r = parse_calibration(cf, cfg->n, &cfg->cal, err, el);
-        json_decref(cf);
+        int r = parse_calibration(yyjson_doc_get_root(cf), cfg->n, &cfg->cal, err, el);
+        yyjson_doc_free(cf);
         if (r)
             goto out;
         cfg->has_cal = 1;
-    } else if (c && json_is_object(c)) {
+    } else if (c && yyjson_is_obj(c)) {
         if (parse_calibration(c, cfg->n, &cfg->cal, err, el))
             goto out;
         cfg->has_cal = 1;
@@ -174,52 +189,51 @@ static int load_config(const char *path, pcpa_config *cfg, char *err, size_t el)
         snprintf(err, el, "calibration must be an object or a file name");
         goto out;
     }
-    json_t *b = json_object_get(root, "beacons");
+    yyjson_val *b = yyjson_obj_get(root, "beacons");
     if (b) {
-        if (!json_is_array(b) || json_array_size(b) > PSDRX_PCPA_MAX_BEACONS) {
+        if (!yyjson_is_arr(b) || yyjson_arr_size(b) > PSDRX_PCPA_MAX_BEACONS) {
             snprintf(err, el, "beacons must be an array of at most %d objects",
                      PSDRX_PCPA_MAX_BEACONS);
             goto out;
         }
-        size_t i;
-        json_t *e;
-        json_array_foreach(b, i, e)
-        {
-            json_t *id = json_object_get(e, "id"), *x = json_object_get(e, "x"),
-                   *y = json_object_get(e, "y");
-            if (!json_is_integer(id) || !json_is_number(x) || !json_is_number(y)) {
+        size_t i, imax;
+        yyjson_val *e;
+        yyjson_arr_foreach(b, i, imax, e) {
+            yyjson_val *id = yyjson_obj_get(e, "id"), *x = yyjson_obj_get(e, "x"),
+                   *y = yyjson_obj_get(e, "y");
+            if (!is_int(id) || !yyjson_is_num(x) || !yyjson_is_num(y)) {
                 snprintf(err, el, "beacons[%zu] needs integer \"id\" and numbers \"x\", \"y\" [m]",
                          i);
                 goto out;
             }
             for (size_t q = 0; q < i; q++)
-                if (cfg->id[q] == json_integer_value(id)) {
+                if (cfg->id[q] == int_val(id)) {
                     snprintf(err, el, "beacons[%zu]: duplicate id %lld", i,
-                             (long long)json_integer_value(id));
+                             (long long)int_val(id));
                     goto out;
                 }
-            cfg->id[i] = json_integer_value(id);
-            cfg->bx[i] = json_number_value(x);
-            cfg->by[i] = json_number_value(y);
+            cfg->id[i] = int_val(id);
+            cfg->bx[i] = yyjson_get_num(x);
+            cfg->by[i] = yyjson_get_num(y);
         }
-        cfg->nb = json_array_size(b);
+        cfg->nb = yyjson_arr_size(b);
     }
-    json_t *l = json_object_get(root, "locate");
+    yyjson_val *l = yyjson_obj_get(root, "locate");
     if (l) {
-        json_t *rb = json_object_get(l, "robust"), *th = json_object_get(l, "inlier_deg");
-        if (!json_is_object(l) || (rb && !json_is_boolean(rb)) ||
-            (th && (!json_is_number(th) || !(json_number_value(th) > 0.0)))) {
+        yyjson_val *rb = yyjson_obj_get(l, "robust"), *th = yyjson_obj_get(l, "inlier_deg");
+        if (!yyjson_is_obj(l) || (rb && !yyjson_is_bool(rb)) ||
+            (th && (!yyjson_is_num(th) || !(yyjson_get_num(th) > 0.0)))) {
             snprintf(err, el, "locate must be {\"robust\": bool, \"inlier_deg\": > 0}");
             goto out;
         }
         if (rb)
-            cfg->robust = json_is_true(rb);
+            cfg->robust = yyjson_is_true(rb);
         if (th)
-            cfg->inlier_deg = json_number_value(th);
+            cfg->inlier_deg = yyjson_get_num(th);
     }
     rc = 0;
 out:
-    json_decref(root);
+    yyjson_doc_free(doc);
     if (rc && cfg->has_cal) {
         psdrx_pcpa_cal_free(&cfg->cal);
         cfg->has_cal = 0;
@@ -436,43 +450,44 @@ static const char *parse_bearing_line(const char *line, size_t len, size_t n, do
                                       int *has_t, long long *beacon, int *has_b, double *v,
                                       char *msg, size_t ml)
 {
-    json_error_t je;
+    psdrx_json_error je;
     *has_t = *has_b = 0;
-    json_t *root = json_loadb(line, len, JSON_REJECT_DUPLICATES, &je);
-    if (!root || !json_is_object(root)) {
-        snprintf(msg, ml, "not a JSON object%s%s", root ? "" : ": ", root ? "" : je.text);
-        json_decref(root);
+    yyjson_doc *doc = psdrx_json_read(line, len, NULL, &je);
+    yyjson_val *root = yyjson_doc_get_root(doc);
+    if (!yyjson_is_obj(root)) {
+        snprintf(msg, ml, "not a JSON object%s%s", doc ? "" : ": ", doc ? "" : je.msg);
+        yyjson_doc_free(doc);
         return "bad_json";
     }
     const char *st = NULL;
-    json_t *jt = json_object_get(root, "t"), *jb = json_object_get(root, "beacon"),
-           *jv = json_object_get(root, "v");
-    if (json_is_number(jt)) {
-        *t = json_number_value(jt);
+    yyjson_val *jt = yyjson_obj_get(root, "t"), *jb = yyjson_obj_get(root, "beacon"),
+           *jv = yyjson_obj_get(root, "v");
+    if (yyjson_is_num(jt)) {
+        *t = yyjson_get_num(jt);
         *has_t = 1;
     }
-    if (json_is_integer(jb)) {
-        *beacon = json_integer_value(jb);
+    if (is_int(jb)) {
+        *beacon = int_val(jb);
         *has_b = 1;
     }
     if (!jt || !jb || !jv) {
         snprintf(msg, ml, "needs \"t\", \"beacon\" and \"v\"");
         st = "missing_field";
-    } else if (!*has_t || !*has_b || !json_is_array(jv) || json_array_size(jv) != n) {
+    } else if (!*has_t || !*has_b || !yyjson_is_arr(jv) || yyjson_arr_size(jv) != n) {
         snprintf(msg, ml, "\"t\" must be a number, \"beacon\" an integer, \"v\" %zu numbers", n);
         st = "bad_field";
     } else {
         for (size_t i = 0; i < n; i++) {
-            json_t *x = json_array_get(jv, i);
-            if (!json_is_number(x)) {
+            yyjson_val *x = yyjson_arr_get(jv, i);
+            if (!yyjson_is_num(x)) {
                 snprintf(msg, ml, "v[%zu] is not a number", i);
                 st = "bad_field";
                 break;
             }
-            v[i] = json_number_value(x);
+            v[i] = yyjson_get_num(x);
         }
     }
-    json_decref(root);
+    yyjson_doc_free(doc);
     return st;
 }
 
@@ -674,18 +689,19 @@ int psdrx_cmd_locate(int argc, char **argv)
     char *line;
     size_t len;
     while ((line = cmd_next_line(&c, &len)) != NULL) {
-        json_error_t je;
-        json_t *root = json_loadb(line, len, JSON_REJECT_DUPLICATES, &je);
-        json_t *jt = root ? json_object_get(root, "t") : NULL;
-        if (!root || !json_is_object(root) || !json_is_number(jt)) {
+        psdrx_json_error je;
+        yyjson_doc *doc = psdrx_json_read(line, len, NULL, &je);
+        yyjson_val *root = yyjson_doc_get_root(doc);
+        yyjson_val *jt = yyjson_obj_get(root, "t");
+        if (!yyjson_is_obj(root) || !yyjson_is_num(jt)) {
             if (!c.quiet)
                 fprintf(stderr, "psdrx locate: line %llu: bad_json: needs an object with a "
                                 "numeric \"t\"; skipped\n",
                         c.lineno);
-            json_decref(root);
+            yyjson_doc_free(doc);
             continue;
         }
-        double t = json_number_value(jt);
+        double t = yyjson_get_num(jt);
         if (open && t != g.t) {
             emit_instant(c.out, &g, cfg, c.quiet, &nbad);
             ninst++;
@@ -696,24 +712,24 @@ int psdrx_cmd_locate(int argc, char **argv)
             g.t = t;
             open = 1;
         }
-        json_t *jb = json_object_get(root, "beacon"), *jd = json_object_get(root, "bearing_deg"),
-               *js = json_object_get(root, "status");
+        yyjson_val *jb = yyjson_obj_get(root, "beacon"), *jd = yyjson_obj_get(root, "bearing_deg"),
+               *js = yyjson_obj_get(root, "status");
         const char *why = NULL;
-        if (js && (!json_is_string(js) || strcmp(json_string_value(js), "ok")))
+        if (js && (!yyjson_is_str(js) || strcmp(yyjson_get_str(js), "ok")))
             why = "status not ok";
-        else if (!json_is_integer(jb) || !json_is_number(jd))
+        else if (!is_int(jb) || !yyjson_is_num(jd))
             why = "needs integer \"beacon\" and numeric \"bearing_deg\"";
         size_t bi = cfg->nb;
         if (!why) {
             for (bi = 0; bi < cfg->nb; bi++)
-                if (cfg->id[bi] == json_integer_value(jb))
+                if (cfg->id[bi] == int_val(jb))
                     break;
             if (bi == cfg->nb)
                 why = "beacon not in the config";
         }
         if (!why)
             for (size_t q = 0; q < g.k; q++)
-                if (g.id[q] == json_integer_value(jb))
+                if (g.id[q] == int_val(jb))
                     why = "beacon repeated within the instant";
         if (!why && g.k >= PSDRX_PCPA_MAX_BEACONS)
             why = "too many beacons in one instant";
@@ -724,10 +740,10 @@ int psdrx_cmd_locate(int argc, char **argv)
             g.id[g.k] = cfg->id[bi];
             g.bx[g.k] = cfg->bx[bi];
             g.by[g.k] = cfg->by[bi];
-            g.b[g.k] = json_number_value(jd);
+            g.b[g.k] = yyjson_get_num(jd);
             g.k++;
         }
-        json_decref(root);
+        yyjson_doc_free(doc);
     }
     if (open) {
         emit_instant(c.out, &g, cfg, c.quiet, &nbad);
@@ -808,13 +824,14 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
     while ((line = cmd_next_line(&c, &len)) != NULL) {
         if (len == 0)
             continue;
-        json_error_t je;
-        json_t *root = json_loadb(line, len, JSON_REJECT_DUPLICATES, &je);
-        json_t *ja = root ? json_object_get(root, "angle_deg") : NULL;
-        json_t *jbr = root ? json_object_get(root, "bearing_deg") : NULL;
-        json_t *jv = root ? json_object_get(root, "v") : NULL;
-        int ok = root && json_is_object(root) && (json_is_number(ja) != json_is_number(jbr)) &&
-                 json_is_array(jv) && json_array_size(jv) == n;
+        psdrx_json_error je;
+        yyjson_doc *doc = psdrx_json_read(line, len, NULL, &je);
+        yyjson_val *root = yyjson_doc_get_root(doc);
+        yyjson_val *ja = yyjson_obj_get(root, "angle_deg");
+        yyjson_val *jbr = yyjson_obj_get(root, "bearing_deg");
+        yyjson_val *jv = yyjson_obj_get(root, "v");
+        int ok = yyjson_is_obj(root) && (yyjson_is_num(ja) != yyjson_is_num(jbr)) &&
+                 yyjson_is_arr(jv) && yyjson_arr_size(jv) == n;
         if (ok && cnt == cap_n) {
             size_t nc = cap_n ? 2 * cap_n : 1024;
             double *nb = realloc(bear, nc * sizeof(double));
@@ -824,7 +841,7 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
             if (nv)
                 vec = nv;
             if (!nb || !nv) {
-                json_decref(root);
+                yyjson_doc_free(doc);
                 fprintf(stderr, "psdrx pcpa-calibrate: out of memory\n");
                 rc = EX_INTERNAL;
                 break;
@@ -832,25 +849,25 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
             cap_n = nc;
         }
         for (size_t i = 0; ok && i < n; i++) {
-            json_t *x = json_array_get(jv, i);
-            if (!json_is_number(x))
+            yyjson_val *x = yyjson_arr_get(jv, i);
+            if (!yyjson_is_num(x))
                 ok = 0;
             else
-                vec[cnt * n + i] = json_number_value(x);
+                vec[cnt * n + i] = yyjson_get_num(x);
         }
         if (!ok) {
             fprintf(stderr,
                     "psdrx pcpa-calibrate: line %llu: needs {\"angle_deg\" or \"bearing_deg\", "
                     "\"v\": [%zu numbers]}\n",
                     c.lineno, n);
-            json_decref(root);
+            yyjson_doc_free(doc);
             rc = EX_CALIB;
             break;
         }
-        bear[cnt] = json_is_number(ja) ? beacon_deg - json_number_value(ja)
-                                       : json_number_value(jbr);
+        bear[cnt] = yyjson_is_num(ja) ? beacon_deg - yyjson_get_num(ja)
+                                       : yyjson_get_num(jbr);
         cnt++;
-        json_decref(root);
+        yyjson_doc_free(doc);
     }
     rc = cmd_finish(&c, rc, 0, 0, "lines"); /* input: read error, closed */
     double *r = NULL;

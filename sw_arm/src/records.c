@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <yyjson.h>
+#include "psdrx/json.h"
 
 static const char *const rec_names[] = {"ok", "bad_json", "missing_field", "bad_field",
                                         "non_finite"};
@@ -26,84 +26,12 @@ const char *psdrx_rec_status_name(psdrx_rec_status st)
  * input copy plus the value array); longer lines fall back to malloc. */
 #define PARSE_POOL_WORDS 1024
 
-static int key_cmp(const void *a, const void *b)
-{
-    yyjson_val *ka = *(yyjson_val *const *)a, *kb = *(yyjson_val *const *)b;
-    size_t la = yyjson_get_len(ka), lb = yyjson_get_len(kb);
-    if (la != lb)
-        return la < lb ? -1 : 1;
-    return memcmp(yyjson_get_str(ka), yyjson_get_str(kb), la);
-}
-
-/* 1 if the object has two equal keys (after unescaping, as JSON defines equality), -1 if out
- * of memory. Small objects pairwise, large ones by sorting (no quadratic blow-up). */
-static int obj_has_duplicates(yyjson_val *obj)
-{
-    size_t n = yyjson_obj_size(obj);
-    if (n < 2)
-        return 0;
-    yyjson_val *small[16], **keys = small;
-    if (n > sizeof small / sizeof small[0]) {
-        keys = malloc(n * sizeof *keys);
-        if (!keys)
-            return -1;
-    }
-    size_t i = 0, idx, max;
-    yyjson_val *k, *v;
-    yyjson_obj_foreach(obj, idx, max, k, v) {
-        (void)v;
-        keys[i++] = k;
-    }
-    int dup = 0;
-    if (keys == small) {
-        for (size_t a = 0; a < n && !dup; a++)
-            for (size_t b = a + 1; b < n && !dup; b++)
-                dup = key_cmp(&keys[a], &keys[b]) == 0;
-    } else {
-        qsort(keys, n, sizeof *keys, key_cmp);
-        for (size_t a = 1; a < n && !dup; a++)
-            dup = key_cmp(&keys[a - 1], &keys[a]) == 0;
-        free(keys);
-    }
-    return dup;
-}
-
-/* Duplicate keys anywhere in the document (the values of an immutable yyjson document are one
- * contiguous array starting at the root: a flat scan, no recursion on deep nesting). */
-static int doc_has_duplicates(yyjson_doc *doc)
-{
-    yyjson_val *v = yyjson_doc_get_root(doc);
-    size_t n = yyjson_doc_get_val_count(doc);
-    for (size_t i = 0; i < n; i++, v++) {
-        if (yyjson_is_obj(v)) {
-            int d = obj_has_duplicates(v);
-            if (d)
-                return d;
-        }
-    }
-    return 0;
-}
-
 static psdrx_rec_status num_field(yyjson_val *v, double *out)
 {
     if (!yyjson_is_num(v))
         return PSDRX_REC_BAD_FIELD;
     *out = yyjson_get_num(v);
     return isfinite(*out) ? PSDRX_REC_OK : PSDRX_REC_NONFINITE;
-}
-
-/* agent: a JSON integer literal that fits a signed 64-bit integer */
-static int int_field(yyjson_val *v, long long *out)
-{
-    if (yyjson_is_sint(v)) {
-        *out = (long long)yyjson_get_sint(v);
-        return 1;
-    }
-    if (yyjson_is_uint(v) && yyjson_get_uint(v) <= (uint64_t)INT64_MAX) {
-        *out = (long long)yyjson_get_uint(v);
-        return 1;
-    }
-    return 0;
 }
 
 static psdrx_rec_status fields(yyjson_val *root, psdrx_record *rec, char *msg, size_t msglen)
@@ -119,7 +47,7 @@ static psdrx_rec_status fields(yyjson_val *root, psdrx_record *rec, char *msg, s
         rec->t = yyjson_get_num(t);
         rec->has_t = 1;
     }
-    if (ag && int_field(ag, &rec->agent))
+    if (ag && psdrx_json_get_int(ag, &rec->agent))
         rec->has_agent = 1;
     if (!t || !ag || !v) {
         snprintf(msg, msglen, "missing field \"%s\"", !t ? "t" : !ag ? "agent" : "v");
@@ -159,34 +87,26 @@ psdrx_rec_status psdrx_record_parse(const char *line, size_t len, psdrx_record *
     uint64_t pool[PARSE_POOL_WORDS];
     yyjson_alc alc;
     yyjson_alc_pool_init(&alc, pool, sizeof pool);
-    yyjson_read_err err;
-    yyjson_doc *doc = yyjson_read_opts((char *)(uintptr_t)line, len, YYJSON_READ_NOFLAG, &alc,
-                                       &err);
-    if (!doc && err.code == YYJSON_READ_ERROR_MEMORY_ALLOCATION)
-        doc = yyjson_read_opts((char *)(uintptr_t)line, len, YYJSON_READ_NOFLAG, NULL, &err);
+    psdrx_json_error je;
+    yyjson_doc *doc = psdrx_json_read(line, len, &alc, &je);
     if (!doc) {
-        if (err.code == YYJSON_READ_ERROR_MEMORY_ALLOCATION) {
+        switch (je.status) {
+        case PSDRX_JSON_E_RANGE:
+            snprintf(msg, msglen, "number out of range (non-finite) at column %zu: %s",
+                     je.column, je.msg);
+            return PSDRX_REC_NONFINITE;
+        case PSDRX_JSON_E_DUPLICATE:
+            snprintf(msg, msglen, "invalid JSON: %s", je.msg);
+            return PSDRX_REC_BAD_JSON;
+        case PSDRX_JSON_E_NOMEM:
             snprintf(msg, msglen, "out of memory reading a %zu-byte line", len);
             return PSDRX_REC_BAD_JSON;
+        default:
+            snprintf(msg, msglen, "invalid JSON at column %zu: %s", je.column, je.msg);
+            return PSDRX_REC_BAD_JSON;
         }
-        /* yyjson rejects 1e999 with "number is infinity when parsed as double" */
-        if (err.code == YYJSON_READ_ERROR_INVALID_NUMBER && strstr(err.msg, "infinity")) {
-            snprintf(msg, msglen, "number out of range (non-finite) at column %zu: %s",
-                     err.pos + 1, err.msg);
-            return PSDRX_REC_NONFINITE;
-        }
-        snprintf(msg, msglen, "invalid JSON at column %zu: %s", err.pos + 1, err.msg);
-        return PSDRX_REC_BAD_JSON;
     }
-    psdrx_rec_status st;
-    int dup = doc_has_duplicates(doc);
-    if (dup) {
-        snprintf(msg, msglen, dup > 0 ? "invalid JSON: duplicate object key"
-                                      : "out of memory checking duplicate keys");
-        st = PSDRX_REC_BAD_JSON;
-    } else {
-        st = fields(yyjson_doc_get_root(doc), rec, msg, msglen);
-    }
+    psdrx_rec_status st = fields(yyjson_doc_get_root(doc), rec, msg, msglen);
     yyjson_doc_free(doc);
     return st;
 }

@@ -119,6 +119,33 @@ static void test_errors(void **state)
                  "noise_floor\"[1] must not be negative");
 }
 
+/* the JSON layer (psdrx/json.h over yyjson): duplicates anywhere, strict syntax, positions */
+static void test_json_layer(void **state)
+{
+    (void)state;
+    psdrx_config c;
+    char err[256];
+    const char *dup = "{\"psd\": {\"lx_mm\": 9.0, \"lx_mm\": 8.0, \"ly_mm\": 9.0}}";
+    assert_int_equal(psdrx_config_parse(dup, "dup", &c, err, sizeof err), -1);
+    assert_non_null(strstr(err, "dup: invalid JSON"));
+    assert_non_null(strstr(err, "duplicate object key"));
+    const char *two = "{\"psd\": {\"lx_mm\": 9.0},\n \"lens\": {\"f_mm\": NaN}}";
+    assert_int_equal(psdrx_config_parse(two, "nan", &c, err, sizeof err), -1);
+    assert_non_null(strstr(err, "at line 2 column"));
+    const char *comment = "{\"psd\": {\"lx_mm\": 9.0} /* no */}";
+    assert_int_equal(psdrx_config_parse(comment, "c", &c, err, sizeof err), -1);
+    assert_non_null(strstr(err, "invalid JSON at line 1"));
+    /* an integer beyond 64 bits is no integer: the key is reported, nothing wraps */
+    char big[1024];
+    snprintf(big, sizeof big,
+             "{\"psd\": {\"lx_mm\": 9, \"ly_mm\": 9}, \"lens\": {\"f_mm\": 16, \"cx_mm\": 0, "
+             "\"cy_mm\": 0, \"k1\": 0, \"k2\": 0}, \"plane\": [0, 0, 1, -1000], \"electrical\": "
+             "{\"gain\": [1, 1, 1, 1], \"offset\": [0, 0, 0, 0]}, \"run\": {\"agents\": "
+             "[{\"id\": %s, \"band\": 0}]}}", "18446744073709551616");
+    assert_int_equal(psdrx_config_parse(big, "big", &c, err, sizeof err), -1);
+    assert_non_null(strstr(err, "run.agents[0].id\" must be an integer"));
+}
+
 static void test_load_file_errors(void **state)
 {
     (void)state;
@@ -133,6 +160,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_good), cmocka_unit_test(test_run_section),
                                        cmocka_unit_test(test_errors),
+                                       cmocka_unit_test(test_json_layer),
                                        cmocka_unit_test(test_load_file_errors)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

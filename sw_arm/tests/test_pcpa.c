@@ -2,7 +2,7 @@
  * numpy reference (vectors from `python -m psdrx.pcpa.vectors DIR`, DIR = argv[1]).
  * Tolerance: |c - ref| <= 1e-9 |ref| + 1e-9 (angles in deg, positions in m); statuses, grid
  * indices and inlier sets exactly. The first differing index is printed. */
-#include <jansson.h>
+#include <yyjson.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -21,16 +21,22 @@
 #define ABS 1e-9
 
 static const char *g_dir;
-static json_t *g_root;
+static yyjson_doc *g_doc;
+static yyjson_val *g_root;
 
-static json_t *load_path(const char *p)
+static yyjson_doc *load_path(const char *p)
 {
-    json_error_t je;
-    json_t *r = json_load_file(p, 0, &je);
+    yyjson_read_err je;
+    yyjson_doc *r = yyjson_read_file(p, 0, NULL, &je);
     if (!r)
-        fail_msg("cannot load %s: %s", p, je.text);
+        fail_msg("cannot load %s: %s", p, je.msg);
     return r;
 }
+
+/* for each element v (index i) of the array arr */
+#define ARR_FOREACH(arr, i, v)                                                                   \
+    for (yyjson_arr_iter it_##v = yyjson_arr_iter_with(arr);                                    \
+         (i = it_##v.idx, v = yyjson_arr_iter_next(&it_##v)) != NULL;)
 
 static void path_of(char *buf, size_t n, const char *name)
 {
@@ -42,37 +48,38 @@ static int group_setup(void **state)
     (void)state;
     char p[4096];
     path_of(p, sizeof p, "pcpa.json");
-    json_error_t je;
-    g_root = json_load_file(p, 0, &je);
-    if (!g_root) {
+    yyjson_read_err je;
+    g_doc = yyjson_read_file(p, 0, NULL, &je);
+    if (!g_doc) {
         fprintf(stderr, "cannot load %s: %s (generate with python -m psdrx.pcpa.vectors)\n", p,
-                je.text);
+                je.msg);
         return -1;
     }
+    g_root = yyjson_doc_get_root(g_doc);
     return 0;
 }
 
 static int group_teardown(void **state)
 {
     (void)state;
-    json_decref(g_root);
+    yyjson_doc_free(g_doc);
     return 0;
 }
 
-static double num(json_t *o, const char *k)
+static double num(yyjson_val *o, const char *k)
 {
-    json_t *v = json_object_get(o, k);
-    if (!json_is_number(v))
+    yyjson_val *v = yyjson_obj_get(o, k);
+    if (!yyjson_is_num(v))
         fail_msg("golden: key %s is not a number", k);
-    return json_number_value(v);
+    return yyjson_get_num(v);
 }
 
-static void vec(json_t *a, double *out, size_t n)
+static void vec(yyjson_val *a, double *out, size_t n)
 {
-    if (json_array_size(a) != n)
-        fail_msg("golden: array of %zu, expected %zu", json_array_size(a), n);
+    if (yyjson_arr_size(a) != n)
+        fail_msg("golden: array of %zu, expected %zu", yyjson_arr_size(a), n);
     for (size_t i = 0; i < n; i++)
-        out[i] = json_number_value(json_array_get(a, i));
+        out[i] = yyjson_get_num(yyjson_arr_get(a, i));
 }
 
 static void check(const char *what, size_t idx, double c, double ref)
@@ -89,9 +96,9 @@ static void check_angle(const char *what, size_t idx, double c, double ref)
                  ref);
 }
 
-static void check_status(const char *what, size_t idx, psdrx_pcpa_status st, json_t *o)
+static void check_status(const char *what, size_t idx, psdrx_pcpa_status st, yyjson_val *o)
 {
-    const char *ref = json_string_value(json_object_get(o, "status"));
+    const char *ref = yyjson_get_str(yyjson_obj_get(o, "status"));
     if (!ref || strcmp(ref, psdrx_pcpa_status_name(st)))
         fail_msg("%s: first difference at index %zu: status C %s vs numpy %s", what, idx,
                  psdrx_pcpa_status_name(st), ref ? ref : "?");
@@ -102,11 +109,10 @@ static void test_fd(void **state)
 {
     (void)state;
     size_t i;
-    json_t *c;
-    json_array_foreach(json_object_get(g_root, "fd"), i, c)
-    {
+    yyjson_val *c;
+    ARR_FOREACH(yyjson_obj_get(g_root, "fd"), i, c) {
         double psi[16];
-        vec(json_object_get(c, "psi"), psi, 16);
+        vec(yyjson_obj_get(c, "psi"), psi, 16);
         psdrx_pcpa_fd_result r;
         psdrx_pcpa_status st = psdrx_pcpa_bearing_fd(16, psi, &r);
         check_status("fd status", i, st, c);
@@ -122,12 +128,12 @@ static void test_fd(void **state)
 
 static void load_cal(psdrx_pcpa_cal *cal)
 {
-    json_t *rj = json_object_get(json_object_get(g_root, "ls"), "R");
-    size_t n = json_array_size(rj), m = json_array_size(json_array_get(rj, 0));
+    yyjson_val *rj = yyjson_obj_get(yyjson_obj_get(g_root, "ls"), "R");
+    size_t n = yyjson_arr_size(rj), m = yyjson_arr_size(yyjson_arr_get(rj, 0));
     double *r = malloc(n * m * sizeof(double));
     assert_non_null(r);
     for (size_t k = 0; k < n; k++)
-        vec(json_array_get(rj, k), r + k * m, m);
+        vec(yyjson_arr_get(rj, k), r + k * m, m);
     assert_int_equal(psdrx_pcpa_cal_init(cal, n, m, r), PSDRX_PCPA_OK);
     free(r);
 }
@@ -138,11 +144,10 @@ static void test_ls(void **state)
     psdrx_pcpa_cal cal;
     load_cal(&cal);
     size_t i;
-    json_t *c;
-    json_array_foreach(json_object_get(json_object_get(g_root, "ls"), "cases"), i, c)
-    {
+    yyjson_val *c;
+    ARR_FOREACH(yyjson_obj_get(yyjson_obj_get(g_root, "ls"), "cases"), i, c) {
         double psi[16];
-        vec(json_object_get(c, "psi"), psi, 16);
+        vec(yyjson_obj_get(c, "psi"), psi, 16);
         psdrx_pcpa_ls_result r;
         psdrx_pcpa_status st = psdrx_pcpa_bearing_ls(&cal, psi, &r);
         check_status("ls status", i, st, c);
@@ -163,28 +168,27 @@ static void test_calibration_builder(void **state)
 {
     (void)state;
     size_t i;
-    json_t *c;
-    json_array_foreach(json_object_get(g_root, "calib"), i, c)
-    {
+    yyjson_val *c;
+    ARR_FOREACH(yyjson_obj_get(g_root, "calib"), i, c) {
         size_t n = (size_t)num(c, "n"), m = (size_t)num(c, "m");
-        json_t *bj = json_object_get(c, "bearings"), *vj = json_object_get(c, "vectors");
-        size_t j = json_array_size(bj);
+        yyjson_val *bj = yyjson_obj_get(c, "bearings"), *vj = yyjson_obj_get(c, "vectors");
+        size_t j = yyjson_arr_size(bj);
         double *b = malloc(j * sizeof(double)), *v = malloc(j * n * sizeof(double));
         double *r = malloc(n * m * sizeof(double));
         assert_true(b && v && r);
         vec(bj, b, j);
         for (size_t k = 0; k < j; k++)
-            vec(json_array_get(vj, k), v + k * n, n);
+            vec(yyjson_arr_get(vj, k), v + k * n, n);
         double gap = 0.0;
         psdrx_pcpa_status st =
             psdrx_pcpa_build_calibration(n, j, b, v, m, num(c, "max_gap_deg"), r, &gap);
-        check_status(json_string_value(json_object_get(c, "name")), i, st, c);
+        check_status(yyjson_get_str(yyjson_obj_get(c, "name")), i, st, c);
         if (st == PSDRX_PCPA_OK) {
-            json_t *rj = json_object_get(c, "R");
+            yyjson_val *rj = yyjson_obj_get(c, "R");
             for (size_t a = 0; a < n; a++)
                 for (size_t q = 0; q < m; q++)
                     check("calibration R (row*m + col)", a * m + q, r[a * m + q],
-                          json_number_value(json_array_get(json_array_get(rj, a), q)));
+                          yyjson_get_num(yyjson_arr_get(yyjson_arr_get(rj, a), q)));
         }
         free(b);
         free(v);
@@ -197,14 +201,13 @@ static void test_calibration_builder(void **state)
 static void run_locate_cases(const char *key, int ransac)
 {
     size_t i;
-    json_t *c;
-    json_array_foreach(json_object_get(g_root, key), i, c)
-    {
+    yyjson_val *c;
+    ARR_FOREACH(yyjson_obj_get(g_root, key), i, c) {
         double bx[PSDRX_PCPA_MAX_BEACONS], by[PSDRX_PCPA_MAX_BEACONS], be[PSDRX_PCPA_MAX_BEACONS];
-        size_t k = json_array_size(json_object_get(c, "bx"));
-        vec(json_object_get(c, "bx"), bx, k);
-        vec(json_object_get(c, "by"), by, k);
-        vec(json_object_get(c, "bearings"), be, k);
+        size_t k = yyjson_arr_size(yyjson_obj_get(c, "bx"));
+        vec(yyjson_obj_get(c, "bx"), bx, k);
+        vec(yyjson_obj_get(c, "by"), by, k);
+        vec(yyjson_obj_get(c, "bearings"), be, k);
         psdrx_pcpa_pose p;
         unsigned char inl[PSDRX_PCPA_MAX_BEACONS];
         psdrx_pcpa_status st =
@@ -218,9 +221,9 @@ static void run_locate_cases(const char *key, int ransac)
         check_angle("heading_deg", i, p.heading_deg, num(c, "heading_deg"));
         check("rms_deg", i, p.rms_deg, num(c, "rms_deg"));
         if (ransac) {
-            json_t *ij = json_object_get(c, "inliers");
+            yyjson_val *ij = yyjson_obj_get(c, "inliers");
             for (size_t q = 0; q < k; q++)
-                if ((int)inl[q] != (int)json_is_true(json_array_get(ij, q)))
+                if ((int)inl[q] != (int)yyjson_is_true(yyjson_arr_get(ij, q)))
                     fail_msg("ransac inliers: case %zu differs at beacon %zu", i, q);
         }
     }
@@ -287,51 +290,76 @@ static int run_cmd(int (*fn)(int, char **), const char *name, ...)
     return fn(argc, argv);
 }
 
-/* read JSON lines of a file into an array */
-static json_t *read_lines(const char *path)
+/* JSON lines of a file: one document per line */
+typedef struct {
+    yyjson_doc **d;
+    size_t n;
+} lines_t;
+
+static lines_t read_lines(const char *path)
 {
     FILE *f = fopen(path, "r");
     if (!f)
         fail_msg("cannot open %s", path);
-    json_t *arr = json_array();
+    lines_t L = {NULL, 0};
     char *line = NULL;
     size_t cap = 0;
     ssize_t len;
     while ((len = getline(&line, &cap, f)) > 0) {
-        json_error_t je;
-        json_t *o = json_loadb(line, (size_t)len, 0, &je);
-        if (!o)
-            fail_msg("%s: output line is not JSON: %s", path, je.text);
-        json_array_append_new(arr, o);
+        yyjson_read_err je;
+        yyjson_doc *o = yyjson_read(line, (size_t)len, 0);
+        if (!o) {
+            yyjson_read_opts(line, (size_t)len, 0, NULL, &je);
+            fail_msg("%s: output line is not JSON: %s", path, je.msg);
+        }
+        yyjson_doc **nd = realloc(L.d, (L.n + 1) * sizeof *nd);
+        if (!nd)
+            fail_msg("out of memory");
+        L.d = nd;
+        L.d[L.n++] = o;
     }
     free(line);
     fclose(f);
-    return arr;
+    return L;
 }
 
-static void cmp_field(const char *what, size_t i, json_t *got, json_t *exp, const char *k,
+static yyjson_val *line_at(const lines_t *L, size_t i)
+{
+    return i < L->n ? yyjson_doc_get_root(L->d[i]) : NULL;
+}
+
+static void free_lines(lines_t *L)
+{
+    for (size_t i = 0; i < L->n; i++)
+        yyjson_doc_free(L->d[i]);
+    free(L->d);
+    L->d = NULL;
+    L->n = 0;
+}
+
+static void cmp_field(const char *what, size_t i, yyjson_val *got, yyjson_val *exp, const char *k,
                       int angle)
 {
-    json_t *g = json_object_get(got, k), *e = json_object_get(exp, k);
+    yyjson_val *g = yyjson_obj_get(got, k), *e = yyjson_obj_get(exp, k);
     if (!g)
         fail_msg("%s line %zu: field %s missing", what, i, k);
-    if (json_is_null(e) || !e) {
-        if (!json_is_null(g))
+    if (yyjson_is_null(e) || !e) {
+        if (!yyjson_is_null(g))
             fail_msg("%s line %zu: %s should be null", what, i, k);
         return;
     }
-    if (json_is_string(e)) {
-        if (!json_is_string(g) || strcmp(json_string_value(g), json_string_value(e)))
+    if (yyjson_is_str(e)) {
+        if (!yyjson_is_str(g) || strcmp(yyjson_get_str(g), yyjson_get_str(e)))
             fail_msg("%s line %zu: %s C %s vs numpy %s", what, i, k,
-                     json_is_string(g) ? json_string_value(g) : "?", json_string_value(e));
+                     yyjson_is_str(g) ? yyjson_get_str(g) : "?", yyjson_get_str(e));
         return;
     }
-    if (!json_is_number(g))
+    if (!yyjson_is_num(g))
         fail_msg("%s line %zu: %s not a number", what, i, k);
     if (angle)
-        check_angle(k, i, json_number_value(g), json_number_value(e));
+        check_angle(k, i, yyjson_get_num(g), yyjson_get_num(e));
     else
-        check(k, i, json_number_value(g), json_number_value(e));
+        check(k, i, yyjson_get_num(g), yyjson_get_num(e));
 }
 
 static void test_cli_bearing(void **state)
@@ -344,21 +372,20 @@ static void test_cli_bearing(void **state)
     assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", NULL),
                      0);
-    json_t *got = read_lines(out);
-    json_t *exp = json_object_get(json_object_get(g_root, "cli"), "bearing_expected");
-    assert_int_equal(json_array_size(got), json_array_size(exp));
+    lines_t got = read_lines(out);
+    yyjson_val *exp = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "bearing_expected");
+    assert_int_equal(got.n, yyjson_arr_size(exp));
     size_t i;
-    json_t *e;
-    json_array_foreach(exp, i, e)
-    {
-        json_t *g = json_array_get(got, i);
+    yyjson_val *e;
+    ARR_FOREACH(exp, i, e) {
+        yyjson_val *g = line_at(&got, i);
         cmp_field("bearing", i, g, e, "t", 0);
         cmp_field("bearing", i, g, e, "beacon", 0);
         cmp_field("bearing", i, g, e, "bearing_deg", 1);
         cmp_field("bearing", i, g, e, "method", 0);
         cmp_field("bearing", i, g, e, "status", 0);
     }
-    json_decref(got);
+    free_lines(&got);
     /* --strict: the bad lines make it exit 5; --method fd works without calibration */
     assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", "--strict", NULL),
@@ -367,17 +394,16 @@ static void test_cli_bearing(void **state)
                              out, "-q", NULL),
                      0);
     got = read_lines(out);
-    json_t *efd = json_object_get(json_object_get(g_root, "cli"), "bearing_expected_fd");
-    json_array_foreach(efd, i, e)
-    {
-        json_t *g = json_array_get(got, i);
-        if (strcmp(json_string_value(json_object_get(g, "method")), "fd"))
+    yyjson_val *efd = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "bearing_expected_fd");
+    ARR_FOREACH(efd, i, e) {
+        yyjson_val *g = line_at(&got, i);
+        if (strcmp(yyjson_get_str(yyjson_obj_get(g, "method")), "fd"))
             fail_msg("bearing --method fd line %zu: method is not fd", i);
-        check_angle("cli fd bearing_deg", i, json_number_value(json_object_get(g, "bearing_deg")),
-                    json_number_value(e));
+        check_angle("cli fd bearing_deg", i, yyjson_get_num(yyjson_obj_get(g, "bearing_deg")),
+                    yyjson_get_num(e));
     }
     assert_true(i == 20);
-    json_decref(got);
+    free_lines(&got);
 }
 
 static void test_cli_locate(void **state)
@@ -390,39 +416,37 @@ static void test_cli_locate(void **state)
     assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", NULL),
                      0);
-    json_t *got = read_lines(out);
-    json_t *exp = json_object_get(json_object_get(g_root, "cli"), "locate_expected");
-    assert_int_equal(json_array_size(got), json_array_size(exp));
+    lines_t got = read_lines(out);
+    yyjson_val *exp = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "locate_expected");
+    assert_int_equal(got.n, yyjson_arr_size(exp));
     size_t i;
-    json_t *e;
-    json_array_foreach(exp, i, e)
-    {
-        json_t *g = json_array_get(got, i);
+    yyjson_val *e;
+    ARR_FOREACH(exp, i, e) {
+        yyjson_val *g = line_at(&got, i);
         cmp_field("locate", i, g, e, "t", 0);
         cmp_field("locate", i, g, e, "x", 0);
         cmp_field("locate", i, g, e, "y", 0);
         cmp_field("locate", i, g, e, "heading_deg", 1);
         cmp_field("locate", i, g, e, "status", 0);
-        if (!json_equal(json_object_get(g, "outliers"), json_object_get(e, "outliers")))
+        if (!yyjson_equals(yyjson_obj_get(g, "outliers"), yyjson_obj_get(e, "outliers")))
             fail_msg("locate line %zu: outliers differ", i);
     }
-    json_decref(got);
+    free_lines(&got);
     /* plain least squares (--no-robust) */
     assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", "--no-robust", NULL),
                      0);
     got = read_lines(out);
-    exp = json_object_get(json_object_get(g_root, "cli"), "locate_expected_plain");
-    assert_int_equal(json_array_size(got), json_array_size(exp));
-    json_array_foreach(exp, i, e)
-    {
-        json_t *g = json_array_get(got, i);
+    exp = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "locate_expected_plain");
+    assert_int_equal(got.n, yyjson_arr_size(exp));
+    ARR_FOREACH(exp, i, e) {
+        yyjson_val *g = line_at(&got, i);
         cmp_field("locate --no-robust", i, g, e, "x", 0);
         cmp_field("locate --no-robust", i, g, e, "y", 0);
         cmp_field("locate --no-robust", i, g, e, "heading_deg", 1);
         cmp_field("locate --no-robust", i, g, e, "status", 0);
     }
-    json_decref(got);
+    free_lines(&got);
 }
 
 static void test_cli_calibrate(void **state)
@@ -436,19 +460,20 @@ static void test_cli_calibrate(void **state)
                              "--input", in, "--output", out, "--m", "72", "--beacon-deg", "30",
                              NULL),
                      0);
-    json_t *got = load_path(out);
-    json_t *exp = json_object_get(json_object_get(g_root, "cli"), "calib_expected");
-    json_t *r = json_object_get(got, "R");
-    assert_int_equal(json_array_size(r), 16);
+    yyjson_doc *gotdoc = load_path(out);
+    yyjson_val *got = yyjson_doc_get_root(gotdoc);
+    yyjson_val *exp = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "calib_expected");
+    yyjson_val *r = yyjson_obj_get(got, "R");
+    assert_int_equal(yyjson_arr_size(r), 16);
     for (size_t a = 0; a < 16; a++) {
-        json_t *row = json_array_get(r, a), *er = json_array_get(exp, a);
-        assert_int_equal(json_array_size(row), 72);
+        yyjson_val *row = yyjson_arr_get(r, a), *er = yyjson_arr_get(exp, a);
+        assert_int_equal(yyjson_arr_size(row), 72);
         for (size_t q = 0; q < 72; q++)
             check("cli calibration R (row*72 + col)", a * 72 + q,
-                  json_number_value(json_array_get(row, q)),
-                  json_number_value(json_array_get(er, q)));
+                  yyjson_get_num(yyjson_arr_get(row, q)),
+                  yyjson_get_num(yyjson_arr_get(er, q)));
     }
-    json_decref(got);
+    yyjson_doc_free(gotdoc);
     /* too coarse for a 1 deg gap limit: exit 6 */
     assert_int_equal(run_cmd(psdrx_cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg,
                              "--input", in, "--output", out, "--max-gap-deg", "1", NULL),
@@ -514,12 +539,12 @@ static int run_bench(void)
     if (group_setup(NULL))
         return 1;
     psdrx_pcpa_cal cal;
-    json_t *rj = json_object_get(json_object_get(g_root, "ls"), "R");
-    size_t n = json_array_size(rj), m = json_array_size(json_array_get(rj, 0));
+    yyjson_val *rj = yyjson_obj_get(yyjson_obj_get(g_root, "ls"), "R");
+    size_t n = yyjson_arr_size(rj), m = yyjson_arr_size(yyjson_arr_get(rj, 0));
     double *r0 = malloc(n * m * sizeof(double));
     for (size_t k = 0; k < n; k++)
         for (size_t j = 0; j < m; j++)
-            r0[k * m + j] = json_number_value(json_array_get(json_array_get(rj, k), j));
+            r0[k * m + j] = yyjson_get_num(yyjson_arr_get(yyjson_arr_get(rj, k), j));
     /* the seed's 1-degree matrix: the golden R (M = 72) interpolated (eq 13) to M = 360 */
     size_t m0 = m;
     m = 360;
@@ -535,13 +560,13 @@ static int run_bench(void)
     if (psdrx_pcpa_cal_init(&cal, n, m, r) != PSDRX_PCPA_OK)
         return 1;
     free(r);
-    json_t *cases = json_object_get(json_object_get(g_root, "ls"), "cases");
-    size_t nc = json_array_size(cases);
+    yyjson_val *cases = yyjson_obj_get(yyjson_obj_get(g_root, "ls"), "cases");
+    size_t nc = yyjson_arr_size(cases);
     double *psi = malloc(nc * n * sizeof(double));
     for (size_t i = 0; i < nc; i++)
         for (size_t k = 0; k < n; k++)
             psi[i * n + k] =
-                json_number_value(json_array_get(json_object_get(json_array_get(cases, i), "psi"), k));
+                yyjson_get_num(yyjson_arr_get(yyjson_obj_get(yyjson_arr_get(cases, i), "psi"), k));
     volatile double sink = 0.0;
     double t0, dt, rate_ls, rate_fd, rate_loc = 0.0, rate_ran = 0.0;
     unsigned long cnt;
@@ -555,18 +580,18 @@ static int run_bench(void)
         if (psdrx_pcpa_bearing_fd(n, psi + (cnt % nc) * n, &fr) == PSDRX_PCPA_OK)
             sink += fr.bearing_deg;
     rate_fd = (double)cnt / dt;
-    json_t *loc = json_object_get(g_root, "ransac");
-    size_t nl = json_array_size(loc);
+    yyjson_val *loc = yyjson_obj_get(g_root, "ransac");
+    size_t nl = yyjson_arr_size(loc);
     double(*bx)[PSDRX_PCPA_MAX_BEACONS] = calloc(nl, sizeof *bx);
     double(*by)[PSDRX_PCPA_MAX_BEACONS] = calloc(nl, sizeof *by);
     double(*be)[PSDRX_PCPA_MAX_BEACONS] = calloc(nl, sizeof *be);
     size_t *kk = calloc(nl, sizeof *kk);
     for (size_t i = 0; i < nl; i++) {
-        json_t *c = json_array_get(loc, i);
-        kk[i] = json_array_size(json_object_get(c, "bx"));
-        vec(json_object_get(c, "bx"), bx[i], kk[i]);
-        vec(json_object_get(c, "by"), by[i], kk[i]);
-        vec(json_object_get(c, "bearings"), be[i], kk[i]);
+        yyjson_val *c = yyjson_arr_get(loc, i);
+        kk[i] = yyjson_arr_size(yyjson_obj_get(c, "bx"));
+        vec(yyjson_obj_get(c, "bx"), bx[i], kk[i]);
+        vec(yyjson_obj_get(c, "by"), by[i], kk[i]);
+        vec(yyjson_obj_get(c, "bearings"), be[i], kk[i]);
     }
     psdrx_pcpa_pose p;
     for (int pass = 0; pass < 2; pass++) {

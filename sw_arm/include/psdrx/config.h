@@ -1,5 +1,5 @@
 /*
- * psdrx configuration file (JSON, parsed with jansson). Schema: docs/app.md.
+ * psdrx configuration file (JSON, parsed with yyjson through psdrx/json.h). Schema: docs/app.md.
  * psdrx_config_load() validates every key and fills a psdrx_model; on error it returns -1
  * and writes a message naming the file, the key and the problem into err.
  */

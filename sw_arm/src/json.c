@@ -1,0 +1,181 @@
+/* psdrx JSON reading: yyjson with duplicate-key rejection and line/column error positions. */
+#include "psdrx/json.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int key_cmp(const void *a, const void *b)
+{
+    yyjson_val *ka = *(yyjson_val *const *)a, *kb = *(yyjson_val *const *)b;
+    size_t la = yyjson_get_len(ka), lb = yyjson_get_len(kb);
+    if (la != lb)
+        return la < lb ? -1 : 1;
+    return memcmp(yyjson_get_str(ka), yyjson_get_str(kb), la);
+}
+
+/* 1 if the object has two equal keys, -1 if out of memory. Small objects pairwise, large ones
+ * by sorting (no quadratic cost on hostile input). */
+static int obj_has_duplicates(yyjson_val *obj)
+{
+    size_t n = yyjson_obj_size(obj);
+    if (n < 2)
+        return 0;
+    yyjson_val *small[16], **keys = small;
+    if (n > sizeof small / sizeof small[0]) {
+        keys = malloc(n * sizeof *keys);
+        if (!keys)
+            return -1;
+    }
+    size_t i = 0, idx, max;
+    yyjson_val *k, *v;
+    yyjson_obj_foreach(obj, idx, max, k, v) {
+        (void)v;
+        keys[i++] = k;
+    }
+    int dup = 0;
+    if (keys == small) {
+        for (size_t a = 0; a < n && !dup; a++)
+            for (size_t b = a + 1; b < n && !dup; b++)
+                dup = key_cmp(&keys[a], &keys[b]) == 0;
+    } else {
+        qsort(keys, n, sizeof *keys, key_cmp);
+        for (size_t a = 1; a < n && !dup; a++)
+            dup = key_cmp(&keys[a - 1], &keys[a]) == 0;
+        free(keys);
+    }
+    return dup;
+}
+
+int psdrx_json_has_duplicates(yyjson_doc *doc)
+{
+    /* the values of an immutable yyjson document are one contiguous array starting at the
+       root (doc/DataStructure.md): a flat scan, no recursion on deep nesting */
+    yyjson_val *v = yyjson_doc_get_root(doc);
+    size_t n = yyjson_doc_get_val_count(doc);
+    for (size_t i = 0; i < n; i++, v++) {
+        if (yyjson_is_obj(v)) {
+            int d = obj_has_duplicates(v);
+            if (d)
+                return d;
+        }
+    }
+    return 0;
+}
+
+static void set_pos(psdrx_json_error *err, const char *data, size_t len, size_t pos)
+{
+    err->pos = pos;
+    err->line = 1;
+    err->column = 1;
+    for (size_t i = 0; i < pos && i < len; i++) {
+        if (data[i] == '\n') {
+            err->line++;
+            err->column = 1;
+        } else {
+            err->column++;
+        }
+    }
+}
+
+yyjson_doc *psdrx_json_read(const char *data, size_t len, const yyjson_alc *alc,
+                            psdrx_json_error *err)
+{
+    yyjson_read_err re;
+    memset(err, 0, sizeof *err);
+    /* without YYJSON_READ_INSITU yyjson only reads data (it copies it) */
+    char *d = (char *)(uintptr_t)data;
+    yyjson_doc *doc = yyjson_read_opts(d, len, YYJSON_READ_NOFLAG, alc, &re);
+    if (!doc && alc && re.code == YYJSON_READ_ERROR_MEMORY_ALLOCATION)
+        doc = yyjson_read_opts(d, len, YYJSON_READ_NOFLAG, NULL, &re);
+    if (!doc) {
+        set_pos(err, data, len, re.pos);
+        snprintf(err->msg, sizeof err->msg, "%s", re.msg ? re.msg : "invalid JSON");
+        if (re.code == YYJSON_READ_ERROR_MEMORY_ALLOCATION)
+            err->status = PSDRX_JSON_E_NOMEM;
+        else if (re.code == YYJSON_READ_ERROR_INVALID_NUMBER && re.msg &&
+                 strstr(re.msg, "infinity")) /* "number is infinity when parsed as double" */
+            err->status = PSDRX_JSON_E_RANGE;
+        else
+            err->status = PSDRX_JSON_E_SYNTAX;
+        return NULL;
+    }
+    int dup = psdrx_json_has_duplicates(doc);
+    if (dup) {
+        yyjson_doc_free(doc);
+        err->status = dup > 0 ? PSDRX_JSON_E_DUPLICATE : PSDRX_JSON_E_NOMEM;
+        snprintf(err->msg, sizeof err->msg, "%s",
+                 dup > 0 ? "duplicate object key" : "out of memory checking duplicate keys");
+        return NULL;
+    }
+    return doc;
+}
+
+yyjson_doc *psdrx_json_read_file(const char *path, psdrx_json_error *err)
+{
+    memset(err, 0, sizeof *err);
+    FILE *f = strcmp(path, "-") ? fopen(path, "rb") : stdin;
+    if (!f) {
+        err->status = PSDRX_JSON_E_IO;
+        snprintf(err->msg, sizeof err->msg, "%s", strerror(errno));
+        return NULL;
+    }
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap);
+    for (;;) {
+        if (!buf) {
+            err->status = PSDRX_JSON_E_NOMEM;
+            snprintf(err->msg, sizeof err->msg, "out of memory");
+            break;
+        }
+        n += fread(buf + n, 1, cap - n, f);
+        if (n < cap)
+            break;
+        char *nb = cap <= SIZE_MAX / 2 ? realloc(buf, cap * 2) : NULL;
+        if (!nb)
+            free(buf);
+        buf = nb;
+        cap *= 2;
+    }
+    int rerr = buf ? ferror(f) : 0;
+    if (f != stdin)
+        fclose(f);
+    if (!buf)
+        return NULL;
+    if (rerr) {
+        free(buf);
+        err->status = PSDRX_JSON_E_IO;
+        snprintf(err->msg, sizeof err->msg, "read error");
+        return NULL;
+    }
+    yyjson_doc *doc = psdrx_json_read(buf, n, NULL, err);
+    free(buf);
+    return doc;
+}
+
+int psdrx_json_get_int(yyjson_val *v, long long *out)
+{
+    if (yyjson_is_sint(v)) {
+        *out = (long long)yyjson_get_sint(v);
+        return 1;
+    }
+    if (yyjson_is_uint(v) && yyjson_get_uint(v) <= (uint64_t)INT64_MAX) {
+        *out = (long long)yyjson_get_uint(v);
+        return 1;
+    }
+    return 0;
+}
+
+int psdrx_json_get_finite(yyjson_val *v, double *out)
+{
+    if (!yyjson_is_num(v))
+        return 0;
+    double d = yyjson_get_num(v);
+    if (!isfinite(d))
+        return 0;
+    *out = d;
+    return 1;
+}
