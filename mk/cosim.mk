@@ -36,6 +36,6 @@ TEST_TARGETS += test-cosim
 # Fault cases through the whole chain (docs/faults.md): FoV exit, occlusion (tone and Gold),
 # ADC saturation, neighbouring tones, PL restart; one pytest per scenario, two at a time.
 .PHONY: test-faults
-test-faults: $(COSIM_BIN) sw-host ## fault cases end to end: no_signal / not_detected, adc_saturated, neighbours, pl_restart
+test-faults: $(COSIM_BIN) sw-host sw-arm ## fault cases end to end: no_signal / not_detected, adc_saturated, neighbours, pl_restart
 	$(PY) -m pytest -q -n 2 -p no:cacheprovider sim/cosim/test_faults.py
 TEST_TARGETS += test-faults

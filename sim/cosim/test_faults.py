@@ -13,7 +13,8 @@ PL consumed:
   * the amplitudes of the RTL chain equal the bit-exact model chain's (runs without a reset);
   * neighbour: the configured agents' positions move by at most the stated bounds against
     the same agents without the neighbour, with the same noise;
-  * restart: one pl_restart line, the PL reprogrammed, positions ok again after it.
+  * restart: one pl_restart line, the PL reprogrammed, positions ok again after it; the ARM
+    build under qemu-arm gives the same lines.
 Parallel-safe: one build directory per scenario under build/cosim-faults/.
 """
 
@@ -39,13 +40,13 @@ PAIR_BOUND_MM = 0.15
 STRANGER_BOUND_MM = {1: 3.5, 2: 6.5}
 FIRST_WINDOW_BOUND_MM = 6.5
 
-def _run(name):
+def _run(name, client="host"):
     if not SERVER.is_file():
         raise FileNotFoundError(f"{SERVER} missing: run `make cosim-build`")
     preset = scenarios.get(name)
-    out = OUT / name
+    out = OUT / (name if client == "host" else f"{name}-{client}")
     cosim.write_inputs(preset, out, seed=SEED)
-    cosim.run_chain(out, SERVER, "host", **cosim.chain_args(preset))
+    cosim.run_chain(out, SERVER, client, **cosim.chain_args(preset))
     rows = faults.classify(out, preset)
     return preset, out, rows
 
@@ -189,3 +190,8 @@ def test_fault_restart():
         assert set(r["status"] for r in after) == {"ok"}
         r = _ratios(after, a)
         assert r.mean() <= 3.0, f"agent {a} after the restart: mean {r.mean():.2f} CRLB"
+    # the ARM build under qemu-arm takes the same path (the co-simulation is lock-step in PL
+    # time, so the outputs are equal line for line)
+    _, out_arm, _ = _run("fault_restart", "arm")
+    assert (out_arm / "raw.jsonl").read_text() == (out / "raw.jsonl").read_text()
+    assert (out_arm / "beats.bin").read_bytes() == (out / "beats.bin").read_bytes()
