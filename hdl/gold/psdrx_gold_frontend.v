@@ -10,6 +10,9 @@
  * mix with a parabolic sine/cosine table of period 2*SPH samples (one 50 kHz carrier
  * period), integrate-and-dump over SPH samples (half a chip) and scale:
  *   h = sat16((sum x_dc*LO) >>> FE_SHIFT)
+ * The channels of a beat are processed one per cycle (one I and one Q multiplier, one
+ * integrator adder each; the per-channel state rotates through register chains), so
+ * beats are accepted at most every NCH cycles (s_axis_tready back-pressure).
  * Output: one word per half chip {ch[NCH-1].Q, ch[NCH-1].I, ..., ch[0].Q, ch[0].I}, with
  * the half chip's flags (bit 0: an input lane was outside 12 bit, bit 1: h saturated).
  * Model: sim/psdrx/hw/gold.py front_end().
@@ -32,7 +35,8 @@ module psdrx_gold_frontend #
     input  wire                   rst,
 
     /*
-     * ADC sample stream (16-bit lanes, sign-extended 12-bit samples)
+     * ADC sample stream (16-bit lanes, sign-extended 12-bit samples); one beat is taken
+     * at most every NCH cycles
      */
     input  wire [16*NCH-1:0]      s_axis_tdata,
     input  wire                   s_axis_tvalid,
@@ -53,14 +57,17 @@ localparam PW = 13 + LO_W;                      // product width
 localparam AW = PW + $clog2(SPH) + 1;           // integrator width
 localparam PH_W = $clog2(2*SPH);
 localparam DCA_W = 12 + DC_LOG2 + 1;
+localparam CW = (NCH > 1) ? $clog2(NCH) : 1;
 localparam [PH_W-1:0] PH_MID = SPH - 1;
 localparam [PH_W-1:0] PH_LAST = 2*SPH - 1;
 localparam [PH_W-1:0] PH_QUART = SPH / 2;
 localparam [PH_W-1:0] PH_WRAP = 2*SPH - SPH/2;
+localparam integer CHL = NCH - 1;
+localparam [CW-1:0] CH_LAST = CHL[CW-1:0];
 
 initial begin
-    if (NCH < 1) begin
-        $error("psdrx_gold_frontend: NCH must be >= 1");
+    if (NCH < 1 || NCH > 8) begin
+        $error("psdrx_gold_frontend: NCH must be in [1, 8]");
         $finish;
     end
     if (SPH < 4 || (SPH % 2) != 0) begin
@@ -103,28 +110,25 @@ initial begin
     end
 end
 
-// stage 0: accept, clamp, DC removal, LO lookup
+/*
+ * Beat capture: the beat, its LO values and its flags; then one channel per cycle
+ */
 reg [PH_W-1:0] phase_reg;
 reg [DC_LOG2-1:0] dc_cnt_reg;
-reg [NCH*DCA_W-1:0] dc_acc_reg;
-reg [NCH*12-1:0] dc_mean_reg;
+reg [16*NCH-1:0] beat_reg;
+reg [LO_W-1:0] b_cos_reg, b_sin_reg;
+reg b_last_reg, b_dcend_reg;
+reg busy_reg;
+reg [CW-1:0] ch_reg;
 
-reg s0_valid_reg, s0_last_reg, s0_bad_reg;
-reg [NCH*13-1:0] s0_x_reg;
-reg [LO_W-1:0] s0_cos_reg, s0_sin_reg;
-
-reg s1_valid_reg, s1_last_reg, s1_bad_reg;
-reg [NCH*PW-1:0] s1_pi_reg, s1_pq_reg;
-
-reg [NCH*AW-1:0] acc_i_reg, acc_q_reg;
-reg bad_acc_reg;
-
+reg out_valid_reg;
 reg [2*HW*NCH-1:0] out_data_reg;
 reg [1:0] out_flags_reg;
-reg out_valid_reg;
 
+wire step = busy_reg;
+wire step_last = busy_reg && (ch_reg == CH_LAST);
 // accept only while no half-chip word is waiting (the pipeline holds < SPH samples)
-assign s_axis_tready = !out_valid_reg;
+assign s_axis_tready = !out_valid_reg && (!busy_reg || step_last);
 wire accept = s_axis_tvalid && s_axis_tready;
 
 assign m_h_data = out_data_reg;
@@ -133,118 +137,151 @@ assign m_h_valid = out_valid_reg;
 
 wire [PH_W-1:0] phase_cos = (phase_reg >= PH_WRAP) ? phase_reg - PH_WRAP : phase_reg + PH_QUART;
 
-// per-channel combinational helpers
-reg [NCH*12-1:0] x_clamp;
-reg [NCH-1:0] x_bad;
-reg [NCH*DCA_W-1:0] dc_acc_next;
-integer c;
-always @* begin
-    for (c = 0; c < NCH; c = c + 1) begin
-        if ($signed(s_axis_tdata[16*c +: 16]) > 16'sd2047) begin
-            x_clamp[12*c +: 12] = 12'h7ff;
-            x_bad[c] = 1'b1;
-        end else if ($signed(s_axis_tdata[16*c +: 16]) < -16'sd2048) begin
-            x_clamp[12*c +: 12] = 12'h800;
-            x_bad[c] = 1'b1;
-        end else begin
-            x_clamp[12*c +: 12] = s_axis_tdata[16*c +: 12];
-            x_bad[c] = 1'b0;
-        end
-        dc_acc_next[DCA_W*c +: DCA_W] = dc_acc_reg[DCA_W*c +: DCA_W] +
-            {{(DCA_W-12){x_clamp[12*c+11]}}, x_clamp[12*c +: 12]};
+always @(posedge clk) begin
+    if (accept) begin
+        beat_reg <= s_axis_tdata;
+        phase_reg <= (phase_reg == PH_LAST) ? {PH_W{1'b0}} : phase_reg + 1'b1;
+        b_last_reg <= (phase_reg == PH_MID) || (phase_reg == PH_LAST);
+        b_dcend_reg <= &dc_cnt_reg;
+        b_cos_reg <= lo_rom[phase_cos];
+        b_sin_reg <= lo_rom[phase_reg];
+        dc_cnt_reg <= dc_cnt_reg + 1'b1;
+        busy_reg <= 1'b1;
+        ch_reg <= 0;
+    end else if (step_last) begin
+        busy_reg <= 1'b0;
+    end
+    if (step && !step_last) begin
+        ch_reg <= ch_reg + 1'b1;
+    end
+    if (rst) begin
+        phase_reg <= 0;
+        dc_cnt_reg <= 0;
+        busy_reg <= 1'b0;
+        ch_reg <= 0;
     end
 end
 
-always @(posedge clk) begin
-    s0_valid_reg <= accept;
-    if (accept) begin
-        phase_reg <= (phase_reg == PH_LAST) ? {PH_W{1'b0}} : phase_reg + 1'b1;
-        s0_last_reg <= (phase_reg == PH_MID) || (phase_reg == PH_LAST);
-        s0_bad_reg <= |x_bad;
-        s0_cos_reg <= lo_rom[phase_cos];
-        s0_sin_reg <= lo_rom[phase_reg];
-        for (c = 0; c < NCH; c = c + 1) begin
-            s0_x_reg[13*c +: 13] <= {x_clamp[12*c+11], x_clamp[12*c +: 12]} -
-                                    {dc_mean_reg[12*c+11], dc_mean_reg[12*c +: 12]};
-        end
-        dc_cnt_reg <= dc_cnt_reg + 1'b1;
-        if (&dc_cnt_reg) begin
-            for (c = 0; c < NCH; c = c + 1) begin
-                dc_mean_reg[12*c +: 12] <= dc_acc_next[DCA_W*c + DC_LOG2 +: 12];
-            end
-            dc_acc_reg <= 0;
-        end else begin
-            dc_acc_reg <= dc_acc_next;
-        end
-    end
+/*
+ * Stage 0 (one channel per cycle): clamp, DC removal with the rotating DC state
+ * (index 0 of the chains is the channel being processed)
+ */
+wire [15:0] lane = beat_reg[16*ch_reg +: 16];
+wire lane_hi = $signed(lane) > 16'sd2047;
+wire lane_lo = $signed(lane) < -16'sd2048;
+wire [11:0] x_clamp = lane_hi ? 12'h7ff : lane_lo ? 12'h800 : lane[11:0];
 
-    // stage 1: products
+reg [NCH*DCA_W-1:0] dc_acc_reg;
+reg [NCH*12-1:0] dc_mean_reg;
+wire [DCA_W-1:0] dc_acc_next = dc_acc_reg[0 +: DCA_W] +
+    {{(DCA_W-12){x_clamp[11]}}, x_clamp};
+
+reg s0_valid_reg, s0_last_reg, s0_bad_reg, s0_chl_reg;
+reg [12:0] s0_x_reg;
+reg [LO_W-1:0] s0_cos_reg, s0_sin_reg;
+
+always @(posedge clk) begin
+    s0_valid_reg <= step;
+    if (step) begin
+        s0_x_reg <= {x_clamp[11], x_clamp} - {dc_mean_reg[11], dc_mean_reg[11:0]};
+        s0_bad_reg <= lane_hi || lane_lo;
+        s0_last_reg <= b_last_reg;
+        s0_chl_reg <= (ch_reg == CH_LAST);
+        s0_cos_reg <= b_cos_reg;
+        s0_sin_reg <= b_sin_reg;
+        // rotate: the processed channel's state goes to the end of the chain
+        if (NCH > 1) begin
+            dc_acc_reg[0 +: (NCH-1)*DCA_W] <= dc_acc_reg[DCA_W +: (NCH-1)*DCA_W];
+            dc_mean_reg[0 +: (NCH-1)*12] <= dc_mean_reg[12 +: (NCH-1)*12];
+        end
+        dc_acc_reg[(NCH-1)*DCA_W +: DCA_W] <= b_dcend_reg ? {DCA_W{1'b0}} : dc_acc_next;
+        dc_mean_reg[(NCH-1)*12 +: 12] <= b_dcend_reg ? dc_acc_next[DC_LOG2 +: 12] :
+                                                      dc_mean_reg[0 +: 12];
+    end
+    if (rst) begin
+        s0_valid_reg <= 1'b0;
+        dc_acc_reg <= 0;
+        dc_mean_reg <= 0;
+    end
+end
+
+/*
+ * Stage 1: products (one I and one Q multiplier)
+ */
+reg s1_valid_reg, s1_last_reg, s1_bad_reg, s1_chl_reg;
+reg [PW-1:0] s1_pi_reg, s1_pq_reg;
+
+always @(posedge clk) begin
     s1_valid_reg <= s0_valid_reg;
     s1_last_reg <= s0_last_reg;
     s1_bad_reg <= s0_bad_reg;
-    for (c = 0; c < NCH; c = c + 1) begin
-        s1_pi_reg[PW*c +: PW] <= $signed(s0_x_reg[13*c +: 13]) * $signed(s0_cos_reg);
-        s1_pq_reg[PW*c +: PW] <= $signed(s0_x_reg[13*c +: 13]) * $signed(s0_sin_reg);
+    s1_chl_reg <= s0_chl_reg;
+    s1_pi_reg <= $signed(s0_x_reg) * $signed(s0_cos_reg);
+    s1_pq_reg <= $signed(s0_x_reg) * $signed(s0_sin_reg);
+    if (rst) begin
+        s1_valid_reg <= 1'b0;
     end
+end
 
-    // stage 2: integrate and dump
+/*
+ * Stage 2: integrate and dump (rotating integrator chains, output shift register)
+ */
+reg [NCH*AW-1:0] acc_i_reg, acc_q_reg;
+reg bad_acc_reg, sat_acc_reg;
+
+wire [AW-1:0] acc_i_sum = acc_i_reg[0 +: AW] + {{(AW-PW){s1_pi_reg[PW-1]}}, s1_pi_reg};
+wire [AW-1:0] acc_q_sum = acc_q_reg[0 +: AW] + {{(AW-PW){s1_pq_reg[PW-1]}}, s1_pq_reg};
+wire [HW-1:0] h_i, h_q;
+wire h_sat_i, h_sat_q;
+
+psdrx_sat_shift #(.IN_W(AW), .OUT_W(HW), .SHIFT(FE_SHIFT), .ROUND(0)) sat_i (
+    .in(acc_i_sum), .out(h_i), .sat(h_sat_i)
+);
+psdrx_sat_shift #(.IN_W(AW), .OUT_W(HW), .SHIFT(FE_SHIFT), .ROUND(0)) sat_q (
+    .in(acc_q_sum), .out(h_q), .sat(h_sat_q)
+);
+
+wire bad_now = bad_acc_reg || s1_bad_reg;
+wire sat_now = sat_acc_reg || h_sat_i || h_sat_q;
+
+always @(posedge clk) begin
     if (m_h_ready) begin
         out_valid_reg <= 1'b0;
     end
     if (s1_valid_reg) begin
+        if (NCH > 1) begin
+            acc_i_reg[0 +: (NCH-1)*AW] <= acc_i_reg[AW +: (NCH-1)*AW];
+            acc_q_reg[0 +: (NCH-1)*AW] <= acc_q_reg[AW +: (NCH-1)*AW];
+        end
+        acc_i_reg[(NCH-1)*AW +: AW] <= s1_last_reg ? {AW{1'b0}} : acc_i_sum;
+        acc_q_reg[(NCH-1)*AW +: AW] <= s1_last_reg ? {AW{1'b0}} : acc_q_sum;
         if (s1_last_reg) begin
-            acc_i_reg <= 0;
-            acc_q_reg <= 0;
-            bad_acc_reg <= 1'b0;
-            out_data_reg <= h_next;
-            out_flags_reg <= {|h_sat, bad_acc_reg | s1_bad_reg};
-            out_valid_reg <= 1'b1;
+            // channel c enters at the top and reaches slot c after the last channel
+            if (NCH > 1) begin
+                out_data_reg[0 +: 2*HW*(NCH-1)] <= out_data_reg[2*HW +: 2*HW*(NCH-1)];
+            end
+            out_data_reg[2*HW*(NCH-1) +: 2*HW] <= {h_q, h_i};
+        end
+        if (s1_chl_reg) begin
+            bad_acc_reg <= s1_last_reg ? 1'b0 : bad_now;
+            sat_acc_reg <= 1'b0;
+            if (s1_last_reg) begin
+                out_flags_reg <= {sat_now, bad_now};
+                out_valid_reg <= 1'b1;
+            end
         end else begin
-            acc_i_reg <= acc_i_sum;
-            acc_q_reg <= acc_q_sum;
-            bad_acc_reg <= bad_acc_reg | s1_bad_reg;
+            bad_acc_reg <= bad_now;
+            sat_acc_reg <= s1_last_reg && sat_now;
         end
     end
-
     if (rst) begin
-        phase_reg <= 0;
-        dc_cnt_reg <= 0;
-        dc_acc_reg <= 0;
-        dc_mean_reg <= 0;
-        s0_valid_reg <= 1'b0;
-        s1_valid_reg <= 1'b0;
         acc_i_reg <= 0;
         acc_q_reg <= 0;
         bad_acc_reg <= 1'b0;
+        sat_acc_reg <= 1'b0;
         out_valid_reg <= 1'b0;
     end
 end
-
-// integrator sums and output scaling
-wire [NCH*AW-1:0] acc_i_sum, acc_q_sum;
-wire [2*HW*NCH-1:0] h_next;
-wire [2*NCH-1:0] h_sat;
-
-genvar g;
-generate
-    for (g = 0; g < NCH; g = g + 1) begin : g_ch
-        assign acc_i_sum[AW*g +: AW] = acc_i_reg[AW*g +: AW] +
-            {{(AW-PW){s1_pi_reg[PW*g+PW-1]}}, s1_pi_reg[PW*g +: PW]};
-        assign acc_q_sum[AW*g +: AW] = acc_q_reg[AW*g +: AW] +
-            {{(AW-PW){s1_pq_reg[PW*g+PW-1]}}, s1_pq_reg[PW*g +: PW]};
-
-        psdrx_sat_shift #(.IN_W(AW), .OUT_W(HW), .SHIFT(FE_SHIFT), .ROUND(0)) sat_i (
-            .in(acc_i_sum[AW*g +: AW]),
-            .out(h_next[2*HW*g +: HW]),
-            .sat(h_sat[2*g])
-        );
-        psdrx_sat_shift #(.IN_W(AW), .OUT_W(HW), .SHIFT(FE_SHIFT), .ROUND(0)) sat_q (
-            .in(acc_q_sum[AW*g +: AW]),
-            .out(h_next[2*HW*g+HW +: HW]),
-            .sat(h_sat[2*g+1])
-        );
-    end
-endgenerate
 
 endmodule
 

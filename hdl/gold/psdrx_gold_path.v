@@ -194,12 +194,12 @@ wire [7:0] y_i_next = (ysh_i > 127) ? 8'h7f : (ysh_i < -128) ? 8'h80 : ysh_i[7:0
 wire [7:0] y_q_next = (ysh_q > 127) ? 8'h7f : (ysh_q < -128) ? 8'h80 : ysh_q[7:0];
 
 // period buffer: windows of the current period by chip, one memory per parity
-reg [BW-1:0] buf_even [0:(1<<NMAX)-1];
-reg [BW-1:0] buf_odd [0:(1<<NMAX)-1];
+// both parities in one memory: entry address {m, phi}
+reg [BW-1:0] buf_w [0:(2<<NMAX)-1];
 reg [NMAX-1:0] el_addr_reg;
-reg [BW-1:0] el_even_reg, el_odd_reg;
+reg [BW-1:0] el_w_reg;
 reg el_par_reg;
-wire [BW-1:0] el_w = el_par_reg ? el_odd_reg : el_even_reg;
+wire [BW-1:0] el_w = el_w_reg;
 
 wire lane_valid = (e_state_reg == E_LANE);
 wire lane_first = lane_valid && (q_reg == 0);
@@ -264,11 +264,7 @@ always @(posedge clk) begin
         end
         default: begin
             if (q_reg == 0) begin
-                if (ph_reg) begin
-                    buf_odd[m_reg] <= w_reg;
-                end else begin
-                    buf_even[m_reg] <= w_reg;
-                end
+                buf_w[{m_reg, ph_reg}] <= w_reg;
                 // the electrode pass of the previous period must have read this entry
                 if ((p_state_reg == P_PEAK) || (el_run_reg && m_reg >= el_addr_reg)) begin
                     sticky_reg[3] <= 1'b1;
@@ -374,8 +370,11 @@ reg [27*NCH*NSLOTS-1:0] mag_reg;
 reg [16*NSLOTS-1:0] rps_reg, rpm_reg;
 
 reg sq_start_reg;
-reg [2*EW-1:0] sq_i_reg, sq_q_reg;
+// serial squares: x = |E_I|^2 + |E_Q|^2 by MSB-first shift-add, one bit of both per cycle
+reg [EW-1:0] sq_ai_reg, sq_aq_reg;
 reg [2*EW-1:0] sq_x_reg;
+reg [4:0] sq_k_reg;
+localparam [4:0] SQ_K0 = EW - 1;
 wire sq_done;
 wire [MW-1:0] sq_root;
 
@@ -417,7 +416,22 @@ always @* begin
     end
 end
 wire [51:0] m1_x = {16'd0, sel_m1};
-wire [51:0] m1_2n = (m1_x << (snap_n_reg + 4'd1)) - (m1_x << 1);
+// 2N * M1 = (M1 << (n + 1)) - (M1 << 1) for the four supported n
+reg [51:0] m1_sh;
+always @* begin
+    case (snap_n_reg)
+        4'd5:    m1_sh = m1_x << 6;
+        4'd6:    m1_sh = m1_x << 7;
+        4'd9:    m1_sh = m1_x << 10;
+        default: m1_sh = m1_x << 11;
+    endcase
+end
+wire [51:0] m1_2n = m1_sh - (m1_x << 1);
+// |E| (E >= -2^(EW-1) + 1: E is a sum of N < 2^NMAX words of WW bits, EW >= WW + NMAX)
+wire [EW-1:0] abs_ei = sel_ei[EW-1] ? (~sel_ei + 1'b1) : sel_ei;
+wire [EW-1:0] abs_eq = sel_eq[EW-1] ? (~sel_eq + 1'b1) : sel_eq;
+wire [EW:0] sq_bits = {1'b0, sq_ai_reg & {EW{sq_ai_reg[sq_k_reg]}}} +
+                      {1'b0, sq_aq_reg & {EW{sq_aq_reg[sq_k_reg]}}};
 
 reg res_valid_reg;
 reg [31:0] res_seq_reg, seq_cnt_reg;
@@ -473,10 +487,9 @@ always @(posedge clk) begin
             if (el_run_reg) begin
                 el_valid_reg <= 1'b1;
                 el_par_reg <= !el_par_reg;
-                if (el_par_reg) begin
-                    el_even_reg <= buf_even[el_addr_reg];
-                    el_odd_reg <= buf_odd[el_addr_reg];
-                end else begin
+                // even window of chip el_addr, then its odd window
+                el_w_reg <= buf_w[{el_addr_reg, !el_par_reg}];
+                if (!el_par_reg) begin
                     el_addr_reg <= el_addr_reg + 1'b1;
                     if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1) begin
                         el_run_reg <= 1'b0;
@@ -491,14 +504,20 @@ always @(posedge clk) begin
         P_SQ: begin
             case (sub_reg)
                 2'd0: begin
-                    sq_i_reg <= $signed(sel_ei) * $signed(sel_ei);
-                    sq_q_reg <= $signed(sel_eq) * $signed(sel_eq);
+                    sq_ai_reg <= abs_ei;
+                    sq_aq_reg <= abs_eq;
+                    sq_x_reg <= 0;
+                    sq_k_reg <= SQ_K0;
                     sub_reg <= 2'd1;
                 end
                 2'd1: begin
-                    sq_x_reg <= sq_i_reg + sq_q_reg;
-                    sq_start_reg <= 1'b1;
-                    sub_reg <= 2'd2;
+                    // x = 2 x + a_I[k] a_I + a_Q[k] a_Q, k = EW-1 .. 0
+                    sq_x_reg <= {sq_x_reg[2*EW-2:0], 1'b0} + {{(EW-1){1'b0}}, sq_bits};
+                    sq_k_reg <= sq_k_reg - 1'b1;
+                    if (sq_k_reg == 0) begin
+                        sq_start_reg <= 1'b1;
+                        sub_reg <= 2'd2;
+                    end
                 end
                 default: begin
                     if (sq_done) begin

@@ -223,20 +223,23 @@ wire [NMAX-1:0] t1_v = bwd(t0_v, c_m2_reg, c_top_reg, c_ones_reg);
 wire code0 = (t0_u[0] & cur_use_u_reg) ^ (t0_v[0] & cur_use_v_reg);
 wire code1 = (t1_u[0] & cur_use_u_reg) ^ (t1_v[0] & cur_use_v_reg);
 
+// both parities in one memory: word address {phi, q}
 (* ram_style = "block" *)
-reg [4*AWD-1:0] bank0 [0:WORDS-1];
-(* ram_style = "block" *)
-reg [4*AWD-1:0] bank1 [0:WORDS-1];
-reg [4*AWD-1:0] rd0_reg, rd1_reg;
+reg [4*AWD-1:0] bank [0:2*WORDS-1];
+reg [4*AWD-1:0] rd_reg;
 
 reg a_valid_reg, a_c0_reg, a_c1_reg, a_phase_reg;
-reg a_fresh_reg, a_scan_reg, a_first_reg, a_last_reg;
+reg a_scan_reg, a_first_reg, a_last_reg;
 reg [QW-1:0] a_q_reg;
 reg [NMAX-1:0] a_u_reg, a_v_reg;
 
 always @(posedge clk) begin
-    rd0_reg <= bank0[lane_q];
-    rd1_reg <= bank1[lane_q];
+    // m = 0 starts from zero (the period boundary)
+    if (lane_fresh) begin
+        rd_reg <= {4*AWD{1'b0}};
+    end else begin
+        rd_reg <= bank[{lane_phase, lane_q}];
+    end
     a_valid_reg <= lane_valid;
     if (lane_valid) begin
         lane_u_reg <= bwd(t1_u, c_m1_reg, c_top_reg, c_ones_reg);
@@ -254,7 +257,6 @@ always @(posedge clk) begin
     a_c0_reg <= code0;
     a_c1_reg <= code1;
     a_phase_reg <= lane_phase;
-    a_fresh_reg <= lane_fresh;
     a_scan_reg <= lane_scan;
     a_first_reg <= lane_first_word;
     a_last_reg <= lane_last_word;
@@ -282,7 +284,7 @@ endfunction
 
 wire [AWD-1:0] y_i_ext = {{(AWD-8){lane_y_i[7]}}, lane_y_i};
 wire [AWD-1:0] y_q_ext = {{(AWD-8){lane_y_q[7]}}, lane_y_q};
-wire [4*AWD-1:0] old_w = a_fresh_reg ? {4*AWD{1'b0}} : (a_phase_reg ? rd1_reg : rd0_reg);
+wire [4*AWD-1:0] old_w = rd_reg;
 wire [AWD-1:0] new_i0 = acc_step(old_w[0*AWD +: AWD], y_i_ext, a_c0_reg);
 wire [AWD-1:0] new_q0 = acc_step(old_w[1*AWD +: AWD], y_q_ext, a_c0_reg);
 wire [AWD-1:0] new_i1 = acc_step(old_w[2*AWD +: AWD], y_i_ext, a_c1_reg);
@@ -290,11 +292,8 @@ wire [AWD-1:0] new_q1 = acc_step(old_w[3*AWD +: AWD], y_q_ext, a_c1_reg);
 wire [4*AWD-1:0] new_w = {new_q1, new_i1, new_q0, new_i0};
 
 always @(posedge clk) begin
-    if (a_valid_reg && !a_phase_reg) begin
-        bank0[a_q_reg] <= new_w;
-    end
-    if (a_valid_reg && a_phase_reg) begin
-        bank1[a_q_reg] <= new_w;
+    if (a_valid_reg) begin
+        bank[{a_phase_reg, a_q_reg}] <= new_w;
     end
 end
 
