@@ -34,8 +34,10 @@ static int obj_has_duplicates(yyjson_val *obj)
     yyjson_val *k, *v;
     yyjson_obj_foreach(obj, idx, max, k, v) {
         (void)v;
-        keys[i++] = k;
+        if (i < n)
+            keys[i++] = k;
     }
+    n = i;
     int dup = 0;
     if (keys == small) {
         for (size_t a = 0; a < n && !dup; a++)
@@ -85,13 +87,14 @@ yyjson_doc *psdrx_json_read(const char *data, size_t len, const yyjson_alc *alc,
                             psdrx_json_error *err)
 {
     yyjson_read_err re;
-    memset(err, 0, sizeof *err);
+    err->status = PSDRX_JSON_OK; /* the rest is filled on failure only (hot path) */
     /* without YYJSON_READ_INSITU yyjson only reads data (it copies it) */
     char *d = (char *)(uintptr_t)data;
     yyjson_doc *doc = yyjson_read_opts(d, len, YYJSON_READ_NOFLAG, alc, &re);
     if (!doc && alc && re.code == YYJSON_READ_ERROR_MEMORY_ALLOCATION)
         doc = yyjson_read_opts(d, len, YYJSON_READ_NOFLAG, NULL, &re);
     if (!doc) {
+        memset(err, 0, sizeof *err);
         set_pos(err, data, len, re.pos);
         snprintf(err->msg, sizeof err->msg, "%s", re.msg ? re.msg : "invalid JSON");
         if (re.code == YYJSON_READ_ERROR_MEMORY_ALLOCATION)
@@ -106,6 +109,7 @@ yyjson_doc *psdrx_json_read(const char *data, size_t len, const yyjson_alc *alc,
     int dup = psdrx_json_has_duplicates(doc);
     if (dup) {
         yyjson_doc_free(doc);
+        memset(err, 0, sizeof *err);
         err->status = dup > 0 ? PSDRX_JSON_E_DUPLICATE : PSDRX_JSON_E_NOMEM;
         snprintf(err->msg, sizeof err->msg, "%s",
                  dup > 0 ? "duplicate object key" : "out of memory checking duplicate keys");

@@ -33,7 +33,8 @@ typedef struct {
 
 /* Parse len bytes (need not be NUL-terminated; not modified). alc: allocator for the document
  * (NULL: malloc); when alc runs out, the read is retried with malloc. Returns the document
- * (yyjson_doc_free it) or NULL with err filled. */
+ * (yyjson_doc_free it) with err->status = PSDRX_JSON_OK, or NULL with every field of err
+ * filled. */
 yyjson_doc *psdrx_json_read(const char *data, size_t len, const yyjson_alc *alc,
                             psdrx_json_error *err);
 
