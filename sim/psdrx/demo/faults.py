@@ -247,3 +247,34 @@ def neighbour_compare(rows_with, rows_alone, agent=1):
     return {"n": len(d), "diff": evaluate.stats(d), "with": evaluate.stats(e_with),
             "alone": evaluate.stats(e_alone),
             "crlb_mm": float(np.median(crl)) if crl else None}
+
+
+def tone_band_snr(out_dir):
+    """The no_signal test quantity of every tone set, from the bit-exact model chain (equal to
+    the RTL word for word; runs without a PL reset only): {(agent, t): snr_db} with
+    snr_db = 10 log10(S / F), S = sum_c (SUMSQ_b,c - k_b SUMSQ_noise,c), F = sum_c k_b
+    SUMSQ_noise,c (-inf when S <= 0), as sw_arm/src/run.c decides it."""
+    from ..hw import tone as hw_tone
+    out_dir = Path(out_dir)
+    cfg = json.loads((out_dir / "config.json").read_text())
+    run = cfg["run"]
+    agents = [a for a in run["agents"] if "band" in a]
+    if not agents or not run.get("noise_band", True):
+        return {}
+    p = hw_tone.ToneHwParams()
+    beats = modelchain.read_beats(out_dir / "beats.bin")
+    hop = int(round(run["hop_ms"] * 1e-3 * FS / p.decim))
+    k = int(round(run["window_ms"] / run["hop_ms"]))
+    coefs = modelchain._signed(run["tone_coefs"], p.cw).reshape(p.nbt, p.nsec, 4)
+    res = hw_tone.run_tone_path(beats, p, coefs, hop, k)["res"].astype(float)
+    noise_k = run.get("noise_k", [1.0] * p.nbands)
+    out = {}
+    for s in range(res.shape[0]):
+        t = (s + 1 + k - 1) * (hop * p.decim) / FS
+        for a in agents:
+            b = a["band"]
+            F = float(np.sum(noise_k[b] * res[s, p.nbands]))
+            S = float(np.sum(res[s, b])) - F
+            out[(a["id"], round(t, 9))] = (10 * np.log10(S / F) if S > 0 and F > 0 else
+                                           (float("inf") if S > 0 else float("-inf")))
+    return out

@@ -87,6 +87,11 @@ def run_fault(name, out_root, server, client, seed, reuse=False):
         wall = cosim.run_chain(out, server, client, **cosim.chain_args(preset))
         done.write_text(json.dumps({"wall_s": wall, "client": client, "seed": seed}) + "\n")
     rows = faults.classify(out, preset)
+    if not preset.extra.get("pl_reset_at_s"):
+        snr = faults.tone_band_snr(out)
+        for r in rows:
+            if r["agent"] is not None and (r["agent"], round(r["t"], 9)) in snr:
+                r["band_snr_db"] = snr[(r["agent"], round(r["t"], 9))]
     return {"name": name, "wall_s": wall, "total_s": time.monotonic() - t0, "rows": rows,
             "violations": faults.check_rows(rows), "summary": faults.summary(rows)}
 
@@ -122,6 +127,19 @@ def fault_section(fres):
                      f"{len(r['violations'])} | {fmt(b.get('avg'))} ({fmt(v['before_crlb'], 2)}) | "
                      f"{fmt(a.get('avg'))} ({fmt(v['after_crlb'], 2)}) | {r['wall_s']:.0f} |")
     L.append("")
+    # the no_signal test quantity (bit-exact model chain = RTL): dark against lit windows
+    dark = [r["band_snr_db"] for f in fres.values() for r in f["rows"]
+            if "band_snr_db" in r and r["expect"] == "absent"]
+    lit = [r["band_snr_db"] for f in fres.values() for r in f["rows"]
+           if "band_snr_db" in r and r["expect"] == "ok"]
+    if dark and lit:
+        dk = [x for x in dark if np.isfinite(x)]
+        L.append(f"**no_signal threshold** (`run.min_snr_db`, default 10 dB): band power over its "
+                 f"noise floor, 10 log10(S/F) of docs/faults.md, in the {len(dark)} dark tone "
+                 f"windows: {len(dark) - len(dk)} with S <= 0"
+                 + (f", the others at most {max(dk):.1f} dB" if dk else "")
+                 + f"; in the {len(lit)} lit windows at least {min(lit):.1f} dB.")
+        L.append("")
     if all(n in fres for n in ("fault_neighbour", "fault_neighbour_pair", "fault_neighbour_alone")):
         rows, pair, alone = (fres[n]["rows"] for n in ("fault_neighbour", "fault_neighbour_pair",
                                                         "fault_neighbour_alone"))
