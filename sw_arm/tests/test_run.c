@@ -373,7 +373,20 @@ static void *fault_publisher(void *arg)
         tone_set(s, 1, 1, -1000.0);
         return NULL;
     }
-    /* PL reset: every register back to its default, nothing published, no interrupt */
+    /* PL reset once the client waits for the next interrupt (it may still be reading set 6:
+     * no request for 100 ms), then every register back to its default, nothing published,
+     * no interrupt */
+    for (int i = 0; i < 100; i++) {
+        pthread_mutex_lock(&s->mu);
+        unsigned n0 = s->n_requests;
+        pthread_mutex_unlock(&s->mu);
+        usleep(100000);
+        pthread_mutex_lock(&s->mu);
+        unsigned n1 = s->n_requests;
+        pthread_mutex_unlock(&s->mu);
+        if (n1 == n0)
+            break;
+    }
     pthread_mutex_lock(&s->mu);
     memcpy(s->regs, fa->defaults, sizeof s->regs);
     memset(s->pub, 0, sizeof s->pub);
@@ -419,7 +432,8 @@ static int run_fault(const char *cfg_text, int mode, unsigned nsets, unsigned lo
     pthread_t th;
     pthread_create(&th, NULL, fault_publisher, &fa);
     memset(out, 0, sizeof *out);
-    psdrx_run_opts ro = {.max_snapshots = max_sets, .timeout_ms = 300, .configure = 1};
+    psdrx_run_opts ro = {.max_snapshots = max_sets, .timeout_ms = mode == 2 ? 1500 : 300,
+                         .configure = 1};
     int rc = psdrx_run_loop(d, &cfg, &caps, &ro, sink, out, st, err, 640);
     pthread_join(th, NULL);
     psdrx_dev_close(d);
