@@ -195,3 +195,36 @@ def test_fault_restart():
     _, out_arm, _ = _run("fault_restart", "arm")
     assert (out_arm / "raw.jsonl").read_text() == (out / "raw.jsonl").read_text()
     assert (out_arm / "beats.bin").read_bytes() == (out / "beats.bin").read_bytes()
+
+
+# ------------------------------------------------------------------ the scenario's fault parts
+def test_scenario_occlusion_and_flash():
+    """Agent.occlusions removes exactly the agent's light (linear fades of occlusion_edge_s),
+    Scenario.flashes adds its level and clips at the rails; bad intervals are rejected."""
+    from psdrx import scenario as sc
+    base = scenarios.fault_occlusion().scenario
+    a1, a2 = base.agents
+    quiet = sc.Scenario(receiver=sc.Receiver(quantize=False), plane=base.plane, agents=(a1,),
+                        noise=sc.Noise(snr_db=None))
+    free = sc.Scenario(receiver=sc.Receiver(quantize=False), plane=base.plane,
+                       agents=(sc.Agent(**{**a1.__dict__, "occlusions": ()}),),
+                       noise=sc.Noise(snr_db=None))
+    n = 600_000
+    occ = sc.simulate(quiet, n_samples=n).adc
+    ref = sc.simulate(free, n_samples=n).adc
+    t = np.arange(n) / sc.FS
+    vis = a1.visible(t)
+    assert vis[int(0.0305 * sc.FS)] == pytest.approx(0.5, abs=1e-3)   # half way through the fade
+    assert np.all(vis[(t >= 0.031) & (t < 0.054)] == 0) and np.all(vis[t < 0.03] == 1)
+    # the occluded record is the free one with the agent's light scaled by vis
+    dc = np.asarray(quiet.receiver.offsets())
+    np.testing.assert_allclose(occ - dc, (ref - dc) * vis[:, None], atol=1e-9)
+    with pytest.raises(ValueError, match="occlusions"):
+        sc.simulate(sc.Scenario(agents=(sc.Agent(occlusions=((0.01, 0.0105),)),)), n_samples=10)
+    fl = scenarios.fault_saturation()
+    rec = sc.simulate(fl.scenario, n_samples=450_000, seed=3)
+    on = slice(int(0.0401 * sc.FS), int(0.0429 * sc.FS))
+    assert np.all(rec.adc[on] == 2047) and rec.n_clipped.min() > 0
+    assert np.all(rec.adc[:int(0.0399 * sc.FS)] < 2047)
+    with pytest.raises(ValueError, match="Flash"):
+        sc.simulate(sc.Scenario(flashes=(sc.Flash(0.02, 0.01),)), n_samples=10)
