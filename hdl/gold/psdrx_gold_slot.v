@@ -415,7 +415,7 @@ reg t_hip_reg;
 reg [NMAX-1:0] t_cu_reg, t_cv_reg;
 
 // parity 0 result kept while parity 1 is scanned
-reg [35:0] z_m_reg, z_lx_reg, z_ly_reg, z_rgt_reg, z_nblo_reg, z_nbhi_reg, z_p0_reg;
+reg [35:0] z_m_reg, z_nblo_reg, z_nbhi_reg;
 reg [NMAX-1:0] z_l_reg;
 reg [NMAX-1:0] z_cu_reg, z_cv_reg;
 reg z_cap_reg, end_go_reg;
@@ -443,7 +443,7 @@ always @(posedge clk) begin
             z_cap_reg <= !f_phase_reg;
             end_go_reg <= f_phase_reg;
         end
-        if (f_first_reg && f_phase_reg) begin
+        if (f_first_reg && !f_phase_reg) begin
             scan_use_u_reg <= cur_use_u_reg;
             scan_use_v_reg <= cur_use_v_reg;
             scan_n_reg <= cur_n_reg;
@@ -491,12 +491,8 @@ always @(posedge clk) begin
     if (z_cap_reg) begin
         z_m_reg <= t_m_reg;
         z_l_reg <= t_l_reg;
-        z_lx_reg <= t_lx_reg;
-        z_ly_reg <= t_ly_reg;
-        z_rgt_reg <= t_rgt_reg;
         z_nblo_reg <= t_nblo_reg;
         z_nbhi_reg <= t_nbhi_reg;
-        z_p0_reg <= t_p0_reg;
         z_cu_reg <= t_cu_reg;
         z_cv_reg <= t_cv_reg;
     end
@@ -507,17 +503,20 @@ always @(posedge clk) begin
 end
 
 /*
- * End check (serial, one comparator; model: combine_parities): the parity of the peak
- * (M first, ties -> smaller tau = 2l + phi, compared as {M, ~l}), then the second peak
- * as the maximum of candidates enabled by that parity: the peak's parity contributes
- * its S (rgt, lx, ly, lag 0 if outside l +- 1); the other parity its M if its argmax is
- * outside the excluded pair {tau1 - 1, tau1 + 1}, else its S and the neighbour of its
- * argmax outside the pair.
+ * End check (serial, one comparator; model: combine_parities).
+ *  Part A, right after the parity-0 scan (the parity-1 scan starts at least L + 40
+ *  cycles later, the timing rule): S0 = max(rgt, lx, ly, lag 0 if outside l +- 1).
+ *  Part B, after the parity-1 scan: S1 the same way; the parity of the peak (M first,
+ *  ties -> smaller tau = 2l + phi, compared as {M, ~l}); then the second peak as the
+ *  maximum of candidates enabled by that parity: the peak's parity contributes its S; the
+ *  other parity its M if its argmax is outside the excluded pair {tau1 - 1, tau1 + 1},
+ *  else its S and the neighbour of its argmax outside the pair.
  */
 localparam XW = 36 + NMAX;
 reg [3:0] e_st_reg;
-reg e_busy_reg, done_reg, e_ph_reg;
+reg e_busy_reg, e_parta_reg, done_reg, e_ph_reg;
 reg [XW-1:0] e_acc_reg;
+reg [35:0] s0_reg, s1_reg;
 reg [35:0] m1_reg, smid_reg;
 reg [NMAX:0] tau1_reg;
 reg [NMAX-1:0] cap_u_reg, cap_v_reg;
@@ -525,8 +524,7 @@ reg [NMAX-1:0] cap_u_reg, cap_v_reg;
 wire [NMAX-1:0] n_len = (({{(NMAX-1){1'b0}}, 1'b1} << scan_n_reg) - 1'b1);   // N
 wire [NMAX-1:0] n_m1 = n_len - 1'b1;
 wire [NMAX-1:0] n_m2 = n_len - {{(NMAX-2){1'b0}}, 2'd2};
-// lag 0 is neither the peak nor a circular neighbour of it
-wire z_c0 = (z_l_reg >= 2) && (z_l_reg <= n_m2);
+// lag 0 is neither the peak nor a circular neighbour of it (the parity being checked)
 wire t_c0 = (t_l_reg >= 2) && (t_l_reg <= n_m2);
 // the pair {lo, lo + 1} excluded in the other parity
 wire [NMAX-1:0] rs_l = e_ph_reg ? t_l_reg : z_l_reg;
@@ -536,9 +534,6 @@ wire [NMAX-1:0] pr_hi = (pr_lo == n_m1) ? {NMAX{1'b0}} : pr_lo + 1'b1;
 wire ro_lo = (ro_l == pr_lo);
 wire ro_hi = (ro_l == pr_hi);
 wire ro_in = ro_lo || ro_hi;
-// parity 0 (z) / parity 1 (t) candidate enables
-wire z_s_en = !e_ph_reg || ro_in;
-wire t_s_en = e_ph_reg || ro_in;
 
 reg [35:0] e_val;
 reg e_en, e_load;
@@ -546,25 +541,23 @@ always @* begin
     e_load = 1'b0;
     e_en = 1'b1;
     case (e_st_reg)
-        4'd2:  begin e_load = 1'b1; e_val = z_rgt_reg; e_en = z_s_en; end
-        4'd3:  begin e_val = z_lx_reg;   e_en = z_s_en; end
-        4'd4:  begin e_val = z_ly_reg;   e_en = z_s_en; end
-        4'd5:  begin e_val = z_p0_reg;   e_en = z_s_en && z_c0; end
-        4'd6:  begin e_val = z_m_reg;    e_en = e_ph_reg && !ro_in; end
-        4'd7:  begin e_val = z_nblo_reg; e_en = e_ph_reg && ro_lo; end
-        4'd8:  begin e_val = z_nbhi_reg; e_en = e_ph_reg && ro_hi; end
-        4'd9:  begin e_val = t_rgt_reg;  e_en = t_s_en; end
-        4'd10: begin e_val = t_lx_reg;   e_en = t_s_en; end
-        4'd11: begin e_val = t_ly_reg;   e_en = t_s_en; end
-        4'd12: begin e_val = t_p0_reg;   e_en = t_s_en && t_c0; end
-        4'd13: begin e_val = t_m_reg;    e_en = !e_ph_reg && !ro_in; end
-        4'd14: begin e_val = t_nblo_reg; e_en = !e_ph_reg && ro_lo; end
-        4'd15: begin e_val = t_nbhi_reg; e_en = !e_ph_reg && ro_hi; end
-        4'd0:  begin e_load = 1'b1; e_val = z_m_reg; end
-        default: e_val = t_m_reg;
+        4'd0:  begin e_load = 1'b1; e_val = t_rgt_reg; end
+        4'd1:  e_val = t_lx_reg;
+        4'd2:  e_val = t_ly_reg;
+        4'd3:  begin e_val = t_p0_reg; e_en = t_c0; end
+        4'd4:  begin e_load = 1'b1; e_val = z_m_reg; end
+        4'd5:  e_val = t_m_reg;
+        4'd6:  begin e_load = 1'b1; e_val = s0_reg; e_en = !e_ph_reg || ro_in; end
+        4'd7:  begin e_val = s1_reg;     e_en = e_ph_reg || ro_in; end
+        4'd8:  begin e_val = z_m_reg;    e_en = e_ph_reg && !ro_in; end
+        4'd9:  begin e_val = z_nblo_reg; e_en = e_ph_reg && ro_lo; end
+        4'd10: begin e_val = z_nbhi_reg; e_en = e_ph_reg && ro_hi; end
+        4'd11: begin e_val = t_m_reg;    e_en = !e_ph_reg && !ro_in; end
+        4'd12: begin e_val = t_nblo_reg; e_en = !e_ph_reg && ro_lo; end
+        default: begin e_val = t_nbhi_reg; e_en = !e_ph_reg && ro_hi; end
     endcase
 end
-wire [NMAX-1:0] e_tag = (e_st_reg == 4'd0) ? ~z_l_reg : (e_st_reg == 4'd1) ? ~t_l_reg : {NMAX{1'b0}};
+wire [NMAX-1:0] e_tag = (e_st_reg == 4'd4) ? ~z_l_reg : (e_st_reg == 4'd5) ? ~t_l_reg : {NMAX{1'b0}};
 wire [XW-1:0] e_cand = e_en ? {e_val, e_tag} : {XW{1'b0}};
 wire [XW-1:0] e_acc_eff = e_load ? {XW{1'b0}} : e_acc_reg;
 wire e_gt = e_cand > e_acc_eff;
@@ -572,16 +565,24 @@ wire [XW-1:0] e_max = e_gt ? e_cand : e_acc_eff;
 
 always @(posedge clk) begin
     done_reg <= 1'b0;
-    if (end_go_reg) begin
+    if (z_cap_reg || end_go_reg) begin
         e_busy_reg <= 1'b1;
+        e_parta_reg <= z_cap_reg;
         e_st_reg <= 4'd0;
     end else if (e_busy_reg) begin
         e_acc_reg <= e_max;
         e_st_reg <= e_st_reg + 1'b1;
-        if (e_st_reg == 4'd1) begin
+        if (e_st_reg == 4'd3 && e_parta_reg) begin
+            e_busy_reg <= 1'b0;
+            s0_reg <= e_max[XW-1 -: 36];
+        end
+        if (e_st_reg == 4'd4) begin
+            s1_reg <= e_acc_reg[XW-1 -: 36];
+        end
+        if (e_st_reg == 4'd5) begin
             e_ph_reg <= e_gt;
         end
-        if (e_st_reg == 4'd15) begin
+        if (e_st_reg == 4'd13) begin
             e_busy_reg <= 1'b0;
             done_reg <= 1'b1;
             smid_reg <= e_max[XW-1 -: 36];
