@@ -3,6 +3,7 @@
 and instructions per position under valgrind (Cortex-A9 cost proxy).
 
 Usage: python sw_arm/bench/bench_app.py HOST_BUILD_DIR OUTDIR [--records N] [--vg-records M]
+                                        [--repeat R]
 
 Measures (one host core, `taskset -c 0` when available):
   numpy:        psdrx.receiver.solve on the (N, 4) array (vectorised, compute only)
@@ -14,6 +15,8 @@ Measures (one host core, `taskset -c 0` when available):
                 for the CLI also split (callgrind_annotate, inclusive) into the JSON reader
                 psdrx_record_parse, psdrx_solve and the formatter psdrx_format_result_ex (the
                 rest: line splitting, block I/O).
+The machine may be shared: every timed path runs R times (default 3) and the best run counts
+(the least disturbed one); all times are kept in app.json with the load average.
 Writes OUTDIR/app.json and prints a table. Targets: >= 1e6 positions/s, <= 2000 instr/pos.
 """
 
@@ -79,6 +82,7 @@ def main():
     ap.add_argument("outdir")
     ap.add_argument("--records", type=int, default=1_000_000)
     ap.add_argument("--vg-records", type=int, default=20_000)
+    ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     os.makedirs(a.outdir, exist_ok=True)
     exe = os.path.join(a.build, "psdrx")
@@ -108,20 +112,27 @@ def main():
             fo.write(line)
 
     sc = receiver.SolveConfig(lens=lens, plane=plane.as_tuple())
-    t0 = time.perf_counter()
-    pos_np = receiver.solve(v, sc)
-    t_np = time.perf_counter() - t0
+    times_np = []
+    for _ in range(a.repeat):
+        t0 = time.perf_counter()
+        pos_np = receiver.solve(v, sc)
+        times_np.append(time.perf_counter() - t0)
+    t_np = min(times_np)
 
-    r = subprocess.run(pin() + [bench, cfg_path, f64], capture_output=True, text=True, check=True)
-    lib = json.loads(r.stdout)
+    libs = [json.loads(subprocess.run(pin() + [bench, cfg_path, f64], capture_output=True,
+                                      text=True, check=True).stdout) for _ in range(a.repeat)]
+    lib = max(libs, key=lambda d: d["positions_per_s"])
     if abs(lib["checksum"] - float(pos_np.sum())) > 1e-9 * abs(float(pos_np.sum())) * 10:
         raise SystemExit(f"bench: C checksum {lib['checksum']} != numpy {pos_np.sum()}")
 
-    t0 = time.perf_counter()
-    # --strict: exit 5 if any line is not ok (every record is on the sensor)
-    subprocess.run(pin() + [exe, "solve", "--config", cfg_path, "--input", jl, "--output",
-                            "/dev/null", "--strict"], check=True)
-    t_cli = time.perf_counter() - t0
+    times_cli = []
+    for _ in range(a.repeat):
+        t0 = time.perf_counter()
+        # --strict: exit 5 if any line is not ok (every record is on the sensor)
+        subprocess.run(pin() + [exe, "solve", "--config", cfg_path, "--input", jl, "--output",
+                                "/dev/null", "--strict"], check=True)
+        times_cli.append(time.perf_counter() - t0)
+    t_cli = min(times_cli)
 
     m = a.vg_records
     ir_lib = (callgrind_ir([bench, cfg_path, f64, str(2 * m)])
@@ -159,6 +170,10 @@ def main():
                   "c_library_positions_per_s": lib["positions_per_s"] >= TARGET_PPS,
                   "c_library_instructions_per_position": ir_lib <= TARGET_INSTR},
         "json_library": "yyjson 0.10.0",
+        "repeat": a.repeat,
+        "numpy_seconds": times_np,
+        "c_library_positions_per_s_runs": [d["positions_per_s"] for d in libs],
+        "c_cli_seconds": times_cli,
         "load_average_1min": os.getloadavg()[0],
         "valgrind_records": m,
         "targets": {"positions_per_s": TARGET_PPS, "instructions_per_position": TARGET_INSTR},

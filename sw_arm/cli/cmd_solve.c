@@ -1,9 +1,12 @@
 /* psdrx solve: JSON lines of electrode values -> JSON lines of positions. */
+#include <errno.h>
 #include <getopt.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "psdrx/config.h"
@@ -105,9 +108,14 @@ static int solve_line(solve_ctx *c, const char *line, size_t len)
     return 0;
 }
 
-/* every line of in, in order; the last line may lack its '\n' */
+/* Every line of in, in order; the last line may lack its '\n'. The input is read with read(2):
+ * a regular file in 1 MiB blocks, a pipe or terminal as soon as data arrives; for those the
+ * output is flushed after every chunk, so `psdrx run --raw | psdrx solve` streams. */
 static int solve_stream(solve_ctx *c, FILE *in, const char *in_path)
 {
+    int fd = fileno(in);
+    struct stat sb;
+    int streaming = fstat(fd, &sb) != 0 || !S_ISREG(sb.st_mode);
     size_t cap = SOLVE_IN_BLOCK, have = 0;
     char *buf = malloc(cap);
     c->obuf = malloc(SOLVE_OUT_BLOCK);
@@ -129,8 +137,17 @@ static int solve_stream(solve_ctx *c, FILE *in, const char *in_path)
             buf = nb;
             cap *= 2;
         }
-        size_t got = fread(buf + have, 1, cap - have, in);
-        have += got;
+        ssize_t got;
+        do
+            got = read(fd, buf + have, cap - have);
+        while (got < 0 && errno == EINTR);
+        if (got < 0) {
+            fprintf(stderr, "psdrx solve: read error on input \"%s\": %s\n", in_path,
+                    strerror(errno));
+            rc = PSDRX_EXIT_IO;
+            break;
+        }
+        have += (size_t)got;
         int eof = got == 0;
         char *p = buf, *end = buf + have, *nl;
         while ((nl = memchr(p, '\n', (size_t)(end - p))) != NULL) {
@@ -141,13 +158,15 @@ static int solve_stream(solve_ctx *c, FILE *in, const char *in_path)
         have = (size_t)(end - p);
         memmove(buf, p, have);
         if (eof) {
-            if (ferror(in)) {
-                fprintf(stderr, "psdrx solve: read error on input \"%s\"\n", in_path);
-                rc = PSDRX_EXIT_IO;
-            } else if (have && solve_line(c, buf, have) != 0) {
+            if (have && solve_line(c, buf, have) != 0)
                 goto io_err;
-            }
             break;
+        }
+        if (streaming && (flush_out(c) != 0 || fflush(c->out) != 0)) {
+            if (!c->werr)
+                fprintf(stderr, "psdrx solve: write error on output \"%s\"\n", c->out_path);
+            c->werr = 1;
+            goto io_err;
         }
     }
     free(buf);

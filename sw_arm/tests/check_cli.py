@@ -230,6 +230,24 @@ def check_block_io(exe, tmp):
         raise Fail(f"block I/O: long line or bad-line message wrong: {got[1]} {err[-300:]}")
     if len(set(got[2:-2])) != 1 or json.loads(got[0]) != json.loads(got[2]):
         raise Fail("block I/O: identical input lines give different output lines")
+    # a pipe streams: the answer to a line comes before the input ends (psdrx run --raw | solve)
+    import select
+    pr = subprocess.Popen(exe + ["solve", "--config", p], stdin=subprocess.PIPE,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        for k in range(2):
+            pr.stdin.write((ok + "\n").encode())
+            pr.stdin.flush()
+            if not select.select([pr.stdout], [], [], 20)[0]:
+                raise Fail(f"solve on a pipe: no output for line {k + 1} before the input ends")
+            if json.loads(pr.stdout.readline())["status"] != "ok":
+                raise Fail("solve on a pipe: wrong status")
+        pr.stdin.close()
+        if pr.wait(timeout=30) != 0 or pr.stdout.read():
+            raise Fail("solve on a pipe: exit code or extra output")
+    finally:
+        if pr.poll() is None:
+            pr.kill()
 
 
 def check_run(exe, fake_pl, tmp, native):
