@@ -319,6 +319,47 @@ always @(posedge clk) begin
     end
 end
 
+// LFSR masks {ones, top, p2 taps, p1 taps} (state s[j] = a[k+j], taps of psdrx.gold)
+function [NMAX-1:0] mask_of(input [3:0] n, input p2);
+    reg [9:0] mm;
+    begin
+        case (n)
+            4'd5:    mm = p2 ? 10'b00000_11101 : 10'b00000_00101;
+            4'd6:    mm = p2 ? 10'b0000_100111 : 10'b0000_000011;
+            4'd9:    mm = p2 ? 10'b0_001011001 : 10'b0_000010001;
+            default: mm = p2 ? 10'b1101001101  : 10'b0000001001;
+        endcase
+        mask_of = mm[NMAX-1:0];
+    end
+endfunction
+
+function [4*NMAX-1:0] masks_of(input [3:0] n);
+    integer i;
+    reg [NMAX-1:0] ones, top;
+    begin
+        for (i = 0; i < NMAX; i = i + 1) begin
+            ones[i] = (i < n);
+            top[i] = (i[3:0] == n - 4'd1);
+        end
+        masks_of = {ones, top, mask_of(n, 1'b1), mask_of(n, 1'b0)};
+    end
+endfunction
+
+// shared by all slots: pending (sampled configuration), current (committed at the
+// boundary), scanned (the period whose electrode pass runs after the boundary)
+reg [4*NMAX-1:0] msk_pend_reg, msk_cur_reg, msk_scan_reg;
+always @(posedge clk) begin
+    if (slot_load_reg) begin
+        msk_pend_reg <= masks_of(cfg_n_hold_reg);
+    end
+    if (commit_reg) begin
+        msk_cur_reg <= msk_pend_reg;
+    end
+    if (e_state_reg == E_LANE && fin_reg && !ph_reg && q_reg == 0) begin
+        msk_scan_reg <= msk_cur_reg;
+    end
+end
+
 genvar g;
 generate
     for (g = 0; g < NSLOTS; g = g + 1) begin : g_slot
@@ -330,6 +371,9 @@ generate
             .pend_ready(slot_ready[g]),
             .commit(commit_reg),
             .cur_index(cur_index[11*g +: 11]),
+            .msk_pend(msk_pend_reg),
+            .msk_cur(msk_cur_reg),
+            .msk_scan(msk_scan_reg),
             .lane_valid(lane_valid),
             .lane_q(q_reg),
             .lane_first_word(lane_first),

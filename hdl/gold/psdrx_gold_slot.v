@@ -45,6 +45,14 @@ module psdrx_gold_slot #
     output wire [10:0]            cur_index,
 
     /*
+     * LFSR masks {ones, top, p2 taps, p1 taps} of the pending, current and scanned
+     * (previous period's) code degree, shared by all slots (psdrx_gold_path)
+     */
+    input  wire [4*NMAX-1:0]      msk_pend,
+    input  wire [4*NMAX-1:0]      msk_cur,
+    input  wire [4*NMAX-1:0]      msk_scan,
+
+    /*
      * Lane control (shared by all slots)
      */
     input  wire                   lane_valid,
@@ -97,33 +105,11 @@ end
 /*
  * LFSR helpers: state s[j] = a[k+j] (j < n), output a[k] = s[0]
  */
-function [NMAX-1:0] mask_of(input [3:0] n, input p2);
-    reg [9:0] m;
-    begin
-        case (n)
-            4'd5:    m = p2 ? 10'b00000_11101 : 10'b00000_00101;
-            4'd6:    m = p2 ? 10'b0000_100111 : 10'b0000_000011;
-            4'd9:    m = p2 ? 10'b0_001011001 : 10'b0_000010001;
-            default: m = p2 ? 10'b1101001101  : 10'b0000001001;
-        endcase
-        mask_of = m[NMAX-1:0];
-    end
-endfunction
-
 function [NMAX-1:0] ones_of(input [3:0] n);
     integer i;
     begin
         for (i = 0; i < NMAX; i = i + 1) begin
             ones_of[i] = (i < n);
-        end
-    end
-endfunction
-
-function [NMAX-1:0] top_of(input [3:0] n);
-    integer i;
-    begin
-        for (i = 0; i < NMAX; i = i + 1) begin
-            top_of[i] = (i[3:0] == n - 4'd1);
         end
     end
 endfunction
@@ -162,8 +148,12 @@ assign pend_ready = !jump_busy_reg;
 assign cur_index = cur_idx_reg;
 
 wire [10:0] cfg_len = (11'd1 << cfg_n) - 11'd1;
-reg [NMAX-1:0] p_m1_reg, p_m2_reg, p_top_reg, p_ones_reg;
-reg [NMAX-1:0] c_m1_reg, c_m2_reg, c_top_reg, c_ones_reg;
+wire [NMAX-1:0] p_m2_reg = msk_pend[1*NMAX +: NMAX];
+wire [NMAX-1:0] p_top_reg = msk_pend[2*NMAX +: NMAX];
+wire [NMAX-1:0] c_m1_reg = msk_cur[0*NMAX +: NMAX];
+wire [NMAX-1:0] c_m2_reg = msk_cur[1*NMAX +: NMAX];
+wire [NMAX-1:0] c_top_reg = msk_cur[2*NMAX +: NMAX];
+wire [NMAX-1:0] c_ones_reg = msk_cur[3*NMAX +: NMAX];
 wire [NMAX-1:0] jv1 = fwd(jump_v_reg, p_m2_reg, p_top_reg);
 wire [NMAX-1:0] jv4 = fwd(fwd(fwd(jv1, p_m2_reg, p_top_reg), p_m2_reg, p_top_reg), p_m2_reg, p_top_reg);
 
@@ -174,10 +164,6 @@ always @(posedge clk) begin
         pend_use_u_reg <= cfg_index != cfg_len + 11'd1;
         pend_use_v_reg <= cfg_index != cfg_len;
         jump_v_reg <= ones_of(cfg_n);
-        p_m1_reg <= mask_of(cfg_n, 1'b0);
-        p_m2_reg <= mask_of(cfg_n, 1'b1);
-        p_top_reg <= top_of(cfg_n);
-        p_ones_reg <= ones_of(cfg_n);
         jump_rem_reg <= (cfg_index < cfg_len) ? cfg_index : 11'd0;
         jump_busy_reg <= 1'b1;
     end else if (jump_busy_reg) begin
@@ -197,10 +183,6 @@ always @(posedge clk) begin
         cur_use_u_reg <= pend_use_u_reg;
         cur_use_v_reg <= pend_use_v_reg;
         cur_init_v_reg <= jump_v_reg;
-        c_m1_reg <= p_m1_reg;
-        c_m2_reg <= p_m2_reg;
-        c_top_reg <= p_top_reg;
-        c_ones_reg <= p_ones_reg;
     end
     if (rst) begin
         jump_busy_reg <= 1'b0;
@@ -422,7 +404,12 @@ reg z_cap_reg, end_go_reg;
 
 reg scan_use_u_reg, scan_use_v_reg;
 reg [3:0] scan_n_reg;
-reg [NMAX-1:0] s_m1_reg, s_m2_reg, s_top_reg;
+wire [NMAX-1:0] s_m1_reg = msk_scan[0*NMAX +: NMAX];
+wire [NMAX-1:0] s_m2_reg = msk_scan[1*NMAX +: NMAX];
+wire [NMAX-1:0] s_top_reg = msk_scan[2*NMAX +: NMAX];
+// verilator lint_off UNUSEDSIGNAL
+wire msk_unused = ^{msk_pend[0 +: NMAX], msk_pend[3*NMAX +: NMAX], msk_scan[3*NMAX +: NMAX]};
+// verilator lint_on UNUSEDSIGNAL
 
 wire t_upd = f_first_reg || (f_gm_reg > t_m_reg);
 wire [35:0] t_pma1_e = f_first_reg ? 36'd0 : t_pma1_reg;
@@ -447,9 +434,6 @@ always @(posedge clk) begin
             scan_use_u_reg <= cur_use_u_reg;
             scan_use_v_reg <= cur_use_v_reg;
             scan_n_reg <= cur_n_reg;
-            s_m1_reg <= c_m1_reg;
-            s_m2_reg <= c_m2_reg;
-            s_top_reg <= c_top_reg;
         end
         if (t_upd) begin
             t_m_reg <= f_gm_reg;
