@@ -155,7 +155,6 @@ wire [NMAX-1:0] c_m2_reg = msk_cur[1*NMAX +: NMAX];
 wire [NMAX-1:0] c_top_reg = msk_cur[2*NMAX +: NMAX];
 wire [NMAX-1:0] c_ones_reg = msk_cur[3*NMAX +: NMAX];
 wire [NMAX-1:0] jv1 = fwd(jump_v_reg, p_m2_reg, p_top_reg);
-wire [NMAX-1:0] jv4 = fwd(fwd(fwd(jv1, p_m2_reg, p_top_reg), p_m2_reg, p_top_reg), p_m2_reg, p_top_reg);
 
 always @(posedge clk) begin
     if (cfg_load) begin
@@ -167,10 +166,7 @@ always @(posedge clk) begin
         jump_rem_reg <= (cfg_index < cfg_len) ? cfg_index : 11'd0;
         jump_busy_reg <= 1'b1;
     end else if (jump_busy_reg) begin
-        if (jump_rem_reg >= 11'd4) begin
-            jump_v_reg <= jv4;
-            jump_rem_reg <= jump_rem_reg - 11'd4;
-        end else if (jump_rem_reg != 0) begin
+        if (jump_rem_reg != 0) begin
             jump_v_reg <= jv1;
             jump_rem_reg <= jump_rem_reg - 11'd1;
         end else begin
@@ -266,11 +262,14 @@ endfunction
 
 wire [AWD-1:0] y_i_ext = {{(AWD-8){lane_y_i[7]}}, lane_y_i};
 wire [AWD-1:0] y_q_ext = {{(AWD-8){lane_y_q[7]}}, lane_y_q};
+// the second lag of the last word is l = N (does not exist): it stays 0 from m = 0 on
+wire [AWD-1:0] y1_i_ext = a_last_reg ? {AWD{1'b0}} : y_i_ext;
+wire [AWD-1:0] y1_q_ext = a_last_reg ? {AWD{1'b0}} : y_q_ext;
 wire [4*AWD-1:0] old_w = rd_reg;
 wire [AWD-1:0] new_i0 = acc_step(old_w[0*AWD +: AWD], y_i_ext, a_c0_reg);
 wire [AWD-1:0] new_q0 = acc_step(old_w[1*AWD +: AWD], y_q_ext, a_c0_reg);
-wire [AWD-1:0] new_i1 = acc_step(old_w[2*AWD +: AWD], y_i_ext, a_c1_reg);
-wire [AWD-1:0] new_q1 = acc_step(old_w[3*AWD +: AWD], y_q_ext, a_c1_reg);
+wire [AWD-1:0] new_i1 = acc_step(old_w[2*AWD +: AWD], y1_i_ext, a_c1_reg & !a_last_reg);
+wire [AWD-1:0] new_q1 = acc_step(old_w[3*AWD +: AWD], y1_q_ext, a_c1_reg & !a_last_reg);
 wire [4*AWD-1:0] new_w = {new_q1, new_i1, new_q0, new_i0};
 
 always @(posedge clk) begin
@@ -294,9 +293,7 @@ always @(posedge clk) begin
     c_q_reg <= a_q_reg;
     c_u_reg <= a_u_reg;
     c_v_reg <= a_v_reg;
-    c_v_vals[0 +: 2*AWD] <= new_w[0 +: 2*AWD];
-    // the second lag of the last word is l = N (does not exist): power 0
-    c_v_vals[2*AWD +: 2*AWD] <= a_last_reg ? {2*AWD{1'b0}} : new_w[2*AWD +: 2*AWD];
+    c_v_vals <= new_w;
     if (rst) begin
         c_valid_reg <= 1'b0;
     end
