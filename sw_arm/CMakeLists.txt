@@ -60,6 +60,11 @@ target_include_directories(yyjson SYSTEM PUBLIC ${PSDRX_YYJSON_DIR}/src)
 # JSON Pointer/Patch/merge utilities are not used; third-party code: no project warnings
 target_compile_definitions(yyjson PUBLIC YYJSON_DISABLE_UTILS=1)
 target_compile_options(yyjson PRIVATE -w -O2)
+if(PSDRX_SANITIZE)
+  # ASan on yyjson too (memory errors at its boundary with our code), but not UBSan: UBSan
+  # makes this 10k-line file take minutes to compile; our own code keeps ASan + UBSan
+  target_compile_options(yyjson PRIVATE -O1 -g0 -fno-sanitize=undefined)
+endif()
 
 add_library(psdrx_core STATIC src/core.c src/calib.c src/config.c src/json.c src/records.c src/regio.c
             src/run.c)
@@ -85,7 +90,9 @@ if(PSDRX_FUZZ)
   target_link_options(fuzz_records PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(fuzz_records PRIVATE psdrx_core)
   target_compile_options(psdrx_core PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
-  target_compile_options(yyjson PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  # coverage + ASan inside yyjson so the fuzzer explores its parser (UBSan only on our code,
+  # see above)
+  target_compile_options(yyjson PRIVATE -O1 -g0 -fsanitize=fuzzer-no-link,address)
 endif()
 
 if(PSDRX_TESTS)
