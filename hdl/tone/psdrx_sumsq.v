@@ -19,6 +19,12 @@
  * the newest complete one is shown when the lock drops), so a reader holding
  * the lock never mixes two windows.
  *
+ * Lanes are time-shared: a beat is latched and processed as SER items in the next
+ * SER cycles, item g covering the G = NCH/SER lanes ch = l*SER + g (l = 0 .. G-1) with
+ * G parallel lane units (SER = 4 when NCH is a multiple of 4, else 2 or 1). The band
+ * beats of psdrx_iir_bank are 6 cycles apart, so SER <= 4 items always finish before the
+ * next beat; every (lane, band) memory word is touched once per decimated sample.
+ *
  * Read port: res_rd_addr = {lane, band} (band field BW bits) -> res_rd_data two
  * cycles later. Widths: hop sums 2*DW-2+HOP_W bits, window sums RES_W =
  * 2*DW-2+HOP_W+KW bits; neither can overflow by construction.
@@ -67,6 +73,11 @@ localparam SQ_W = 2*DW - 1;
 localparam PART_W = 2*DW - 2 + HOP_W;
 localparam RES_W = PART_W + KW;
 localparam KMAX = 1 << KW;
+// lane time-sharing: SER items per beat, G lanes per item
+localparam SER = (NCH % 4 == 0) ? 4 : (NCH % 2 == 0) ? 2 : 1;
+localparam G = NCH / SER;
+localparam GW = (SER > 1) ? $clog2(SER) : 1;
+localparam LW = (G > 1) ? $clog2(G) : 1;
 
 initial begin
     if (NCH < 1 || NBT < 1) begin
@@ -113,7 +124,18 @@ reg [BW-1:0] a_band_reg;
 reg          b_valid_reg, b_last_reg, b_hop_end_reg, b_pub_reg;
 reg [BW-1:0] b_band_reg;
 
-wire [KW+BW-1:0] ring_addr = {slot_reg[KW-1:0], in_band};
+// beat latch and item issue
+reg  [NCH*DW-1:0] beat_data_reg;
+reg  [BW-1:0]     beat_band_reg;
+reg               beat_last_reg;
+reg               it_active_reg;
+reg  [GW-1:0]     it_g_reg;
+wire              it_valid = it_active_reg;
+wire              it_glast = {{(32-GW){1'b0}}, it_g_reg} == SER - 1;
+wire              it_last = beat_last_reg && it_glast;
+
+wire [GW+KW+BW-1:0] ring_addr = {it_g_reg, slot_reg[KW-1:0], beat_band_reg};
+reg  [GW-1:0] a_g_reg, b_g_reg;
 
 always @(posedge clk) begin
     if (srst) begin
@@ -142,11 +164,23 @@ always @(posedge clk) begin
         res_valid_reg <= 1'b0;
         a_valid_reg <= 1'b0;
         b_valid_reg <= 1'b0;
+        it_active_reg <= 1'b0;
+        it_g_reg <= {GW{1'b0}};
     end else begin
         res_valid_reg <= 1'b0;
-        a_valid_reg <= in_valid;
+        a_valid_reg <= it_valid;
         b_valid_reg <= a_valid_reg;
-        if (in_valid && publish) begin
+        if (in_valid) begin
+            it_active_reg <= 1'b1;
+            it_g_reg <= {GW{1'b0}};
+        end else if (it_active_reg) begin
+            if (it_glast) begin
+                it_active_reg <= 1'b0;
+            end else begin
+                it_g_reg <= it_g_reg + 1'b1;
+            end
+        end
+        if (it_valid && publish) begin
             pub_inflight_reg <= 1'b1;
         end
         // end of a sample: advance hop / ring counters
@@ -174,8 +208,15 @@ always @(posedge clk) begin
             res_valid_reg <= 1'b1;
         end
     end
-    a_band_reg <= in_band;
-    a_last_reg <= in_last;
+    if (in_valid) begin
+        beat_data_reg <= in_data;
+        beat_band_reg <= in_band;
+        beat_last_reg <= in_last;
+    end
+    a_band_reg <= beat_band_reg;
+    a_last_reg <= it_last;
+    a_g_reg <= it_g_reg;
+    b_g_reg <= a_g_reg;
     a_hop_start_reg <= hop_start;
     a_hop_end_reg <= hop_end;
     a_full_reg <= win_full;
@@ -190,18 +231,24 @@ end
 assign res_seq = buf_seq_reg[front_reg];
 assign res_valid = res_valid_reg;
 
-// ---------------- lanes ----------------
-wire [NCH*RES_W-1:0] lane_rd_data;
-reg  [CHW-1:0]       rd_ch_reg;
+// ---------------- lane units ----------------
+wire [G*RES_W-1:0]   unit_rd_data;
+reg  [LW-1:0]        rd_l_reg;
 reg  [RES_W-1:0]     res_rd_data_reg;
+// read address lane ch = l*SER + g
+wire [31:0]          rd_ch = {{(32-CHW){1'b0}}, res_rd_addr[CHW+BW-1:BW]};
+/* verilator lint_off UNUSEDSIGNAL */
+wire [31:0]          rd_g = rd_ch % SER;
+wire [31:0]          rd_l = rd_ch / SER;
+/* verilator lint_on UNUSEDSIGNAL */
 
-genvar ch;
+genvar un;
 generate
-    for (ch = 0; ch < NCH; ch = ch + 1) begin : g_lane
-        reg  [PART_W-1:0] hop_mem  [0:(1<<BW)-1];
-        reg  [RES_W-1:0]  win_mem  [0:(1<<BW)-1];
-        reg  [PART_W-1:0] ring_mem [0:(1<<(KW+BW))-1];
-        reg  [RES_W-1:0]  res_mem  [0:(1<<(BW+1))-1];
+    for (un = 0; un < G; un = un + 1) begin : g_lane
+        reg  [PART_W-1:0] hop_mem  [0:(1<<(GW+BW))-1];
+        reg  [RES_W-1:0]  win_mem  [0:(1<<(GW+BW))-1];
+        reg  [PART_W-1:0] ring_mem [0:(1<<(GW+KW+BW))-1];
+        reg  [RES_W-1:0]  res_mem  [0:(1<<(1+GW+BW))-1];
         reg  [SQ_W-1:0]   a_sq_reg;
         reg  [PART_W-1:0] a_hop_reg;
         reg  [RES_W-1:0]  a_win_reg;
@@ -209,9 +256,19 @@ generate
         reg  [PART_W-1:0] b_part_reg;
         reg  [RES_W-1:0]  b_win_reg;
         reg  [PART_W-1:0] b_ring_reg;
-        reg  [KW+BW-1:0]  b_ring_addr_reg, a_ring_addr_reg;
+        reg  [GW+KW+BW-1:0] b_ring_addr_reg, a_ring_addr_reg;
         reg  [RES_W-1:0]  rd_reg;
-        wire signed [DW-1:0] y = in_data[ch*DW +: DW];
+        // lane l*SER + g of the latched beat
+        reg  signed [DW-1:0] y;
+        integer gi;
+        always @* begin
+            y = beat_data_reg[(un*SER)*DW +: DW];
+            for (gi = 1; gi < SER; gi = gi + 1) begin
+                if ({{(32-GW){1'b0}}, it_g_reg} == gi) begin
+                    y = beat_data_reg[(un*SER + gi)*DW +: DW];
+                end
+            end
+        end
         /* verilator lint_off UNUSEDSIGNAL */
         wire signed [2*DW-1:0] y_sq = y * y;
         /* verilator lint_on UNUSEDSIGNAL */
@@ -220,8 +277,8 @@ generate
         always @(posedge clk) begin
             // stage A: square, read the three memories
             a_sq_reg <= y_sq[SQ_W-1:0];
-            a_hop_reg <= hop_mem[in_band];
-            a_win_reg <= win_mem[in_band];
+            a_hop_reg <= hop_mem[{it_g_reg, beat_band_reg}];
+            a_win_reg <= win_mem[{it_g_reg, beat_band_reg}];
             a_ring_reg <= ring_mem[ring_addr];
             a_ring_addr_reg <= ring_addr;
             // stage B: new hop partial, window base, value leaving the window
@@ -232,26 +289,26 @@ generate
             // stage C: write back
             if (b_valid_reg) begin
                 if (b_hop_end_reg) begin
-                    win_mem[b_band_reg] <= win_new;
+                    win_mem[{b_g_reg, b_band_reg}] <= win_new;
                     ring_mem[b_ring_addr_reg] <= b_part_reg;
                     if (b_pub_reg) begin
-                        res_mem[{!front_reg, b_band_reg}] <= win_new;
+                        res_mem[{!front_reg, b_g_reg, b_band_reg}] <= win_new;
                     end
                 end else begin
-                    hop_mem[b_band_reg] <= b_part_reg;
+                    hop_mem[{b_g_reg, b_band_reg}] <= b_part_reg;
                 end
             end
             // read port (front buffer)
-            rd_reg <= res_mem[{front_reg, res_rd_addr[BW-1:0]}];
+            rd_reg <= res_mem[{front_reg, rd_g[GW-1:0], res_rd_addr[BW-1:0]}];
         end
 
-        assign lane_rd_data[ch*RES_W +: RES_W] = rd_reg;
+        assign unit_rd_data[un*RES_W +: RES_W] = rd_reg;
     end
 endgenerate
 
 always @(posedge clk) begin
-    rd_ch_reg <= res_rd_addr[CHW+BW-1:BW];
-    res_rd_data_reg <= lane_rd_data[rd_ch_reg*RES_W +: RES_W];
+    rd_l_reg <= rd_l[LW-1:0];
+    res_rd_data_reg <= unit_rd_data[rd_l_reg*RES_W +: RES_W];
 end
 
 assign res_rd_data = res_rd_data_reg;

@@ -100,13 +100,20 @@ class ToneHwParams:
     def latency_cycles(self) -> int:
         """Clock edges from the acceptance of the last ADC sample of a window to res_valid.
 
-        CIC (ORDER + 1) + bank start (1) + MAC issue up to the read of the last band's
-        output state (6*(NSEC-1)*NBT + 6*(NBT-1)) + read and output registers (3)
-        + sum-of-squares pipeline and buffer swap (5). Checked against the RTL by
-        sim/tb/tone_path (run_latency).
+        CIC (latch, lane_ser*ORDER time-shared comb steps, output register: lane_ser*ORDER
+        + 2) + bank start (1) + MAC issue up to the read of the last band's output state
+        (6*(NSEC-1)*NBT + 6*(NBT-1)) + read and output registers (3) + sum-of-squares beat
+        latch and lane items (lane_ser) + pipeline and buffer swap (5). Checked against the
+        RTL by sim/tb/tone_path (run_latency).
         """
         issue = 6 * (self.nsec - 1) * self.nbt + 6 * (self.nbt - 1)
-        return (self.cic_order + 1) + 1 + issue + 3 + 5
+        return (self.lane_ser * self.cic_order + 2) + 1 + issue + 3 + self.lane_ser + 5
+
+    @property
+    def lane_ser(self) -> int:
+        """Lane time-sharing factor of the CIC comb engine and of psdrx_sumsq (4, 2 or 1):
+        the lanes are processed in lane_ser groups of nch / lane_ser lanes."""
+        return 4 if self.nch % 4 == 0 else 2 if self.nch % 2 == 0 else 1
 
     def fs_dec(self, fs: float = FS_ADC) -> float:
         return fs / self.decim
