@@ -634,103 +634,20 @@ always @* begin
         14'h00c9: wr_hit = 1'b1;
         14'h00ca: wr_hit = 1'b1;
         14'h00cb: wr_hit = 1'b1;
-        14'h0400: wr_hit = 1'b1;
-        14'h0440: wr_hit = 1'b1;
-        14'h0441: wr_hit = 1'b1;
-        14'h0442: wr_hit = 1'b1;
-        14'h0443: wr_hit = 1'b1;
-        14'h0444: wr_hit = 1'b1;
-        14'h0445: wr_hit = 1'b1;
-        14'h0446: wr_hit = 1'b1;
-        14'h0447: wr_hit = 1'b1;
-        14'h0448: wr_hit = 1'b1;
-        14'h0449: wr_hit = 1'b1;
-        14'h044a: wr_hit = 1'b1;
-        14'h044b: wr_hit = 1'b1;
-        14'h044c: wr_hit = 1'b1;
-        14'h044d: wr_hit = 1'b1;
-        14'h044e: wr_hit = 1'b1;
-        14'h044f: wr_hit = 1'b1;
-        14'h0450: wr_hit = 1'b1;
-        14'h0451: wr_hit = 1'b1;
-        14'h0452: wr_hit = 1'b1;
-        14'h0453: wr_hit = 1'b1;
-        14'h0454: wr_hit = 1'b1;
-        14'h0455: wr_hit = 1'b1;
-        14'h0456: wr_hit = 1'b1;
-        14'h0457: wr_hit = 1'b1;
-        14'h0458: wr_hit = 1'b1;
-        14'h0459: wr_hit = 1'b1;
-        14'h045a: wr_hit = 1'b1;
-        14'h045b: wr_hit = 1'b1;
-        14'h045c: wr_hit = 1'b1;
-        14'h045d: wr_hit = 1'b1;
-        14'h045e: wr_hit = 1'b1;
-        14'h045f: wr_hit = 1'b1;
-        14'h0460: wr_hit = 1'b1;
-        14'h0461: wr_hit = 1'b1;
-        14'h0462: wr_hit = 1'b1;
-        14'h0463: wr_hit = 1'b1;
-        14'h0464: wr_hit = 1'b1;
-        14'h0465: wr_hit = 1'b1;
-        14'h0466: wr_hit = 1'b1;
-        14'h0467: wr_hit = 1'b1;
-        14'h0800: wr_hit = 1'b1;
-        14'h0801: wr_hit = 1'b1;
-        14'h0840: wr_hit = 1'b1;
-        14'h0841: wr_hit = 1'b1;
-        14'h0842: wr_hit = 1'b1;
-        14'h0843: wr_hit = 1'b1;
-        14'h0844: wr_hit = 1'b1;
-        14'h0845: wr_hit = 1'b1;
-        14'h0846: wr_hit = 1'b1;
-        14'h0847: wr_hit = 1'b1;
-        14'h0848: wr_hit = 1'b1;
-        14'h0849: wr_hit = 1'b1;
-        14'h084a: wr_hit = 1'b1;
-        14'h084b: wr_hit = 1'b1;
-        14'h084c: wr_hit = 1'b1;
-        14'h0850: wr_hit = 1'b1;
-        14'h0851: wr_hit = 1'b1;
-        14'h0852: wr_hit = 1'b1;
-        14'h0853: wr_hit = 1'b1;
-        14'h0854: wr_hit = 1'b1;
-        14'h0855: wr_hit = 1'b1;
-        14'h0856: wr_hit = 1'b1;
-        14'h0857: wr_hit = 1'b1;
-        14'h0858: wr_hit = 1'b1;
-        14'h0859: wr_hit = 1'b1;
-        14'h085a: wr_hit = 1'b1;
-        14'h085b: wr_hit = 1'b1;
-        14'h085c: wr_hit = 1'b1;
-        14'h0860: wr_hit = 1'b1;
-        14'h0861: wr_hit = 1'b1;
-        14'h0862: wr_hit = 1'b1;
-        14'h0863: wr_hit = 1'b1;
-        14'h0864: wr_hit = 1'b1;
-        14'h0865: wr_hit = 1'b1;
-        14'h0866: wr_hit = 1'b1;
-        14'h0867: wr_hit = 1'b1;
-        14'h0868: wr_hit = 1'b1;
-        14'h0869: wr_hit = 1'b1;
-        14'h086a: wr_hit = 1'b1;
-        14'h086b: wr_hit = 1'b1;
-        14'h086c: wr_hit = 1'b1;
-        14'h0870: wr_hit = 1'b1;
-        14'h0871: wr_hit = 1'b1;
-        14'h0872: wr_hit = 1'b1;
-        14'h0873: wr_hit = 1'b1;
-        14'h0874: wr_hit = 1'b1;
-        14'h0875: wr_hit = 1'b1;
-        14'h0876: wr_hit = 1'b1;
-        14'h0877: wr_hit = 1'b1;
-        14'h0878: wr_hit = 1'b1;
-        14'h0879: wr_hit = 1'b1;
-        14'h087a: wr_hit = 1'b1;
-        14'h087b: wr_hit = 1'b1;
-        14'h087c: wr_hit = 1'b1;
         default: wr_hit = 1'b0;
     endcase
+    if (wr_word[13:7] == 7'h8) begin
+        case (wr_word[6:0])
+            7'd0, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd77, 7'd78, 7'd79, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd93, 7'd94, 7'd95, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103: wr_hit = 1'b1;
+            default: ;
+        endcase
+    end
+    if (wr_word[13:7] == 7'h10) begin
+        case (wr_word[6:0])
+            7'd0, 7'd1, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103, 7'd104, 7'd105, 7'd106, 7'd107, 7'd108, 7'd112, 7'd113, 7'd114, 7'd115, 7'd116, 7'd117, 7'd118, 7'd119, 7'd120, 7'd121, 7'd122, 7'd123, 7'd124: wr_hit = 1'b1;
+            default: ;
+        endcase
+    end
 end
 
 reg wr_ack_reg, wr_err_reg;
@@ -788,103 +705,20 @@ always @* begin
         14'h00c9: begin rd_hit = 1'b1; rd_mux[15:0] = replay_addr_addr_reg; end
         14'h00ca: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_lo_data_reg; end
         14'h00cb: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_hi_data_reg; end
-        14'h0400: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0440: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0442: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0444: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0446: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0448: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h044a: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h044c: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h044e: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0450: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0452: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0454: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0456: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0458: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h045a: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h045c: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h045e: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0460: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0462: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0464: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0466: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0441: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0443: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0445: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0447: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0449: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h044b: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h044d: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h044f: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0451: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0453: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0455: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0457: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0459: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h045b: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h045d: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h045f: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0461: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0463: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0465: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0467: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
-        14'h0800: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0801: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0840: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0842: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0844: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0846: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0850: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0852: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0854: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0856: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0860: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0862: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0864: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0866: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0870: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0872: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0874: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0876: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0841: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0843: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0845: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0847: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0851: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0853: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0855: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0857: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0861: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0863: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0865: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0867: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0871: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0873: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0875: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0877: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0848: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0858: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0868: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0878: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0849: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0859: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0869: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h0879: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h084a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h085a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h086a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h087a: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h084b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h085b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h086b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h087b: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h084c: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h085c: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h086c: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
-        14'h087c: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
         default: ;
     endcase
+    if (rd_word[13:7] == 7'h8) begin
+        case (rd_word[6:0])
+            7'd0, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd77, 7'd78, 7'd79, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd93, 7'd94, 7'd95, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end
+            default: ;
+        endcase
+    end
+    if (rd_word[13:7] == 7'h10) begin
+        case (rd_word[6:0])
+            7'd0, 7'd1, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103, 7'd104, 7'd105, 7'd106, 7'd107, 7'd108, 7'd112, 7'd113, 7'd114, 7'd115, 7'd116, 7'd117, 7'd118, 7'd119, 7'd120, 7'd121, 7'd122, 7'd123, 7'd124: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
+            default: ;
+        endcase
+    end
 end
 
 // stage 1: decode registered, external read strobes issued

@@ -377,12 +377,23 @@ def gen_verilog(regs, externals):
     w("    case (wr_word)")
     mapped = []
     for r in regs:
+        if r.ext:
+            continue
         for idx, a in r.elements():
             mapped.append(a)
     for a in sorted(mapped):
         w(f"        {ww}'h{a >> 2:04x}: wr_hit = 1'b1;")
     w("        default: wr_hit = 1'b0;")
     w("    endcase")
+    for e in externals:
+        ab = e.addr_bits
+        words = sorted({(a - e.base) // 4 for r in e.regs for _, a in r.elements()})
+        w(f"    if (wr_word[{ww - 1}:{ab}] == {ww - ab}'h{(e.base >> 2) >> ab:x}) begin")
+        w(f"        case (wr_word[{ab - 1}:0])")
+        w("            " + ", ".join(f"{ab}'d{k}" for k in words) + ": wr_hit = 1'b1;")
+        w("            default: ;")
+        w("        endcase")
+        w("    end")
     w("end")
     w("")
     w("reg wr_ack_reg, wr_err_reg;")
@@ -434,12 +445,18 @@ def gen_verilog(regs, externals):
                     val = f"{vn}_{f.name.lower()}_reg"
                 parts.append(f"rd_mux{sl} = {val};")
             w(f"        {ww}'h{a >> 2:04x}: begin rd_hit = 1'b1; {' '.join(parts)} end")
-    for j, e in enumerate(externals):
-        for r in e.regs:
-            for idx, a in r.elements():
-                w(f"        {ww}'h{a >> 2:04x}: begin rd_hit = 1'b1; rd_ext[{j}] = 1'b1; end")
     w("        default: ;")
     w("    endcase")
+    # external areas: area select on the high word bits, mapped words on the low bits
+    for j, e in enumerate(externals):
+        ab = e.addr_bits
+        words = sorted({(a - e.base) // 4 for r in e.regs for _, a in r.elements()})
+        w(f"    if (rd_word[{ww - 1}:{ab}] == {ww - ab}'h{(e.base >> 2) >> ab:x}) begin")
+        w(f"        case (rd_word[{ab - 1}:0])")
+        w("            " + ", ".join(f"{ab}'d{k}" for k in words) + f": begin rd_hit = 1'b1; rd_ext[{j}] = 1'b1; end")
+        w("            default: ;")
+        w("        endcase")
+        w("    end")
     w("end")
     w("")
     w("// stage 1: decode registered, external read strobes issued")
