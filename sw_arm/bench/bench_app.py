@@ -51,6 +51,9 @@ def pin():
 
 
 STAGES = ("psdrx_record_parse", "psdrx_solve", "psdrx_format_result_ex")
+# yyjson's number conversions (exclusive cost): the decimal -> double reader and the shortest
+# round-trip double -> decimal writer
+KERNELS = ("yyjson_read_opts", "write_f64_raw")
 
 
 def callgrind_ir(cmd, outfile=None):
@@ -67,9 +70,11 @@ def callgrind_ir(cmd, outfile=None):
         return total
     ann = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", outfile],
                          capture_output=True, text=True, check=True).stdout
+    excl = subprocess.run(["callgrind_annotate", "--threshold=100", outfile],
+                          capture_output=True, text=True, check=True).stdout
     stages = {}
-    for f in STAGES:
-        mm = re.search(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*:" + f + r"\s", ann, re.M)
+    for f, text in [(f, ann) for f in STAGES] + [(f, excl) for f in KERNELS]:
+        mm = re.search(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*:" + f + r"\s", text, re.M)
         if not mm:
             raise RuntimeError(f"callgrind_annotate: no line for {f}")
         stages[f] = int(mm.group(1).replace(",", ""))
@@ -150,6 +155,7 @@ def main():
     ir_cli = (tot2 - tot1) / m
     split = {f: (st2[f] - st1[f]) / m for f in STAGES}
     split["other"] = ir_cli - sum(split.values())
+    kern = {f: (st2[f] - st1[f]) / m for f in KERNELS}
     res = {
         "records": a.records,
         "host_cpu": next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo")
@@ -162,7 +168,9 @@ def main():
         "c_cli_instructions_split": {"parse": split["psdrx_record_parse"],
                                      "solve": split["psdrx_solve"],
                                      "format": split["psdrx_format_result_ex"],
-                                     "other": split["other"]},
+                                     "other": split["other"],
+                                     "of_parse_yyjson_read": kern["yyjson_read_opts"],
+                                     "of_format_yyjson_f64_writer": kern["write_f64_raw"]},
         "c_cli_over_numpy": (a.records / t_cli) / (a.records / t_np),
         "c_library_over_numpy": lib["positions_per_s"] / (a.records / t_np),
         "meets": {"c_cli_positions_per_s": a.records / t_cli >= TARGET_PPS,
@@ -192,7 +200,8 @@ def main():
           f"{res['c_cli_over_numpy']:>9.2f}{ir_cli:>16.0f}")
     sp = res["c_cli_instructions_split"]
     print(f"  CLI instructions per line: parse {sp['parse']:.0f}, solve {sp['solve']:.0f}, "
-          f"format {sp['format']:.0f}, other {sp['other']:.0f}")
+          f"format {sp['format']:.0f}, other {sp['other']:.0f} (yyjson: reader "
+          f"{sp['of_parse_yyjson_read']:.0f}, f64 writer {sp['of_format_yyjson_f64_writer']:.0f})")
     mt = res["meets"]
     print(f"  targets: >= {TARGET_PPS:.0e} positions/s (library {ok(mt['c_library_positions_per_s'])}"
           f", CLI {ok(mt['c_cli_positions_per_s'])}), <= {TARGET_INSTR} instructions/position "
