@@ -149,6 +149,19 @@ def _displacement(rows, base, agent):
             for r in rows if r["agent"] == agent and "est" in r and round(r["t"], 9) in b]
 
 
+def test_fault_saturation_gold():
+    preset, out, rows = _run("fault_saturation_gold")
+    _check_common(rows, out, ())
+    sat = [r for r in rows if r["saturated"]]
+    assert len(sat) == 1 and sat[0]["status"] == "adc_saturated" and "est" in sat[0]
+    st = _statuses(rows, 1)
+    # a Gold-only run reads FLAGS once per period: up to 2 periods after the flash stay flagged
+    last = max(k for k, s in enumerate(st) if s == "adc_saturated")
+    assert last <= st.index("adc_saturated") + 2 and set(st[last + 1:]) == {"ok"}, st
+    assert _ratios(rows, 1).size >= 4
+    _check_model(out)
+
+
 def test_fault_neighbour():
     preset, out, rows = _run("fault_neighbour")
     _, _, rows_pair = _run("fault_neighbour_pair")

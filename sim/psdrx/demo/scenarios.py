@@ -21,6 +21,7 @@ Fault cases (docs/faults.md), each short enough for `make test` (sim/cosim/test_
   fault_occlusion      a tone agent occluded for 25 ms (no_signal), a second one unaffected
   fault_occlusion_gold a Gold agent occluded for 33 ms (not_detected)
   fault_saturation     a 3 ms flash drives every lane to the rail (adc_saturated)
+  fault_saturation_gold the same during a 511-chip Gold period
   fault_neighbour      agents on 50 and 40 kHz plus an unconfigured 45 kHz stranger 6 dB
                        stronger; the baselines with the same noise: fault_neighbour_pair (the
                        two agents, no stranger) and fault_neighbour_alone (the 50 kHz one)
@@ -266,6 +267,17 @@ def fault_saturation(t0_s=0.04, t1_s=0.043, duration_s=0.08):
                   FAULT_TONE_RUN, "fault", extra={"fault": "saturation"})
 
 
+def fault_saturation_gold(t0_s=0.034, t1_s=0.037, periods=8):
+    """A 3 ms flash during the fourth period of a 511-chip Gold agent."""
+    ag = sc.Agent(emission=sc.gold(9, 7), trajectory=sc.Static((-150.0, 60.0)),
+                  power_lsb=8000.0, clock_ppm=-30.0, name="gold7", phase_rad=0.7,
+                  code_offset_chips=100.0)
+    run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},))
+    return Preset("fault_saturation_gold", f"Fault: a {1e3 * (t1_s - t0_s):g} ms flash saturates "
+                  "the ADC during a Gold period", _fault_scenario((ag,), (sc.Flash(t0_s, t1_s),)),
+                  periods * 511 * 200 / 10e6, run, "fault", extra={"fault": "saturation"})
+
+
 def _neighbour_agents():
     # half short_tone's power: the three together stay inside the ADC range
     a1 = _fault_tone(50e3, sc.Static((120.0, -80.0)), 4000.0, "tone50", 25.0, 0.3)
@@ -314,7 +326,7 @@ def fault_restart(reset_s=0.035, duration_s=0.1):
 
 
 FAULTS = ("fault_fov", "fault_occlusion", "fault_occlusion_gold", "fault_saturation",
-          "fault_neighbour", "fault_restart")
+          "fault_saturation_gold", "fault_neighbour", "fault_restart")
 
 PRESETS = {
     "spiral_tone": spiral_tone,
@@ -330,6 +342,7 @@ PRESETS = {
     "fault_occlusion": fault_occlusion,
     "fault_occlusion_gold": fault_occlusion_gold,
     "fault_saturation": fault_saturation,
+    "fault_saturation_gold": fault_saturation_gold,
     "fault_neighbour": fault_neighbour,
     "fault_neighbour_pair": fault_neighbour_pair,
     "fault_neighbour_alone": fault_neighbour_alone,
