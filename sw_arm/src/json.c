@@ -128,6 +128,7 @@ yyjson_doc *psdrx_json_read_file(const char *path, psdrx_json_error *err)
         return NULL;
     }
     size_t cap = 1 << 16, n = 0;
+    int rerr = 0;
     char *buf = malloc(cap);
     for (;;) {
         if (!buf) {
@@ -136,15 +137,16 @@ yyjson_doc *psdrx_json_read_file(const char *path, psdrx_json_error *err)
             break;
         }
         n += fread(buf + n, 1, cap - n, f);
-        if (n < cap)
+        if (n < cap) {
+            rerr = ferror(f) ? (errno ? errno : EIO) : 0;
             break;
+        }
         char *nb = cap <= SIZE_MAX / 2 ? realloc(buf, cap * 2) : NULL;
         if (!nb)
             free(buf);
         buf = nb;
         cap *= 2;
     }
-    int rerr = buf ? ferror(f) : 0;
     if (f != stdin)
         fclose(f);
     if (!buf)
@@ -152,7 +154,7 @@ yyjson_doc *psdrx_json_read_file(const char *path, psdrx_json_error *err)
     if (rerr) {
         free(buf);
         err->status = PSDRX_JSON_E_IO;
-        snprintf(err->msg, sizeof err->msg, "read error");
+        snprintf(err->msg, sizeof err->msg, "read error: %s", strerror(rerr));
         return NULL;
     }
     yyjson_doc *doc = psdrx_json_read(buf, n, NULL, err);

@@ -154,6 +154,9 @@ static void test_load_file_errors(void **state)
     assert_int_equal(psdrx_config_load("/nonexistent/psdrx.json", &c, err, sizeof err), -1);
     assert_non_null(strstr(err, "/nonexistent/psdrx.json"));
     assert_non_null(strstr(err, "cannot read"));
+    /* a directory opens but cannot be read: a clear read error, not a parse error */
+    assert_int_equal(psdrx_config_load("/", &c, err, sizeof err), -1);
+    assert_non_null(strstr(err, "/: cannot read: read error"));
 }
 
 int main(void)
