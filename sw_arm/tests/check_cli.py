@@ -230,6 +230,13 @@ def check_block_io(exe, tmp):
         raise Fail(f"block I/O: long line or bad-line message wrong: {got[1]} {err[-300:]}")
     if len(set(got[2:-2])) != 1 or json.loads(got[0]) != json.loads(got[2]):
         raise Fail("block I/O: identical input lines give different output lines")
+    # a full disk is an output error (exit 4), for a file and for a pipe as input
+    if os.path.exists("/dev/full"):
+        for args, inp in (([fin], None), (["-"], ok + "\n")):
+            rc, _, err = run(exe + ["solve", "--config", p, "--output", "/dev/full",
+                                    "--input"] + args, inp)
+            if rc != 4 or 'write error on output "/dev/full"' not in err:
+                raise Fail(f"solve to /dev/full: exit {rc}: {err[-200:]}")
     # a pipe streams: the answer to a line comes before the input ends (psdrx run --raw | solve)
     import select
     pr = subprocess.Popen(exe + ["solve", "--config", p], stdin=subprocess.PIPE,
