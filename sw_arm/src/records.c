@@ -149,6 +149,31 @@ typedef struct {
     yyjson_alc alc;
 } out_buf;
 
+/* The writer's allocation for one number: the free room of the output line itself when it is
+ * large enough (the number is then written in place, no copy), else the scratch buffer. */
+static void *out_malloc(void *ctx, size_t size)
+{
+    out_buf *o = ctx;
+    if ((size_t)(o->end - o->p) >= size)
+        return o->p;
+    return scr_malloc(&o->scr, size);
+}
+
+static void *out_realloc(void *ctx, void *ptr, size_t old, size_t size)
+{
+    out_buf *o = ctx;
+    if (ptr == o->p)
+        return (size_t)(o->end - o->p) >= size ? ptr : NULL;
+    return scr_realloc(&o->scr, ptr, old, size);
+}
+
+static void out_free(void *ctx, void *ptr)
+{
+    out_buf *o = ctx;
+    if (ptr != o->p)
+        scr_free(&o->scr, ptr);
+}
+
 static void put(out_buf *o, const char *s, size_t n)
 {
     if (o->full || (size_t)(o->end - o->p) < n) {
@@ -170,6 +195,10 @@ static void put_val(out_buf *o, yyjson_mut_val *val)
                                         NULL);
     if (!s) {
         o->full = 1;
+        return;
+    }
+    if (s == o->p) { /* written in place (its NUL is overwritten by what follows) */
+        o->p += n;
         return;
     }
     put(o, s, n);
@@ -202,7 +231,7 @@ size_t psdrx_format_result_ex(char *buf, size_t buflen, const psdrx_record *rec,
     if (!buf || buflen == 0)
         return 0;
     out_buf o = {.p = buf, .end = buf + buflen - 1}; /* room for the NUL */
-    o.alc = (yyjson_alc){scr_malloc, scr_realloc, scr_free, &o.scr};
+    o.alc = (yyjson_alc){out_malloc, out_realloc, out_free, &o};
     PUT_LIT(&o, "{\"t\": ");
     if (rec && rec->has_t)
         put_real(&o, rec->t);
