@@ -46,6 +46,7 @@ module psdrx_gold_frontend #
      * Half-chip I/Q words
      */
     output wire [2*HW*NCH-1:0]    m_h_data,
+    output wire [2*(HW+3)-1:0]    m_h_sum,      // {Q, I} sums of h over the channels
     output wire [1:0]             m_h_flags,
     output wire                   m_h_valid,
     input  wire                   m_h_ready
@@ -123,6 +124,7 @@ reg [CW-1:0] ch_reg;
 
 reg out_valid_reg;
 reg [2*HW*NCH-1:0] out_data_reg;
+reg [HW+2:0] out_sum_i_reg, out_sum_q_reg;
 reg [1:0] out_flags_reg;
 
 wire step = busy_reg;
@@ -132,6 +134,7 @@ assign s_axis_tready = !out_valid_reg && (!busy_reg || step_last);
 wire accept = s_axis_tvalid && s_axis_tready;
 
 assign m_h_data = out_data_reg;
+assign m_h_sum = {out_sum_q_reg, out_sum_i_reg};
 assign m_h_flags = out_flags_reg;
 assign m_h_valid = out_valid_reg;
 
@@ -176,7 +179,7 @@ reg [NCH*12-1:0] dc_mean_reg;
 wire [DCA_W-1:0] dc_acc_next = dc_acc_reg[0 +: DCA_W] +
     {{(DCA_W-12){x_clamp[11]}}, x_clamp};
 
-reg s0_valid_reg, s0_last_reg, s0_bad_reg, s0_chl_reg;
+reg s0_valid_reg, s0_last_reg, s0_bad_reg, s0_chl_reg, s0_chf_reg;
 reg [12:0] s0_x_reg;
 reg [LO_W-1:0] s0_cos_reg, s0_sin_reg;
 
@@ -187,6 +190,7 @@ always @(posedge clk) begin
         s0_bad_reg <= lane_hi || lane_lo;
         s0_last_reg <= b_last_reg;
         s0_chl_reg <= (ch_reg == CH_LAST);
+        s0_chf_reg <= (ch_reg == 0);
         s0_cos_reg <= b_cos_reg;
         s0_sin_reg <= b_sin_reg;
         // rotate: the processed channel's state goes to the end of the chain
@@ -208,7 +212,7 @@ end
 /*
  * Stage 1: products (one I and one Q multiplier)
  */
-reg s1_valid_reg, s1_last_reg, s1_bad_reg, s1_chl_reg;
+reg s1_valid_reg, s1_last_reg, s1_bad_reg, s1_chl_reg, s1_chf_reg;
 reg [PW-1:0] s1_pi_reg, s1_pq_reg;
 
 always @(posedge clk) begin
@@ -216,6 +220,7 @@ always @(posedge clk) begin
     s1_last_reg <= s0_last_reg;
     s1_bad_reg <= s0_bad_reg;
     s1_chl_reg <= s0_chl_reg;
+    s1_chf_reg <= s0_chf_reg;
     s1_pi_reg <= $signed(s0_x_reg) * $signed(s0_cos_reg);
     s1_pq_reg <= $signed(s0_x_reg) * $signed(s0_sin_reg);
     if (rst) begin
@@ -261,6 +266,8 @@ always @(posedge clk) begin
                 out_data_reg[0 +: 2*HW*(NCH-1)] <= out_data_reg[2*HW +: 2*HW*(NCH-1)];
             end
             out_data_reg[2*HW*(NCH-1) +: 2*HW] <= {h_q, h_i};
+            out_sum_i_reg <= (s1_chf_reg ? {(HW+3){1'b0}} : out_sum_i_reg) + {{3{h_i[HW-1]}}, h_i};
+            out_sum_q_reg <= (s1_chf_reg ? {(HW+3){1'b0}} : out_sum_q_reg) + {{3{h_q[HW-1]}}, h_q};
         end
         if (s1_chl_reg) begin
             bad_acc_reg <= s1_last_reg ? 1'b0 : bad_now;

@@ -77,7 +77,8 @@ localparam WW = 17;
 localparam EW = 27;
 localparam MW = 27;
 localparam QW = NMAX - 1;
-localparam BW = 2 * WW * NCH;
+localparam BW = 2 * HW * NCH;          // period buffer entry: one half-chip word h
+localparam SW = HW + 3;                 // channel sum of h (NCH <= 8)
 localparam SUMW = 37 + NMAX;
 localparam SLW = $clog2(NSLOTS*NCH + 1);
 
@@ -100,6 +101,7 @@ end
  * Front end
  */
 wire [2*HW*NCH-1:0] fe_data;
+wire [2*(HW+3)-1:0] fe_sum;
 wire [1:0] fe_flags;
 wire fe_valid;
 wire fe_ready;
@@ -109,7 +111,8 @@ psdrx_gold_frontend #(
 ) frontend_inst (
     .clk(clk), .rst(rst),
     .s_axis_tdata(s_axis_tdata), .s_axis_tvalid(s_axis_tvalid), .s_axis_tready(s_axis_tready),
-    .m_h_data(fe_data), .m_h_flags(fe_flags), .m_h_valid(fe_valid), .m_h_ready(fe_ready)
+    .m_h_data(fe_data), .m_h_sum(fe_sum), .m_h_flags(fe_flags), .m_h_valid(fe_valid),
+    .m_h_ready(fe_ready)
 );
 
 /*
@@ -153,9 +156,10 @@ assign cfg_pending = pend_valid_reg;
 localparam [1:0] E_IDLE = 2'd0, E_PREP = 2'd1, E_LANE = 2'd2;
 reg [1:0] e_state_reg;
 reg [NMAX:0] hc_reg;               // half chip within the period, 0 .. 2N-1
-reg [2*HW*NCH-1:0] h_cur_reg, h_prev_reg;
+reg [2*HW*NCH-1:0] h_cur_reg;
+reg [2*SW-1:0] hs_cur_reg, hs_prev_reg;    // {Q, I} channel sums of h[g], h[g-1]
 reg [1:0] h_flags_reg;
-reg [BW-1:0] w_reg;
+reg hm1_tog_reg, hm1_ok_reg;
 reg [7:0] y_i_reg, y_q_reg;
 reg [QW-1:0] q_reg;
 reg commit_reg;
@@ -170,22 +174,11 @@ wire commit_now = at_bnd && pend_valid_reg && all_ready && !cfg_req && !slot_loa
 wire may_go = !(at_bnd && !have_cfg_reg && !commit_now);
 assign fe_ready = (e_state_reg == E_IDLE) && may_go;
 
-// windows and acquisition input
-reg [BW-1:0] w_next;
-reg signed [WW+3:0] ysum_i, ysum_q;
-integer c;
-always @* begin
-    ysum_i = 0;
-    ysum_q = 0;
-    for (c = 0; c < 2*NCH; c = c + 1) begin
-        w_next[WW*c +: WW] = {h_cur_reg[HW*c+HW-1], h_cur_reg[HW*c +: HW]} +
-                             {h_prev_reg[HW*c+HW-1], h_prev_reg[HW*c +: HW]};
-    end
-    for (c = 0; c < NCH; c = c + 1) begin
-        ysum_i = ysum_i + $signed({{4{w_next[2*WW*c+WW-1]}}, w_next[2*WW*c +: WW]});
-        ysum_q = ysum_q + $signed({{4{w_next[2*WW*c+2*WW-1]}}, w_next[2*WW*c+WW +: WW]});
-    end
-end
+// acquisition input: sum over the channels of the windows w[g] = h[g-1] + h[g]
+wire signed [WW+3:0] ysum_i = $signed({{(WW+4-SW){hs_cur_reg[SW-1]}}, hs_cur_reg[0 +: SW]}) +
+                              $signed({{(WW+4-SW){hs_prev_reg[SW-1]}}, hs_prev_reg[0 +: SW]});
+wire signed [WW+3:0] ysum_q = $signed({{(WW+4-SW){hs_cur_reg[2*SW-1]}}, hs_cur_reg[SW +: SW]}) +
+                              $signed({{(WW+4-SW){hs_prev_reg[2*SW-1]}}, hs_prev_reg[SW +: SW]});
 wire signed [WW+3:0] ysh_i = ysum_i >>> cur_shift_reg;
 wire signed [WW+3:0] ysh_q = ysum_q >>> cur_shift_reg;
 wire ysat_i = (ysh_i > 127) || (ysh_i < -128);
@@ -193,12 +186,25 @@ wire ysat_q = (ysh_q > 127) || (ysh_q < -128);
 wire [7:0] y_i_next = (ysh_i > 127) ? 8'h7f : (ysh_i < -128) ? 8'h80 : ysh_i[7:0];
 wire [7:0] y_q_next = (ysh_q > 127) ? 8'h7f : (ysh_q < -128) ? 8'h80 : ysh_q[7:0];
 
-// period buffer: windows of the current period by chip, one memory per parity
-// both parities in one memory: entry address {m, phi}
+// period buffer: the half-chip words h of the current period, entry {m, phi} for
+// half chip 2m + phi; {all ones, t} (m = 2^NMAX - 1 is never a chip) alternately hold
+// the last word of the previous period, h[-1], which the electrode pass needs too
 reg [BW-1:0] buf_w [0:(2<<NMAX)-1];
 reg [NMAX-1:0] el_addr_reg;
 reg [BW-1:0] el_w_reg;
-reg el_par_reg;
+reg el_par_reg, el_pre_reg, el_first_reg, el_fzero_reg, el_last_reg, el_gpar_reg;
+reg el_hm1_sel_reg, el_hm1_ok_reg;
+
+// one write port: h[g] at the lane's first cycle; in the period's last half chip also
+// h[-1] of the next period (the same word) at the second cycle
+wire buf_we = (e_state_reg == E_LANE) && (q_reg == 0 || (q_reg == 1 && scan_reg));
+wire [NMAX:0] buf_wa = (q_reg == 0) ? {m_reg, ph_reg} : {{NMAX{1'b1}}, hm1_tog_reg};
+wire [NMAX:0] buf_ra = el_pre_reg ? {{NMAX{1'b1}}, el_hm1_sel_reg} : {el_addr_reg, el_par_reg};
+always @(posedge clk) begin
+    if (buf_we) begin
+        buf_w[buf_wa] <= h_cur_reg;
+    end
+end
 wire [BW-1:0] el_w = el_w_reg;
 
 wire lane_valid = (e_state_reg == E_LANE);
@@ -234,6 +240,7 @@ always @(posedge clk) begin
         E_IDLE: begin
             if (fe_valid && fe_ready) begin
                 h_cur_reg <= fe_data;
+                hs_cur_reg <= fe_sum;
                 h_flags_reg <= fe_flags;
                 if (commit_now) begin
                     commit_reg <= 1'b1;
@@ -248,8 +255,7 @@ always @(posedge clk) begin
             end
         end
         E_PREP: begin
-            w_reg <= w_next;
-            h_prev_reg <= h_cur_reg;
+            hs_prev_reg <= hs_cur_reg;
             y_i_reg <= y_i_next;
             y_q_reg <= y_q_next;
             sticky_reg <= sticky_reg | {1'b0, ysat_i | ysat_q, h_flags_reg};
@@ -263,8 +269,11 @@ always @(posedge clk) begin
             e_state_reg <= E_LANE;
         end
         default: begin
+            if (q_reg == 1 && scan_reg) begin
+                hm1_tog_reg <= !hm1_tog_reg;
+                hm1_ok_reg <= 1'b1;
+            end
             if (q_reg == 0) begin
-                buf_w[{m_reg, ph_reg}] <= w_reg;
                 // the electrode pass of the previous period must have read this entry
                 if ((p_state_reg == P_PEAK) || (el_run_reg && m_reg >= el_addr_reg)) begin
                     sticky_reg[3] <= 1'b1;
@@ -290,7 +299,9 @@ always @(posedge clk) begin
         cfg_err_reg <= 1'b0;
         e_state_reg <= E_IDLE;
         hc_reg <= 0;
-        h_prev_reg <= 0;
+        hs_prev_reg <= 0;
+        hm1_tog_reg <= 1'b0;
+        hm1_ok_reg <= 1'b0;
         sticky_reg <= 0;
         commit_reg <= 1'b0;
         slot_load_reg <= 1'b0;
@@ -363,7 +374,7 @@ end
 genvar g;
 generate
     for (g = 0; g < NSLOTS; g = g + 1) begin : g_slot
-        psdrx_gold_slot #(.NMAX(NMAX), .NCH(NCH), .WW(WW), .EW(EW)) slot_inst (
+        psdrx_gold_slot #(.NMAX(NMAX), .NCH(NCH), .WW(HW), .EW(EW)) slot_inst (
             .clk(clk), .rst(rst),
             .cfg_load(slot_load_reg),
             .cfg_n(cfg_n_hold_reg),
@@ -391,7 +402,10 @@ generate
             .pk_sum(pk_sum[SUMW*g +: SUMW]),
             .el_start(el_start_reg),
             .el_valid(el_valid_reg),
-            .el_par(el_par_reg),
+            .el_par(el_gpar_reg),
+            .el_first(el_first_reg),
+            .el_first_zero(el_fzero_reg),
+            .el_last(el_last_reg),
             .el_w(el_w),
             .el_acc(el_acc[2*EW*NCH*g +: 2*EW*NCH])
         );
@@ -513,6 +527,9 @@ always @(posedge clk) begin
         snap_en_reg <= cur_en_reg;
         snap_code_reg <= cur_index;
         snap_flags_reg <= {3'b000, cfg_err_reg, sticky_reg};
+        // h[-1] of this period was written with the other toggle value (0 after reset)
+        el_hm1_sel_reg <= !hm1_tog_reg;
+        el_hm1_ok_reg <= hm1_ok_reg;
         p_state_reg <= P_PEAK;
     end
 
@@ -521,22 +538,31 @@ always @(posedge clk) begin
             if (&pk_done) begin
                 el_start_reg <= 1'b1;
                 el_addr_reg <= 0;
-                el_par_reg <= 1'b1;
+                el_par_reg <= 1'b0;
+                el_pre_reg <= 1'b1;
                 el_run_reg <= 1'b1;
                 p_state_reg <= P_EL;
             end
         end
         P_EL: begin
-            // read chip el_addr, present its even window, then its odd window
+            // present h[-1], then h[g] for g = 2m + phi = 0 .. 2N-1
             if (el_run_reg) begin
                 el_valid_reg <= 1'b1;
-                el_par_reg <= !el_par_reg;
-                // even window of chip el_addr, then its odd window
-                el_w_reg <= buf_w[{el_addr_reg, !el_par_reg}];
-                if (!el_par_reg) begin
-                    el_addr_reg <= el_addr_reg + 1'b1;
-                    if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1) begin
-                        el_run_reg <= 1'b0;
+                el_first_reg <= el_pre_reg;
+                el_fzero_reg <= el_pre_reg && !el_hm1_ok_reg;
+                el_gpar_reg <= el_pre_reg || el_par_reg;
+                el_last_reg <= !el_pre_reg && el_par_reg &&
+                               ({1'b0, el_addr_reg} == snap_len_reg - 1'b1);
+                el_w_reg <= buf_w[buf_ra];
+                if (el_pre_reg) begin
+                    el_pre_reg <= 1'b0;
+                end else begin
+                    el_par_reg <= !el_par_reg;
+                    if (el_par_reg) begin
+                        el_addr_reg <= el_addr_reg + 1'b1;
+                        if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1) begin
+                            el_run_reg <= 1'b0;
+                        end
                     end
                 end
             end else if (!el_valid_reg) begin

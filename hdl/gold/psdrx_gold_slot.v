@@ -76,12 +76,17 @@ module psdrx_gold_slot #
     output wire [36+NMAX:0]       pk_sum,
 
     /*
-     * Electrode pass (el_start once, then el_valid for the windows of chip m = 0..N-1,
-     * even (el_par = 0) then odd (el_par = 1); only the peak's parity is accumulated)
+     * Electrode pass: el_start once, then el_valid for the half-chip words h[g],
+     * g = -1 (el_first; el_first_zero: h[-1] = 0 after reset), 0, 1, .., 2N-1 (el_last),
+     * el_par = g mod 2.  E = sum_m c[m - l1] (h[2m + phi1 - 1] + h[2m + phi1]), i.e. the
+     * correlation of the windows w = h[g-1] + h[g] of the peak's parity phi1.
      */
     input  wire                   el_start,
     input  wire                   el_valid,
     input  wire                   el_par,
+    input  wire                   el_first,
+    input  wire                   el_first_zero,
+    input  wire                   el_last,
     input  wire [2*WW*NCH-1:0]    el_w,
     output wire [2*EW*NCH-1:0]    el_acc
 );
@@ -595,7 +600,11 @@ wire el_code = (el_u_reg[0] & scan_use_u_reg) ^ (el_v_reg[0] & scan_use_v_reg);
 
 assign el_acc = el_acc_reg;
 
-// acc + (code ? -w : w) as one carry chain per accumulator
+// h[-1] counts only for phi1 = 0 (and is 0 in the first period after reset), h[2N-1]
+// only for phi1 = 1
+wire el_use = !(el_first && (tau1_reg[0] || el_first_zero)) && !(el_last && !tau1_reg[0]);
+
+// acc + (code ? -h : h) as one carry chain per accumulator
 wire [(EW+1)*2*NCH-1:0] el_sum;
 genvar ge;
 generate
@@ -611,12 +620,13 @@ always @(posedge clk) begin
         el_v_reg <= cap_v_reg;
         el_acc_reg <= 0;
     end else if (el_valid) begin
-        if (el_par) begin
+        // the code steps after the second word of each chip's pair
+        if (el_par == tau1_reg[0] && !el_first) begin
             el_u_reg <= fwd(el_u_reg, s_m1_reg, s_top_reg);
             el_v_reg <= fwd(el_v_reg, s_m2_reg, s_top_reg);
         end
-        for (k = 0; k < 2*NCH; k = k + 1) begin
-            if (el_par == tau1_reg[0]) begin
+        if (el_use) begin
+            for (k = 0; k < 2*NCH; k = k + 1) begin
                 el_acc_reg[EW*k +: EW] <= el_sum[(EW+1)*k+1 +: EW];
             end
         end

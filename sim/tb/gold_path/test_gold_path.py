@@ -316,7 +316,8 @@ async def test_code_change(dut):
 
 @cocotb.test()
 async def test_overrun_flag(dut):
-    """Samples far faster than the engine can take them: tready back-pressure, and when
+    """Samples far faster than the engine can take them: tready back-pressure (at most one
+    beat every NCH cycles, the channel-serial front end), and when
     half chips come faster than the electrode pass can read the buffer the overrun flag
     (bit 3) is raised in the published results (a defined status, never silent)."""
     p = params_of(cfg_env(None))
@@ -326,7 +327,10 @@ async def test_overrun_flag(dut):
     tb = TB(dut, p)
     tb.set_cfg(G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=9))
     await tb.reset()
+    t0 = tb.now()
     await tb.drive(x, gap=1)
+    # the channel-serial front end takes one beat at most every NCH cycles
+    assert tb.now() - t0 >= p.nch * (x.shape[0] - 1), (tb.now() - t0, x.shape[0])
     await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
     assert len(tb.results) == 3
     assert tb.results[-1][1]["flags"] & 0x8, tb.results[-1][1]["flags"]
