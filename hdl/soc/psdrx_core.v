@@ -484,28 +484,51 @@ reg [1:0]       gw_slot_reg;
 reg [3:0]       gw_j_reg;
 reg             gold_have_reg, tone_have_reg;
 
-// word j of slot gw_slot_reg: one AND-OR mux over constant part-selects (an index
+// word j of slot gw_slot_reg: first the slot's fields (a 4:1 mux per bit, case on the
+// slot number), then the word (case on j); constant part-selects only (an index
 // expression with a multiplication would synthesise as a wide shifter)
-reg [31:0] gw_slot_word;
+reg [MW-1:0] gw_mag0, gw_mag1, gw_mag2, gw_mag3;
+reg [10:0]   gw_lag, gw_code;
+reg [15:0]   gw_ps, gw_pm;
+reg [1:0]    gw_det;
+reg [31:0]   gw_slot_word;
 integer gi;
 always @* begin
-    gw_slot_word = 32'd0;
+    gw_mag0 = {MW{1'b0}};
+    gw_mag1 = {MW{1'b0}};
+    gw_mag2 = {MW{1'b0}};
+    gw_mag3 = {MW{1'b0}};
+    gw_lag = 11'd0;
+    gw_code = 11'd0;
+    gw_ps = 16'd0;
+    gw_pm = 16'd0;
+    gw_det = 2'd0;
     for (gi = 0; gi < NSLOTS; gi = gi + 1) begin
         if ({30'd0, gw_slot_reg} == gi) begin
-            case (gw_j_reg)
-                4'd0: gw_slot_word[MW-1:0] = gold_mag[MW*(gi*NCH + 0) +: MW];
-                4'd2: gw_slot_word[MW-1:0] = gold_mag[MW*(gi*NCH + 1) +: MW];
-                4'd4: gw_slot_word[MW-1:0] = gold_mag[MW*(gi*NCH + 2) +: MW];
-                4'd6: gw_slot_word[MW-1:0] = gold_mag[MW*(gi*NCH + 3) +: MW];
-                4'd8: gw_slot_word[10:0] = gold_lag[11*gi +: 11];
-                4'd9: gw_slot_word[15:0] = gold_ps[16*gi +: 16];
-                4'd10: gw_slot_word[15:0] = gold_pm[16*gi +: 16];
-                4'd11: gw_slot_word[1:0] = {gold_en_res[gi], gold_det[gi]};
-                4'd12: gw_slot_word[10:0] = gold_code[11*gi +: 11];
-                default: gw_slot_word = 32'd0;
-            endcase
+            gw_mag0 = gold_mag[MW*(gi*NCH + 0) +: MW];
+            gw_mag1 = gold_mag[MW*(gi*NCH + 1) +: MW];
+            gw_mag2 = gold_mag[MW*(gi*NCH + 2) +: MW];
+            gw_mag3 = gold_mag[MW*(gi*NCH + 3) +: MW];
+            gw_lag = gold_lag[11*gi +: 11];
+            gw_ps = gold_ps[16*gi +: 16];
+            gw_pm = gold_pm[16*gi +: 16];
+            gw_det = {gold_en_res[gi], gold_det[gi]};
+            gw_code = gold_code[11*gi +: 11];
         end
     end
+    gw_slot_word = 32'd0;
+    case (gw_j_reg)
+        4'd0: gw_slot_word[MW-1:0] = gw_mag0;
+        4'd2: gw_slot_word[MW-1:0] = gw_mag1;
+        4'd4: gw_slot_word[MW-1:0] = gw_mag2;
+        4'd6: gw_slot_word[MW-1:0] = gw_mag3;
+        4'd8: gw_slot_word[10:0] = gw_lag;
+        4'd9: gw_slot_word[15:0] = gw_ps;
+        4'd10: gw_slot_word[15:0] = gw_pm;
+        4'd11: gw_slot_word[1:0] = gw_det;
+        4'd12: gw_slot_word[10:0] = gw_code;
+        default: gw_slot_word = 32'd0;
+    endcase
 end
 
 always @(posedge clk) begin

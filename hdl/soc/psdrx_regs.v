@@ -133,9 +133,12 @@ wire [ADDR_WIDTH-3:0] rd_word = reg_rd_addr[ADDR_WIDTH-1:2];
 // byte-lane bits of the aligned 32-bit accesses are not decoded
 wire unused_addr_lsbs = &{1'b0, reg_wr_addr[1:0], reg_rd_addr[1:0]};
 wire [31:0] wr_mask = {{8{reg_wr_strb[3]}}, {8{reg_wr_strb[2]}}, {8{reg_wr_strb[1]}}, {8{reg_wr_strb[0]}}};
+// internal registers: words 0 .. 0xff (page compare + 8-bit word compare)
+wire wr_int_page = wr_word[13:8] == 6'd0;
+wire rd_int_page = rd_word[13:8] == 6'd0;
 
 // ---------------------------------------------------------------- storage
-wire wr_scratch = reg_wr_en && (wr_word == 14'h0002);
+wire wr_scratch = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h2);
 reg [31:0] scratch_value_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -149,7 +152,7 @@ always @(posedge clk) begin
 end
 assign scratch_value = scratch_value_reg;
 
-wire wr_ctrl = reg_wr_en && (wr_word == 14'h0008);
+wire wr_ctrl = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h8);
 reg ctrl_tone_en_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -196,7 +199,7 @@ assign ctrl_adc_en = ctrl_adc_en_reg;
 assign ctrl_src_sel = ctrl_src_sel_reg;
 assign ctrl_soft_rst = ctrl_soft_rst_reg;
 
-wire wr_irq_en = reg_wr_en && (wr_word == 14'h000a);
+wire wr_irq_en = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'ha);
 reg irq_en_tone_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -225,7 +228,7 @@ assign irq_en_tone = irq_en_tone_reg;
 assign irq_en_gold = irq_en_gold_reg;
 assign irq_en_flags = irq_en_flags_reg;
 
-wire wr_irq_status = reg_wr_en && (wr_word == 14'h000b);
+wire wr_irq_status = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hb);
 reg irq_status_tone_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -254,7 +257,7 @@ assign irq_status_tone = irq_status_tone_reg;
 assign irq_status_gold = irq_status_gold_reg;
 assign irq_status_flags = irq_status_flags_reg;
 
-wire wr_flags = reg_wr_en && (wr_word == 14'h000c);
+wire wr_flags = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hc);
 reg flags_adc_sat_reg;
 reg flags_adc_sat_swmod_reg;
 always @(posedge clk) begin
@@ -321,7 +324,7 @@ assign flags_gold_ovf_swmod = flags_gold_ovf_swmod_reg;
 assign flags_cfg_err = flags_cfg_err_reg;
 assign flags_cfg_err_swmod = flags_cfg_err_swmod_reg;
 
-wire wr_tone_window = reg_wr_en && (wr_word == 14'h0040);
+wire wr_tone_window = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h40);
 reg [5:0] tone_window_hops_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -332,7 +335,7 @@ always @(posedge clk) begin
 end
 assign tone_window_hops = tone_window_hops_reg;
 
-wire wr_tone_hop = reg_wr_en && (wr_word == 14'h0041);
+wire wr_tone_hop = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h41);
 reg [11:0] tone_hop_samples_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -344,7 +347,7 @@ always @(posedge clk) begin
 end
 assign tone_hop_samples = tone_hop_samples_reg;
 
-wire wr_tone_coef_addr = reg_wr_en && (wr_word == 14'h0042);
+wire wr_tone_coef_addr = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h42);
 reg [15:0] tone_coef_addr_addr_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -356,7 +359,7 @@ always @(posedge clk) begin
 end
 assign tone_coef_addr_addr = tone_coef_addr_addr_reg;
 
-wire wr_tone_coef_data = reg_wr_en && (wr_word == 14'h0043);
+wire wr_tone_coef_data = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h43);
 reg [31:0] tone_coef_data_data_reg;
 reg tone_coef_data_data_swmod_reg;
 always @(posedge clk) begin
@@ -374,7 +377,7 @@ end
 assign tone_coef_data_data = tone_coef_data_data_reg;
 assign tone_coef_data_data_swmod = tone_coef_data_data_swmod_reg;
 
-wire wr_tone_commit = reg_wr_en && (wr_word == 14'h0044);
+wire wr_tone_commit = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h44);
 reg tone_commit_commit_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -385,7 +388,7 @@ always @(posedge clk) begin
 end
 assign tone_commit_commit = tone_commit_commit_reg;
 
-wire wr_gold_cfg = reg_wr_en && (wr_word == 14'h0080);
+wire wr_gold_cfg = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h80);
 reg [3:0] gold_cfg_n_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -414,7 +417,7 @@ assign gold_cfg_n = gold_cfg_n_reg;
 assign gold_cfg_slot_en = gold_cfg_slot_en_reg;
 assign gold_cfg_acq_shift = gold_cfg_acq_shift_reg;
 
-wire wr_gold_thresh = reg_wr_en && (wr_word == 14'h0081);
+wire wr_gold_thresh = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h81);
 reg [15:0] gold_thresh_peak2_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -436,7 +439,7 @@ end
 assign gold_thresh_peak2 = gold_thresh_peak2_reg;
 assign gold_thresh_mean = gold_thresh_mean_reg;
 
-wire wr_gold_apply = reg_wr_en && (wr_word == 14'h0082);
+wire wr_gold_apply = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h82);
 reg gold_apply_apply_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -447,7 +450,7 @@ always @(posedge clk) begin
 end
 assign gold_apply_apply = gold_apply_apply_reg;
 
-wire wr_gold_code_0 = reg_wr_en && (wr_word == 14'h0084);
+wire wr_gold_code_0 = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h84);
 reg [10:0] gold_code_0_index_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -457,7 +460,7 @@ always @(posedge clk) begin
         if (wr_gold_code_0 && reg_wr_strb[1]) gold_code_0_index_reg[10:8] <= reg_wr_data[10:8];
     end
 end
-wire wr_gold_code_1 = reg_wr_en && (wr_word == 14'h0085);
+wire wr_gold_code_1 = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h85);
 reg [10:0] gold_code_1_index_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -467,7 +470,7 @@ always @(posedge clk) begin
         if (wr_gold_code_1 && reg_wr_strb[1]) gold_code_1_index_reg[10:8] <= reg_wr_data[10:8];
     end
 end
-wire wr_gold_code_2 = reg_wr_en && (wr_word == 14'h0086);
+wire wr_gold_code_2 = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h86);
 reg [10:0] gold_code_2_index_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -477,7 +480,7 @@ always @(posedge clk) begin
         if (wr_gold_code_2 && reg_wr_strb[1]) gold_code_2_index_reg[10:8] <= reg_wr_data[10:8];
     end
 end
-wire wr_gold_code_3 = reg_wr_en && (wr_word == 14'h0087);
+wire wr_gold_code_3 = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h87);
 reg [10:0] gold_code_3_index_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -489,7 +492,7 @@ always @(posedge clk) begin
 end
 assign gold_code_index = {gold_code_3_index_reg, gold_code_2_index_reg, gold_code_1_index_reg, gold_code_0_index_reg};
 
-wire wr_tsrc_ctrl = reg_wr_en && (wr_word == 14'h00c0);
+wire wr_tsrc_ctrl = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hc0);
 reg [2:0] tsrc_ctrl_mode_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -500,7 +503,7 @@ always @(posedge clk) begin
 end
 assign tsrc_ctrl_mode = tsrc_ctrl_mode_reg;
 
-wire wr_tsrc_rate = reg_wr_en && (wr_word == 14'h00c1);
+wire wr_tsrc_rate = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hc1);
 reg [15:0] tsrc_rate_cycles_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -512,7 +515,7 @@ always @(posedge clk) begin
 end
 assign tsrc_rate_cycles = tsrc_rate_cycles_reg;
 
-wire wr_tsrc_value_lo = reg_wr_en && (wr_word == 14'h00c2);
+wire wr_tsrc_value_lo = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hc2);
 reg [31:0] tsrc_value_lo_value_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -526,7 +529,7 @@ always @(posedge clk) begin
 end
 assign tsrc_value_lo_value = tsrc_value_lo_value_reg;
 
-wire wr_tsrc_value_hi = reg_wr_en && (wr_word == 14'h00c3);
+wire wr_tsrc_value_hi = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hc3);
 reg [31:0] tsrc_value_hi_value_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -540,7 +543,7 @@ always @(posedge clk) begin
 end
 assign tsrc_value_hi_value = tsrc_value_hi_value_reg;
 
-wire wr_replay_len = reg_wr_en && (wr_word == 14'h00c8);
+wire wr_replay_len = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hc8);
 reg [16:0] replay_len_len_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -553,7 +556,7 @@ always @(posedge clk) begin
 end
 assign replay_len_len = replay_len_len_reg;
 
-wire wr_replay_addr = reg_wr_en && (wr_word == 14'h00c9);
+wire wr_replay_addr = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hc9);
 reg [15:0] replay_addr_addr_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -565,7 +568,7 @@ always @(posedge clk) begin
 end
 assign replay_addr_addr = replay_addr_addr_reg;
 
-wire wr_replay_data_lo = reg_wr_en && (wr_word == 14'h00ca);
+wire wr_replay_data_lo = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hca);
 reg [31:0] replay_data_lo_data_reg;
 always @(posedge clk) begin
     if (rst) begin
@@ -579,7 +582,7 @@ always @(posedge clk) begin
 end
 assign replay_data_lo_data = replay_data_lo_data_reg;
 
-wire wr_replay_data_hi = reg_wr_en && (wr_word == 14'h00cb);
+wire wr_replay_data_hi = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'hcb);
 reg [31:0] replay_data_hi_data_reg;
 reg replay_data_hi_data_swmod_reg;
 always @(posedge clk) begin
@@ -600,42 +603,45 @@ assign replay_data_hi_data_swmod = replay_data_hi_data_swmod_reg;
 // ---------------------------------------------------------------- write response
 reg wr_hit;
 always @* begin
-    case (wr_word)
-        14'h0000: wr_hit = 1'b1;
-        14'h0001: wr_hit = 1'b1;
-        14'h0002: wr_hit = 1'b1;
-        14'h0003: wr_hit = 1'b1;
-        14'h0004: wr_hit = 1'b1;
-        14'h0005: wr_hit = 1'b1;
-        14'h0008: wr_hit = 1'b1;
-        14'h0009: wr_hit = 1'b1;
-        14'h000a: wr_hit = 1'b1;
-        14'h000b: wr_hit = 1'b1;
-        14'h000c: wr_hit = 1'b1;
-        14'h000d: wr_hit = 1'b1;
-        14'h000e: wr_hit = 1'b1;
-        14'h0040: wr_hit = 1'b1;
-        14'h0041: wr_hit = 1'b1;
-        14'h0042: wr_hit = 1'b1;
-        14'h0043: wr_hit = 1'b1;
-        14'h0044: wr_hit = 1'b1;
-        14'h0080: wr_hit = 1'b1;
-        14'h0081: wr_hit = 1'b1;
-        14'h0082: wr_hit = 1'b1;
-        14'h0084: wr_hit = 1'b1;
-        14'h0085: wr_hit = 1'b1;
-        14'h0086: wr_hit = 1'b1;
-        14'h0087: wr_hit = 1'b1;
-        14'h00c0: wr_hit = 1'b1;
-        14'h00c1: wr_hit = 1'b1;
-        14'h00c2: wr_hit = 1'b1;
-        14'h00c3: wr_hit = 1'b1;
-        14'h00c8: wr_hit = 1'b1;
-        14'h00c9: wr_hit = 1'b1;
-        14'h00ca: wr_hit = 1'b1;
-        14'h00cb: wr_hit = 1'b1;
-        default: wr_hit = 1'b0;
-    endcase
+    wr_hit = 1'b0;
+    if (wr_int_page) begin
+        case (wr_word[7:0])
+            8'h0: wr_hit = 1'b1;
+            8'h1: wr_hit = 1'b1;
+            8'h2: wr_hit = 1'b1;
+            8'h3: wr_hit = 1'b1;
+            8'h4: wr_hit = 1'b1;
+            8'h5: wr_hit = 1'b1;
+            8'h8: wr_hit = 1'b1;
+            8'h9: wr_hit = 1'b1;
+            8'ha: wr_hit = 1'b1;
+            8'hb: wr_hit = 1'b1;
+            8'hc: wr_hit = 1'b1;
+            8'hd: wr_hit = 1'b1;
+            8'he: wr_hit = 1'b1;
+            8'h40: wr_hit = 1'b1;
+            8'h41: wr_hit = 1'b1;
+            8'h42: wr_hit = 1'b1;
+            8'h43: wr_hit = 1'b1;
+            8'h44: wr_hit = 1'b1;
+            8'h80: wr_hit = 1'b1;
+            8'h81: wr_hit = 1'b1;
+            8'h82: wr_hit = 1'b1;
+            8'h84: wr_hit = 1'b1;
+            8'h85: wr_hit = 1'b1;
+            8'h86: wr_hit = 1'b1;
+            8'h87: wr_hit = 1'b1;
+            8'hc0: wr_hit = 1'b1;
+            8'hc1: wr_hit = 1'b1;
+            8'hc2: wr_hit = 1'b1;
+            8'hc3: wr_hit = 1'b1;
+            8'hc8: wr_hit = 1'b1;
+            8'hc9: wr_hit = 1'b1;
+            8'hca: wr_hit = 1'b1;
+            8'hcb: wr_hit = 1'b1;
+            default: ;
+        endcase
+    end
     if (wr_word[13:7] == 7'h8) begin
         case (wr_word[6:0])
             7'd0, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd77, 7'd78, 7'd79, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd93, 7'd94, 7'd95, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103: wr_hit = 1'b1;
@@ -671,42 +677,44 @@ always @* begin
     rd_mux = 32'd0;
     rd_hit = 1'b0;
     rd_ext = 2'd0;
-    case (rd_word)
-        14'h0000: begin rd_hit = 1'b1; rd_mux[31:0] = 32'h50534452; end
-        14'h0001: begin rd_hit = 1'b1; rd_mux[15:0] = 16'h2; rd_mux[31:16] = 16'h1; end
-        14'h0002: begin rd_hit = 1'b1; rd_mux[31:0] = scratch_value_reg; end
-        14'h0003: begin rd_hit = 1'b1; rd_mux[7:0] = caps0_nch; rd_mux[15:8] = caps0_nbands; rd_mux[23:16] = caps0_nslots; rd_mux[31:24] = caps0_adc_bits; end
-        14'h0004: begin rd_hit = 1'b1; rd_mux[7:0] = caps1_sumsq_bits; rd_mux[15:8] = caps1_coef_bits; rd_mux[23:16] = caps1_gold_mag_bits; rd_mux[31:24] = caps1_replay_log2; end
-        14'h0005: begin rd_hit = 1'b1; rd_mux[0] = caps2_noise_band; rd_mux[7:4] = caps2_nsec; rd_mux[15:8] = caps2_coefs_per_band; rd_mux[31:16] = caps2_decim; end
-        14'h0008: begin rd_hit = 1'b1; rd_mux[0] = ctrl_tone_en_reg; rd_mux[1] = ctrl_gold_en_reg; rd_mux[2] = ctrl_adc_en_reg; rd_mux[4] = ctrl_src_sel_reg; end
-        14'h0009: begin rd_hit = 1'b1; rd_mux[0] = status_tone_valid; rd_mux[1] = status_gold_valid; rd_mux[2] = status_src_active; rd_mux[3] = status_flags_any; rd_mux[4] = status_tone_coef_pending; rd_mux[5] = status_gold_cfg_pending; end
-        14'h000a: begin rd_hit = 1'b1; rd_mux[0] = irq_en_tone_reg; rd_mux[1] = irq_en_gold_reg; rd_mux[2] = irq_en_flags_reg; end
-        14'h000b: begin rd_hit = 1'b1; rd_mux[0] = irq_status_tone_reg; rd_mux[1] = irq_status_gold_reg; rd_mux[2] = irq_status_flags_reg; end
-        14'h000c: begin rd_hit = 1'b1; rd_mux[0] = flags_adc_sat_reg; rd_mux[1] = flags_adc_ovf_reg; rd_mux[2] = flags_tone_ovf_reg; rd_mux[3] = flags_gold_ovf_reg; rd_mux[4] = flags_cfg_err_reg; end
-        14'h000d: begin rd_hit = 1'b1; rd_mux[31:0] = tone_flags_value; end
-        14'h000e: begin rd_hit = 1'b1; rd_mux[7:0] = gold_flags_value; end
-        14'h0040: begin rd_hit = 1'b1; rd_mux[5:0] = tone_window_hops_reg; end
-        14'h0041: begin rd_hit = 1'b1; rd_mux[11:0] = tone_hop_samples_reg; end
-        14'h0042: begin rd_hit = 1'b1; rd_mux[15:0] = tone_coef_addr_addr_reg; end
-        14'h0043: begin rd_hit = 1'b1; rd_mux[31:0] = tone_coef_data_data_reg; end
-        14'h0044: begin rd_hit = 1'b1;  end
-        14'h0080: begin rd_hit = 1'b1; rd_mux[3:0] = gold_cfg_n_reg; rd_mux[11:8] = gold_cfg_slot_en_reg; rd_mux[19:16] = gold_cfg_acq_shift_reg; end
-        14'h0081: begin rd_hit = 1'b1; rd_mux[15:0] = gold_thresh_peak2_reg; rd_mux[31:16] = gold_thresh_mean_reg; end
-        14'h0082: begin rd_hit = 1'b1;  end
-        14'h0084: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_0_index_reg; end
-        14'h0085: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_1_index_reg; end
-        14'h0086: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_2_index_reg; end
-        14'h0087: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_3_index_reg; end
-        14'h00c0: begin rd_hit = 1'b1; rd_mux[2:0] = tsrc_ctrl_mode_reg; end
-        14'h00c1: begin rd_hit = 1'b1; rd_mux[15:0] = tsrc_rate_cycles_reg; end
-        14'h00c2: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_value_lo_value_reg; end
-        14'h00c3: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_value_hi_value_reg; end
-        14'h00c8: begin rd_hit = 1'b1; rd_mux[16:0] = replay_len_len_reg; end
-        14'h00c9: begin rd_hit = 1'b1; rd_mux[15:0] = replay_addr_addr_reg; end
-        14'h00ca: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_lo_data_reg; end
-        14'h00cb: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_hi_data_reg; end
+    if (rd_int_page) begin
+    case (rd_word[7:0])
+        8'h0: begin rd_hit = 1'b1; rd_mux[31:0] = 32'h50534452; end
+        8'h1: begin rd_hit = 1'b1; rd_mux[15:0] = 16'h2; rd_mux[31:16] = 16'h1; end
+        8'h2: begin rd_hit = 1'b1; rd_mux[31:0] = scratch_value_reg; end
+        8'h3: begin rd_hit = 1'b1; rd_mux[7:0] = caps0_nch; rd_mux[15:8] = caps0_nbands; rd_mux[23:16] = caps0_nslots; rd_mux[31:24] = caps0_adc_bits; end
+        8'h4: begin rd_hit = 1'b1; rd_mux[7:0] = caps1_sumsq_bits; rd_mux[15:8] = caps1_coef_bits; rd_mux[23:16] = caps1_gold_mag_bits; rd_mux[31:24] = caps1_replay_log2; end
+        8'h5: begin rd_hit = 1'b1; rd_mux[0] = caps2_noise_band; rd_mux[7:4] = caps2_nsec; rd_mux[15:8] = caps2_coefs_per_band; rd_mux[31:16] = caps2_decim; end
+        8'h8: begin rd_hit = 1'b1; rd_mux[0] = ctrl_tone_en_reg; rd_mux[1] = ctrl_gold_en_reg; rd_mux[2] = ctrl_adc_en_reg; rd_mux[4] = ctrl_src_sel_reg; end
+        8'h9: begin rd_hit = 1'b1; rd_mux[0] = status_tone_valid; rd_mux[1] = status_gold_valid; rd_mux[2] = status_src_active; rd_mux[3] = status_flags_any; rd_mux[4] = status_tone_coef_pending; rd_mux[5] = status_gold_cfg_pending; end
+        8'ha: begin rd_hit = 1'b1; rd_mux[0] = irq_en_tone_reg; rd_mux[1] = irq_en_gold_reg; rd_mux[2] = irq_en_flags_reg; end
+        8'hb: begin rd_hit = 1'b1; rd_mux[0] = irq_status_tone_reg; rd_mux[1] = irq_status_gold_reg; rd_mux[2] = irq_status_flags_reg; end
+        8'hc: begin rd_hit = 1'b1; rd_mux[0] = flags_adc_sat_reg; rd_mux[1] = flags_adc_ovf_reg; rd_mux[2] = flags_tone_ovf_reg; rd_mux[3] = flags_gold_ovf_reg; rd_mux[4] = flags_cfg_err_reg; end
+        8'hd: begin rd_hit = 1'b1; rd_mux[31:0] = tone_flags_value; end
+        8'he: begin rd_hit = 1'b1; rd_mux[7:0] = gold_flags_value; end
+        8'h40: begin rd_hit = 1'b1; rd_mux[5:0] = tone_window_hops_reg; end
+        8'h41: begin rd_hit = 1'b1; rd_mux[11:0] = tone_hop_samples_reg; end
+        8'h42: begin rd_hit = 1'b1; rd_mux[15:0] = tone_coef_addr_addr_reg; end
+        8'h43: begin rd_hit = 1'b1; rd_mux[31:0] = tone_coef_data_data_reg; end
+        8'h44: begin rd_hit = 1'b1;  end
+        8'h80: begin rd_hit = 1'b1; rd_mux[3:0] = gold_cfg_n_reg; rd_mux[11:8] = gold_cfg_slot_en_reg; rd_mux[19:16] = gold_cfg_acq_shift_reg; end
+        8'h81: begin rd_hit = 1'b1; rd_mux[15:0] = gold_thresh_peak2_reg; rd_mux[31:16] = gold_thresh_mean_reg; end
+        8'h82: begin rd_hit = 1'b1;  end
+        8'h84: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_0_index_reg; end
+        8'h85: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_1_index_reg; end
+        8'h86: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_2_index_reg; end
+        8'h87: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_3_index_reg; end
+        8'hc0: begin rd_hit = 1'b1; rd_mux[2:0] = tsrc_ctrl_mode_reg; end
+        8'hc1: begin rd_hit = 1'b1; rd_mux[15:0] = tsrc_rate_cycles_reg; end
+        8'hc2: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_value_lo_value_reg; end
+        8'hc3: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_value_hi_value_reg; end
+        8'hc8: begin rd_hit = 1'b1; rd_mux[16:0] = replay_len_len_reg; end
+        8'hc9: begin rd_hit = 1'b1; rd_mux[15:0] = replay_addr_addr_reg; end
+        8'hca: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_lo_data_reg; end
+        8'hcb: begin rd_hit = 1'b1; rd_mux[31:0] = replay_data_hi_data_reg; end
         default: ;
     endcase
+    end
     if (rd_word[13:7] == 7'h8) begin
         case (rd_word[6:0])
             7'd0, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd77, 7'd78, 7'd79, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd93, 7'd94, 7'd95, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103: begin rd_hit = 1'b1; rd_ext[0] = 1'b1; end

@@ -304,6 +304,15 @@ def gen_verilog(regs, externals):
     w("// byte-lane bits of the aligned 32-bit accesses are not decoded")
     w("wire unused_addr_lsbs = &{1'b0, reg_wr_addr[1:0], reg_rd_addr[1:0]};")
     w("wire [31:0] wr_mask = {{8{reg_wr_strb[3]}}, {8{reg_wr_strb[2]}}, {8{reg_wr_strb[1]}}, {8{reg_wr_strb[0]}}};")
+    # the internal registers live in the first 2^pb words: one page compare, then short
+    # word compares
+    int_words = [a >> 2 for r in regs if not r.ext for _, a in r.elements()]
+    pb = max(1, max(int_words).bit_length())
+    if pb >= ww:
+        raise RegmapError("internal registers must leave the upper address bits free")
+    w(f"// internal registers: words 0 .. 0x{(1 << pb) - 1:x} (page compare + {pb}-bit word compare)")
+    w(f"wire wr_int_page = wr_word[{ww - 1}:{pb}] == {ww - pb}'d0;")
+    w(f"wire rd_int_page = rd_word[{ww - 1}:{pb}] == {ww - pb}'d0;")
     w("")
     # storage
     w("// ---------------------------------------------------------------- storage")
@@ -313,7 +322,7 @@ def gen_verilog(regs, externals):
         n = _elem_count(r)
         for k, (idx, a) in enumerate(r.elements()):
             vn = _vname(r, idx)
-            w(f"wire wr_{vn} = reg_wr_en && (wr_word == {ww}'h{a >> 2:04x});")
+            w(f"wire wr_{vn} = reg_wr_en && wr_int_page && (wr_word[{pb - 1}:0] == {pb}'h{a >> 2:x});")
             for f in r.fields:
                 if f.kind != "store":
                     continue
@@ -374,7 +383,9 @@ def gen_verilog(regs, externals):
     w("// ---------------------------------------------------------------- write response")
     w("reg wr_hit;")
     w("always @* begin")
-    w("    case (wr_word)")
+    w("    wr_hit = 1'b0;")
+    w("    if (wr_int_page) begin")
+    w(f"        case (wr_word[{pb - 1}:0])")
     mapped = []
     for r in regs:
         if r.ext:
@@ -382,9 +393,10 @@ def gen_verilog(regs, externals):
         for idx, a in r.elements():
             mapped.append(a)
     for a in sorted(mapped):
-        w(f"        {ww}'h{a >> 2:04x}: wr_hit = 1'b1;")
-    w("        default: wr_hit = 1'b0;")
-    w("    endcase")
+        w(f"            {pb}'h{a >> 2:x}: wr_hit = 1'b1;")
+    w("            default: ;")
+    w("        endcase")
+    w("    end")
     for e in externals:
         ab = e.addr_bits
         words = sorted({(a - e.base) // 4 for r in e.regs for _, a in r.elements()})
@@ -421,7 +433,8 @@ def gen_verilog(regs, externals):
     w("    rd_hit = 1'b0;")
     if nx:
         w(f"    rd_ext = {nx}'d0;")
-    w("    case (rd_word)")
+    w("    if (rd_int_page) begin")
+    w(f"    case (rd_word[{pb - 1}:0])")
     for r in regs:
         if r.ext:
             continue
@@ -444,9 +457,10 @@ def gen_verilog(regs, externals):
                 else:
                     val = f"{vn}_{f.name.lower()}_reg"
                 parts.append(f"rd_mux{sl} = {val};")
-            w(f"        {ww}'h{a >> 2:04x}: begin rd_hit = 1'b1; {' '.join(parts)} end")
+            w(f"        {pb}'h{a >> 2:x}: begin rd_hit = 1'b1; {' '.join(parts)} end")
     w("        default: ;")
     w("    endcase")
+    w("    end")
     # external areas: area select on the high word bits, mapped words on the low bits
     for j, e in enumerate(externals):
         ab = e.addr_bits
