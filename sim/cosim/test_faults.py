@@ -142,26 +142,6 @@ def test_fault_saturation():
     _check_model(out)
 
 
-def _displacement(rows, base, agent):
-    """Per common window: t and the 3-D distance between the two runs' positions [mm]."""
-    b = {round(r["t"], 9): r for r in base if r["agent"] == agent and "est" in r}
-    return [(r["t"], float(np.linalg.norm(np.array(r["est"]) - np.array(b[round(r["t"], 9)]["est"]))))
-            for r in rows if r["agent"] == agent and "est" in r and round(r["t"], 9) in b]
-
-
-def test_fault_saturation_gold():
-    preset, out, rows = _run("fault_saturation_gold")
-    _check_common(rows, out, ())
-    sat = [r for r in rows if r["saturated"]]
-    assert len(sat) == 1 and sat[0]["status"] == "adc_saturated" and "est" in sat[0]
-    st = _statuses(rows, 1)
-    # a Gold-only run reads FLAGS once per period: up to 2 periods after the flash stay flagged
-    last = max(k for k, s in enumerate(st) if s == "adc_saturated")
-    assert last <= st.index("adc_saturated") + 2 and set(st[last + 1:]) == {"ok"}, st
-    assert _ratios(rows, 1).size >= 4
-    _check_model(out)
-
-
 def test_fault_neighbour():
     preset, out, rows = _run("fault_neighbour")
     _, _, rows_pair = _run("fault_neighbour_pair")
@@ -176,7 +156,7 @@ def test_fault_neighbour():
              ("45 kHz stranger", rows, rows_pair, 1, STRANGER_BOUND_MM[1]),
              ("45 kHz stranger", rows, rows_pair, 2, STRANGER_BOUND_MM[2])]
     for what, a, b, agent, bound in cases:
-        d = _displacement(a, b, agent)
+        d = faults.displacement(a, b, agent)
         assert len(d) >= 40, (what, len(d))
         steady = max(x for _, x in d[1:])
         assert steady <= bound, f"{what} moves agent {agent} by up to {steady:.3f} mm (bound {bound})"

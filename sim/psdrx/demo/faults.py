@@ -228,25 +228,12 @@ def summary(rows):
     return out
 
 
-def neighbour_compare(rows_with, rows_alone, agent=1):
-    """The configured agent with the neighbours against the same agent alone (same noise):
-    per common window the 3-D distance between the two positions and both errors [mm]."""
-    alone = {round(r["t"], 9): r for r in rows_alone if r["agent"] == agent and "est" in r}
-    d, e_with, e_alone, crl = [], [], [], []
-    for r in rows_with:
-        if r["agent"] != agent or "est" not in r:
-            continue
-        q = alone.get(round(r["t"], 9))
-        if q is None:
-            continue
-        d.append(float(np.linalg.norm(np.array(r["est"]) - np.array(q["est"]))))
-        e_with.append(r["err_mm"])
-        e_alone.append(q["err_mm"])
-        if "crlb_mm" in r:
-            crl.append(r["crlb_mm"])
-    return {"n": len(d), "diff": evaluate.stats(d), "with": evaluate.stats(e_with),
-            "alone": evaluate.stats(e_alone),
-            "crlb_mm": float(np.median(crl)) if crl else None}
+def displacement(rows, base, agent):
+    """The same agent in two runs of the same noise (e.g. with and without a neighbour): per
+    common window (t, 3-D distance between the two positions [mm]), in time order."""
+    b = {round(r["t"], 9): r for r in base if r["agent"] == agent and "est" in r}
+    return [(r["t"], float(np.linalg.norm(np.array(r["est"]) - np.array(b[round(r["t"], 9)]["est"]))))
+            for r in rows if r["agent"] == agent and "est" in r and round(r["t"], 9) in b]
 
 
 def tone_band_snr(out_dir):

@@ -96,12 +96,6 @@ def run_fault(name, out_root, server, client, seed, reuse=False):
             "violations": faults.check_rows(rows), "summary": faults.summary(rows)}
 
 
-def _displacement(rows, base, agent):
-    b = {round(r["t"], 9): r for r in base if r["agent"] == agent and "est" in r}
-    return [float(np.linalg.norm(np.array(r["est"]) - np.array(b[round(r["t"], 9)]["est"])))
-            for r in rows if r["agent"] == agent and "est" in r and round(r["t"], 9) in b]
-
-
 def fault_section(fres):
     """The "Fault cases" section of the report (list of markdown lines)."""
     L = ["## Fault cases", "",
@@ -143,9 +137,9 @@ def fault_section(fres):
     if all(n in fres for n in ("fault_neighbour", "fault_neighbour_pair", "fault_neighbour_alone")):
         rows, pair, alone = (fres[n]["rows"] for n in ("fault_neighbour", "fault_neighbour_pair",
                                                         "fault_neighbour_alone"))
-        d_pair = _displacement(pair, alone, 1)[1:]
-        d1 = _displacement(rows, pair, 1)[1:]
-        d2 = _displacement(rows, pair, 2)[1:]
+        d_pair = [x for _, x in faults.displacement(pair, alone, 1)[1:]]
+        d1 = [x for _, x in faults.displacement(rows, pair, 1)[1:]]
+        d2 = [x for _, x in faults.displacement(rows, pair, 2)[1:]]
         if d_pair and d1 and d2:
             L.append(f"**Neighbouring tones** (after the first window, same noise): the configured "
                      f"40 kHz neighbour moves the 50 kHz agent by {np.mean(d_pair):.3f} mm on "
