@@ -14,7 +14,9 @@ PL consumed:
   * neighbour: the configured agents' positions move by at most the stated bounds against
     the same agents without the neighbour, with the same noise;
   * restart: one pl_restart line, the PL reprogrammed, positions ok again after it; the ARM
-    build under qemu-arm gives the same lines.
+    build under qemu-arm gives the same lines;
+  * saturation and restart also with `psdrx run` writing positions (not --raw): the same lines
+    as the raw amplitudes through `psdrx solve`, with the fault statuses.
 Parallel-safe: one build directory per scenario under build/cosim-faults/.
 """
 
@@ -140,6 +142,42 @@ def test_fault_saturation():
         assert st[last + 1:] and set(st[last + 1:]) == {"ok"}
     assert "FLAGS 0x00000001" in (out / "client.log").read_text()
     _check_model(out)
+    direct = _positions_mode("fault_saturation", out)
+    assert sum(d["status"] == "adc_saturated" and "x" in d for d in direct) == 30
+
+
+def _positions_mode(name, out):
+    """The same scenario with `psdrx run` writing the positions itself (not --raw): every line
+    must equal the raw amplitudes through `psdrx solve` with the raw line's status."""
+    import shutil
+    preset = scenarios.get(name)
+    pos_dir = out.parent / f"{out.name}-positions"
+    pos_dir.mkdir(parents=True, exist_ok=True)
+    for f in ("samples.bin", "config.json"):
+        shutil.copy(out / f, pos_dir / f)
+    cosim.run_chain(pos_dir, SERVER, "host", raw=False, **cosim.chain_args(preset))
+    direct = [json.loads(l) for l in (pos_dir / "positions.jsonl").read_text().splitlines()]
+    raw = [json.loads(l) for l in (out / "raw.jsonl").read_text().splitlines()]
+    solved = [json.loads(l) for l in (out / "positions.jsonl").read_text().splitlines()]
+    assert len(direct) == len(raw) == len(solved)
+    for i, (d, r, q) in enumerate(zip(direct, raw, solved)):
+        want = dict(q) if "v" in r else {"t": r["t"], "agent": r["agent"], "status": r["status"]}
+        want["status"] = r.get("status", q["status"])
+        assert d == want, f"line {i}: run {d} != raw + solve {want}"
+    return direct
+
+
+def test_fault_saturation_gold():
+    preset, out, rows = _run("fault_saturation_gold")
+    _check_common(rows, out, ())
+    sat = [r for r in rows if r["saturated"]]
+    assert len(sat) == 1 and sat[0]["status"] == "adc_saturated" and "est" in sat[0]
+    st = _statuses(rows, 1)
+    # a Gold-only run reads FLAGS once per period: up to 2 periods after the flash stay flagged
+    last = max(k for k, s in enumerate(st) if s == "adc_saturated")
+    assert last <= st.index("adc_saturated") + 2 and set(st[last + 1:]) == {"ok"}, st
+    assert _ratios(rows, 1).size >= 4
+    _check_model(out)
 
 
 def test_fault_neighbour():
@@ -183,6 +221,9 @@ def test_fault_restart():
         assert set(r["status"] for r in after) == {"ok"}
         r = _ratios(after, a)
         assert r.mean() <= 3.0, f"agent {a} after the restart: mean {r.mean():.2f} CRLB"
+    direct = _positions_mode("fault_restart", out)
+    assert [d for d in direct if d["agent"] is None] == [{"t": t_r, "agent": None,
+                                                          "status": "pl_restart"}]
     # the ARM build under qemu-arm takes the same path (the co-simulation is lock-step in PL
     # time, so the outputs are equal line for line)
     _, out_arm, _ = _run("fault_restart", "arm")

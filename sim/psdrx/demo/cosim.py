@@ -127,13 +127,15 @@ def client_cmd(client):
     raise CosimError(f"unknown client {client!r} (host or arm)")
 
 
-def run_chain(out, server, client="host", timeout_s=3600, pl_reset_at_s=(), irq_timeout_ms=200):
+def run_chain(out, server, client="host", timeout_s=3600, pl_reset_at_s=(), irq_timeout_ms=200,
+              raw=True):
     """Start the co-simulation server on out/pl.sock, run `psdrx run --raw` against it until
     the sample record ends, then `psdrx solve` on the raw amplitudes.
 
     pl_reset_at_s: record times [s] at which the server resets the whole PL (fault hook, the
     events go to out/events.jsonl); irq_timeout_ms: `psdrx run --timeout-ms` (PL time: after a
-    PL reset the application notices the lost configuration when this wait times out)."""
+    PL reset the application notices the lost configuration when this wait times out).
+    raw=False: `psdrx run` writes the positions itself (positions.jsonl, no raw.jsonl)."""
     sock = out / "pl.sock"
     if sock.exists():
         sock.unlink()
@@ -153,9 +155,11 @@ def run_chain(out, server, client="host", timeout_s=3600, pl_reset_at_s=(), irq_
         if not sock.exists():
             raise CosimError(f"co-simulation server did not start (see {out / 'server.log'})")
         cmd = client_cmd(client) + ["run", "--device", f"sock:{sock}", "--config",
-                                    str(out / "config.json"), "--raw", "--timeout-ms",
-                                    str(int(irq_timeout_ms)),
-                                    "--output", str(out / "raw.jsonl")]
+                                    str(out / "config.json"), "--timeout-ms",
+                                    str(int(irq_timeout_ms)), "--output",
+                                    str(out / ("raw.jsonl" if raw else "positions.jsonl"))]
+        if raw:
+            cmd.insert(-2, "--raw")
         with open(out / "client.log", "w") as log:
             rc = subprocess.run(cmd, stderr=log, timeout=timeout_s).returncode
         if rc != 0:
@@ -169,9 +173,10 @@ def run_chain(out, server, client="host", timeout_s=3600, pl_reset_at_s=(), irq_
     wall = time.monotonic() - t0
     if srv.returncode != 0:
         raise CosimError(f"co-simulation server exited {srv.returncode}: {(out / 'server.log').read_text()[-2000:]}")
-    with open(out / "raw.jsonl") as fin, open(out / "positions.jsonl", "w") as fout:
-        subprocess.run(client_cmd("host") + ["solve", "--config", str(out / "config.json")],
-                       stdin=fin, stdout=fout, stderr=subprocess.DEVNULL, check=False)
+    if raw:
+        with open(out / "raw.jsonl") as fin, open(out / "positions.jsonl", "w") as fout:
+            subprocess.run(client_cmd("host") + ["solve", "--config", str(out / "config.json")],
+                           stdin=fin, stdout=fout, stderr=subprocess.DEVNULL, check=False)
     return wall
 
 
