@@ -484,6 +484,33 @@ static void test_run_tone_faults(void **state)
     assert_int_equal(st.restarts, 0);
 }
 
+static void test_run_min_snr_db(void **state)
+{
+    (void)state;
+    /* the threshold is the config's: at 5 dB set 5 (8 dB over the floor) is measured */
+    char cfg[2048], err[640];
+    const char *p = strstr(CFG_TONE, "\"window_ms\"");
+    snprintf(cfg, sizeof cfg, "%.*s\"min_snr_db\": 5, %s", (int)(p - CFG_TONE), CFG_TONE, p);
+    static sock_server srv;
+    static sink_t out;
+    psdrx_run_stats st;
+    int rc = run_fault(cfg, 0, 16, 16, &out, &st, &srv, err);
+    if (rc)
+        fail_msg("run loop: %s", err);
+    for (unsigned i = 0; i < out.n; i++) {
+        const line_t *l = &out.l[i];
+        unsigned k = (unsigned)llround(l->t / 2e-3) - 4u;
+        if (l->agent == 11 && k == 5)
+            assert_string_equal(l->status, "ok");
+    }
+    assert_int_equal(st.no_signal, 2);
+    /* out of range: a clear configuration error */
+    psdrx_config c;
+    snprintf(cfg, sizeof cfg, "%.*s\"min_snr_db\": 100, %s", (int)(p - CFG_TONE), CFG_TONE, p);
+    assert_int_not_equal(psdrx_config_parse(cfg, "cfg", &c, err, sizeof err), 0);
+    assert_non_null(strstr(err, "run.min_snr_db"));
+}
+
 static void test_run_gold_saturation(void **state)
 {
     (void)state;
@@ -566,6 +593,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_run_sock_and_replay),
                                        cmocka_unit_test(test_run_tone_faults),
+                                       cmocka_unit_test(test_run_min_snr_db),
                                        cmocka_unit_test(test_run_gold_saturation),
                                        cmocka_unit_test(test_run_pl_restart),
                                        cmocka_unit_test(test_run_seq_backwards)};
