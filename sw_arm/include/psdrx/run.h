@@ -37,7 +37,8 @@ extern "C" {
 /* agent argument of the emit callback for a line that concerns no agent (pl_restart) */
 #define PSDRX_RUN_NO_AGENT (-2147483647 - 1)
 /* upper bound of the PL's publish latency (last sample of a window -> SEQ), added to the
- * saturation interval; measured 67 cycles (tone) and 32.4 us (Gold n = 10) */
+ * saturation interval; measured 81 cycles (tone) and 32.4 us (Gold n = 10), docs/tone_path.md
+ * and docs/gold_path.md */
 #define PSDRX_RUN_PUBLISH_MARGIN_S 100e-6
 
 typedef struct {
