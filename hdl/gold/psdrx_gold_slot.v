@@ -7,17 +7,20 @@
  * psdrx_gold_slot: one code slot of the Gold-code path.
  *
  *  - code generator: two Fibonacci LFSRs (p1 -> u, p2 -> v) per use; a new code index is
- *    prepared in the background (v jumped k steps, 4 per cycle) and committed at a period
+ *    prepared in the background (v jumped k steps, one per cycle) and committed at a period
  *    boundary; the lane walks the code backwards two chips per cycle, the electrode pass
- *    forwards one chip per cycle.  No code memory.
+ *    forwards one chip per pair of words.  No code memory; LFSR masks from the path.
  *  - all-lag acquisition in the transposed form: for the window of chip m and parity phi
  *    every lag l of that parity gets A[l] += c[(m - l) mod N] * y  (I and Q), two lags per
- *    72-bit word {Q1, I1, Q0, I0}, one bank (512 x 72 BRAM for NMAX = 10) per parity.
- *    m = 0 writes fresh values; the last window of a period (phi = 1, m = N-1) also streams
- *    the final powers of all 2N half-chip lags (4 per cycle) into the peak detector.
- *  - peak detector: first argmax, exact max outside +-2 half-chip lags (circular), sum.
- *  - electrode correlators: per channel I/Q at the peak lag over the stored windows.
- * Model: sim/psdrx/hw/gold.py correlate_period().
+ *    72-bit word {Q1, I1, Q0, I0}, one memory (1024 x 72 for NMAX = 10), word {phi, q}.
+ *    m = 0 writes fresh values; the last window of each parity (m = N-1) also streams the
+ *    final powers of that parity's lags (2 per cycle) into the peak detector.
+ *  - peak detector: per parity first argmax and the exact max outside l +- 1 (circular),
+ *    combined by a serial end check into tau1 (first argmax over the 2N half-chip lags),
+ *    the exact max outside +-2 half-chip lags (circular), and the sum of all powers.
+ *  - electrode correlators: per channel I/Q at the peak lag over the stored half-chip
+ *    words (windows formed by pairing).
+ * Model: sim/psdrx/hw/gold.py correlate_period() (peak: peak_metrics_split()).
  */
 module psdrx_gold_slot #
 (
