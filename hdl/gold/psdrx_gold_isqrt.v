@@ -5,8 +5,8 @@
 
 /*
  * psdrx_gold_isqrt: serial integer square root, root = floor(sqrt(x)).
- * Digit-by-digit (restoring) algorithm, no multiplier: one result bit per cycle,
- * done pulses W/2 + 1 cycles after start.  Model: math.isqrt.
+ * Digit-by-digit (restoring) algorithm, no multiplier and one subtractor: one result bit
+ * per cycle, done pulses W/2 + 1 cycles after start.  Model: math.isqrt.
  */
 module psdrx_gold_isqrt #
 (
@@ -32,7 +32,10 @@ end
 reg [W-1:0] op_reg, res_reg, one_reg;
 reg busy_reg, done_reg;
 
-wire [W-1:0] trial = res_reg + one_reg;
+// res has no bit at or below the position of one (one = 4^j, res = root_so_far * 2^(j+1)),
+// so res + one = res | one and (res >> 1) + one = (res >> 1) | one: no adders
+wire [W-1:0] trial = res_reg | one_reg;
+wire [W:0] diff = {1'b0, op_reg} - {1'b0, trial};     // diff[W]: op < trial
 
 assign done = done_reg;
 assign root = res_reg[W/2-1:0];
@@ -45,9 +48,9 @@ always @(posedge clk) begin
         one_reg <= {2'b01, {(W-2){1'b0}}};
         busy_reg <= 1'b1;
     end else if (busy_reg) begin
-        if (op_reg >= trial) begin
-            op_reg <= op_reg - trial;
-            res_reg <= (res_reg >> 1) + one_reg;
+        if (!diff[W]) begin
+            op_reg <= diff[W-1:0];
+            res_reg <= (res_reg >> 1) | one_reg;
         end else begin
             res_reg <= res_reg >> 1;
         end
