@@ -140,12 +140,14 @@ endfunction
 /*
  * Pending code: v jumped k steps from all-ones
  */
+reg [3:0] pend_n_reg;
 reg [10:0] pend_idx_reg;
 reg pend_use_u_reg, pend_use_v_reg;
 reg [NMAX-1:0] jump_v_reg;
 reg [10:0] jump_rem_reg;
 reg jump_busy_reg;
 
+reg [3:0] cur_n_reg;
 reg [10:0] cur_idx_reg;
 reg cur_use_u_reg, cur_use_v_reg;
 reg [NMAX-1:0] cur_init_v_reg;
@@ -164,6 +166,7 @@ wire [NMAX-1:0] jv1 = fwd(jump_v_reg, p_m2_reg, p_top_reg);
 
 always @(posedge clk) begin
     if (cfg_load) begin
+        pend_n_reg <= cfg_n;
         pend_idx_reg <= cfg_index;
         pend_use_u_reg <= cfg_index != cfg_len + 11'd1;
         pend_use_v_reg <= cfg_index != cfg_len;
@@ -179,6 +182,7 @@ always @(posedge clk) begin
         end
     end
     if (commit) begin
+        cur_n_reg <= pend_n_reg;
         cur_idx_reg <= pend_idx_reg;
         cur_use_u_reg <= pend_use_u_reg;
         cur_use_v_reg <= pend_use_v_reg;
@@ -404,11 +408,12 @@ reg [NMAX-1:0] z_cu_reg, z_cv_reg;
 reg z_cap_reg, end_go_reg;
 
 reg scan_use_u_reg, scan_use_v_reg;
+reg [3:0] scan_n_reg;
 wire [NMAX-1:0] s_m1_reg = msk_scan[0*NMAX +: NMAX];
 wire [NMAX-1:0] s_m2_reg = msk_scan[1*NMAX +: NMAX];
 wire [NMAX-1:0] s_top_reg = msk_scan[2*NMAX +: NMAX];
 // verilator lint_off UNUSEDSIGNAL
-wire msk_unused = ^{msk_pend[0 +: NMAX], msk_pend[3*NMAX +: NMAX]};
+wire msk_unused = ^{msk_pend[0 +: NMAX], msk_pend[3*NMAX +: NMAX], msk_scan[3*NMAX +: NMAX]};
 // verilator lint_on UNUSEDSIGNAL
 
 wire t_upd = f_first_reg || (f_gm_reg > t_m_reg);
@@ -433,6 +438,7 @@ always @(posedge clk) begin
         if (f_first_reg && !f_phase_reg) begin
             scan_use_u_reg <= cur_use_u_reg;
             scan_use_v_reg <= cur_use_v_reg;
+            scan_n_reg <= cur_n_reg;
         end
         if (t_upd) begin
             t_m_reg <= f_gm_reg;
@@ -504,10 +510,9 @@ reg [35:0] m1_reg, smid_reg;
 reg [NMAX:0] tau1_reg;
 reg [NMAX-1:0] cap_u_reg, cap_v_reg;
 
-// N = 2^n - 1 is the ones mask of the scanned n: N - 1 = N ^ 1, N - 2 = N ^ 2
-wire [NMAX-1:0] n_len = msk_scan[3*NMAX +: NMAX];
-wire [NMAX-1:0] n_m1 = n_len ^ {{(NMAX-1){1'b0}}, 1'b1};
-wire [NMAX-1:0] n_m2 = n_len ^ {{(NMAX-2){1'b0}}, 2'b10};
+wire [NMAX-1:0] n_len = (({{(NMAX-1){1'b0}}, 1'b1} << scan_n_reg) - 1'b1);   // N
+wire [NMAX-1:0] n_m1 = n_len - 1'b1;
+wire [NMAX-1:0] n_m2 = n_len - {{(NMAX-2){1'b0}}, 2'd2};
 // lag 0 is neither the peak nor a circular neighbour of it (the parity being checked)
 wire t_c0 = (t_l_reg >= 2) && (t_l_reg <= n_m2);
 // the pair {lo, lo + 1} excluded in the other parity
