@@ -291,7 +291,7 @@ def _markdown(t6, t6c, circ, g9, trials, elapsed):
              f"window {WINDOW} samples (10.22 ms, 511 periods) after {SKIP} settling samples, "
              f"{trials} trials per row, each a fresh noise realisation and start phase; "
              "receiver: boxcar /25, Butterworth band-pass order 4, bw 2 kHz, noise floor "
-             "from the 45 kHz band.  At this corner the whole photocurrent lands on X2; "
+             f"from the {rcv.ToneConfig().noise_hz / 1e3:g} kHz band.  At this corner the whole photocurrent lands on X2; "
              "X1, Y1, Y2 carry no signal.\n")
     _t6_table(L, t6)
     L.append("\nThe same chain with the agent on the optical axis (impact point (0, 0), all four "
