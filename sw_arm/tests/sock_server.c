@@ -164,10 +164,9 @@ void sock_server_stop(sock_server *s)
     unlink(s->path);
 }
 
-/* wait until the interrupt is cleared and the previous sets were read (deterministic tests) */
-static void wait_cleared(sock_server *s)
+void sock_server_wait_idle(sock_server *s)
 {
-    for (int i = 0; i < 2000; i++) {
+    for (int i = 0; i < 3000; i++) {
         pthread_mutex_lock(&s->mu);
         int busy = s->irq_level || s->tone_unread || s->gold_unread;
         pthread_mutex_unlock(&s->mu);
@@ -181,7 +180,7 @@ void sock_server_publish_tone(sock_server *s, uint32_t seq, const uint64_t *sums
                               int no_wait)
 {
     if (!no_wait)
-        wait_cleared(s);
+        sock_server_wait_idle(s);
     pthread_mutex_lock(&s->mu);
     s->tone_unread = !no_wait;
     s->pub[PSDRX_TONE_RES_SEQ_OFFSET / 4] = seq;
@@ -196,7 +195,7 @@ void sock_server_publish_tone(sock_server *s, uint32_t seq, const uint64_t *sums
 void sock_server_publish_gold(sock_server *s, uint32_t seq, const uint64_t *mag,
                               unsigned nslots, uint32_t det_bits)
 {
-    wait_cleared(s);
+    sock_server_wait_idle(s);
     pthread_mutex_lock(&s->mu);
     s->gold_unread = 1;
     s->pub[PSDRX_GOLD_RES_SEQ_OFFSET / 4] = seq;

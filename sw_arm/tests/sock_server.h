@@ -28,8 +28,12 @@ typedef struct {
 int sock_server_start(sock_server *s, const char *path);
 void sock_server_raise(sock_server *s, unsigned n);  /* n interrupts (count += n, level 1) */
 void sock_server_stop(sock_server *s);
+/* wait (up to 3 s) until the client cleared the interrupt and read the published sets (its
+ * FLAGS read, which comes before the SEQ read, is then done): deterministic tests */
+void sock_server_wait_idle(sock_server *s);
+
 /* publish a tone result set: SEQ, WINDOW and n 64-bit sums of squares, then raise the
- * interrupt; waits (up to 2 s) until the client cleared the previous one unless no_wait */
+ * interrupt; waits (up to 3 s) until the client cleared the previous one unless no_wait */
 void sock_server_publish_tone(sock_server *s, uint32_t seq, const uint64_t *sumsq, unsigned n,
                               int no_wait);
 /* publish a Gold result set: magnitudes mag[slot*4 + ch] and detect bits per slot */

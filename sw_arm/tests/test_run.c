@@ -280,20 +280,6 @@ typedef struct {
     uint32_t defaults[0x4000];
 } fault_arg;
 
-/* wait until the client read the last set and cleared the interrupt (its FLAGS read, which
- * comes before the SEQ read, is then done) */
-static void wait_idle(sock_server *s)
-{
-    for (int i = 0; i < 3000; i++) {
-        pthread_mutex_lock(&s->mu);
-        int busy = s->irq_level || s->tone_unread || s->gold_unread;
-        pthread_mutex_unlock(&s->mu);
-        if (!busy)
-            return;
-        usleep(1000);
-    }
-}
-
 /* snr_db < 0: noise only in the band; else the agent's band power snr_db over its floor */
 static void tone_set(sock_server *s, unsigned seq, unsigned k, double snr_db_a0)
 {
@@ -333,7 +319,7 @@ static void gold_set(sock_server *s, unsigned g)
 
 static void set_adc_sat(sock_server *s)
 {
-    wait_idle(s);
+    sock_server_wait_idle(s);
     pthread_mutex_lock(&s->mu);
     s->regs[PSDRX_FLAGS_OFFSET / 4] |= PSDRX_FLAGS_ADC_SAT_MASK;
     pthread_mutex_unlock(&s->mu);
@@ -368,7 +354,7 @@ static void *fault_publisher(void *arg)
     }
     for (unsigned k = 1; k <= 6; k++)
         tone_set(s, k, k, -1000.0);
-    wait_idle(s);
+    sock_server_wait_idle(s);
     if (fa->mode == 3) { /* SEQ back to 1 with the configuration in place */
         tone_set(s, 1, 1, -1000.0);
         return NULL;
