@@ -72,9 +72,8 @@ def estimate(p, coefs, adc, hop, k):
     out = tone.run_tone_path(adc, p, coefs, hop, k)
     res = out["res"][1].astype(np.float64)                               # (nbt, trials, 4)
     ms = res / (hop * k)
-    ng = np.array([tone.noise_gain(coefs[b], p.cfrac) for b in range(p.nbt)])
     band = list(tone.DEFAULT_TONES_HZ).index(F_AGENT)
-    floor = ms[-1] * (ng[band] / ng[-1])
+    floor = ms[-1] * tone.noise_k(p, coefs)[band]
     ms_net = remove_noise_floor(ms[band], floor)
     gain = band_gains(p, coefs, tone.FS_ADC)[band]
     return np.sqrt(2 * ms_net) / gain, out

@@ -58,6 +58,35 @@ def remove_noise_floor(ms, floor):
     return np.maximum(ms - floor, 0.0)
 
 
+def decimated_noise_psd(f_hz, fs_hz, decim, order=1):
+    """Relative power spectral density of white ADC noise after a decimator, at f_hz of the
+    decimated rate fs_hz / decim: the power response |H|^2 of the order-`order` boxcar (CIC)
+    summed over the decim aliases f + k fs_hz / decim, k = 0 .. decim - 1 (one period of the
+    input spectrum), H normalised to 1 at DC.  A white input of unit PSD gives 1 at every f
+    without decimator droop.  f_hz array-like [Hz] -> array of the same shape."""
+    f = np.asarray(f_hz, dtype=float)
+    psd = np.zeros_like(f)
+    for k in range(decim):
+        x = np.pi * (f + k * fs_hz / decim) / fs_hz
+        s = np.sin(x)
+        tiny = np.abs(s) < 1e-12
+        h = np.where(tiny, 1.0, np.sin(decim * x) / (decim * np.where(tiny, 1.0, s)))
+        psd += np.abs(h) ** (2 * order)
+    return psd
+
+
+def band_noise_ratios(responses, f_hz, psd):
+    """Noise power of each band relative to the last (the noise-reference band) for a noise
+    of spectral density psd on the frequency grid f_hz (uniform over [0, fs_dec/2)):
+    sum(psd |H_b|^2) / sum(psd |H_ref|^2).  responses (n_bands + 1, n_f) complex or magnitude
+    responses on f_hz, the reference band last.  Returns (n_bands,)."""
+    r = np.abs(np.asarray(responses)) ** 2 * np.asarray(psd)[None, :]
+    p = r.sum(axis=1)
+    if not (p[-1] > 0):
+        raise ValueError("band_noise_ratios: the reference band passes no noise")
+    return p[:-1] / p[-1]
+
+
 def electrical_from_captures(dark, flat):
     """Electrical calibration from two ADC captures (n, 4).
 

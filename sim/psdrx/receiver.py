@@ -23,7 +23,7 @@ from scipy import signal
 
 from . import gold as gold_mod
 from . import psd
-from .calib import electrical, remove_noise_floor
+from .calib import band_noise_ratios, decimated_noise_psd, electrical, remove_noise_floor
 from .geometry import Lens, Plane, aoa, intersect_plane, undistort
 
 
@@ -89,10 +89,17 @@ class ToneConfig:
                                fs=self.fs_dec)
         return float(abs(h[0]))
 
-    def enbw(self, f_hz, n=1 << 16):
-        """Noise power gain sum |h|^2 of the band-pass of band f_hz (white input, var 1)."""
-        _, h = signal.sosfreqz(self.sos(f_hz), worN=n, fs=self.fs_dec)
-        return float(np.mean(np.abs(h) ** 2))
+    def noise_k(self, n=1 << 14):
+        """Noise power of each tone band relative to the noise-reference band for white ADC
+        noise: the boxcar decimator's aliased noise spectrum (its droop differs between the
+        bands) weighted by each band-pass, (n_bands,).  Requires noise_hz."""
+        if self.noise_hz is None:
+            raise ValueError("ToneConfig.noise_k: no noise-reference band (noise_hz None)")
+        f = (np.arange(n) + 0.5) * (self.fs_dec / 2) / n
+        psd = decimated_noise_psd(f, self.fs_hz, self.decim, order=1)
+        resp = [signal.sosfreqz(self.sos(b), worN=f, fs=self.fs_dec)[1]
+                for b in list(self.freqs_hz) + [self.noise_hz]]
+        return band_noise_ratios(resp, f, psd)
 
 
 def decimate(adc, decim, chunk=1 << 20):
@@ -147,8 +154,7 @@ def tone_amplitudes(adc, cfg=ToneConfig()):
     ms = np.stack([win_ms(f) for f in freqs], axis=1)
     if cfg.noise_hz is not None:
         floor = win_ms(cfg.noise_hz)
-        enn = cfg.enbw(cfg.noise_hz)
-        k = np.array([cfg.enbw(f) / enn for f in freqs])
+        k = cfg.noise_k()
     else:
         floor = np.zeros((n_win, 4))
         k = np.zeros(len(freqs))

@@ -16,9 +16,6 @@ import argparse
 import json
 import sys
 
-import numpy as np
-from scipy import signal
-
 from psdrx.hw import tone
 
 
@@ -41,13 +38,10 @@ def main(argv=None):
     per_band = p.nsec * 4
     cfg.setdefault("run", {})["tone_coefs"] = [words[b * per_band:(b + 1) * per_band]
                                                 for b in range(p.nbt)]
-    # noise-power gain of each tone band relative to the noise-reference band (white input),
-    # the factor applied to the reference band's sum of squares before it is subtracted
-    def enbw(b):
-        _, h = signal.sosfreqz(tone.words_to_sos(coefs[b], p.cfrac), worN=1 << 16)
-        return float(np.mean(np.abs(h) ** 2))
-    ref = enbw(p.nbands)
-    cfg["run"]["noise_k"] = [enbw(b) / ref for b in range(p.nbands)]
+    # noise power of each tone band relative to the noise-reference band for white ADC noise
+    # (CIC droop and band-pass shape), the factor applied to the reference band's sum of
+    # squares before it is subtracted
+    cfg["run"]["noise_k"] = [float(k) for k in tone.noise_k(p, coefs)]
     with open(a.output or a.config, "w") as f:
         json.dump(cfg, f, indent=2)
         f.write("\n")

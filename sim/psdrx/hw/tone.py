@@ -463,6 +463,24 @@ def noise_gain(words: np.ndarray, cfrac: int = 16, n: int = 20000) -> float:
     return float(np.sum(h * h))
 
 
+def noise_k(p: "ToneHwParams", coefs: np.ndarray, fs: float = FS_ADC, n: int = 1 << 14) -> np.ndarray:
+    """Noise power of each tone band relative to the noise-reference band (index nbands) for
+    white ADC noise, (nbands,): the CIC's aliased noise spectrum (order cic_order; its droop
+    differs between, e.g., 40 and 70 kHz by 1.2x in power) weighted by each quantised
+    band-pass.  The factor `psdrx run` applies to the reference band's sum of squares before
+    subtracting it (CONFIG.json run.noise_k, written by sw_arm/tools/tone_coefs.py)."""
+    from scipy import signal
+
+    from ..calib import band_noise_ratios, decimated_noise_psd
+
+    fd = fs / p.decim
+    f = (np.arange(n) + 0.5) * (fd / 2) / n
+    psd = decimated_noise_psd(f, fs, p.decim, order=p.cic_order)
+    resp = [signal.sosfreqz(words_to_sos(coefs[b], p.cfrac), worN=f, fs=fd)[1]
+            for b in range(p.nbt)]
+    return band_noise_ratios(resp, f, psd)
+
+
 def report(p: ToneHwParams = ToneHwParams(), fs: float = FS_ADC) -> str:
     """Markdown table of the default bank: words, quantisation error, noise gain, LC bound."""
     coefs = bank_coefs(p, fs=fs)
