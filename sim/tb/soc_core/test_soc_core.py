@@ -3,9 +3,6 @@ scenario samples from psdrx.scenario on the sample stream, configuration and res
 AXI4-Lite exactly as the ARM application does (coefficients, window, enable, wait for the
 interrupt, read SEQ then the set, clear IRQ_STATUS). Every result word read over the bus is
 compared with the bit-exact integer model (psdrx.hw.tone)."""
-import json
-import logging
-import os
 import random
 import sys
 from pathlib import Path
@@ -15,9 +12,9 @@ import numpy as np
 import pytest
 from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge, with_timeout
-from cocotbext.axi import AxiLiteBus, AxiLiteMaster
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
+from axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok  # noqa: E402
 
 from psdrx import regs as R  # noqa: E402
 from psdrx import scenario  # noqa: E402
@@ -37,21 +34,12 @@ def tone_params():
                              cfrac=CORE_PARAMS["TONE_CFRAC"])
 
 
-def pause_gen(rng, p):
-    while True:
-        yield rng.random() < p
-
-
 class TB:
     def __init__(self, dut, seed=1):
         self.dut = dut
         self.rng = random.Random(seed)
         cocotb.start_soon(Clock(dut.clk, 10, unit="ns").start())
-        self.axil = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axil"), dut.clk, dut.rst)
-        for obj in (self.axil.write_if, self.axil.read_if, self.axil.write_if.aw_channel,
-                    self.axil.write_if.w_channel, self.axil.write_if.b_channel,
-                    self.axil.read_if.ar_channel, self.axil.read_if.r_channel):
-            obj.log.setLevel(logging.WARNING)
+        self.axil = quiet_master(dut)
         dut.s_axis_tvalid.value = 0
         dut.s_axis_tdata.value = 0
         dut.adc_sat.value = 0
@@ -60,10 +48,7 @@ class TB:
         self.beats = 0
 
     def set_pauses(self, p):
-        for ch in (self.axil.write_if.aw_channel, self.axil.write_if.w_channel,
-                   self.axil.write_if.b_channel, self.axil.read_if.ar_channel,
-                   self.axil.read_if.r_channel):
-            ch.set_pause_generator(pause_gen(random.Random(self.rng.random()), p) if p else None)
+        set_pauses(self.axil, self.rng, p)
 
     async def reset(self):
         self.dut.rst.value = 1
@@ -72,13 +57,10 @@ class TB:
         await ClockCycles(self.dut.clk, 5)
 
     async def wr(self, addr, value):
-        resp = await self.axil.write(addr, int(value & 0xFFFFFFFF).to_bytes(4, "little"))
-        assert int(resp.resp) == 0, f"write 0x{addr:04x}: resp {int(resp.resp)}"
+        await write_ok(self.axil, addr, value)
 
     async def rd(self, addr):
-        resp = await self.axil.read(addr, 4)
-        assert int(resp.resp) == 0, f"read 0x{addr:04x}: resp {int(resp.resp)}"
-        return int.from_bytes(resp.data, "little")
+        return await read_ok(self.axil, addr)
 
     async def feed(self, samples, gap=0):
         """Drive the (N, 4) int16 samples on s_axis, one beat per accepted cycle (+gap)."""
@@ -103,16 +85,7 @@ class TB:
         dut.s_axis_tvalid.value = 0
 
     async def read_tone_set(self, nbt, nch):
-        """Read TONE_RES as the ARM app does: SEQ first (latches), then every LO/HI word."""
-        seq = await self.rd(R.TONE_RES_SEQ)
-        vals = np.zeros((nbt, nch), dtype=object)
-        for b in range(nbt):
-            for c in range(nch):
-                e = b * 4 + c
-                lo = await self.rd(R.offset("TONE_RES_SUMSQ_LO", e))
-                hi = await self.rd(R.offset("TONE_RES_SUMSQ_HI", e))
-                vals[b, c] = lo | (hi << 32)
-        return seq, vals
+        return await read_tone_set(self.axil, nbt, nch)
 
 
 def first_diff(got, exp):

@@ -7,7 +7,6 @@ Every read word, every write response, every field output port, the interrupt an
 number of pulses on every pulse port are compared with the model; AXI pauses on all five
 channels (aw, w, b, ar, r) are switched on in most tests.
 """
-import itertools
 import logging
 import random
 import sys
@@ -16,19 +15,13 @@ from pathlib import Path
 import cocotb
 import pytest
 from cocotb.clock import Clock
-from cocotb.triggers import ClockCycles, Combine, FallingEdge, RisingEdge, with_timeout
-from cocotbext.axi import AxiLiteBus, AxiLiteMaster
+from cocotb.triggers import ClockCycles, Combine, FallingEdge, RisingEdge
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
+from axil import quiet_master, set_pauses  # noqa: E402
 from regmodel import OKAY, SLVERR, RegModel  # noqa: E402
 
 from psdrx import regs as R  # noqa: E402
-
-
-def pause_gen(rng, p):
-    """Random pause pattern: paused with probability p each cycle."""
-    while True:
-        yield rng.random() < p
 
 
 class TB:
@@ -44,13 +37,7 @@ class TB:
                         "araddr", "arprot", "arvalid", "rready"):
                 getattr(dut, "s_axil_" + sig).value = 0
         else:
-            self.axil = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axil"), dut.clk, dut.rst)
-            for ch in (self.axil.write_if.aw_channel, self.axil.write_if.w_channel,
-                       self.axil.write_if.b_channel, self.axil.read_if.ar_channel,
-                       self.axil.read_if.r_channel):
-                ch.log.setLevel(logging.WARNING)
-            self.axil.write_if.log.setLevel(logging.WARNING)
-            self.axil.read_if.log.setLevel(logging.WARNING)
+            self.axil = quiet_master(dut)
         self.model = RegModel()
         self.hwin = self.model.hwin_ports()
         for p in self.hwin:
@@ -66,11 +53,7 @@ class TB:
         cocotb.start_soon(self._pulse_monitor())
 
     def set_pauses(self, p):
-        chans = (self.axil.write_if.aw_channel, self.axil.write_if.w_channel,
-                 self.axil.write_if.b_channel, self.axil.read_if.ar_channel,
-                 self.axil.read_if.r_channel)
-        for k, ch in enumerate(chans):
-            ch.set_pause_generator(pause_gen(random.Random(self.rng.random()), p) if p else None)
+        set_pauses(self.axil, self.rng, p)
 
     async def _pulse_monitor(self):
         handles = {p: getattr(self.dut, p) for p in self.pulse_count}

@@ -3,7 +3,6 @@ through the replay test source, loaded over AXI4-Lite exactly as the ARM applica
 through the ADC pins driven by an ADC model clocked by the forwarded adc_clk0_out/adc_clk1_out.
 The tone results read over AXI (IRQ, SEQ first, then the set) are compared word for word with
 the bit-exact model psdrx.hw.tone fed with the same samples."""
-import logging
 import random
 import sys
 from pathlib import Path
@@ -12,10 +11,10 @@ import cocotb
 import numpy as np
 import pytest
 from cocotb.clock import Clock
-from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge, with_timeout
-from cocotbext.axi import AxiLiteBus, AxiLiteMaster
+from cocotb.triggers import ClockCycles, RisingEdge, with_timeout
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
+from axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok  # noqa: E402
 
 from psdrx import regs as R  # noqa: E402
 from psdrx import scenario  # noqa: E402
@@ -27,21 +26,12 @@ FREQS = (40e3, 50e3, 60e3, 80e3)
 IMPACT = ((1.0, -0.5), (-2.0, 1.0), (0.5, 2.5), (-1.5, -1.5))
 
 
-def pause_gen(rng, p):
-    while True:
-        yield rng.random() < p
-
-
 class TB:
     def __init__(self, dut, seed=1):
         self.dut = dut
         self.rng = random.Random(seed)
         cocotb.start_soon(Clock(dut.clk, 10, unit="ns").start())
-        self.axil = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axil"), dut.clk, dut.rst)
-        for obj in (self.axil.write_if, self.axil.read_if, self.axil.write_if.aw_channel,
-                    self.axil.write_if.w_channel, self.axil.write_if.b_channel,
-                    self.axil.read_if.ar_channel, self.axil.read_if.r_channel):
-            obj.log.setLevel(logging.WARNING)
+        self.axil = quiet_master(dut)
         dut.adc_data.value = 0
         dut.adc_otr.value = 0
         self.p = tone.ToneHwParams()
@@ -49,10 +39,7 @@ class TB:
         cocotb.start_soon(self.watch_reads())
 
     def set_pauses(self, p):
-        for ch in (self.axil.write_if.aw_channel, self.axil.write_if.w_channel,
-                   self.axil.write_if.b_channel, self.axil.read_if.ar_channel,
-                   self.axil.read_if.r_channel):
-            ch.set_pause_generator(pause_gen(random.Random(self.rng.random()), p) if p else None)
+        set_pauses(self.axil, self.rng, p)
 
     async def reset(self):
         self.dut.rst.value = 1
@@ -61,13 +48,10 @@ class TB:
         await ClockCycles(self.dut.clk, 200)      # stretched reset (128 cycles) has ended
 
     async def wr(self, addr, value):
-        resp = await self.axil.write(addr, int(value & 0xFFFFFFFF).to_bytes(4, "little"))
-        assert int(resp.resp) == 0, f"write 0x{addr:04x}: resp {int(resp.resp)}"
+        await write_ok(self.axil, addr, value)
 
     async def rd(self, addr):
-        resp = await self.axil.read(addr, 4)
-        assert int(resp.resp) == 0, f"read 0x{addr:04x}: resp {int(resp.resp)}"
-        return int.from_bytes(resp.data, "little")
+        return await read_ok(self.axil, addr)
 
     async def watch_reads(self):
         """Fail with the address if a read returns an unresolved word."""
@@ -107,14 +91,7 @@ class TB:
         while len(got) < nsets:
             await with_timeout(RisingEdge(self.dut.irq), timeout_ms, "ms")
             await self.wr(R.IRQ_STATUS, R.IRQ_STATUS_TONE_MASK)
-            seq = await self.rd(R.TONE_RES_SEQ)
-            vals = np.zeros((self.p.nbt, 4), dtype=object)
-            for b in range(self.p.nbt):
-                for c in range(4):
-                    e = b * 4 + c
-                    lo = await self.rd(R.offset("TONE_RES_SUMSQ_LO", e))
-                    hi = await self.rd(R.offset("TONE_RES_SUMSQ_HI", e))
-                    vals[b, c] = lo | (hi << 32)
+            seq, vals = await read_tone_set(self.axil, self.p.nbt, 4)
             got[seq] = vals
         return got
 
