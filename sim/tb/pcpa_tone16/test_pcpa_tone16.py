@@ -11,6 +11,7 @@ first differing index is reported. Then the bearings computed from the RTL's win
 
 import json
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,8 @@ from psdrx.hw import tone
 from psdrx.pcpa import array, estimators, scene
 
 ROOT = Path(__file__).resolve().parents[3]
+sys.path.insert(0, str(ROOT / "sim" / "tb" / "tone_path"))
+from tone_tb import assert_equal, send_samples  # noqa: E402
 
 #: run configurations: synthesis parameters and the run-time setup (rate, tones, window)
 CONFIGS = {
@@ -42,16 +45,6 @@ def run_cfg() -> dict:
 
 def hw_params() -> tone.ToneHwParams:
     return tone.ToneHwParams(**run_cfg()["params"])
-
-
-def assert_equal(name, got, exp):
-    got, exp = np.asarray(got), np.asarray(exp)
-    assert got.shape == exp.shape, f"{name}: shape {got.shape} != model {exp.shape}"
-    if not np.array_equal(got, exp):
-        bad = np.argwhere(got != exp)
-        i = tuple(bad[0])
-        raise AssertionError(f"{name}: {len(bad)} words differ, first at index {i}: "
-                             f"RTL {got[i]} model {exp[i]}")
 
 
 def pcpa_scene(n_samples, fs, tones, seed=3):
@@ -150,25 +143,7 @@ class TB:
         await self.edges(2)
 
     async def send(self, x, pause, rng):
-        dut = self.dut
-        words = []
-        for row in x:
-            w = 0
-            for i, v in enumerate(row):
-                w |= (int(v) & 0xFFFF) << (16 * i)
-            words.append(w)
-        i = 0
-        await RisingEdge(dut.clk)
-        while i < len(words):
-            valid = not (pause and rng.random() < pause)
-            dut.s_axis_tvalid.value = int(valid)
-            dut.s_axis_tdata.value = words[i]
-            await ReadOnly()
-            ready = int(dut.s_axis_tready.value)
-            await RisingEdge(dut.clk)
-            if valid and ready:
-                i += 1
-        dut.s_axis_tvalid.value = 0
+        await send_samples(self.dut, x, pause, rng)
 
 
 @cocotb.test()

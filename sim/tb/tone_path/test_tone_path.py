@@ -7,6 +7,7 @@ The pytest entry builds each configuration once per simulator under build/sim/.
 
 import json
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,9 @@ from cocotb.clock import Clock
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from psdrx.hw import tone
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from tone_tb import assert_equal, send_samples  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -32,24 +36,6 @@ def signed(v: int, w: int) -> int:
 
 def split_lanes(v: int, n: int, w: int):
     return [signed((v >> (i * w)) & ((1 << w) - 1), w) for i in range(n)]
-
-
-def pack_lanes(vals, w: int = 16) -> int:
-    out = 0
-    for i, v in enumerate(vals):
-        out |= (int(v) & ((1 << w) - 1)) << (i * w)
-    return out
-
-
-def assert_equal(name, got, exp):
-    got = np.asarray(got)
-    exp = np.asarray(exp)
-    assert got.shape == exp.shape, f"{name}: shape {got.shape} != model {exp.shape}"
-    if not np.array_equal(got, exp):
-        bad = np.argwhere(got != exp)
-        i = tuple(bad[0])
-        raise AssertionError(f"{name}: {len(bad)} words differ, first at index {i}: "
-                             f"RTL {got[i]} model {exp[i]}")
 
 
 class TB:
@@ -182,20 +168,7 @@ class TB:
 
     async def send(self, samples, pause=0.0, rng=None):
         """Drive samples (N, nch) on the stream; pause = probability of an idle cycle."""
-        dut = self.dut
-        words = [pack_lanes(row) for row in np.asarray(samples)]
-        i = 0
-        await RisingEdge(dut.clk)
-        while i < len(words):
-            valid = not (pause and rng.random() < pause)
-            dut.s_axis_tvalid.value = int(valid)
-            dut.s_axis_tdata.value = words[i]
-            await ReadOnly()
-            ready = int(dut.s_axis_tready.value)
-            await RisingEdge(dut.clk)
-            if valid and ready:
-                i += 1
-        dut.s_axis_tvalid.value = 0
+        await send_samples(self.dut, samples, pause, rng)
 
     async def drain(self, n=None):
         await self.cycles(n if n is not None else 4 * self.p.cycles_per_dec_sample + 60)
