@@ -61,7 +61,9 @@ def bench_point(n, snr_db, periods, records, seed0):
     crlb_sr = None
     for r in range(records):
         sc = make_scenario(n, snr_db, 60.0)
-        rec = scenario.simulate(sc, n_samples=periods * per + 10, seed=seed0 + r)
+        # + the next period's first half chips: the last period is published after them
+        rec = scenario.simulate(sc, n_samples=periods * per + G.P2_HALF_CHIPS * p.sph + 10,
+                                seed=seed0 + r)
         tr = rec.truth[0]
         if crlb_sr is None:
             amp = tr.amp_lsb[0]

@@ -9,7 +9,8 @@
  * ADC stream -> shared front end (DC removal, LO mix, half-chip I/Q) -> full-carrier
  * windows w[g] = h[g-1] + h[g] -> per slot all-lag acquisition on the sum of the channels,
  * peak / second peak / mean, electrode I/Q at the peak lag -> magnitudes, ratios, detect ->
- * result snapshot with sequence counter and res_valid pulse, once per code period.
+ * result words streamed into the snapshot memory as they are computed, once per code
+ * period, closed by the period count (word 0).
  * Model: sim/psdrx/hw/gold.py run().
  */
 module psdrx_gold_path #
@@ -51,19 +52,14 @@ module psdrx_gold_path #
     output wire                       cfg_pending,
 
     /*
-     * Results (stable between res_valid pulses)
+     * Results: one word per cycle (m_res_valid) for a snapshot memory, word m_res_idx
+     * (layout: docs/gold_path.md, = GOLD_RES of the register map); the last word of a
+     * period (m_res_last) is word 0, the number of periods published
      */
-    output wire                       res_valid,
-    output wire [31:0]                res_seq,
-    output wire [3:0]                 res_n,
-    output wire [7:0]                 res_flags,
-    output wire [27*NCH*NSLOTS-1:0]   res_mag,
-    output wire [11*NSLOTS-1:0]       res_lag,
-    output wire [16*NSLOTS-1:0]       res_ratio_ps,
-    output wire [16*NSLOTS-1:0]       res_ratio_pm,
-    output wire [NSLOTS-1:0]          res_detect,
-    output wire [NSLOTS-1:0]          res_enable,
-    output wire [11*NSLOTS-1:0]       res_code,
+    output wire                       m_res_valid,
+    output wire [7:0]                 m_res_idx,
+    output wire [31:0]                m_res_data,
+    output wire                       m_res_last,
 
     /*
      * Status
@@ -80,11 +76,10 @@ localparam QW = NMAX - 1;
 localparam BW = 2 * HW * NCH;          // period buffer entry: one half-chip word h
 localparam SW = HW + 3;                 // channel sum of h (NCH <= 8)
 localparam SUMW = 37 + NMAX;
-localparam SLW = $clog2(NSLOTS*NCH + 1);
 
 initial begin
-    if (NCH < 1 || NCH > 8) begin
-        $error("psdrx_gold_path: NCH must be in [1, 8]");
+    if (NCH < 1 || NCH > 4) begin
+        $error("psdrx_gold_path: NCH must be in [1, 4] (result word layout)");
         $finish;
     end
     if (NSLOTS < 1 || NSLOTS > 8) begin
@@ -166,6 +161,10 @@ reg commit_reg;
 reg [3:0] sticky_reg;
 reg ph_reg, fresh_reg, bnd_reg, scan_reg, fin_reg;
 reg [NMAX-1:0] m_reg;
+// pass 2 of the peak detector: armed by the end of a period, it reads that period's final
+// values at the next period's two fresh writes (m = 0), over that period's word count
+reg p2_arm_reg;
+reg [QW-1:0] p2_lastq_reg, q_end_reg;
 
 wire [NMAX:0] cur_len = ({{NMAX{1'b0}}, 1'b1} << cur_n_reg) - 1'b1;
 wire [QW-1:0] cur_lastq = ({{(QW-1){1'b0}}, 1'b1} << (cur_n_reg - 4'd1)) - 1'b1;
@@ -210,10 +209,11 @@ wire [BW-1:0] el_w = el_w_reg;
 wire lane_valid = (e_state_reg == E_LANE);
 wire lane_first = lane_valid && (q_reg == 0);
 wire lane_last = lane_valid && (q_reg == cur_lastq);
+wire lane_p2 = lane_valid && fresh_reg && p2_arm_reg && (q_reg <= p2_lastq_reg);
+wire lane_p2_last = lane_p2 && ph_reg && (q_reg == p2_lastq_reg);
 
 // post-processing state (declared here for the overrun check)
-localparam [2:0] P_IDLE = 3'd0, P_PEAK = 3'd1, P_EL = 3'd2, P_SQ = 3'd3, P_DIV = 3'd4,
-                 P_PUB = 3'd5;
+localparam [2:0] P_PEAK_ST = 3'd1;
 reg [2:0] p_state_reg;
 reg el_run_reg;
 
@@ -265,6 +265,9 @@ always @(posedge clk) begin
             bnd_reg <= (hc_reg == 0);
             scan_reg <= (hc_reg == {cur_len[NMAX-1:0], 1'b0} - 1'b1);
             fin_reg <= (hc_reg[NMAX:1] == cur_len[NMAX-1:0] - 1'b1);
+            // a fresh write covers the previous period's words too (pass 2)
+            q_end_reg <= ((hc_reg[NMAX:1] == 0) && p2_arm_reg && (p2_lastq_reg > cur_lastq)) ?
+                         p2_lastq_reg : cur_lastq;
             q_reg <= 0;
             e_state_reg <= E_LANE;
         end
@@ -275,14 +278,20 @@ always @(posedge clk) begin
             end
             if (q_reg == 0) begin
                 // the electrode pass of the previous period must have read this entry
-                if ((p_state_reg == P_PEAK) || (el_run_reg && m_reg >= el_addr_reg)) begin
+                if ((p_state_reg == P_PEAK_ST) || (el_run_reg && m_reg >= el_addr_reg)) begin
                     sticky_reg[3] <= 1'b1;
                 end
             end
             q_reg <= q_reg + 1'b1;
-            if (q_reg == cur_lastq) begin
+            if (q_reg == q_end_reg) begin
                 e_state_reg <= E_IDLE;
                 hc_reg <= scan_reg ? {(NMAX+1){1'b0}} : hc_reg + 1'b1;
+                if (scan_reg) begin
+                    p2_arm_reg <= 1'b1;
+                    p2_lastq_reg <= cur_lastq;
+                end else if (fresh_reg && ph_reg) begin
+                    p2_arm_reg <= 1'b0;
+                end
             end
         end
     endcase
@@ -305,6 +314,7 @@ always @(posedge clk) begin
         sticky_reg <= 0;
         commit_reg <= 1'b0;
         slot_load_reg <= 1'b0;
+        p2_arm_reg <= 1'b0;
     end
 end
 
@@ -313,7 +323,7 @@ assign stat_flags = {3'b000, cfg_err_reg, sticky_reg};
 /*
  * Slots
  */
-wire [NSLOTS-1:0] pk_done;
+wire [NSLOTS-1:0] pk_done, pk2_done;
 wire [(NMAX+1)*NSLOTS-1:0] pk_lag;
 wire [36*NSLOTS-1:0] pk_peak, pk_second;
 wire [SUMW*NSLOTS-1:0] pk_sum;
@@ -393,13 +403,16 @@ generate
             .lane_fresh(fresh_reg),
             .lane_boundary(bnd_reg),
             .lane_scan(fin_reg),
+            .lane_p2(lane_p2),
+            .lane_p2_last(lane_p2_last),
             .lane_y_i(y_i_reg),
             .lane_y_q(y_q_reg),
             .pk_done(pk_done[g]),
             .pk_lag(pk_lag[(NMAX+1)*g +: NMAX+1]),
             .pk_peak(pk_peak[36*g +: 36]),
-            .pk_second(pk_second[36*g +: 36]),
             .pk_sum(pk_sum[SUMW*g +: SUMW]),
+            .pk2_done(pk2_done[g]),
+            .pk_second(pk_second[36*g +: 36]),
             .el_start(el_start_reg),
             .el_valid(el_valid_reg),
             .el_par(el_gpar_reg),
@@ -413,8 +426,16 @@ generate
 endgenerate
 
 /*
- * Post-processing: electrode pass, magnitudes, ratios, publish
+ * Post-processing: electrode pass, magnitudes, ratios; every result word is sent on the
+ * result stream as soon as it is known, word 0 (the period count) last
  */
+localparam SIW = (NSLOTS > 1) ? $clog2(NSLOTS) : 1;
+localparam CIW = (NCH > 1) ? $clog2(NCH) : 1;
+localparam [31:0] PS_LAST32 = NSLOTS - 1;
+localparam [31:0] PC_LAST32 = NCH - 1;
+localparam [SIW-1:0] PS_LAST = PS_LAST32[SIW-1:0];
+localparam [CIW-1:0] PC_LAST = PC_LAST32[CIW-1:0];
+
 reg [3:0] snap_n_reg;
 reg [31:0] snap_thr_reg;
 reg [NSLOTS-1:0] snap_en_reg;
@@ -422,12 +443,15 @@ reg [11*NSLOTS-1:0] snap_code_reg;
 reg [7:0] snap_flags_reg;
 reg [NMAX:0] snap_len_reg;
 
-reg [SLW-1:0] pj_reg;          // slot*NCH + channel (P_SQ) or 2*slot + which (P_DIV)
+reg [SIW-1:0] ps_reg;          // slot
+reg [CIW-1:0] pc_reg;          // channel (P_SQ)
+reg dsel_reg;                  // P_DIV: 0 ratio_ps, 1 ratio_pm
 reg [1:0] sub_reg;
-reg [27*NCH*NSLOTS-1:0] mag_reg;
-reg [16*NSLOTS-1:0] rps_reg, rpm_reg;
+reg ps_ok_reg;                 // ratio_ps >= thr_ps of the slot being divided
+reg [NSLOTS-1:0] det_reg;
 
 reg sq_start_reg;
+reg s_have_reg;     // pass 2 of this period is done (second peaks valid)
 // serial squares: x = |E_I|^2 + |E_Q|^2 by MSB-first shift-add, one bit of both per cycle
 reg [EW-1:0] sq_ai_reg, sq_aq_reg;
 reg [2*EW-1:0] sq_x_reg;
@@ -451,26 +475,38 @@ psdrx_gold_div #(.NW(52), .DW(SUMW), .QW(16)) div_inst (
     .done(div_done), .quot(div_q)
 );
 
-// selected electrode accumulator (I, Q) and slot peak values (AND-OR multiplexers)
-wire [SLW-1:0] sel_slot_div = pj_reg >> 1;
+// the selected slot's values and electrode accumulator (I, Q) (AND-OR multiplexers)
 reg [EW-1:0] sel_ei, sel_eq;
 reg [35:0] sel_m1, sel_s;
 reg [SUMW-1:0] sel_sum;
-integer u;
+reg [NMAX:0] sel_lag;
+reg [10:0] sel_code;
+reg sel_en, sel_det;
+integer u, c;
 always @* begin
     sel_ei = 0;
     sel_eq = 0;
-    for (u = 0; u < NSLOTS*NCH; u = u + 1) begin
-        sel_ei = sel_ei | (el_acc[2*EW*u +: EW] & {EW{pj_reg == u[SLW-1:0]}});
-        sel_eq = sel_eq | (el_acc[2*EW*u+EW +: EW] & {EW{pj_reg == u[SLW-1:0]}});
-    end
     sel_m1 = 0;
     sel_s = 0;
     sel_sum = 0;
+    sel_lag = 0;
+    sel_code = 0;
+    sel_en = 1'b0;
+    sel_det = 1'b0;
     for (u = 0; u < NSLOTS; u = u + 1) begin
-        sel_m1 = sel_m1 | (pk_peak[36*u +: 36] & {36{sel_slot_div == u[SLW-1:0]}});
-        sel_s = sel_s | (pk_second[36*u +: 36] & {36{sel_slot_div == u[SLW-1:0]}});
-        sel_sum = sel_sum | (pk_sum[SUMW*u +: SUMW] & {SUMW{sel_slot_div == u[SLW-1:0]}});
+        for (c = 0; c < NCH; c = c + 1) begin
+            sel_ei = sel_ei | (el_acc[2*EW*(u*NCH+c) +: EW] &
+                               {EW{ps_reg == u[SIW-1:0] && pc_reg == c[CIW-1:0]}});
+            sel_eq = sel_eq | (el_acc[2*EW*(u*NCH+c)+EW +: EW] &
+                               {EW{ps_reg == u[SIW-1:0] && pc_reg == c[CIW-1:0]}});
+        end
+        sel_m1 = sel_m1 | (pk_peak[36*u +: 36] & {36{ps_reg == u[SIW-1:0]}});
+        sel_s = sel_s | (pk_second[36*u +: 36] & {36{ps_reg == u[SIW-1:0]}});
+        sel_sum = sel_sum | (pk_sum[SUMW*u +: SUMW] & {SUMW{ps_reg == u[SIW-1:0]}});
+        sel_lag = sel_lag | (pk_lag[(NMAX+1)*u +: NMAX+1] & {(NMAX+1){ps_reg == u[SIW-1:0]}});
+        sel_code = sel_code | (snap_code_reg[11*u +: 11] & {11{ps_reg == u[SIW-1:0]}});
+        sel_en = sel_en | (snap_en_reg[u] & (ps_reg == u[SIW-1:0]));
+        sel_det = sel_det | (det_reg[u] & (ps_reg == u[SIW-1:0]));
     end
 end
 wire [51:0] m1_x = {16'd0, sel_m1};
@@ -485,31 +521,27 @@ always @* begin
     endcase
 end
 wire [51:0] m1_2n = m1_sh - (m1_x << 1);
+// ratios are 0 when M1 = 0
+wire [15:0] div_qz = (sel_m1 == 0) ? 16'd0 : div_q;
 // |E| (E >= -2^(EW-1) + 1: E is a sum of N < 2^NMAX words of WW bits, EW >= WW + NMAX)
 wire [EW-1:0] abs_ei = sel_ei[EW-1] ? (~sel_ei + 1'b1) : sel_ei;
 wire [EW-1:0] abs_eq = sel_eq[EW-1] ? (~sel_eq + 1'b1) : sel_eq;
 wire [EW:0] sq_bits = {1'b0, sq_ai_reg & {EW{sq_ai_reg[sq_k_reg]}}} +
                       {1'b0, sq_aq_reg & {EW{sq_aq_reg[sq_k_reg]}}};
 
-reg res_valid_reg;
-reg [31:0] res_seq_reg, seq_cnt_reg;
-reg [3:0] res_n_reg;
-reg [7:0] res_flags_reg;
-reg [27*NCH*NSLOTS-1:0] res_mag_reg;
-reg [11*NSLOTS-1:0] res_lag_reg, res_code_reg;
-reg [16*NSLOTS-1:0] res_ps_reg, res_pm_reg;
-reg [NSLOTS-1:0] res_det_reg, res_en_reg;
+// result stream words: slot s at 8'h40 + 16 s (MAG[c] LO / HI at 2c / 2c + 1, PEAK_LAG 8,
+// PEAK2 9, PEAK_MEAN 10, DET 11, CODE 12), INFO 1, SEQ 0 (last)
+wire [7:0] slot_base = 8'h40 + {{(4-SIW){1'b0}}, ps_reg, 4'd0};
+wire [7:0] mag_idx = slot_base + {{(7-CIW){1'b0}}, pc_reg, 1'b0};
+wire [NMAX:0] res_lag_w = sel_lag;
 
-wire [11*NSLOTS-1:0] lag_ext;
-generate
-    for (g = 0; g < NSLOTS; g = g + 1) begin : g_lag
-        if (NMAX >= 10) begin : g_full
-            assign lag_ext[11*g +: 11] = pk_lag[(NMAX+1)*g +: 11];
-        end else begin : g_ext
-            assign lag_ext[11*g +: 11] = {{(10-NMAX){1'b0}}, pk_lag[(NMAX+1)*g +: NMAX+1]};
-        end
-    end
-endgenerate
+reg m_valid_reg, m_last_reg;
+reg [7:0] m_idx_reg;
+reg [31:0] m_data_reg;
+reg [31:0] seq_cnt_reg;
+
+localparam [2:0] P_IDLE = 3'd0, P_PEAK = P_PEAK_ST, P_EL = 3'd2, P_SQ = 3'd3, P_DIV = 3'd4,
+                 P_PUB = 3'd5, P_FIN = 3'd6;
 
 integer t;
 always @(posedge clk) begin
@@ -517,7 +549,11 @@ always @(posedge clk) begin
     el_valid_reg <= 1'b0;
     sq_start_reg <= 1'b0;
     div_start_reg <= 1'b0;
-    res_valid_reg <= 1'b0;
+    m_valid_reg <= 1'b0;
+    m_last_reg <= 1'b0;
+    if (&pk2_done) begin
+        s_have_reg <= 1'b1;
+    end
 
     // the period snapshot is taken when the scan update starts
     if (e_state_reg == E_LANE && scan_reg && q_reg == 0) begin
@@ -566,7 +602,8 @@ always @(posedge clk) begin
                     end
                 end
             end else if (!el_valid_reg) begin
-                pj_reg <= 0;
+                ps_reg <= 0;
+                pc_reg <= 0;
                 sub_reg <= 0;
                 p_state_reg <= P_SQ;
             end
@@ -589,26 +626,38 @@ always @(posedge clk) begin
                         sub_reg <= 2'd2;
                     end
                 end
-                default: begin
+                2'd2: begin
                     if (sq_done) begin
-                        for (t = 0; t < NSLOTS*NCH; t = t + 1) begin
-                            if (pj_reg == t[SLW-1:0]) mag_reg[MW*t +: MW] <= sq_root;
-                        end
-                        sub_reg <= 2'd0;
-                        if (pj_reg == NSLOTS*NCH-1) begin
-                            pj_reg <= 0;
+                        m_valid_reg <= 1'b1;
+                        m_idx_reg <= mag_idx;
+                        m_data_reg <= {{(32-MW){1'b0}}, sq_root};
+                        sub_reg <= 2'd3;
+                    end
+                end
+                default: begin
+                    m_valid_reg <= 1'b1;
+                    m_idx_reg <= mag_idx + 8'd1;
+                    m_data_reg <= 32'd0;
+                    sub_reg <= 2'd0;
+                    if (pc_reg == PC_LAST) begin
+                        pc_reg <= 0;
+                        if (ps_reg == PS_LAST) begin
+                            ps_reg <= 0;
+                            dsel_reg <= 1'b0;
                             p_state_reg <= P_DIV;
                         end else begin
-                            pj_reg <= pj_reg + 1'b1;
+                            ps_reg <= ps_reg + 1'b1;
                         end
+                    end else begin
+                        pc_reg <= pc_reg + 1'b1;
                     end
                 end
             endcase
         end
         P_DIV: begin
             case (sub_reg)
-                2'd0: begin
-                    if (pj_reg[0]) begin
+                2'd0: if (s_have_reg) begin
+                    if (dsel_reg) begin
                         div_num_reg <= m1_2n << 4;
                         div_den_reg <= sel_sum;
                     end else begin
@@ -620,42 +669,74 @@ always @(posedge clk) begin
                 end
                 default: begin
                     if (div_done) begin
+                        m_valid_reg <= 1'b1;
+                        m_idx_reg <= slot_base + (dsel_reg ? 8'd10 : 8'd9);
+                        m_data_reg <= {16'd0, div_qz};
+                        if (!dsel_reg) begin
+                            ps_ok_reg <= div_qz >= snap_thr_reg[15:0];
+                        end
                         for (t = 0; t < NSLOTS; t = t + 1) begin
-                            if (sel_slot_div == t[SLW-1:0] && pj_reg[0]) begin
-                                rpm_reg[16*t +: 16] <= (sel_m1 == 0) ? 16'd0 : div_q;
-                            end
-                            if (sel_slot_div == t[SLW-1:0] && !pj_reg[0]) begin
-                                rps_reg[16*t +: 16] <= (sel_m1 == 0) ? 16'd0 : div_q;
+                            if (dsel_reg && ps_reg == t[SIW-1:0]) begin
+                                det_reg[t] <= snap_en_reg[t] && ps_ok_reg &&
+                                              (div_qz >= snap_thr_reg[31:16]);
                             end
                         end
                         sub_reg <= 2'd0;
-                        if (pj_reg == 2*NSLOTS-1) begin
-                            p_state_reg <= P_PUB;
-                        end else begin
-                            pj_reg <= pj_reg + 1'b1;
+                        dsel_reg <= !dsel_reg;
+                        if (dsel_reg) begin
+                            if (ps_reg == PS_LAST) begin
+                                ps_reg <= 0;
+                                p_state_reg <= P_PUB;
+                            end else begin
+                                ps_reg <= ps_reg + 1'b1;
+                            end
                         end
                     end
                 end
             endcase
         end
         P_PUB: begin
-            res_valid_reg <= 1'b1;
-            res_seq_reg <= seq_cnt_reg;
-            seq_cnt_reg <= seq_cnt_reg + 1'b1;
-            res_n_reg <= snap_n_reg;
-            res_flags_reg <= snap_flags_reg;
-            res_mag_reg <= mag_reg;
-            res_code_reg <= snap_code_reg;
-            res_en_reg <= snap_en_reg;
-            res_ps_reg <= rps_reg;
-            res_pm_reg <= rpm_reg;
-            for (t = 0; t < NSLOTS; t = t + 1) begin
-                res_lag_reg[11*t +: 11] <= lag_ext[11*t +: 11];
-                res_det_reg[t] <= snap_en_reg[t] &&
-                    (rps_reg[16*t +: 16] >= snap_thr_reg[15:0]) &&
-                    (rpm_reg[16*t +: 16] >= snap_thr_reg[31:16]);
+            // per slot PEAK_LAG, DET, CODE
+            m_valid_reg <= 1'b1;
+            case (sub_reg)
+                2'd0: begin
+                    m_idx_reg <= slot_base + 8'd8;
+                    m_data_reg <= {{(31-NMAX){1'b0}}, res_lag_w};
+                    sub_reg <= 2'd1;
+                end
+                2'd1: begin
+                    m_idx_reg <= slot_base + 8'd11;
+                    m_data_reg <= {30'd0, sel_en, sel_det};
+                    sub_reg <= 2'd2;
+                end
+                default: begin
+                    m_idx_reg <= slot_base + 8'd12;
+                    m_data_reg <= {21'd0, sel_code};
+                    sub_reg <= 2'd0;
+                    if (ps_reg == PS_LAST) begin
+                        p_state_reg <= P_FIN;
+                    end else begin
+                        ps_reg <= ps_reg + 1'b1;
+                    end
+                end
+            endcase
+        end
+        P_FIN: begin
+            // INFO, then SEQ (the number of periods published) as the last word
+            m_valid_reg <= 1'b1;
+            if (sub_reg == 2'd0) begin
+                m_idx_reg <= 8'd1;
+                m_data_reg <= {16'd0, snap_flags_reg, 4'd0, snap_n_reg};
+                sub_reg <= 2'd1;
+            end else begin
+                m_idx_reg <= 8'd0;
+                m_data_reg <= seq_cnt_reg + 1'b1;
+                m_last_reg <= 1'b1;
+                seq_cnt_reg <= seq_cnt_reg + 1'b1;
+                s_have_reg <= 1'b0;
+                sub_reg <= 2'd0;
+                p_state_reg <= P_IDLE;
             end
-            p_state_reg <= P_IDLE;
         end
         default: begin
         end
@@ -668,23 +749,17 @@ always @(posedge clk) begin
         el_valid_reg <= 1'b0;
         sq_start_reg <= 1'b0;
         div_start_reg <= 1'b0;
-        res_valid_reg <= 1'b0;
+        m_valid_reg <= 1'b0;
+        m_last_reg <= 1'b0;
+        s_have_reg <= 1'b0;
         seq_cnt_reg <= 0;
-        res_seq_reg <= 0;
     end
 end
 
-assign res_valid = res_valid_reg;
-assign res_seq = res_seq_reg;
-assign res_n = res_n_reg;
-assign res_flags = res_flags_reg;
-assign res_mag = res_mag_reg;
-assign res_lag = res_lag_reg;
-assign res_ratio_ps = res_ps_reg;
-assign res_ratio_pm = res_pm_reg;
-assign res_detect = res_det_reg;
-assign res_enable = res_en_reg;
-assign res_code = res_code_reg;
+assign m_res_valid = m_valid_reg;
+assign m_res_idx = m_idx_reg;
+assign m_res_data = m_data_reg;
+assign m_res_last = m_last_reg;
 
 endmodule
 

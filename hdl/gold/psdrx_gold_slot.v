@@ -13,14 +13,15 @@
  *  - all-lag acquisition in the transposed form: for the window of chip m and parity phi
  *    every lag l of that parity gets A[l] += c[(m - l) mod N] * y  (I and Q), two lags per
  *    72-bit word {Q1, I1, Q0, I0}, one memory (1024 x 72 for NMAX = 10), word {phi, q}.
- *    m = 0 writes fresh values; the last window of each parity (m = N-1) also streams the
- *    final powers of that parity's lags (2 per cycle) into the peak detector.
- *  - peak detector: per parity first argmax and the exact max outside l +- 1 (circular),
- *    combined by a serial end check into tau1 (first argmax over the 2N half-chip lags),
- *    the exact max outside +-2 half-chip lags (circular), and the sum of all powers.
+ *    m = 0 writes fresh values.
+ *  - peak, pass 1: the last window of each parity (m = N-1) streams the final powers of that
+ *    parity's lags (2 per cycle) into the first-argmax tracker (tau1, M1) and the sum.
+ *  - peak, pass 2: the write port reads first, so the next period's fresh writes (m = 0)
+ *    return every lag's final value once more; their powers, with the lags within +-2 half
+ *    chips of tau1 masked, give the exact second peak S.
  *  - electrode correlators: per channel I/Q at the peak lag over the stored half-chip
  *    words (windows formed by pairing).
- * Model: sim/psdrx/hw/gold.py correlate_period() (peak: peak_metrics_split()).
+ * Model: sim/psdrx/hw/gold.py correlate_period() (peak: peak_metrics()).
  */
 module psdrx_gold_slot #
 (
@@ -66,17 +67,21 @@ module psdrx_gold_slot #
     input  wire                   lane_fresh,
     input  wire                   lane_boundary,
     input  wire                   lane_scan,
+    input  wire                   lane_p2,
+    input  wire                   lane_p2_last,
     input  wire [7:0]             lane_y_i,
     input  wire [7:0]             lane_y_q,
 
     /*
-     * Peak result (valid with pk_done)
+     * Peak result: pass 1 (pk_done: lag, peak, sum), pass 2 (pk2_done: second peak); each
+     * stays valid until the same pass of the next period
      */
     output wire                   pk_done,
     output wire [NMAX:0]          pk_lag,
     output wire [35:0]            pk_peak,
-    output wire [35:0]            pk_second,
     output wire [36+NMAX:0]       pk_sum,
+    output wire                   pk2_done,
+    output wire [35:0]            pk_second,
 
     /*
      * Electrode pass: el_start once, then el_valid for the half-chip words h[g],
@@ -196,7 +201,6 @@ end
 /*
  * Stage A: code bits, BRAM read
  */
-
 reg [NMAX-1:0] chip_u_reg, chip_v_reg;
 reg [NMAX-1:0] lane_u_reg, lane_v_reg;
 
@@ -209,13 +213,14 @@ wire [NMAX-1:0] t1_v = bwd(t0_v, c_m2_reg, c_top_reg, c_ones_reg);
 wire code0 = (t0_u[0] & cur_use_u_reg) ^ (t0_v[0] & cur_use_v_reg);
 wire code1 = (t1_u[0] & cur_use_u_reg) ^ (t1_v[0] & cur_use_v_reg);
 
-// both parities in one memory: word address {phi, q}
+// both parities in one memory: word address {phi, q}; read port (lane) and a write port
+// that reads first (pass 2)
 (* ram_style = "block" *)
 reg [4*AWD-1:0] bank [0:2*WORDS-1];
-reg [4*AWD-1:0] rd_reg;
+reg [4*AWD-1:0] rd_reg, od_reg;
 
 reg a_valid_reg, a_c0_reg, a_c1_reg, a_phase_reg;
-reg a_scan_reg, a_first_reg, a_last_reg;
+reg a_scan_reg, a_p2_reg, a_p2last_reg, a_first_reg, a_last_reg;
 reg [QW-1:0] a_q_reg;
 reg [NMAX-1:0] a_u_reg, a_v_reg;
 
@@ -244,6 +249,8 @@ always @(posedge clk) begin
     a_c1_reg <= code1;
     a_phase_reg <= lane_phase;
     a_scan_reg <= lane_scan;
+    a_p2_reg <= lane_p2;
+    a_p2last_reg <= lane_p2_last;
     a_first_reg <= lane_first_word;
     a_last_reg <= lane_last_word;
     a_q_reg <= lane_q;
@@ -280,21 +287,27 @@ wire [AWD-1:0] new_i1 = acc_step(old_w[2*AWD +: AWD], y1_i_ext, a_c1_reg & !a_la
 wire [AWD-1:0] new_q1 = acc_step(old_w[3*AWD +: AWD], y1_q_ext, a_c1_reg & !a_last_reg);
 wire [4*AWD-1:0] new_w = {new_q1, new_i1, new_q0, new_i0};
 
+// read first: od_reg is the word before this write (at a fresh write: the previous
+// period's final value of these two lags)
 always @(posedge clk) begin
     if (a_valid_reg) begin
         bank[{a_phase_reg, a_q_reg}] <= new_w;
     end
+    od_reg <= bank[{a_phase_reg, a_q_reg}];
 end
 
-// scan of the final update of each parity (m = N-1): the two lags l = 2q, 2q+1 of the word
-// being written; parity 0 is final one half chip before parity 1
-reg c_valid_reg, c_first_reg, c_last_reg, c_phase_reg;
+// pass 1: the final update of each parity (m = N-1), the two lags l = 2q, 2q+1 of the word
+// being written (parity 0 is final one half chip before parity 1); pass 2: the same lags
+// of the previous period (od_reg) at the fresh writes
+reg c_valid_reg, c_p2_reg, c_p2last_reg, c_first_reg, c_last_reg, c_phase_reg;
 reg [QW-1:0] c_q_reg;
 reg [NMAX-1:0] c_u_reg, c_v_reg;
 reg [4*AWD-1:0] c_v_vals;   // {q1, i1, q0, i0}
 
 always @(posedge clk) begin
-    c_valid_reg <= a_valid_reg && a_scan_reg;
+    c_valid_reg <= a_valid_reg && (a_scan_reg || a_p2_reg);
+    c_p2_reg <= a_p2_reg;
+    c_p2last_reg <= a_p2last_reg;
     c_first_reg <= a_first_reg;
     c_last_reg <= a_last_reg;
     c_phase_reg <= a_phase_reg;
@@ -307,18 +320,35 @@ always @(posedge clk) begin
     end
 end
 
+wire [4*AWD-1:0] pin = c_p2_reg ? od_reg : c_v_vals;
+
 /*
- * Stage C/D: squares, powers (2 lags per cycle)
+ * Stage C/D: squares, powers (2 lags per cycle); the pass-2 mask of the word
  */
 reg [2*36-1:0] sq_reg;         // I^2 of the two lags
 reg [2*AWD-1:0] qd_reg;        // Q of the two lags, one stage later
-reg d_valid_reg, d_first_reg, d_last_reg, d_phase_reg;
+reg d_valid_reg, d_p2_reg, d_p2last_reg, d_first_reg, d_last_reg, d_phase_reg;
 reg [QW-1:0] d_q_reg;
 reg [NMAX-1:0] d_u_reg, d_v_reg;
 reg [2*36-1:0] pw_reg;
-reg e_valid_reg, e_first_reg, e_last_reg, e_phase_reg;
+reg e_valid_reg, e_p2_reg, e_p2last_reg, e_first_reg, e_last_reg, e_phase_reg;
+reg e_mska_reg, e_mskb_reg;
 reg [QW-1:0] e_q_reg;
 reg [NMAX-1:0] e_u_reg, e_v_reg;
+
+// excluded lags of the previous period (pass 2): l1 - 1, l1, l1 + 1 (circular modulo N) in
+// the peak's parity; {l1 - 1, l1} (phi1 = 0) or {l1, l1 + 1} (phi1 = 1) in the other one:
+// exactly the half-chip lags within +-2 of tau1 = 2 l1 + phi1 (circular modulo 2N)
+reg [NMAX-1:0] zl_m_reg, zl_reg, zl_p_reg;
+reg zph_reg;
+wire z_same = (d_phase_reg == zph_reg);
+wire z_en_m = z_same || !zph_reg;
+wire z_en_p = z_same || zph_reg;
+wire z_hit_m = z_en_m && (d_q_reg == zl_m_reg[NMAX-1:1]);
+wire z_hit_c = (d_q_reg == zl_reg[NMAX-1:1]);
+wire z_hit_p = z_en_p && (d_q_reg == zl_p_reg[NMAX-1:1]);
+wire z_mska = (z_hit_m && !zl_m_reg[0]) || (z_hit_c && !zl_reg[0]) || (z_hit_p && !zl_p_reg[0]);
+wire z_mskb = (z_hit_m && zl_m_reg[0]) || (z_hit_c && zl_reg[0]) || (z_hit_p && zl_p_reg[0]);
 
 // P = I^2 + Q^2 as multiply, then multiply-add (the add fits the DSP48 post-adder)
 wire [2*36-1:0] qsq;
@@ -331,10 +361,12 @@ endgenerate
 integer k;
 always @(posedge clk) begin
     for (k = 0; k < 2; k = k + 1) begin
-        sq_reg[36*k +: 36] <= $signed(c_v_vals[2*AWD*k +: AWD]) * $signed(c_v_vals[2*AWD*k +: AWD]);
-        qd_reg[AWD*k +: AWD] <= c_v_vals[2*AWD*k+AWD +: AWD];
+        sq_reg[36*k +: 36] <= $signed(pin[2*AWD*k +: AWD]) * $signed(pin[2*AWD*k +: AWD]);
+        qd_reg[AWD*k +: AWD] <= pin[2*AWD*k+AWD +: AWD];
     end
     d_valid_reg <= c_valid_reg;
+    d_p2_reg <= c_p2_reg;
+    d_p2last_reg <= c_p2last_reg;
     d_first_reg <= c_first_reg;
     d_last_reg <= c_last_reg;
     d_phase_reg <= c_phase_reg;
@@ -345,12 +377,16 @@ always @(posedge clk) begin
         pw_reg[36*k +: 36] <= sq_reg[36*k +: 36] + qsq[36*k +: 36];
     end
     e_valid_reg <= d_valid_reg;
+    e_p2_reg <= d_p2_reg;
+    e_p2last_reg <= d_p2last_reg;
     e_first_reg <= d_first_reg;
     e_last_reg <= d_last_reg;
     e_phase_reg <= d_phase_reg;
     e_q_reg <= d_q_reg;
     e_u_reg <= d_u_reg;
     e_v_reg <= d_v_reg;
+    e_mska_reg <= d_p2_reg && z_mska;
+    e_mskb_reg <= d_p2_reg && z_mskb;
     if (rst) begin
         d_valid_reg <= 1'b0;
         e_valid_reg <= 1'b0;
@@ -358,55 +394,61 @@ always @(posedge clk) begin
 end
 
 /*
- * Stage E: word maximum (first argmax of the two lags) and the sum
+ * Stage E: masked powers, the sum (pass 1); stage F: word maximum (first argmax of the
+ * two lags)
  */
-reg f_valid_reg, f_first_reg, f_last_reg, f_phase_reg;
+reg f_valid_reg, f_p2_reg, f_p2last_reg, f_first_reg, f_last_reg, f_phase_reg;
 reg [QW-1:0] f_q_reg;
 reg [NMAX-1:0] f_u_reg, f_v_reg;
-reg [35:0] f_a_reg, f_b_reg, f_gm_reg;
-reg f_gi_reg;
+reg [35:0] f_a_reg, f_b_reg;
 reg [SUMW-1:0] sum_reg;
+reg g_valid_reg, g_p2_reg, g_p2last_reg, g_first_reg, g_last_reg, g_phase_reg, g_gi_reg;
+reg [QW-1:0] g_q_reg;
+reg [NMAX-1:0] g_u_reg, g_v_reg;
+reg [35:0] g_gm_reg;
 
 always @(posedge clk) begin
     f_valid_reg <= e_valid_reg;
+    f_p2_reg <= e_p2_reg;
+    f_p2last_reg <= e_p2last_reg;
     f_first_reg <= e_first_reg;
     f_last_reg <= e_last_reg;
     f_phase_reg <= e_phase_reg;
     f_q_reg <= e_q_reg;
     f_u_reg <= e_u_reg;
     f_v_reg <= e_v_reg;
-    f_a_reg <= pw_reg[0 +: 36];
-    f_b_reg <= pw_reg[36 +: 36];
-    f_gi_reg <= pw_reg[36 +: 36] > pw_reg[0 +: 36];
-    f_gm_reg <= (pw_reg[36 +: 36] > pw_reg[0 +: 36]) ? pw_reg[36 +: 36] : pw_reg[0 +: 36];
-    if (e_valid_reg) begin
+    f_a_reg <= e_mska_reg ? 36'd0 : pw_reg[0 +: 36];
+    f_b_reg <= e_mskb_reg ? 36'd0 : pw_reg[36 +: 36];
+    if (e_valid_reg && !e_p2_reg) begin
         sum_reg <= ((e_first_reg && !e_phase_reg) ? {SUMW{1'b0}} : sum_reg) +
                    {{(SUMW-37){1'b0}}, {1'b0, pw_reg[0 +: 36]} + {1'b0, pw_reg[36 +: 36]}};
     end
+    g_valid_reg <= f_valid_reg;
+    g_p2_reg <= f_p2_reg;
+    g_p2last_reg <= f_p2last_reg;
+    g_first_reg <= f_first_reg;
+    g_last_reg <= f_last_reg;
+    g_phase_reg <= f_phase_reg;
+    g_q_reg <= f_q_reg;
+    g_u_reg <= f_u_reg;
+    g_v_reg <= f_v_reg;
+    g_gi_reg <= f_b_reg > f_a_reg;
+    g_gm_reg <= (f_b_reg > f_a_reg) ? f_b_reg : f_a_reg;
     if (rst) begin
         f_valid_reg <= 1'b0;
+        g_valid_reg <= 1'b0;
     end
 end
 
 /*
- * Stage F: per-parity peak tracker (model: parity_scan)
- *   M, l first argmax; pma1 / pmb1 max of the lags [1, 2q-1] / [1, 2q-3]; pa1, pb the
- *   previous word (pa1 = 0 for lag 0); lx, ly the left part max[1, l-2] as two values;
- *   rgt the right part max[l+2, N-1] (without lag N-1 when l = 0); nb_lo, nb_hi the
- *   circular neighbours; p0 lag 0 (the end check adds it where it is outside l +- 1).
+ * Stage G: pass 1, first argmax over tau = 2 l + phi (parity 0 is scanned first; a tie
+ * goes to the smaller tau: compare {P, ~tau}) with the code state of its lag; pass 2, the
+ * maximum of the masked powers
  */
-reg [35:0] t_m_reg, t_pma1_reg, t_pmb1_reg, t_pa1_reg, t_pb_reg, t_lx_reg, t_ly_reg;
-reg [35:0] t_rgt_reg, t_nblo_reg, t_nbhi_reg, t_p0_reg;
-reg [NMAX-1:0] t_l_reg;
-reg t_hip_reg;
-reg [NMAX-1:0] t_cu_reg, t_cv_reg;
-
-// parity 0 result kept while parity 1 is scanned
-reg [35:0] z_m_reg, z_nblo_reg, z_nbhi_reg;
-reg [NMAX-1:0] z_l_reg;
-reg [NMAX-1:0] z_cu_reg, z_cv_reg;
-reg z_cap_reg, end_go_reg;
-
+reg [35:0] m1_reg, s_reg;
+reg [NMAX:0] tau1_reg;
+reg [NMAX-1:0] cap_u_reg, cap_v_reg;
+reg done_reg, done2_reg, zone_reg;
 reg scan_use_u_reg, scan_use_v_reg;
 reg [3:0] scan_n_reg;
 wire [NMAX-1:0] s_m1_reg = msk_scan[0*NMAX +: NMAX];
@@ -416,182 +458,67 @@ wire [NMAX-1:0] s_top_reg = msk_scan[2*NMAX +: NMAX];
 wire msk_unused = ^{msk_pend[0 +: NMAX], msk_pend[3*NMAX +: NMAX], msk_scan[3*NMAX +: NMAX]};
 // verilator lint_on UNUSEDSIGNAL
 
-wire t_upd = f_first_reg || (f_gm_reg > t_m_reg);
-wire [35:0] t_pma1_e = f_first_reg ? 36'd0 : t_pma1_reg;
-wire [35:0] t_pmax_in = f_first_reg ? f_b_reg : f_gm_reg;
-// the next word's first lag is P[l+1] after an argmax at a second lag; on the last word
-// (b = 0) gm = a = lag N-1, which is the left neighbour of l = 0 (circular)
-wire [35:0] t_rgt_in = t_hip_reg ? f_b_reg : f_gm_reg;
-wire t_wrap_lo = f_last_reg && (t_l_reg == 0);
+wire [NMAX:0] g_tau = {g_q_reg, g_gi_reg, g_phase_reg};
+wire p1_upd = (g_first_reg && !g_phase_reg) || ({g_gm_reg, ~g_tau} > {m1_reg, ~tau1_reg});
 
-always @(posedge clk) begin
-    z_cap_reg <= 1'b0;
-    end_go_reg <= 1'b0;
-    if (f_valid_reg) begin
-        if (f_first_reg) begin
-            t_p0_reg <= f_a_reg;
-        end
-        if (f_last_reg) begin
-            z_cap_reg <= !f_phase_reg;
-            end_go_reg <= f_phase_reg;
-        end
-        if (f_first_reg && !f_phase_reg) begin
-            scan_use_u_reg <= cur_use_u_reg;
-            scan_use_v_reg <= cur_use_v_reg;
-            scan_n_reg <= cur_n_reg;
-        end
-        if (t_upd) begin
-            t_m_reg <= f_gm_reg;
-            t_l_reg <= {f_q_reg, f_gi_reg};
-            t_rgt_reg <= 36'd0;
-            if (f_gi_reg) begin
-                t_lx_reg <= t_pma1_e;
-                t_ly_reg <= 36'd0;
-                t_nblo_reg <= f_a_reg;
-                t_hip_reg <= 1'b1;
-                t_cu_reg <= f_u_reg;
-                t_cv_reg <= f_v_reg;
-            end else begin
-                t_lx_reg <= f_first_reg ? 36'd0 : t_pmb1_reg;
-                t_ly_reg <= f_first_reg ? 36'd0 : t_pa1_reg;
-                t_nblo_reg <= t_pb_reg;
-                // l = N-1 (last word): the right neighbour is lag 0
-                t_nbhi_reg <= f_last_reg ? t_p0_reg : f_b_reg;
-                t_hip_reg <= 1'b0;
-                t_cu_reg <= fwd(f_u_reg, c_m1_reg, c_top_reg);
-                t_cv_reg <= fwd(f_v_reg, c_m2_reg, c_top_reg);
-            end
-        end else begin
-            if (t_hip_reg) begin
-                t_nbhi_reg <= f_a_reg;
-                t_hip_reg <= 1'b0;
-            end
-            if (t_wrap_lo) begin
-                t_nblo_reg <= f_a_reg;
-            end else if (t_rgt_in > t_rgt_reg) begin
-                t_rgt_reg <= t_rgt_in;
-            end
-        end
-        t_pmb1_reg <= t_pma1_e;
-        t_pma1_reg <= (t_pmax_in > t_pma1_e) ? t_pmax_in : t_pma1_e;
-        t_pa1_reg <= f_first_reg ? 36'd0 : f_a_reg;
-        t_pb_reg <= f_b_reg;
-    end
-    if (z_cap_reg) begin
-        z_m_reg <= t_m_reg;
-        z_l_reg <= t_l_reg;
-        z_nblo_reg <= t_nblo_reg;
-        z_nbhi_reg <= t_nbhi_reg;
-        z_cu_reg <= t_cu_reg;
-        z_cv_reg <= t_cv_reg;
-    end
-    if (rst) begin
-        z_cap_reg <= 1'b0;
-        end_go_reg <= 1'b0;
-    end
-end
-
-/*
- * End check (serial, one comparator; model: combine_parities).
- *  Part A, right after the parity-0 scan (the parity-1 scan starts at least L + 40
- *  cycles later, the timing rule): S0 = max(rgt, lx, ly, lag 0 if outside l +- 1).
- *  Part B, after the parity-1 scan: S1 the same way; the parity of the peak (M first,
- *  ties -> smaller tau = 2l + phi, compared as {M, ~l}); then the second peak as the
- *  maximum of candidates enabled by that parity: the peak's parity contributes its S; the
- *  other parity its M if its argmax is outside the excluded pair {tau1 - 1, tau1 + 1},
- *  else its S and the neighbour of its argmax outside the pair.
- */
-localparam XW = 36 + NMAX;
-reg [3:0] e_st_reg;
-reg e_busy_reg, e_parta_reg, done_reg, e_ph_reg;
-reg [XW-1:0] e_acc_reg;
-reg [35:0] s0_reg, s1_reg;
-reg [35:0] m1_reg, smid_reg;
-reg [NMAX:0] tau1_reg;
-reg [NMAX-1:0] cap_u_reg, cap_v_reg;
-
-wire [NMAX-1:0] n_len = (({{(NMAX-1){1'b0}}, 1'b1} << scan_n_reg) - 1'b1);   // N
-wire [NMAX-1:0] n_m1 = n_len - 1'b1;
-wire [NMAX-1:0] n_m2 = n_len - {{(NMAX-2){1'b0}}, 2'd2};
-// lag 0 is neither the peak nor a circular neighbour of it (the parity being checked)
-wire t_c0 = (t_l_reg >= 2) && (t_l_reg <= n_m2);
-// the pair {lo, lo + 1} excluded in the other parity
-wire [NMAX-1:0] rs_l = e_ph_reg ? t_l_reg : z_l_reg;
-wire [NMAX-1:0] ro_l = e_ph_reg ? z_l_reg : t_l_reg;
-wire [NMAX-1:0] pr_lo = e_ph_reg ? rs_l : ((rs_l == 0) ? n_m1 : rs_l - 1'b1);
-wire [NMAX-1:0] pr_hi = (pr_lo == n_m1) ? {NMAX{1'b0}} : pr_lo + 1'b1;
-wire ro_lo = (ro_l == pr_lo);
-wire ro_hi = (ro_l == pr_hi);
-wire ro_in = ro_lo || ro_hi;
-
-reg [35:0] e_val;
-reg e_en, e_load;
-always @* begin
-    e_load = 1'b0;
-    e_en = 1'b1;
-    case (e_st_reg)
-        4'd0:  begin e_load = 1'b1; e_val = t_rgt_reg; end
-        4'd1:  e_val = t_lx_reg;
-        4'd2:  e_val = t_ly_reg;
-        4'd3:  begin e_val = t_p0_reg; e_en = t_c0; end
-        4'd4:  begin e_load = 1'b1; e_val = z_m_reg; end
-        4'd5:  e_val = t_m_reg;
-        4'd6:  begin e_load = 1'b1; e_val = s0_reg; e_en = !e_ph_reg || ro_in; end
-        4'd7:  begin e_val = s1_reg;     e_en = e_ph_reg || ro_in; end
-        4'd8:  begin e_val = z_m_reg;    e_en = e_ph_reg && !ro_in; end
-        4'd9:  begin e_val = z_nblo_reg; e_en = e_ph_reg && ro_lo; end
-        4'd10: begin e_val = z_nbhi_reg; e_en = e_ph_reg && ro_hi; end
-        4'd11: begin e_val = t_m_reg;    e_en = !e_ph_reg && !ro_in; end
-        4'd12: begin e_val = t_nblo_reg; e_en = !e_ph_reg && ro_lo; end
-        default: begin e_val = t_nbhi_reg; e_en = !e_ph_reg && ro_hi; end
-    endcase
-end
-wire [NMAX-1:0] e_tag = (e_st_reg == 4'd4) ? ~z_l_reg : (e_st_reg == 4'd5) ? ~t_l_reg : {NMAX{1'b0}};
-wire [XW-1:0] e_cand = e_en ? {e_val, e_tag} : {XW{1'b0}};
-wire [XW-1:0] e_acc_eff = e_load ? {XW{1'b0}} : e_acc_reg;
-wire e_gt = e_cand > e_acc_eff;
-wire [XW-1:0] e_max = e_gt ? e_cand : e_acc_eff;
+// N - 1 of the scanned period, and the peak's chip lag
+wire [NMAX-1:0] n_m1 = ({{(NMAX-1){1'b0}}, 1'b1} << scan_n_reg) - {{(NMAX-2){1'b0}}, 2'd2};
+wire [NMAX-1:0] l1 = tau1_reg[NMAX:1];
 
 always @(posedge clk) begin
     done_reg <= 1'b0;
-    if (z_cap_reg || end_go_reg) begin
-        e_busy_reg <= 1'b1;
-        e_parta_reg <= z_cap_reg;
-        e_st_reg <= 4'd0;
-    end else if (e_busy_reg) begin
-        e_acc_reg <= e_max;
-        e_st_reg <= e_st_reg + 1'b1;
-        if (e_st_reg == 4'd3 && e_parta_reg) begin
-            e_busy_reg <= 1'b0;
-            s0_reg <= e_max[XW-1 -: 36];
+    done2_reg <= 1'b0;
+    zone_reg <= 1'b0;
+    if (f_valid_reg && !f_p2_reg && f_first_reg && !f_phase_reg) begin
+        scan_use_u_reg <= cur_use_u_reg;
+        scan_use_v_reg <= cur_use_v_reg;
+        scan_n_reg <= cur_n_reg;
+    end
+    if (g_valid_reg && !g_p2_reg) begin
+        if (p1_upd) begin
+            m1_reg <= g_gm_reg;
+            tau1_reg <= g_tau;
+            // the electrode pass starts from chip index N - l1 (= -l1)
+            if (g_gi_reg) begin
+                cap_u_reg <= g_u_reg;
+                cap_v_reg <= g_v_reg;
+            end else begin
+                cap_u_reg <= fwd(g_u_reg, c_m1_reg, c_top_reg);
+                cap_v_reg <= fwd(g_v_reg, c_m2_reg, c_top_reg);
+            end
         end
-        if (e_st_reg == 4'd4) begin
-            s1_reg <= e_acc_reg[XW-1 -: 36];
+        if (g_last_reg && g_phase_reg) begin
+            zone_reg <= 1'b1;
         end
-        if (e_st_reg == 4'd5) begin
-            e_ph_reg <= e_gt;
+    end
+    if (zone_reg) begin
+        done_reg <= 1'b1;
+        zl_reg <= l1;
+        zl_m_reg <= (l1 == 0) ? n_m1 : l1 - 1'b1;
+        zl_p_reg <= (l1 == n_m1) ? {NMAX{1'b0}} : l1 + 1'b1;
+        zph_reg <= tau1_reg[0];
+    end
+    if (g_valid_reg && g_p2_reg) begin
+        if ((g_first_reg && !g_phase_reg) || (g_gm_reg > s_reg)) begin
+            s_reg <= g_gm_reg;
         end
-        if (e_st_reg == 4'd13) begin
-            e_busy_reg <= 1'b0;
-            done_reg <= 1'b1;
-            smid_reg <= e_max[XW-1 -: 36];
-            m1_reg <= e_ph_reg ? t_m_reg : z_m_reg;
-            tau1_reg <= {rs_l, e_ph_reg};
-            cap_u_reg <= e_ph_reg ? t_cu_reg : z_cu_reg;
-            cap_v_reg <= e_ph_reg ? t_cv_reg : z_cv_reg;
+        if (g_p2last_reg) begin
+            done2_reg <= 1'b1;
         end
     end
     if (rst) begin
-        e_busy_reg <= 1'b0;
         done_reg <= 1'b0;
+        done2_reg <= 1'b0;
+        zone_reg <= 1'b0;
     end
 end
 
 assign pk_done = done_reg;
 assign pk_lag = tau1_reg;
 assign pk_peak = m1_reg;
-assign pk_second = smid_reg;
 assign pk_sum = sum_reg;
+assign pk2_done = done2_reg;
+assign pk_second = s_reg;
 
 /*
  * Electrode pass

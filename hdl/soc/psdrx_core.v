@@ -423,15 +423,9 @@ tone_mirror_inst (
 assign ev_tone = tone_res_wr_commit;
 
 // ------------------------------------------------------------------ Gold path
-wire                      gold_valid;
-wire [31:0]               gold_seq;
-wire [3:0]                gold_n;
-wire [7:0]                gold_res_flags;
-wire [MW*NCH*NSLOTS-1:0]  gold_mag;
-wire [11*NSLOTS-1:0]      gold_lag;
-wire [16*NSLOTS-1:0]      gold_ps, gold_pm;
-wire [NSLOTS-1:0]         gold_det, gold_en_res;
-wire [11*NSLOTS-1:0]      gold_code;
+wire                      gold_res_valid, gold_res_last;
+wire [7:0]                gold_res_idx;
+wire [31:0]               gold_res_data;
 wire                      gold_cfg_pending;
 wire                      gold_stat_clear;
 
@@ -456,17 +450,10 @@ gold_inst (
     .cfg_detect_thresholds({gold_thresh_mean, gold_thresh_peak2}),
     .cfg_apply(gold_apply_apply),
     .cfg_pending(gold_cfg_pending),
-    .res_valid(gold_valid),
-    .res_seq(gold_seq),
-    .res_n(gold_n),
-    .res_flags(gold_res_flags),
-    .res_mag(gold_mag),
-    .res_lag(gold_lag),
-    .res_ratio_ps(gold_ps),
-    .res_ratio_pm(gold_pm),
-    .res_detect(gold_det),
-    .res_enable(gold_en_res),
-    .res_code(gold_code),
+    .m_res_valid(gold_res_valid),
+    .m_res_idx(gold_res_idx),
+    .m_res_data(gold_res_data),
+    .m_res_last(gold_res_last),
     .stat_clear(gold_stat_clear),
     .stat_flags(gold_stat_flags)
 );
@@ -474,107 +461,28 @@ gold_inst (
 wire unused_gold_cfg = &{1'b0, gold_code_index, gold_cfg_slot_en};
 assign status_gold_cfg_pending = gold_cfg_pending;
 
-// GOLD_RES writer: on every res_valid the period's result vectors (stable until the next
-// res_valid) are streamed into the snapshot RAM, one word per cycle: INFO (word 1), then
-// slot s words 0x40 + 16 s + j, j = 0 .. 12 (MAG[0..3] LO/HI, PEAK_LAG, PEAK2, PEAK_MEAN,
-// DET, CODE), then SEQ (word 0, periods published = res_seq + 1) with the commit.
-// A res_valid during the stream restarts it (never happens at the code-period rates).
-reg             gw_busy_reg, gw_info_reg;
-reg [1:0]       gw_slot_reg;
-reg [3:0]       gw_j_reg;
+// GOLD_RES writer: the Gold path streams every result word of a period into the snapshot
+// RAM's back bank as soon as it is computed (its word layout is GOLD_RES: INFO, the slot
+// words at 0x40 + 16 s + j, then SEQ, word 0, the number of periods published, which
+// commits the set)
 reg             gold_have_reg, tone_have_reg;
-
-// word j of slot gw_slot_reg: first the slot's fields (a 4:1 mux per bit, case on the
-// slot number), then the word (case on j); constant part-selects only (an index
-// expression with a multiplication would synthesise as a wide shifter)
-reg [MW-1:0] gw_mag0, gw_mag1, gw_mag2, gw_mag3;
-reg [10:0]   gw_lag, gw_code;
-reg [15:0]   gw_ps, gw_pm;
-reg [1:0]    gw_det;
-reg [31:0]   gw_slot_word;
-integer gi;
-always @* begin
-    gw_mag0 = {MW{1'b0}};
-    gw_mag1 = {MW{1'b0}};
-    gw_mag2 = {MW{1'b0}};
-    gw_mag3 = {MW{1'b0}};
-    gw_lag = 11'd0;
-    gw_code = 11'd0;
-    gw_ps = 16'd0;
-    gw_pm = 16'd0;
-    gw_det = 2'd0;
-    for (gi = 0; gi < NSLOTS; gi = gi + 1) begin
-        if ({30'd0, gw_slot_reg} == gi) begin
-            gw_mag0 = gold_mag[MW*(gi*NCH + 0) +: MW];
-            gw_mag1 = gold_mag[MW*(gi*NCH + 1) +: MW];
-            gw_mag2 = gold_mag[MW*(gi*NCH + 2) +: MW];
-            gw_mag3 = gold_mag[MW*(gi*NCH + 3) +: MW];
-            gw_lag = gold_lag[11*gi +: 11];
-            gw_ps = gold_ps[16*gi +: 16];
-            gw_pm = gold_pm[16*gi +: 16];
-            gw_det = {gold_en_res[gi], gold_det[gi]};
-            gw_code = gold_code[11*gi +: 11];
-        end
-    end
-    gw_slot_word = 32'd0;
-    case (gw_j_reg)
-        4'd0: gw_slot_word[MW-1:0] = gw_mag0;
-        4'd2: gw_slot_word[MW-1:0] = gw_mag1;
-        4'd4: gw_slot_word[MW-1:0] = gw_mag2;
-        4'd6: gw_slot_word[MW-1:0] = gw_mag3;
-        4'd8: gw_slot_word[10:0] = gw_lag;
-        4'd9: gw_slot_word[15:0] = gw_ps;
-        4'd10: gw_slot_word[15:0] = gw_pm;
-        4'd11: gw_slot_word[1:0] = gw_det;
-        4'd12: gw_slot_word[10:0] = gw_code;
-        default: gw_slot_word = 32'd0;
-    endcase
-end
 
 always @(posedge clk) begin
     if (dp_rst_reg) begin
-        gw_busy_reg <= 1'b0;
-        gw_info_reg <= 1'b0;
-        gw_slot_reg <= 2'd0;
-        gw_j_reg <= 4'd0;
         gold_res_wr_en_reg <= 1'b0;
         gold_res_wr_commit_reg <= 1'b0;
         gold_have_reg <= 1'b0;
         tone_have_reg <= 1'b0;
     end else begin
-        gold_res_wr_en_reg <= 1'b0;
-        gold_res_wr_commit_reg <= 1'b0;
+        gold_res_wr_en_reg <= gold_res_valid;
+        gold_res_wr_commit_reg <= gold_res_valid && gold_res_last;
+        gold_res_wr_addr_reg <= gold_res_idx[6:0];
+        gold_res_wr_data_reg <= gold_res_data;
         gold_have_reg <= gold_have_reg || gold_res_wr_commit_reg;
         tone_have_reg <= tone_have_reg || tone_res_wr_commit;
-        if (gold_valid) begin
-            gw_busy_reg <= 1'b1;
-            gw_info_reg <= 1'b1;
-            gw_slot_reg <= 2'd0;
-            gw_j_reg <= 4'd0;
-        end else if (gw_busy_reg) begin
-            gold_res_wr_en_reg <= 1'b1;
-            if (gw_info_reg) begin
-                gw_info_reg <= 1'b0;
-                gold_res_wr_addr_reg <= 7'd1;
-                gold_res_wr_data_reg <= {16'd0, gold_res_flags, 4'd0, gold_n};
-            end else if (gw_j_reg == 4'd13) begin
-                gw_busy_reg <= 1'b0;
-                gold_res_wr_addr_reg <= 7'd0;
-                gold_res_wr_data_reg <= gold_seq + 32'd1;
-                gold_res_wr_commit_reg <= 1'b1;
-            end else begin
-                gold_res_wr_addr_reg <= {1'b1, gw_slot_reg, gw_j_reg};
-                gold_res_wr_data_reg <= gw_slot_word;
-                if (gw_j_reg == 4'd12 && {30'd0, gw_slot_reg} != NSLOTS - 1) begin
-                    gw_j_reg <= 4'd0;
-                    gw_slot_reg <= gw_slot_reg + 1'b1;
-                end else begin
-                    gw_j_reg <= gw_j_reg + 4'd1;
-                end
-            end
-        end
     end
 end
+wire unused_gold_idx = gold_res_idx[7];
 assign status_tone_valid = tone_have_reg;
 assign status_gold_valid = gold_have_reg;
 assign ev_gold = gold_res_wr_commit_reg;

@@ -16,6 +16,8 @@ Period r = half chips [G_r, G_r + 2N).  Window g = G_r + 2m + phi (m < N chips, 
   A_phi[l] = sum_m c[(m - l) mod N] * y[G_r + 2m + phi]           18 bit, I and Q
   P[tau]   = A_I^2 + A_Q^2 at tau = 2l + phi                      36 bit, 2N half-chip lags
   tau1 = first argmax P; S = max P over circular |tau - tau1| > 2; SUM = sum P
+           (S is found in the next period's first two half chips: a period is published
+           once they exist)
   E_c  = sum_m c[(m - l1) mod N] * w_c[G_r + 2m + phi1]          27 bit, I and Q per channel
   mag_c = isqrt(E_cI^2 + E_cQ^2)                                 27 bit
   ratio_ps = min(floor(16 M1 / S), 65535), ratio_pm = min(floor(16 M1 2N / SUM), 65535)
@@ -47,6 +49,7 @@ YW = 8           # acquisition input width
 AW = 18          # acquisition accumulator width
 EW = 27          # electrode accumulator width
 RATIO_MAX = 0xFFFF
+P2_HALF_CHIPS = 2   # half chips after a period before its result can be published (pass 2)
 
 # sticky status bits (res/stat_flags of the RTL)
 FLAG_IN_RANGE = 1 << 0   # an input lane was outside the 12-bit range (clamped)
@@ -228,113 +231,40 @@ class PeriodResult:
     flags: int
 
 
+def pass2_excluded(tau1, N):
+    """The lags pass 2 masks, exactly as the RTL forms them: (phi, l) pairs (tau = 2l + phi)
+    from l1 = tau1 >> 1, phi1 = tau1 & 1 and the circular neighbours l1 - 1, l1 + 1 (mod N):
+    all three in the peak's parity, {l1 - 1, l1} (phi1 = 0) or {l1, l1 + 1} (phi1 = 1) in
+    the other one.  Equal to the lags within circular distance 2 of tau1 (tested)."""
+    l1, ph1 = tau1 >> 1, tau1 & 1
+    lm = N - 1 if l1 == 0 else l1 - 1
+    lp = 0 if l1 == N - 1 else l1 + 1
+    out = set()
+    for phi in (0, 1):
+        same = phi == ph1
+        out.add((phi, l1))
+        if same or not ph1:
+            out.add((phi, lm))
+        if same or ph1:
+            out.add((phi, lp))
+    return out
+
+
 def peak_metrics(P):
-    """P int64 (2N,) lag powers -> (tau1, M1, S, SUM) with the RTL's definitions."""
-    L2 = P.shape[0]
-    t1 = int(np.argmax(P))
-    d = np.abs(np.arange(L2) - t1)
-    d = np.minimum(d, L2 - d)
-    far = P[d > 2]
-    S = int(far.max()) if far.size else 0
-    return t1, int(P[t1]), S, int(P.sum())
+    """P int64 (2N,) lag powers -> (tau1, M1, S, SUM) as the RTL computes them.
 
-
-@dataclass(frozen=True)
-class ParityScan:
-    """Result of one parity's streaming scan (the RTL's per-parity peak tracker).
-
-    M: first maximum of P_phi[0..N) (36 bit), l: its index (chip lag), S: maximum over the
-    lags outside l +- 1 (circular modulo N; 0 if none), nb_lo / nb_hi: P_phi[l - 1] and
-    P_phi[l + 1] (circular)."""
-    M: int
-    l: int
-    S: int
-    nb_lo: int
-    nb_hi: int
-
-
-def parity_scan(Pp):
-    """Scan of one parity's powers Pp int64 (N,) (N odd >= 5) exactly as the RTL streams
-    them: words q = 0 .. (N-1)/2 of two lags (2q, 2q+1; the last word's second lag l = N
-    does not exist and counts as 0), one word per cycle.  Tracked per word: first argmax
-    (M, l), the prefix maxima of the lags 1 .. 2q-1 / 1 .. 2q-3 (lag 0 is kept apart as
-    P0), the left part max[1, l-2] captured as two values (lx, ly), the running right part
-    max[l+2, N-1] (lag N-1 goes to the left neighbour instead when l = 0) and the
-    circular neighbours.  The RTL's serial end check adds P0 where it is outside l +- 1.
-    -> ParityScan."""
-    Pp = [int(v) for v in Pp]
-    N = len(Pp)
-    if N < 5 or N % 2 == 0:
-        raise ValueError(f"gold path: parity scan needs an odd N >= 5, got {N}")
-    W = (N + 1) // 2
-    M = l = 0
-    pma1 = pmb1 = 0         # max of lags [1, 2q-1] and [1, 2q-3]
-    pa1 = pb = 0            # previous word's lags 2q-2 (0 if that is lag 0) and 2q-1
-    lx = ly = 0             # max[1, l-2] = max(lx, ly), captured at the argmax
-    rgt = 0                 # max [l+2, N-1]
-    nb_lo = nb_hi = 0
-    hi_pending = False      # P[l+1] is the next word's first lag
-    p0 = 0
-    for q in range(W):
-        first, last = q == 0, q == W - 1
-        a = Pp[2 * q]
-        b = 0 if last else Pp[2 * q + 1]
-        gi = 1 if b > a else 0
-        gm = b if gi else a
-        if first:
-            pma1 = pmb1 = pa1 = 0
-            p0 = a
-        if first or gm > M:
-            M, l = gm, 2 * q + gi
-            if gi == 0:
-                # l = N - 1 (last word): the right neighbour is lag 0
-                lx, ly, nb_lo, nb_hi = pmb1, pa1, pb, (p0 if last else b)
-                hi_pending = False
-            else:
-                lx, ly, nb_lo, hi_pending = pma1, 0, a, True
-            rgt = 0
-        else:
-            rin = b if hi_pending else gm
-            if hi_pending:
-                nb_hi, hi_pending = a, False
-            if last and l == 0:
-                nb_lo = a          # lag N-1 is the left neighbour of lag 0
-            else:
-                rgt = max(rgt, rin)
-        pmb1 = pma1
-        pma1 = max(pma1, b if first else gm)
-        pa1, pb = (0 if first else a), b
-    S = max(rgt, lx, ly, p0 if 2 <= l <= N - 2 else 0)
-    return ParityScan(M, l, S, nb_lo, nb_hi)
-
-
-def combine_parities(r0: ParityScan, r1: ParityScan, N):
-    """Global (tau1, M1, S) over the 2N half-chip lags tau = 2l + phi from the two parity
-    scans: tau1 first argmax (ties -> smaller tau), S = max over circular |tau - tau1| > 2.
-    Same parity: the excluded lags are l1 +- 1 (-> that parity's S); other parity: the two
-    adjacent lags tau1 +- 1 ({l1-1, l1} for phi1 = 0, {l1, l1+1} for phi1 = 1): its M if its
-    argmax is outside the pair, else max(its S, its neighbour outside the pair)."""
-    ph = 1 if (r1.M > r0.M or (r1.M == r0.M and r1.l < r0.l)) else 0
-    rs, ro = (r1, r0) if ph else (r0, r1)
-    lo = (rs.l - 1) % N if ph == 0 else rs.l      # the pair of the other parity: lo, lo+1
-    hi = (lo + 1) % N
-    if ro.l == lo:
-        so = max(ro.S, ro.nb_lo)
-    elif ro.l == hi:
-        so = max(ro.S, ro.nb_hi)
-    else:
-        so = ro.M
-    return 2 * rs.l + ph, rs.M, max(rs.S, so)
-
-
-def peak_metrics_split(P):
-    """The RTL's peak detector: P int64 (2N,) -> (tau1, M1, S, SUM), two parity scans and
-    their combination (equal to peak_metrics, tested against it)."""
+    Pass 1 (while each parity's lags get their final update, parity 0 first): tau1 the first
+    argmax (ties -> smaller tau), M1 = P[tau1], SUM the sum.  Pass 2 (the next period's
+    fresh writes read every lag once more): S the maximum of P with the lags of
+    pass2_excluded(tau1) set to 0, i.e. the maximum over circular distance > 2 from tau1
+    (0 if there is none)."""
+    P = np.asarray(P, dtype=np.int64)
     N = P.shape[0] // 2
-    r0 = parity_scan(P[0::2])
-    r1 = parity_scan(P[1::2])
-    t1, M1, S = combine_parities(r0, r1, N)
-    return t1, M1, S, int(P.sum())
+    t1 = int(np.argmax(P))
+    masked = P.copy()
+    for phi, l in pass2_excluded(t1, N):
+        masked[2 * l + phi] = 0
+    return t1, int(P[t1]), int(masked.max()), int(P.sum())
 
 
 def ratios(M1, S, total, N):
@@ -356,7 +286,7 @@ def correlate_period(y, w, cfg: Config, flags=0, seq=0, g0=0):
         M = _circulant(code_symbols(cfg.n, k))
         A = np.einsum("lm,mpq->lpq", M, yy)    # (N, 2, 2): [l, phi, iq]
         P = (A[..., 0] ** 2 + A[..., 1] ** 2).reshape(2 * N)   # tau = 2 l + phi
-        t1, M1, S, total = peak_metrics_split(P)
+        t1, M1, S, total = peak_metrics(P)
         l1, ph1 = t1 >> 1, t1 & 1
         E = np.einsum("m,mcq->cq", M[l1], ww[:, ph1])
         mag = tuple(isqrt(int(e[0]) ** 2 + int(e[1]) ** 2) for e in E)
@@ -371,9 +301,11 @@ def run(adc, p: Params, cfg: Config, changes=None):
     """Whole chain from reset over ADC samples (n, nch).
 
     changes: optional dict {period number: Config} of configurations committed at the start
-    of that period (period 0 uses `cfg`).  Returns the list of PeriodResult of every complete
-    period, in order.  flags: sticky OR over every half chip from reset up to the end of the
-    period (the RTL snapshots its sticky register when the period's last half chip is used)."""
+    of that period (period 0 uses `cfg`).  Returns the list of PeriodResult of every period
+    the RTL publishes, in order: a complete period followed by at least P2_HALF_CHIPS
+    complete half chips (its second peak is read at the next period's two fresh writes).
+    flags: sticky OR over every half chip from reset up to the end of the period (the RTL
+    snapshots its sticky register when the period's last half chip is used)."""
     cfg.check(p)
     changes = dict(changes or {})
     for c in changes.values():
@@ -392,7 +324,7 @@ def run(adc, p: Params, cfg: Config, changes=None):
         if r in changes:
             cur = changes[r]
         N = length(cur.n)
-        if g0 + 2 * N > G:
+        if g0 + 2 * N + P2_HALF_CHIPS > G:
             break
         ys = ysum[g0:g0 + 2 * N] >> cur.acq_shift
         fl = np.bitwise_or.reduce(fe.hc_flags[g0:g0 + 2 * N])

@@ -133,14 +133,26 @@ def _powers(draw):
 
 @settings(max_examples=3000, deadline=None)
 @given(_powers())
-def test_parity_split_peak_equals_brute_force(P):
-    """The RTL's peak detector (two parity scans of two lags per cycle, then the exact
-    combination) gives the brute-force tau1 / M1 / S / SUM, ties and wrap-around included."""
-    assert G.peak_metrics_split(P) == _brute(P)
+def test_two_pass_peak_equals_brute_force(P):
+    """The RTL's peak detector (pass 1: first argmax and sum; pass 2: the masked maximum)
+    gives the brute-force tau1 / M1 / S / SUM, ties and wrap-around included."""
+    assert G.peak_metrics(P) == _brute(P)
+
+
+@pytest.mark.parametrize("N", [5, 7, 31, 63, 511, 1023])
+def test_pass2_zone_is_the_circular_neighbourhood(N):
+    """For every peak lag the RTL's pass-2 mask (l1 - 1, l1, l1 + 1 per parity with the
+    parity enables, wrap-around modulo N) is exactly the set of half-chip lags within
+    circular distance 2 of tau1 (modulo 2N)."""
+    L2 = 2 * N
+    for t1 in range(L2):
+        got = {2 * l + phi for phi, l in G.pass2_excluded(t1, N)}
+        want = {k for k in range(L2) if min(abs(k - t1), L2 - abs(k - t1)) <= 2}
+        assert got == want, (N, t1, sorted(got), sorted(want))
 
 
 @pytest.mark.parametrize("N", [5, 7, 31])
-def test_parity_split_exhaustive_small_values(N):
+def test_two_pass_exhaustive_small_values(N):
     """Every argmax position and every neighbour pattern: a peak at each lag, second peaks
     of both parities right next to and two lags away from it (ties of the peak included)."""
     rng = np.random.default_rng(N)
@@ -150,7 +162,7 @@ def test_parity_split_exhaustive_small_values(N):
                 P = rng.integers(0, 2, size=2 * N)
                 P[t] = 3
                 P[(t + d) % (2 * N)] = v
-                assert G.peak_metrics_split(P) == _brute(P), (t, d, v, P)
+                assert G.peak_metrics(P) == _brute(P), (t, d, v, P)
 
 
 @pytest.mark.parametrize("n", [5, 6])

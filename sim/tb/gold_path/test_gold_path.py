@@ -8,7 +8,8 @@ Configurations (synthesis parameters):
   fast  NMAX=5, SPH=8   n = 5 (31 chips), 16-sample chips: every scenario in seconds
   mid   NMAX=9, SPH=8   n = 9 (511 chips) with short chips: multi-access with the real family
   real  NMAX=9, SPH=100 the product's timing (10 MS/s, 50 kHz chips), scenario simulator,
-        Verilator only; also measures the latency from the period's last sample to res_valid.
+        Verilator only; also measures the latency from the period's last sample to its last
+        result word.
 """
 
 import json
@@ -26,7 +27,6 @@ from cocotb.utils import get_sim_time
 from psdrx.hw import gold as G
 
 TOP = Path(__file__).resolve().parents[3]
-MAG_W = 27
 
 CONFIGS = {
     "fast": dict(NCH=4, NSLOTS=4, NMAX=5, SPH=8, DC_LOG2=6, FE_SHIFT=4),
@@ -45,13 +45,20 @@ def gap_of():
     return GAPS.get(os.environ.get("GOLD_CFG", "fast"), 10)
 
 
+def tail_of(p):
+    """Samples after a period until its result can be published: the next period's first
+    G.P2_HALF_CHIPS half chips (the second peak is read at their fresh writes)."""
+    return G.P2_HALF_CHIPS * p.sph
+
+
 def params_of(cfg):
     return G.Params(nch=cfg["NCH"], nslots=cfg["NSLOTS"], nmax=cfg["NMAX"], sph=cfg["SPH"],
                     dc_log2=cfg["DC_LOG2"], fe_shift=cfg["FE_SHIFT"])
 
 
-def field(v, i, w):
-    return (v >> (i * w)) & ((1 << w) - 1)
+# result stream layout (docs/gold_path.md): slot s at RES_SLOT0 + RES_SLOT_STRIDE * s
+RES_SLOT0 = 0x40
+RES_SLOT_STRIDE = 16
 
 
 class TB:
@@ -60,7 +67,7 @@ class TB:
     def __init__(self, dut, p: G.Params):
         self.dut = dut
         self.p = p
-        self.results = []          # (cycle, dict) per res_valid
+        self.results = []          # (cycle of the last word, dict) per published period
         self.last_accept = []      # cycle of every accepted sample (kept sparse, see drive)
         self.accept_count = 0
         self.track = set()
@@ -103,30 +110,44 @@ class TB:
         await RisingEdge(self.dut.clk)
 
     async def _monitor(self):
+        """Collect the result stream: one word per cycle while m_res_valid, a period's set
+        closed by word 0 (m_res_last).  Every word of the layout must come exactly once per
+        period (the MAG HI words as 0) and nothing else."""
         d = self.dut
         p = self.p
+        words = {}
         while True:
-            await RisingEdge(d.res_valid)
+            await RisingEdge(d.m_res_valid)
             await ReadOnly()
-            if int(d.res_valid.value):
-                cyc = self.now()
-                mag = int(d.res_mag.value)
-                lag = int(d.res_lag.value)
-                ps = int(d.res_ratio_ps.value)
-                pm = int(d.res_ratio_pm.value)
-                det = int(d.res_detect.value)
-                en = int(d.res_enable.value)
-                code = int(d.res_code.value)
-                slots = []
-                for s in range(p.nslots):
-                    slots.append(dict(
-                        mag=tuple(field(mag, s * p.nch + c, MAG_W) for c in range(p.nch)),
-                        lag=field(lag, s, 11), ratio_ps=field(ps, s, 16),
-                        ratio_pm=field(pm, s, 16), detect=bool(field(det, s, 1)),
-                        enabled=bool(field(en, s, 1)), code=field(code, s, 11)))
-                self.results.append((cyc, dict(
-                    seq=int(d.res_seq.value), n=int(d.res_n.value),
-                    flags=int(d.res_flags.value), slots=slots)))
+            while int(d.m_res_valid.value):
+                idx = int(d.m_res_idx.value)
+                assert idx not in words, f"result word {idx:#x} sent twice in one period"
+                words[idx] = int(d.m_res_data.value)
+                if int(d.m_res_last.value):
+                    assert idx == 0, f"last result word is {idx:#x}, not 0 (SEQ)"
+                    self.results.append((self.now(), self._decode(words)))
+                    words = {}
+                await RisingEdge(d.clk)
+                await ReadOnly()
+
+    def _decode(self, words):
+        p = self.p
+        want = {0, 1} | {RES_SLOT0 + RES_SLOT_STRIDE * s + j for s in range(p.nslots)
+                         for j in list(range(2 * p.nch)) + [8, 9, 10, 11, 12]}
+        assert set(words) == want, f"result words {sorted(set(words) ^ want)} missing/extra"
+        slots = []
+        for s in range(p.nslots):
+            b = RES_SLOT0 + RES_SLOT_STRIDE * s
+            for c in range(p.nch):
+                assert words[b + 2 * c + 1] == 0, f"slot {s} MAG[{c}] HI word not 0"
+            slots.append(dict(
+                mag=tuple(words[b + 2 * c] for c in range(p.nch)),
+                lag=words[b + 8], ratio_ps=words[b + 9], ratio_pm=words[b + 10],
+                detect=bool(words[b + 11] & 1), enabled=bool(words[b + 11] & 2),
+                code=words[b + 12]))
+            assert words[b + 11] >> 2 == 0
+        info = words[1]
+        return dict(seq=words[0] - 1, n=info & 0xF, flags=(info >> 8) & 0xFF, slots=slots)
 
     async def drive(self, x, gap=10, jitter=0, seed=1, track_every=None):
         """Send samples x (n, nch) one beat every `gap` cycles (+ random 0..jitter).
@@ -212,7 +233,7 @@ async def test_single_agent(dut):
     rng = np.random.default_rng(11)
     off = float(rng.uniform(0, N))
     ppm = float(rng.uniform(-100, 100))
-    x = G.synth_bpsk(3 * 2 * N * p.sph + 5, p.sph,
+    x = G.synth_bpsk(3 * 2 * N * p.sph + tail_of(p) + 5, p.sph,
                      [agent(n, 3, AMP, off, float(rng.uniform(0, 6.28)), ppm)],
                      sigma=60.0, seed=2)
     cfg = G.Config(n=n, codes=(3, 3, 7, N + 1), enable=(True, True, True, False),
@@ -252,6 +273,34 @@ async def test_full_scale(dut):
     tb, exp = await run_and_compare(dut, x, cfg)
     assert exp[-1].flags & G.FLAG_IN_RANGE
     assert exp[-1].flags & G.FLAG_ACQ_SAT
+
+
+@cocotb.test()
+async def test_peak_at_wrap(dut):
+    """The peak at each wrap-around lag tau1 = 0, 1, 2N-2, 2N-1, where pass 2 masks lags
+    across the period's ends (l1 - 1 = N - 1 for l1 = 0, l1 + 1 = 0 for l1 = N - 1): the
+    model's peak lands there exactly, and every word (the second peak among them) is
+    bit-exact.  One reset and two periods per lag."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    N = G.length(n)
+    per = 2 * N * p.sph
+    cfg = G.Config(n=n, codes=(7, 7, 2, 3), acq_shift=9)
+    tb = TB(dut, p)
+    tb.set_cfg(cfg)
+    for tau in (0, 1, 2 * N - 2, 2 * N - 1):
+        # chip 0 starts half a chip (one half chip) before lag tau's window, 1/4 chip late
+        off = ((1 - tau) / 2.0 - 0.5) % N + 0.25
+        x = G.synth_bpsk(2 * per + tail_of(p) + 3, p.sph,
+                         [agent(n, 7, AMP, off, 0.7)], sigma=20.0, seed=tau)
+        await tb.reset()
+        tb.results.clear()
+        await tb.drive(x, gap=gap_of())
+        await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
+        exp = G.run(x, p, cfg)
+        assert [e.slots[0].lag for e in exp] == [tau, tau], (tau, [e.slots[0].lag for e in exp])
+        assert all(e.slots[0].detect for e in exp)
+        compare(tb.results, exp, p.nslots)
 
 
 @cocotb.test()
@@ -315,24 +364,51 @@ async def test_code_change(dut):
 
 
 @cocotb.test()
-async def test_overrun_flag(dut):
-    """Samples far faster than the engine can take them: tready back-pressure (at most one
-    beat every NCH cycles, the channel-serial front end), and when
-    half chips come faster than the electrode pass can read the buffer the overrun flag
-    (bit 3) is raised in the published results (a defined status, never silent)."""
+async def test_max_rate(dut):
+    """Samples far faster than the product's rate: tready back-pressure (at most one beat
+    every NCH cycles, the channel-serial front end); with NMAX = 5 the electrode pass keeps
+    up even then (a half chip is NCH SPH = 32 cycles here, the pass needs ~L + 12 = 28), so
+    every word stays bit-exact and no overrun is flagged."""
     p = params_of(cfg_env(None))
     n = p.nmax
     N = G.length(n)
-    x = G.synth_bpsk(3 * 2 * N * p.sph, p.sph, [agent(n, 3, AMP, 2.0)], sigma=20, seed=4)
+    x = G.synth_bpsk(3 * 2 * N * p.sph + tail_of(p), p.sph, [agent(n, 3, AMP, 2.0)], sigma=20,
+                     seed=4)
+    cfg = G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=9)
     tb = TB(dut, p)
-    tb.set_cfg(G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=9))
+    tb.set_cfg(cfg)
     await tb.reset()
     t0 = tb.now()
     await tb.drive(x, gap=1)
     # the channel-serial front end takes one beat at most every NCH cycles
     assert tb.now() - t0 >= p.nch * (x.shape[0] - 1), (tb.now() - t0, x.shape[0])
     await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
-    assert len(tb.results) == 3
+    exp = G.run(x, p, cfg)
+    assert len(exp) == 3
+    compare(tb.results, exp, p.nslots)
+    assert not (tb.results[-1][1]["flags"] & 0x8)
+
+
+@cocotb.test()
+async def test_overrun_flag(dut):
+    """NMAX = 9 at the maximum input rate: the lane (2^(n-1) cycles per half chip) throttles
+    the stream to about L + 4 cycles per half chip, faster than the timing rule allows, and
+    the electrode pass would read buffer entries already rewritten: the overrun flag (bit 3)
+    is raised in the published results (a defined status, never silent) and clears on
+    stat_clear."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    if n < 9:
+        return
+    N = G.length(n)
+    x = G.synth_bpsk(2 * 2 * N * p.sph + tail_of(p), p.sph, [agent(n, 3, AMP, 2.0)],
+                     sigma=20, seed=4)
+    tb = TB(dut, p)
+    tb.set_cfg(G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=9))
+    await tb.reset()
+    await tb.drive(x, gap=1)
+    await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
+    assert len(tb.results) == 2
     assert tb.results[-1][1]["flags"] & 0x8, tb.results[-1][1]["flags"]
     assert int(dut.stat_flags.value) & 0x8
     dut.stat_clear.value = 1
@@ -352,12 +428,11 @@ async def test_multi_access(dut):
     per = 2 * N * p.sph
     amp_w = tuple(a * 10 ** (-10 / 20) for a in AMP)
     offs = (0.4 * N, 0.1 * N + 0.3, 0.77 * N)
-    ags = [agent(n, 10, AMP, offs[0], 0.2, 50.0), agent(n, 20, AMP, offs[1], 2.0, -80.0),
-           agent(n, 30, amp_w, offs[2], 4.0, 10.0)]
-    x = G.synth_bpsk(2 * per + 11, p.sph, ags, sigma=150.0, seed=13)
     codes = (10, 20, 30, 40) if n >= 9 else (1, 5, 9, 13)
-    ags = [dict(a, index=k) for a, k in zip(ags, codes)]
-    x = G.synth_bpsk(2 * per + 11, p.sph, ags, sigma=150.0, seed=13)
+    ags = [agent(n, codes[0], AMP, offs[0], 0.2, 50.0),
+           agent(n, codes[1], AMP, offs[1], 2.0, -80.0),
+           agent(n, codes[2], amp_w, offs[2], 4.0, 10.0)]
+    x = G.synth_bpsk(2 * per + tail_of(p) + 11, p.sph, ags, sigma=150.0, seed=13)
     cfg = G.Config(n=n, codes=codes, acq_shift=9, thr_ps=0x20, thr_pm=0x100)
     tb, exp = await run_and_compare(dut, x, cfg)
     for e in exp:
@@ -381,7 +456,7 @@ async def test_n_change(dut):
     per5 = 2 * G.length(5) * p.sph
     per9 = 2 * G.length(9) * p.sph
     x5 = G.synth_bpsk(2 * per5, p.sph, [agent(5, 1, AMP, 7.5)], sigma=30, seed=21)
-    x9 = G.synth_bpsk(per9 + 30, p.sph, [agent(9, 3, AMP, 100.25, 1.1, 30.0)], sigma=30,
+    x9 = G.synth_bpsk(per9 + tail_of(p) + 30, p.sph, [agent(9, 3, AMP, 100.25, 1.1, 30.0)], sigma=30,
                       seed=22)
     x = np.concatenate([x5, x9])
     cfg0 = G.Config(n=5, codes=(1, 2, 3, 4), acq_shift=9)
@@ -403,14 +478,14 @@ async def test_n_change(dut):
 @cocotb.test()
 async def test_real_timing(dut):
     """Product timing (SPH = 100) with the scenario simulator's n = 9 record; measures the
-    latency from the last sample of a period to res_valid (written to GOLD_LATENCY_FILE)."""
+    latency from the last sample of a period to its last result word (GOLD_LATENCY_FILE)."""
     from psdrx import scenario
     p = params_of(cfg_env(None))
     n = int(os.environ.get("GOLD_N", "9"))
     N = G.length(n)
     per = 2 * N * p.sph
     periods = int(os.environ.get("GOLD_PERIODS", "2"))
-    x = scenario.quick_record(kind="gold", n_samples=periods * per + 20, snr_db=0.0, seed=3,
+    x = scenario.quick_record(kind="gold", n_samples=periods * per + tail_of(p) + 20, snr_db=0.0, seed=3,
                               codes=((n, 3),), impact_mm=((1.0, -0.5),), clock_ppm=60.0)
     cfg = G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=10)
     tb = TB(dut, p)
@@ -422,7 +497,8 @@ async def test_real_timing(dut):
     compare(tb.results, exp, p.nslots)
     assert all(e.slots[0].detect for e in exp) and len(exp) == periods
     lat = [tb.results[r][0] - tb.track_cycles[(r + 1) * per] for r in range(len(exp))]
-    dut._log.info("latency (cycles from the last sample of the period to res_valid): %s", lat)
+    dut._log.info("latency (cycles from the last sample of the period to its last result "
+                  "word): %s", lat)
     out = os.environ.get("GOLD_LATENCY_FILE")
     if out:
         Path(out).write_text(json.dumps({"n": n, "latency_cycles": max(lat)}) + "\n")
@@ -431,9 +507,9 @@ async def test_real_timing(dut):
 # ----------------------------------------------------------------------------- pytest
 SOURCES = sorted((TOP / "hdl" / "gold").glob("*.v")) + [TOP / "hdl/common/psdrx_sat_shift.v"]
 
-FAST_TESTS = ["test_single_agent", "test_noise_only", "test_full_scale",
+FAST_TESTS = ["test_single_agent", "test_noise_only", "test_full_scale", "test_peak_at_wrap",
               "test_reset_mid_period", "test_code_change", "test_multi_access",
-              "test_overrun_flag"]
+              "test_max_rate"]
 
 
 def run_sim(simulator, cfg_name, tests, extra_env=None):
@@ -468,7 +544,8 @@ def test_gold_path_fast(simulator):
 @pytest.mark.slow
 @pytest.mark.parametrize("simulator", ["verilator"])
 def test_gold_path_mid(simulator):
-    run_sim(simulator, "mid", ["test_multi_access", "test_single_agent", "test_n_change"])
+    run_sim(simulator, "mid", ["test_multi_access", "test_single_agent", "test_n_change",
+                               "test_overrun_flag"])
 
 
 @pytest.mark.slow
