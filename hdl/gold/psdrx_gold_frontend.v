@@ -10,12 +10,16 @@
  * mix with a parabolic sine/cosine table of period 2*SPH samples (one 50 kHz carrier
  * period), integrate-and-dump over SPH samples (half a chip) and scale:
  *   h = sat16((sum x_dc*LO) >>> FE_SHIFT)
+ * and forms the full-carrier-period window of the half chip and the one before,
+ *   w[g] = h[g-1] + h[g]   (17 bit; h[-1] = 0 after reset)
  * The channels of a beat are processed one per cycle (one I and one Q multiplier, one
- * integrator adder each; the per-channel state rotates through register chains), so
- * beats are accepted at most every NCH cycles (s_axis_tready back-pressure).
- * Output: one word per half chip {ch[NCH-1].Q, ch[NCH-1].I, ..., ch[0].Q, ch[0].I}, with
- * the half chip's flags (bit 0: an input lane was outside 12 bit, bit 1: h saturated).
- * Model: sim/psdrx/hw/gold.py front_end().
+ * integrator adder and one window adder each; the per-channel state rotates through
+ * register chains), so beats are accepted at most every NCH cycles (s_axis_tready
+ * back-pressure).
+ * Output: one window word per half chip {ch[NCH-1].Q, ch[NCH-1].I, ..., ch[0].Q, ch[0].I},
+ * its channel sums, and the half chip's flags (bit 0: an input lane was outside 12 bit,
+ * bit 1: h saturated).
+ * Model: sim/psdrx/hw/gold.py front_end(), windows().
  */
 module psdrx_gold_frontend #
 (
@@ -43,16 +47,18 @@ module psdrx_gold_frontend #
     output wire                   s_axis_tready,
 
     /*
-     * Half-chip I/Q words
+     * Window I/Q words (HW + 1 bits per channel and component), one per half chip
      */
-    output wire [2*HW*NCH-1:0]    m_h_data,
-    output wire [2*(HW+3)-1:0]    m_h_sum,      // {Q, I} sums of h over the channels
-    output wire [1:0]             m_h_flags,
-    output wire                   m_h_valid,
-    input  wire                   m_h_ready
+    output wire [2*(HW+1)*NCH-1:0] m_w_data,
+    output wire [2*(HW+4)-1:0]    m_w_sum,      // {Q, I} sums of w over the channels
+    output wire [1:0]             m_w_flags,
+    output wire                   m_w_valid,
+    input  wire                   m_w_ready
 );
 
 localparam LO_W = 8;
+localparam WW = HW + 1;                         // window width
+localparam WSW = WW + 3;                        // channel sum of w (NCH <= 8)
 localparam LO_AMP = 127;
 localparam PW = 13 + LO_W;                      // product width
 localparam AW = PW + $clog2(SPH) + 1;           // integrator width
@@ -123,8 +129,9 @@ reg busy_reg;
 reg [CW-1:0] ch_reg;
 
 reg out_valid_reg;
-reg [2*HW*NCH-1:0] out_data_reg;
-reg [HW+2:0] out_sum_i_reg, out_sum_q_reg;
+reg [2*HW*NCH-1:0] out_data_reg;    // h of the last half chip (rotating while it is dumped)
+reg [2*WW*NCH-1:0] out_w_reg;
+reg [WSW-1:0] out_sum_i_reg, out_sum_q_reg;
 reg [1:0] out_flags_reg;
 
 wire step = busy_reg;
@@ -133,10 +140,10 @@ wire step_last = busy_reg && (ch_reg == CH_LAST);
 assign s_axis_tready = !out_valid_reg && (!busy_reg || step_last);
 wire accept = s_axis_tvalid && s_axis_tready;
 
-assign m_h_data = out_data_reg;
-assign m_h_sum = {out_sum_q_reg, out_sum_i_reg};
-assign m_h_flags = out_flags_reg;
-assign m_h_valid = out_valid_reg;
+assign m_w_data = out_w_reg;
+assign m_w_sum = {out_sum_q_reg, out_sum_i_reg};
+assign m_w_flags = out_flags_reg;
+assign m_w_valid = out_valid_reg;
 
 wire [PH_W-1:0] phase_cos = (phase_reg >= PH_WRAP) ? phase_reg - PH_WRAP : phase_reg + PH_QUART;
 
@@ -249,10 +256,13 @@ psdrx_sat_shift #(.IN_W(AW), .OUT_W(HW), .SHIFT(FE_SHIFT), .ROUND(0)) sat_q (
 wire bad_now = bad_acc_reg || s1_bad_reg;
 wire sat_now = sat_acc_reg || h_sat_i || h_sat_q;
 
+// the dumped h of a channel and the same channel's h of the half chip before (it leaves the
+// bottom of out_data_reg as the new one enters at the top)
+reg wv_reg, wf_reg, wl_reg;
+reg [2*HW-1:0] wn_reg, wo_reg;
+
 always @(posedge clk) begin
-    if (m_h_ready) begin
-        out_valid_reg <= 1'b0;
-    end
+    wv_reg <= 1'b0;
     if (s1_valid_reg) begin
         if (NCH > 1) begin
             acc_i_reg[0 +: (NCH-1)*AW] <= acc_i_reg[AW +: (NCH-1)*AW];
@@ -266,15 +276,17 @@ always @(posedge clk) begin
                 out_data_reg[0 +: 2*HW*(NCH-1)] <= out_data_reg[2*HW +: 2*HW*(NCH-1)];
             end
             out_data_reg[2*HW*(NCH-1) +: 2*HW] <= {h_q, h_i};
-            out_sum_i_reg <= (s1_chf_reg ? {(HW+3){1'b0}} : out_sum_i_reg) + {{3{h_i[HW-1]}}, h_i};
-            out_sum_q_reg <= (s1_chf_reg ? {(HW+3){1'b0}} : out_sum_q_reg) + {{3{h_q[HW-1]}}, h_q};
+            wv_reg <= 1'b1;
+            wf_reg <= s1_chf_reg;
+            wl_reg <= s1_chl_reg;
+            wn_reg <= {h_q, h_i};
+            wo_reg <= out_data_reg[0 +: 2*HW];
         end
         if (s1_chl_reg) begin
             bad_acc_reg <= s1_last_reg ? 1'b0 : bad_now;
             sat_acc_reg <= 1'b0;
             if (s1_last_reg) begin
                 out_flags_reg <= {sat_now, bad_now};
-                out_valid_reg <= 1'b1;
             end
         end else begin
             bad_acc_reg <= bad_now;
@@ -286,6 +298,34 @@ always @(posedge clk) begin
         acc_q_reg <= 0;
         bad_acc_reg <= 1'b0;
         sat_acc_reg <= 1'b0;
+        out_data_reg <= 0;
+        wv_reg <= 1'b0;
+    end
+end
+
+/*
+ * Stage 3: window w = h + h_before, channel sums; the word is complete after the last
+ * channel
+ */
+wire [WW-1:0] w_i = {wn_reg[HW-1], wn_reg[0 +: HW]} + {wo_reg[HW-1], wo_reg[0 +: HW]};
+wire [WW-1:0] w_q = {wn_reg[2*HW-1], wn_reg[HW +: HW]} + {wo_reg[2*HW-1], wo_reg[HW +: HW]};
+
+always @(posedge clk) begin
+    if (m_w_ready) begin
+        out_valid_reg <= 1'b0;
+    end
+    if (wv_reg) begin
+        if (NCH > 1) begin
+            out_w_reg[0 +: 2*WW*(NCH-1)] <= out_w_reg[2*WW +: 2*WW*(NCH-1)];
+        end
+        out_w_reg[2*WW*(NCH-1) +: 2*WW] <= {w_q, w_i};
+        out_sum_i_reg <= (wf_reg ? {WSW{1'b0}} : out_sum_i_reg) + {{(WSW-WW){w_i[WW-1]}}, w_i};
+        out_sum_q_reg <= (wf_reg ? {WSW{1'b0}} : out_sum_q_reg) + {{(WSW-WW){w_q[WW-1]}}, w_q};
+        if (wl_reg) begin
+            out_valid_reg <= 1'b1;
+        end
+    end
+    if (rst) begin
         out_valid_reg <= 1'b0;
     end
 end

@@ -73,13 +73,13 @@ localparam WW = 17;
 localparam EW = 27;
 localparam MW = 27;
 localparam QW = NMAX - 1;
-localparam BW = 2 * HW * NCH;          // period buffer entry: one half-chip word h
-localparam SW = HW + 3;                 // channel sum of h (NCH <= 8)
+localparam HBW = WW * NCH;             // period buffer entry: half a window word (NCH/2 channels)
+localparam SW = WW + 3;                 // channel sum of w
 localparam SUMW = 37 + NMAX;
 
 initial begin
-    if (NCH < 1 || NCH > 4) begin
-        $error("psdrx_gold_path: NCH must be in [1, 4] (result word layout)");
+    if (NCH != 2 && NCH != 4) begin
+        $error("psdrx_gold_path: NCH must be 2 or 4 (window halves, result word layout)");
         $finish;
     end
     if (NSLOTS < 1 || NSLOTS > 8) begin
@@ -95,8 +95,8 @@ end
 /*
  * Front end
  */
-wire [2*HW*NCH-1:0] fe_data;
-wire [2*(HW+3)-1:0] fe_sum;
+wire [2*WW*NCH-1:0] fe_data;
+wire [2*SW-1:0] fe_sum;
 wire [1:0] fe_flags;
 wire fe_valid;
 wire fe_ready;
@@ -106,8 +106,8 @@ psdrx_gold_frontend #(
 ) frontend_inst (
     .clk(clk), .rst(rst),
     .s_axis_tdata(s_axis_tdata), .s_axis_tvalid(s_axis_tvalid), .s_axis_tready(s_axis_tready),
-    .m_h_data(fe_data), .m_h_sum(fe_sum), .m_h_flags(fe_flags), .m_h_valid(fe_valid),
-    .m_h_ready(fe_ready)
+    .m_w_data(fe_data), .m_w_sum(fe_sum), .m_w_flags(fe_flags), .m_w_valid(fe_valid),
+    .m_w_ready(fe_ready)
 );
 
 /*
@@ -151,10 +151,9 @@ assign cfg_pending = pend_valid_reg;
 localparam [1:0] E_IDLE = 2'd0, E_PREP = 2'd1, E_LANE = 2'd2;
 reg [1:0] e_state_reg;
 reg [NMAX:0] hc_reg;               // half chip within the period, 0 .. 2N-1
-reg [2*HW*NCH-1:0] h_cur_reg;
-reg [2*SW-1:0] hs_cur_reg, hs_prev_reg;    // {Q, I} channel sums of h[g], h[g-1]
+reg [2*WW*NCH-1:0] w_cur_reg;
+reg [2*SW-1:0] ws_cur_reg;                 // {Q, I} channel sums of w[g]
 reg [1:0] h_flags_reg;
-reg hm1_tog_reg, hm1_ok_reg;
 reg [7:0] y_i_reg, y_q_reg;
 reg [QW-1:0] q_reg;
 reg commit_reg;
@@ -174,37 +173,35 @@ wire may_go = !(at_bnd && !have_cfg_reg && !commit_now);
 assign fe_ready = (e_state_reg == E_IDLE) && may_go;
 
 // acquisition input: sum over the channels of the windows w[g] = h[g-1] + h[g]
-wire signed [WW+3:0] ysum_i = $signed({{(WW+4-SW){hs_cur_reg[SW-1]}}, hs_cur_reg[0 +: SW]}) +
-                              $signed({{(WW+4-SW){hs_prev_reg[SW-1]}}, hs_prev_reg[0 +: SW]});
-wire signed [WW+3:0] ysum_q = $signed({{(WW+4-SW){hs_cur_reg[2*SW-1]}}, hs_cur_reg[SW +: SW]}) +
-                              $signed({{(WW+4-SW){hs_prev_reg[2*SW-1]}}, hs_prev_reg[SW +: SW]});
-wire signed [WW+3:0] ysh_i = ysum_i >>> cur_shift_reg;
-wire signed [WW+3:0] ysh_q = ysum_q >>> cur_shift_reg;
+wire signed [SW-1:0] ysum_i = $signed(ws_cur_reg[0 +: SW]);
+wire signed [SW-1:0] ysum_q = $signed(ws_cur_reg[SW +: SW]);
+wire signed [SW-1:0] ysh_i = ysum_i >>> cur_shift_reg;
+wire signed [SW-1:0] ysh_q = ysum_q >>> cur_shift_reg;
 wire ysat_i = (ysh_i > 127) || (ysh_i < -128);
 wire ysat_q = (ysh_q > 127) || (ysh_q < -128);
 wire [7:0] y_i_next = (ysh_i > 127) ? 8'h7f : (ysh_i < -128) ? 8'h80 : ysh_i[7:0];
 wire [7:0] y_q_next = (ysh_q > 127) ? 8'h7f : (ysh_q < -128) ? 8'h80 : ysh_q[7:0];
 
-// period buffer: the half-chip words h of the current period, entry {m, phi} for
-// half chip 2m + phi; {all ones, t} (m = 2^NMAX - 1 is never a chip) alternately hold
-// the last word of the previous period, h[-1], which the electrode pass needs too
-reg [BW-1:0] buf_w [0:(2<<NMAX)-1];
+// period buffer: the windows w[g] of the current period, one memory per parity phi of
+// g = 2m + phi, entry {m, k} for half k of the word (channels k NCH/2 .. (k+1) NCH/2 - 1),
+// written at the lane's first two cycles; the electrode pass reads entry {m, k} of both
+reg [HBW-1:0] wbuf0 [0:(2<<NMAX)-1];
+reg [HBW-1:0] wbuf1 [0:(2<<NMAX)-1];
 reg [NMAX-1:0] el_addr_reg;
-reg [BW-1:0] el_w_reg;
-reg el_par_reg, el_pre_reg, el_first_reg, el_fzero_reg, el_last_reg, el_gpar_reg;
-reg el_hm1_sel_reg, el_hm1_ok_reg;
+reg el_half_reg, el_half_o_reg;
+reg [HBW-1:0] el_rd0_reg, el_rd1_reg;
 
-// one write port: h[g] at the lane's first cycle; in the period's last half chip also
-// h[-1] of the next period (the same word) at the second cycle
-wire buf_we = (e_state_reg == E_LANE) && (q_reg == 0 || (q_reg == 1 && scan_reg));
-wire [NMAX:0] buf_wa = (q_reg == 0) ? {m_reg, ph_reg} : {{NMAX{1'b1}}, hm1_tog_reg};
-wire [NMAX:0] buf_ra = el_pre_reg ? {{NMAX{1'b1}}, el_hm1_sel_reg} : {el_addr_reg, el_par_reg};
+wire buf_we = (e_state_reg == E_LANE) && (q_reg[QW-1:1] == 0);
+wire [NMAX:0] buf_wa = {m_reg, q_reg[0]};
+wire [HBW-1:0] buf_wd = q_reg[0] ? w_cur_reg[HBW +: HBW] : w_cur_reg[0 +: HBW];
 always @(posedge clk) begin
-    if (buf_we) begin
-        buf_w[buf_wa] <= h_cur_reg;
+    if (buf_we && !ph_reg) begin
+        wbuf0[buf_wa] <= buf_wd;
+    end
+    if (buf_we && ph_reg) begin
+        wbuf1[buf_wa] <= buf_wd;
     end
 end
-wire [BW-1:0] el_w = el_w_reg;
 
 wire lane_valid = (e_state_reg == E_LANE);
 wire lane_first = lane_valid && (q_reg == 0);
@@ -239,8 +236,8 @@ always @(posedge clk) begin
     case (e_state_reg)
         E_IDLE: begin
             if (fe_valid && fe_ready) begin
-                h_cur_reg <= fe_data;
-                hs_cur_reg <= fe_sum;
+                w_cur_reg <= fe_data;
+                ws_cur_reg <= fe_sum;
                 h_flags_reg <= fe_flags;
                 if (commit_now) begin
                     commit_reg <= 1'b1;
@@ -255,7 +252,6 @@ always @(posedge clk) begin
             end
         end
         E_PREP: begin
-            hs_prev_reg <= hs_cur_reg;
             y_i_reg <= y_i_next;
             y_q_reg <= y_q_next;
             sticky_reg <= sticky_reg | {1'b0, ysat_i | ysat_q, h_flags_reg};
@@ -272,10 +268,6 @@ always @(posedge clk) begin
             e_state_reg <= E_LANE;
         end
         default: begin
-            if (q_reg == 1 && scan_reg) begin
-                hm1_tog_reg <= !hm1_tog_reg;
-                hm1_ok_reg <= 1'b1;
-            end
             if (q_reg == 0) begin
                 // the electrode pass of the previous period must have read this entry
                 if ((p_state_reg == P_PEAK_ST) || (el_run_reg && m_reg >= el_addr_reg)) begin
@@ -308,9 +300,6 @@ always @(posedge clk) begin
         cfg_err_reg <= 1'b0;
         e_state_reg <= E_IDLE;
         hc_reg <= 0;
-        hs_prev_reg <= 0;
-        hm1_tog_reg <= 1'b0;
-        hm1_ok_reg <= 1'b0;
         sticky_reg <= 0;
         commit_reg <= 1'b0;
         slot_load_reg <= 1'b0;
@@ -384,7 +373,7 @@ end
 genvar g;
 generate
     for (g = 0; g < NSLOTS; g = g + 1) begin : g_slot
-        psdrx_gold_slot #(.NMAX(NMAX), .NCH(NCH), .WW(HW), .EW(EW)) slot_inst (
+        psdrx_gold_slot #(.NMAX(NMAX), .NCH(NCH), .WW(WW), .EW(EW)) slot_inst (
             .clk(clk), .rst(rst),
             .cfg_load(slot_load_reg),
             .cfg_n(cfg_n_hold_reg),
@@ -415,11 +404,9 @@ generate
             .pk_second(pk_second[36*g +: 36]),
             .el_start(el_start_reg),
             .el_valid(el_valid_reg),
-            .el_par(el_gpar_reg),
-            .el_first(el_first_reg),
-            .el_first_zero(el_fzero_reg),
-            .el_last(el_last_reg),
-            .el_w(el_w),
+            .el_half(el_half_o_reg),
+            .el_w0(el_rd0_reg),
+            .el_w1(el_rd1_reg),
             .el_acc(el_acc[2*EW*NCH*g +: 2*EW*NCH])
         );
     end
@@ -563,9 +550,6 @@ always @(posedge clk) begin
         snap_en_reg <= cur_en_reg;
         snap_code_reg <= cur_index;
         snap_flags_reg <= {3'b000, cfg_err_reg, sticky_reg};
-        // h[-1] of this period was written with the other toggle value (0 after reset)
-        el_hm1_sel_reg <= !hm1_tog_reg;
-        el_hm1_ok_reg <= hm1_ok_reg;
         p_state_reg <= P_PEAK;
     end
 
@@ -574,31 +558,23 @@ always @(posedge clk) begin
             if (&pk_done) begin
                 el_start_reg <= 1'b1;
                 el_addr_reg <= 0;
-                el_par_reg <= 1'b0;
-                el_pre_reg <= 1'b1;
+                el_half_reg <= 1'b0;
                 el_run_reg <= 1'b1;
                 p_state_reg <= P_EL;
             end
         end
         P_EL: begin
-            // present h[-1], then h[g] for g = 2m + phi = 0 .. 2N-1
+            // both halves of the windows of chip m = 0 .. N-1, both parities at once
             if (el_run_reg) begin
                 el_valid_reg <= 1'b1;
-                el_first_reg <= el_pre_reg;
-                el_fzero_reg <= el_pre_reg && !el_hm1_ok_reg;
-                el_gpar_reg <= el_pre_reg || el_par_reg;
-                el_last_reg <= !el_pre_reg && el_par_reg &&
-                               ({1'b0, el_addr_reg} == snap_len_reg - 1'b1);
-                el_w_reg <= buf_w[buf_ra];
-                if (el_pre_reg) begin
-                    el_pre_reg <= 1'b0;
-                end else begin
-                    el_par_reg <= !el_par_reg;
-                    if (el_par_reg) begin
-                        el_addr_reg <= el_addr_reg + 1'b1;
-                        if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1) begin
-                            el_run_reg <= 1'b0;
-                        end
+                el_half_o_reg <= el_half_reg;
+                el_rd0_reg <= wbuf0[{el_addr_reg, el_half_reg}];
+                el_rd1_reg <= wbuf1[{el_addr_reg, el_half_reg}];
+                el_half_reg <= !el_half_reg;
+                if (el_half_reg) begin
+                    el_addr_reg <= el_addr_reg + 1'b1;
+                    if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1) begin
+                        el_run_reg <= 1'b0;
                     end
                 end
             end else if (!el_valid_reg) begin

@@ -84,18 +84,15 @@ module psdrx_gold_slot #
     output wire [35:0]            pk_second,
 
     /*
-     * Electrode pass: el_start once, then el_valid for the half-chip words h[g],
-     * g = -1 (el_first; el_first_zero: h[-1] = 0 after reset), 0, 1, .., 2N-1 (el_last),
-     * el_par = g mod 2.  E = sum_m c[m - l1] (h[2m + phi1 - 1] + h[2m + phi1]), i.e. the
-     * correlation of the windows w = h[g-1] + h[g] of the peak's parity phi1.
+     * Electrode pass: el_start once, then el_valid for half el_half = 0, 1 of the windows
+     * w[2m] (el_w0) and w[2m + 1] (el_w1) of chip m = 0 .. N-1 (2N cycles in a row).
+     * E = sum_m c[(m - l1) mod N] w[2m + phi1], the windows of the peak's parity phi1.
      */
     input  wire                   el_start,
     input  wire                   el_valid,
-    input  wire                   el_par,
-    input  wire                   el_first,
-    input  wire                   el_first_zero,
-    input  wire                   el_last,
-    input  wire [2*WW*NCH-1:0]    el_w,
+    input  wire                   el_half,
+    input  wire [WW*NCH-1:0]      el_w0,
+    input  wire [WW*NCH-1:0]      el_w1,
     output wire [2*EW*NCH-1:0]    el_acc
 );
 
@@ -109,7 +106,7 @@ initial begin
         $error("psdrx_gold_slot: NMAX must be 5, 6, 9 or 10");
         $finish;
     end
-    if (NCH < 1 || WW < 2 || EW < WW + NMAX) begin
+    if ((NCH != 2 && NCH != 4) || WW < 2 || EW < WW + NMAX) begin
         $error("psdrx_gold_slot: bad NCH/WW/EW");
         $finish;
     end
@@ -521,26 +518,27 @@ assign pk2_done = done2_reg;
 assign pk_second = s_reg;
 
 /*
- * Electrode pass
+ * Electrode pass: 2 NCH accumulators (NCH/2 channels x I/Q per half word) on NCH adders;
+ * each adder serves two of them through a ring of two registers: el_r1 <= el_r2 + x,
+ * el_r2 <= el_r1, so the accumulator of the half being added is always in el_r2.  After
+ * the 2N steps el_r2 holds half 0 (channels 0 .. NCH/2-1) and el_r1 half 1.
  */
+localparam HL = NCH;       // accumulators per half
 reg [NMAX-1:0] el_u_reg, el_v_reg;
-reg [2*EW*NCH-1:0] el_acc_reg;
+reg [EW*HL-1:0] el_r1_reg, el_r2_reg;
 wire el_code = (el_u_reg[0] & scan_use_u_reg) ^ (el_v_reg[0] & scan_use_v_reg);
+// the windows of the peak's parity (the select folds into the adders' LUTs)
+wire [WW*HL-1:0] el_x = tau1_reg[0] ? el_w1 : el_w0;
 
+assign el_acc = {el_r1_reg, el_r2_reg};
 
-assign el_acc = el_acc_reg;
-
-// h[-1] counts only for phi1 = 0 (and is 0 in the first period after reset), h[2N-1]
-// only for phi1 = 1
-wire el_use = !(el_first && (tau1_reg[0] || el_first_zero)) && !(el_last && !tau1_reg[0]);
-
-// acc + (code ? -h : h) as one carry chain per accumulator
-wire [(EW+1)*2*NCH-1:0] el_sum;
+// r2 + (code ? -x : x) as one carry chain per accumulator (r2 on the carry chain's DI side)
+wire [(EW+1)*HL-1:0] el_sum;
 genvar ge;
 generate
-    for (ge = 0; ge < 2*NCH; ge = ge + 1) begin : g_el
-        assign el_sum[(EW+1)*ge +: EW+1] = {el_acc_reg[EW*ge +: EW], 1'b1} +
-            {{(EW-WW){el_w[WW*ge+WW-1] ^ el_code}}, el_w[WW*ge +: WW] ^ {WW{el_code}}, el_code};
+    for (ge = 0; ge < HL; ge = ge + 1) begin : g_el
+        assign el_sum[(EW+1)*ge +: EW+1] = {el_r2_reg[EW*ge +: EW], 1'b1} +
+            {{(EW-WW){el_x[WW*ge+WW-1] ^ el_code}}, el_x[WW*ge +: WW] ^ {WW{el_code}}, el_code};
     end
 endgenerate
 
@@ -548,17 +546,17 @@ always @(posedge clk) begin
     if (el_start) begin
         el_u_reg <= cap_u_reg;
         el_v_reg <= cap_v_reg;
-        el_acc_reg <= 0;
+        el_r1_reg <= 0;
+        el_r2_reg <= 0;
     end else if (el_valid) begin
-        // the code steps after the second word of each chip's pair
-        if (el_par == tau1_reg[0] && !el_first) begin
+        for (k = 0; k < HL; k = k + 1) begin
+            el_r1_reg[EW*k +: EW] <= el_sum[(EW+1)*k+1 +: EW];
+        end
+        el_r2_reg <= el_r1_reg;
+        // the code steps after both halves of each chip's window
+        if (el_half) begin
             el_u_reg <= fwd(el_u_reg, s_m1_reg, s_top_reg);
             el_v_reg <= fwd(el_v_reg, s_m2_reg, s_top_reg);
-        end
-        if (el_use) begin
-            for (k = 0; k < 2*NCH; k = k + 1) begin
-                el_acc_reg[EW*k +: EW] <= el_sum[(EW+1)*k+1 +: EW];
-            end
         end
     end
 end
