@@ -10,7 +10,7 @@ magnitudes (eq 1-2), detection (detect flag and the peak lag within +-1 half chi
 true phase); three slots listening to codes nobody sends give the false-alarm rate.
 CRLB: known-waveform bound of the impact point (psdrx.crlb, sum g^2 = samples/2).
 Latency: measured on the RTL (Verilator, product timing SPH = 100, n = 10 and n = 9) from
-the acceptance of a period's last sample to res_valid, unless --no-rtl.
+the acceptance of a period's last sample to its last result word, unless --no-rtl.
 
 Writes JSON (--out) and a Markdown table next to it.
 """
@@ -143,7 +143,7 @@ def main(argv=None):
     for r in results:
         lines.append(f"| {r['n']} | {r['snr_db']:+d} | {r['rmse_um']:.2f} | {r['crlb_um']:.2f} | "
                      f"{r['ratio']:.2f} | {r['p_detect']:.3f} | {r['p_false']:.3f} |")
-    lines.append(f"\nlatency (RTL, cycles from a period's last sample to res_valid): {lat}")
+    lines.append(f"\nlatency (RTL, cycles from a period's last sample to its last result word): {lat}")
     table = "\n".join(lines)
     path.with_suffix(".md").write_text(table + "\n")
     print(table)

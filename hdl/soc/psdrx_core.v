@@ -6,8 +6,8 @@
  *   sample stream s_axis (ADC capture or test source, selected in psdrx_top)
  *     -> psdrx_tone_path (band-pass bank + sliding sum of squares) -> psdrx_tone_mirror
  *        (streams each set into the TONE_RES snapshot RAM)
- *     -> psdrx_gold_path (Gold correlators, all lags) -> Gold writer below (streams each
- *        period's result vectors into the GOLD_RES snapshot RAM)
+ *     -> psdrx_gold_path (Gold correlators, all lags; streams each period's result words
+ *        into the GOLD_RES snapshot RAM as it computes them)
  *   results -> TONE_RES / GOLD_RES areas, events -> IRQ_STATUS, sticky flags -> FLAGS.
  * A result event (IRQ_STATUS, STATUS.*_VALID) is raised when the set is committed, i.e.
  * when a SEQ read returns it.

@@ -37,6 +37,11 @@ import numpy as np
 
 from .. import scenario as sc
 from ..geometry import Lens, Plane
+from ..hw import gold as hw_gold
+
+# samples after a Gold period until the PL publishes it: the next period's first two half
+# chips (its second peak is read at their fresh writes; psdrx.hw.gold.P2_HALF_CHIPS)
+GOLD_TAIL_SAMPLES = hw_gold.P2_HALF_CHIPS * hw_gold.Params().sph
 
 # The receiver every preset uses: the S5991-01 behind the 16 mm lens with a small optical
 # centre offset and barrel distortion, TIA channels matched to 1 % with offsets, as after the
@@ -254,7 +259,7 @@ def fault_occlusion_gold(t0_s=0.022, t1_s=0.055, periods=8):
     run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},))
     return Preset("fault_occlusion_gold", f"Fault: a 511-chip Gold agent occluded from "
                   f"{t0_s * 1e3:g} to {t1_s * 1e3:g} ms", _fault_scenario((ag,)),
-                  periods * 511 * 200 / 10e6, run, "fault",
+                  (periods * 511 * 200 + GOLD_TAIL_SAMPLES) / 10e6, run, "fault",
                   extra={"fault": "occlusion", "absent_s": ((t0_s, t1_s),)})
 
 
@@ -275,7 +280,7 @@ def fault_saturation_gold(t0_s=0.034, t1_s=0.037, periods=8):
     run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},))
     return Preset("fault_saturation_gold", f"Fault: a {1e3 * (t1_s - t0_s):g} ms flash saturates "
                   "the ADC during a Gold period", _fault_scenario((ag,), (sc.Flash(t0_s, t1_s),)),
-                  periods * 511 * 200 / 10e6, run, "fault", extra={"fault": "saturation"})
+                  (periods * 511 * 200 + GOLD_TAIL_SAMPLES) / 10e6, run, "fault", extra={"fault": "saturation"})
 
 
 def _neighbour_agents():
