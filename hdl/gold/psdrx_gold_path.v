@@ -520,7 +520,6 @@ wire [EW:0] sq_bits = {1'b0, sq_ai_reg & {EW{sq_ai_reg[sq_k_reg]}}} +
 // PEAK2 9, PEAK_MEAN 10, DET 11, CODE 12), INFO 1, SEQ 0 (last)
 wire [7:0] slot_base = 8'h40 + {{(4-SIW){1'b0}}, ps_reg, 4'd0};
 wire [7:0] mag_idx = slot_base + {{(7-CIW){1'b0}}, pc_reg, 1'b0};
-wire [NMAX:0] res_lag_w = sel_lag;
 
 reg m_valid_reg, m_last_reg;
 reg [7:0] m_idx_reg;
@@ -677,7 +676,7 @@ always @(posedge clk) begin
             case (sub_reg)
                 2'd0: begin
                     m_idx_reg <= slot_base + 8'd8;
-                    m_data_reg <= {{(31-NMAX){1'b0}}, res_lag_w};
+                    m_data_reg <= {{(31-NMAX){1'b0}}, sel_lag};
                     sub_reg <= 2'd1;
                 end
                 2'd1: begin

@@ -19,8 +19,8 @@
  *  - peak, pass 2: the write port reads first, so the next period's fresh writes (m = 0)
  *    return every lag's final value once more; their powers, with the lags within +-2 half
  *    chips of tau1 masked, give the exact second peak S.
- *  - electrode correlators: per channel I/Q at the peak lag over the stored half-chip
- *    words (windows formed by pairing).
+ *  - electrode correlators: per channel I/Q at the peak lag over the stored windows of the
+ *    peak's parity, 4 adders for the 8 accumulators (two-register rings).
  * Model: sim/psdrx/hw/gold.py correlate_period() (peak: peak_metrics()).
  */
 module psdrx_gold_slot #
@@ -66,9 +66,9 @@ module psdrx_gold_slot #
     input  wire                   lane_phase,
     input  wire                   lane_fresh,
     input  wire                   lane_boundary,
-    input  wire                   lane_scan,
-    input  wire                   lane_p2,
-    input  wire                   lane_p2_last,
+    input  wire                   lane_scan,       // final update (m = N-1): pass 1
+    input  wire                   lane_p2,         // fresh write of a word pass 2 reads
+    input  wire                   lane_p2_last,    // its last word (parity 1)
     input  wire [7:0]             lane_y_i,
     input  wire [7:0]             lane_y_q,
 
