@@ -95,10 +95,12 @@ def _float_tone(out, cfg, beats):
                              window=win, hop=hop, noise_hz=preset_tones.noise_hz)
     amp = receiver.tone_amplitudes(beats, tc)["amp"]
     k = win // hop
+    delay = run.get("tone_delay", [0] * 8)
     lines = []
     for j in range(amp.shape[0]):
-        t = (j + k) * hop / evaluate.FS
         for a in run["agents"]:
+            # the same set as the application's line: window end minus the band's delay
+            t = ((j + k) * hop - delay[a["band"]]) / evaluate.FS
             lines.append({"t": t, "agent": a["id"], "v": [float(x) for x in amp[j, a["band"]]]})
     return lines
 

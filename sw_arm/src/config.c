@@ -124,8 +124,8 @@ static int get_uint(ctx_t *c, yyjson_val *obj, const char *sect, const char *key
 static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
 {
     static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
-                                       "gold_n", "gold_thresh", "gold_acq_shift", "tone_coefs",
-                                       "min_snr_db", NULL};
+                                       "tone_delay", "gold_n", "gold_thresh", "gold_acq_shift",
+                                       "tone_coefs", "min_snr_db", NULL};
     if (check_keys(c, run, "run", keys))
         return -1;
     r->present = 1;
@@ -160,6 +160,25 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
                 !isfinite(yyjson_get_num(v)))
                 return fail(c, "key \"run.noise_k\"[%zu] must be a finite number >= 0", b);
             r->noise_k[b] = yyjson_get_num(v);
+        }
+    }
+    /* run.tone_delay: ADC samples from the pins to each band's sum of squares (CIC + band-pass
+     * group delay, tools/tone_coefs.py); a tone set is dated at its window end minus it */
+    for (int b = 0; b < PSDRX_MAX_BANDS; b++)
+        r->tone_delay[b] = 0;
+    yyjson_val *td = yyjson_obj_get(run, "tone_delay");
+    if (td) {
+        if (!yyjson_is_arr(td) || yyjson_arr_size(td) < 1 || yyjson_arr_size(td) > PSDRX_MAX_BANDS)
+            return fail(c, "key \"run.tone_delay\" must be an array of 1 .. %d integers (one per "
+                           "band)",
+                        PSDRX_MAX_BANDS);
+        for (size_t b = 0; b < yyjson_arr_size(td); b++) {
+            yyjson_val *v = yyjson_arr_get(td, b);
+            if (!yyjson_is_uint(v) || yyjson_get_uint(v) > PSDRX_MAX_TONE_DELAY)
+                return fail(c, "key \"run.tone_delay\"[%zu] must be an integer in 0 .. %d (ADC "
+                               "samples)",
+                            b, PSDRX_MAX_TONE_DELAY);
+            r->tone_delay[b] = (unsigned)yyjson_get_uint(v);
         }
     }
     unsigned gn = 0;

@@ -263,15 +263,17 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
     if (!seq_step(seq, &rs->have_t, &rs->last_t, st, rs, "tone"))
         return PSDRX_DEV_OK;
     st->snapshots++;
-    /* Set SEQ (1, 2, ...) is the window of hops SEQ-1 .. SEQ+K-2 (K hops per window): t is the
-     * PL time of the end of that window since the paths were enabled. */
+    /* Set SEQ (1, 2, ...) is the window of hops SEQ-1 .. SEQ+K-2 (K hops per window): t_end is
+     * the PL time of the end of that window since the paths were enabled.  A band's samples
+     * reach its sums run.tone_delay[b] ADC samples late, so its line is dated
+     * t = t_end - delay (the input that window measured ends there). */
     double hop_n = (double)llround(r->hop_ms * 1e-3 * PSDRX_FS_HZ), hop_s = hop_n / PSDRX_FS_HZ;
     double k = (double)llround(r->window_ms / r->hop_ms);
-    double t = ((double)seq + k - 1.0) * hop_n / PSDRX_FS_HZ; /* as the model chain rounds it */
-    sat_close(rs, t, hop_s);
-    if (t > rs->t_seen)
-        rs->t_seen = t;
-    int sat = sat_hit(rs, t - k * hop_s, t);
+    double end_n = ((double)seq + k - 1.0) * hop_n;              /* exact: an integer */
+    double t_end = end_n / PSDRX_FS_HZ;                          /* as the model chain rounds it */
+    sat_close(rs, t_end, hop_s);
+    if (t_end > rs->t_seen)
+        rs->t_seen = t_end;
     int use_noise = r->noise_band && c->noise_band;
     double noise[4] = {0, 0, 0, 0};
     if (use_noise)
@@ -287,6 +289,9 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         if (r->agent[a].kind != 0)
             continue;
         double v[4], sig = 0.0, floor_p = 0.0;
+        double t = (end_n - (double)r->tone_delay[r->agent[a].band]) / PSDRX_FS_HZ;
+        /* a clipped sample in the window's input or during the delay after it disturbs it */
+        int sat = sat_hit(rs, t - k * hop_s, t_end);
         for (unsigned ch = 0; ch < 4; ch++) {
             unsigned i = r->agent[a].band * 4 + ch;
             double ss;

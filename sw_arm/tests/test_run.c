@@ -497,6 +497,58 @@ static void test_run_min_snr_db(void **state)
     assert_non_null(strstr(err, "run.min_snr_db"));
 }
 
+static void test_run_tone_delay(void **state)
+{
+    (void)state;
+    /* run.tone_delay per band: band 0 (agent 11) 0.3 ms, band 2 (agent 12) 2.5 ms; each line
+     * is dated at its window end minus its band's delay, exactly; a clipped sample during the
+     * delay after the window input still marks the set (agent 12: one set more than 11) */
+    char cfg[2048], err[640];
+    const char *p = strstr(CFG_TONE, "\"window_ms\"");
+    snprintf(cfg, sizeof cfg, "%.*s\"tone_delay\": [3000, 0, 25000], %s", (int)(p - CFG_TONE),
+             CFG_TONE, p);
+    static sock_server srv;
+    static sink_t out;
+    psdrx_run_stats st;
+    const unsigned N = 16;
+    int rc = run_fault(cfg, 0, N, N, &out, &st, &srv, err);
+    if (rc)
+        fail_msg("run loop: %s", err);
+    assert_int_equal(out.n, 2 * N);
+    unsigned sat11 = 0, sat12 = 0;
+    for (unsigned i = 0; i < out.n; i++) {
+        const line_t *l = &out.l[i];
+        double d = l->agent == 11 ? 3000.0 : 25000.0;
+        unsigned k = (unsigned)llround((l->t + d / 1e7) / 2e-3) - 4u;
+        double end_n = (double)(k + 4u) * 20000.0;
+        assert_true(l->t == (end_n - d) / 1e7);
+        if (!strcmp(l->status, "adc_saturated")) {
+            /* FLAGS saw the clip in (16, 22.1] ms (test_run_tone_faults): windows
+             * (t - 10 ms, t_end] meeting it */
+            double t_end = end_n / 1e7;
+            assert_true(l->t - 0.010 < 0.0221 && t_end > 0.016);
+            if (l->agent == 11)
+                sat11++;
+            else
+                sat12++;
+        }
+    }
+    assert_int_equal(sat11, 7);          /* sets 6 .. 12 */
+    assert_int_equal(sat12, 8);          /* sets 6 .. 13 */
+    /* malformed: a clear configuration error */
+    psdrx_config c;
+    snprintf(cfg, sizeof cfg, "%.*s\"tone_delay\": [3000, -1], %s", (int)(p - CFG_TONE),
+             CFG_TONE, p);
+    assert_int_not_equal(psdrx_config_parse(cfg, "cfg", &c, err, sizeof err), 0);
+    assert_non_null(strstr(err, "run.tone_delay"));
+    snprintf(cfg, sizeof cfg, "%.*s\"tone_delay\": [1.5], %s", (int)(p - CFG_TONE), CFG_TONE,
+             p);
+    assert_int_not_equal(psdrx_config_parse(cfg, "cfg", &c, err, sizeof err), 0);
+    snprintf(cfg, sizeof cfg, "%.*s\"tone_delay\": [2000000], %s", (int)(p - CFG_TONE),
+             CFG_TONE, p);
+    assert_int_not_equal(psdrx_config_parse(cfg, "cfg", &c, err, sizeof err), 0);
+}
+
 static void test_run_gold_saturation(void **state)
 {
     (void)state;
@@ -580,6 +632,7 @@ int main(void)
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_run_sock_and_replay),
                                        cmocka_unit_test(test_run_tone_faults),
                                        cmocka_unit_test(test_run_min_snr_db),
+                                       cmocka_unit_test(test_run_tone_delay),
                                        cmocka_unit_test(test_run_gold_saturation),
                                        cmocka_unit_test(test_run_pl_restart),
                                        cmocka_unit_test(test_run_seq_backwards)};

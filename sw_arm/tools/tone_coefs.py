@@ -9,7 +9,8 @@ Usage (on the host, from the repository root):
 Band b of the PL gets tones[b]; the last band is the noise reference (CAPS2.NOISE_BAND). The
 words are written in TONE_COEF_ADDR order b * COEFS_PER_BAND + (s * 4 + k), k = alpha, beta,
 g1, g2 (docs/tone_path.md), as unsigned CW-bit integers. Also writes run.noise_k: each tone
-band's noise-power gain relative to the noise-reference band.
+band's noise-power gain relative to the noise-reference band, and run.tone_delay: each tone
+band's delay from the ADC pins to its sums [ADC samples].
 """
 
 import argparse
@@ -42,6 +43,9 @@ def main(argv=None):
     # (CIC droop and band-pass shape), the factor applied to the reference band's sum of
     # squares before it is subtracted
     cfg["run"]["noise_k"] = [float(k) for k in tone.noise_k(p, coefs)]
+    # ADC samples from the pins to each tone band's sums (CIC + band-pass group delay at the
+    # tone): the application dates a tone set at its window end minus it
+    cfg["run"]["tone_delay"] = [int(d) for d in tone.tone_delay(p, coefs, a.tones)]
     with open(a.output or a.config, "w") as f:
         json.dump(cfg, f, indent=2)
         f.write("\n")

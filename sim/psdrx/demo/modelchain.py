@@ -47,13 +47,16 @@ def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
     r = hw_tone.run_tone_path(beats, p, coefs, hop, k)
     res = r["res"]                                     # (S, nbt, nch) int64
     noise_k = run.get("noise_k", [1.0] * p.nbands)
+    delay = run.get("tone_delay", [0] * p.nbands)
     use_noise = run.get("noise_band", True)
     out = []
     for s in range(res.shape[0]):
         seq = s + 1
-        t = (seq + k - 1) * (hop * p.decim) / FS
+        end_n = (seq + k - 1) * (hop * p.decim)      # window end [ADC samples], as the app
         for a in agents:
             b = a["band"]
+            # dated at the window end minus the band's delay (the app's formula, exact)
+            t = (end_n - delay[b]) / FS
             v = []
             for c in range(4):
                 ss = float(res[s, b, c])

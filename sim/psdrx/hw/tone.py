@@ -481,6 +481,27 @@ def noise_k(p: "ToneHwParams", coefs: np.ndarray, fs: float = FS_ADC, n: int = 1
     return band_noise_ratios(resp, f, psd)
 
 
+def tone_delay(p: "ToneHwParams", coefs: np.ndarray, tones_hz: Sequence[float],
+               fs: float = FS_ADC) -> np.ndarray:
+    """Delay from the ADC pins to each tone band's sum of squares [ADC samples], int (nbands,):
+    the CIC's group delay cic_order (decim - 1) / 2 plus the quantised band-pass's group delay
+    at the band's tone (decimated samples x decim), rounded.  The envelope of a tone reaches
+    the window sums this much later, so `psdrx run` dates a tone set at its window end minus
+    this delay (CONFIG.json run.tone_delay, written by sw_arm/tools/tone_coefs.py); 2324
+    samples = 232 us for the default plan (2 kHz bands)."""
+    from scipy import signal
+
+    if len(tones_hz) != p.nbands:
+        raise ValueError(f"need {p.nbands} tone frequencies, got {len(tones_hz)}")
+    fd = fs / p.decim
+    out = []
+    for b, f0 in enumerate(tones_hz):
+        gd = sum(float(signal.group_delay((row[:3], row[3:]), w=[f0], fs=fd)[1][0])
+                 for row in words_to_sos(coefs[b], p.cfrac))
+        out.append(int(round(p.cic_order * (p.decim - 1) / 2 + gd * p.decim)))
+    return np.asarray(out, dtype=np.int64)
+
+
 def report(p: ToneHwParams = ToneHwParams(), fs: float = FS_ADC) -> str:
     """Markdown table of the default bank: words, quantisation error, noise gain, LC bound."""
     coefs = bank_coefs(p, fs=fs)

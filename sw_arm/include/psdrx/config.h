@@ -18,6 +18,7 @@ extern "C" {
 
 #define PSDRX_MAX_COEFS 64
 #define PSDRX_MAX_BANDS 8
+#define PSDRX_MAX_TONE_DELAY 1000000   /* run.tone_delay limit [ADC samples] (0.1 s) */
 
 typedef struct {
     int present;                      /* 1 when the optional "run" section exists */
@@ -34,6 +35,9 @@ typedef struct {
     int noise_band;                   /* 1: subtract the PL's noise-reference band (default) */
     double noise_k[PSDRX_MAX_BANDS];  /* noise-power gain of band b relative to the reference
                                          band (default 1): V^2 = SUMSQ_b - noise_k[b] SUMSQ_ref */
+    unsigned tone_delay[PSDRX_MAX_BANDS]; /* ADC samples from the pins to band b's sum of
+                                         squares (default 0): a tone set is dated at its window
+                                         end minus it (tools/tone_coefs.py writes it) */
     double min_snr_db;                /* tone band power over its noise floor below which a set
                                          is "no_signal" [dB], default 10 (sw_arm/src/run.c) */
     int gold_n;                       /* 9 or 10 */
