@@ -439,6 +439,46 @@ static int handle_restart(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_
     return PSDRX_DEV_OK;
 }
 
+/* Wait up to o->timeout_ms for the interrupt in slices of slice_ms; between slices (when the
+ * run configured the PL) check the signature: returns PSDRX_DEV_E_TIMEOUT with rs->restart set
+ * for a reset PL, PSDRX_DEV_E_TIMEOUT (error text in err) after the whole timeout, or the
+ * wait's result. */
+static int wait_watching(psdrx_dev *d, const psdrx_run_opts *o, int slice_ms, uint32_t *cnt,
+                         uint32_t *missed, run_state *rs, char *err, size_t errlen)
+{
+    int waited = 0;
+    for (;;) {
+        int left = o->timeout_ms - waited;
+        int w = (o->configure && slice_ms < left) ? slice_ms : left;
+        int rc = psdrx_dev_wait_irq(d, w, cnt, missed);
+        if (rc != PSDRX_DEV_E_TIMEOUT) {
+            if (rc != PSDRX_DEV_OK && rc != PSDRX_DEV_E_UNSUPPORTED && rc != PSDRX_DEV_E_EOF)
+                snprintf(err, errlen, "%s", psdrx_dev_error(d));
+            return rc;
+        }
+        waited += w;
+        if (o->stop && *o->stop)
+            return rc;
+        if (!o->configure) {
+            snprintf(err, errlen, "%s (PL clocked and enabled? source active?)",
+                     psdrx_dev_error(d));
+            return rc;
+        }
+        /* a reset PL has its interrupts disabled: was it reset? */
+        int rc2 = check_signature(d, rs, err, errlen);
+        if (rc2)
+            return rc2;
+        if (rs->restart)
+            return PSDRX_DEV_E_TIMEOUT;
+        if (waited >= o->timeout_ms) {
+            snprintf(err, errlen, "no interrupt within %d ms (PL clocked and enabled? source "
+                     "active?)",
+                     o->timeout_ms);
+            return rc;
+        }
+    }
+}
+
 int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *caps,
                    const psdrx_run_opts *o, psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st,
                    char *err, size_t errlen)
@@ -450,6 +490,16 @@ int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
     int tone = 0, gold = 0;
     for (unsigned i = 0; i < cfg->run.n_agents; i++)
         cfg->run.agent[i].kind ? (gold = 1) : (tone = 1);
+    /* the interrupt wait is cut into slices of four result periods of the fastest path in
+     * use (at least 5 ms): a reset PL has its interrupts off, and the signature is checked
+     * after every slice, so a restart is noticed within a few periods, not after timeout_ms */
+    double period_ms = gold ? (double)((1u << cfg->run.gold_n) - 1u) * 200.0 / PSDRX_FS_HZ * 1e3
+                            : 1e9;
+    if (tone && cfg->run.hop_ms < period_ms)
+        period_ms = cfg->run.hop_ms;
+    int slice_ms = (int)ceil(4.0 * period_ms);
+    if (slice_ms < 5)
+        slice_ms = 5;
     while (!stop_req && !(o->stop && *o->stop)) {
         if (rs.restart) {
             int rc = handle_restart(d, cfg, caps, emit, ctx, st, &rs, &stop_req, err, errlen);
@@ -463,7 +513,7 @@ int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
             break;
         uint32_t cnt = 0, missed = 0, irq = 0;
         if (!polling) {
-            int rc = psdrx_dev_wait_irq(d, o->timeout_ms, &cnt, &missed);
+            int rc = wait_watching(d, o, slice_ms, &cnt, &missed, &rs, err, errlen);
             if (rc == PSDRX_DEV_E_UNSUPPORTED) {
                 polling = 1; /* devmem: poll the sequence counters */
                 fprintf(stderr, "psdrx run: no interrupt on this backend, polling SEQ\n");
@@ -471,28 +521,12 @@ int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
             }
             if (rc == PSDRX_DEV_E_EOF)
                 return PSDRX_DEV_OK;
+            if (rc == PSDRX_DEV_E_TIMEOUT && rs.restart)
+                continue;
             if (rc == PSDRX_DEV_E_TIMEOUT && o->stop && *o->stop)
                 break;
-            if (rc == PSDRX_DEV_E_TIMEOUT && o->configure) {
-                /* a reset PL has its interrupts disabled: was it reset? */
-                char msg[160];
-                snprintf(msg, sizeof msg, "%s", psdrx_dev_error(d));
-                int rc2 = check_signature(d, &rs, err, errlen);
-                if (rc2 == PSDRX_DEV_E_EOF)
-                    return PSDRX_DEV_OK;
-                if (rc2)
-                    return rc2;
-                if (rs.restart)
-                    continue;
-                snprintf(err, errlen, "%s (PL clocked and enabled? source active?)", msg);
-                return rc;
-            }
-            if (rc) {
-                snprintf(err, errlen, "%s%s", psdrx_dev_error(d),
-                         rc == PSDRX_DEV_E_TIMEOUT ? " (PL clocked and enabled? source active?)"
-                                                   : "");
-                return rc;
-            }
+            if (rc)
+                return rc; /* err says what */
             if (missed) {
                 st->missed_irqs += missed;
                 fprintf(stderr, "psdrx run: %u interrupt(s) missed (count %u)\n", missed, cnt);

@@ -76,6 +76,9 @@ static void serve(sock_server *s, int fd)
                 s->regs[addr / 4] = data;
             }
         } else if (op == 3) {
+            s->n_waits++;
+            if (data > s->max_wait_ms)
+                s->max_wait_ms = data;
             struct timespec ts;
             clock_gettime(CLOCK_REALTIME, &ts);
             ts.tv_sec += data / 1000;

@@ -23,6 +23,8 @@ typedef struct {
     int reject_commit;      /* test hook: TONE_COMMIT sets FLAGS.CFG_ERR, TONE_FLAGS = 1 */
     int tone_unread, gold_unread; /* a published set whose SEQ was not read yet */
     unsigned n_requests;
+    unsigned n_waits;       /* WAIT_IRQ requests */
+    uint32_t max_wait_ms;   /* the longest timeout a WAIT_IRQ asked for */
 } sock_server;
 
 int sock_server_start(sock_server *s, const char *path);

@@ -360,18 +360,18 @@ static void *fault_publisher(void *arg)
         return NULL;
     }
     /* PL reset once the client waits for the next interrupt (it may still be reading set 6:
-     * no request for 100 ms), then every register back to its default, nothing published,
-     * no interrupt */
-    for (int i = 0; i < 100; i++) {
+     * wait for its next WAIT_IRQ request), then every register back to its default, nothing
+     * published, no interrupt */
+    pthread_mutex_lock(&s->mu);
+    unsigned w0 = s->n_waits;
+    pthread_mutex_unlock(&s->mu);
+    for (int i = 0; i < 3000; i++) {
         pthread_mutex_lock(&s->mu);
-        unsigned n0 = s->n_requests;
+        unsigned w1 = s->n_waits;
         pthread_mutex_unlock(&s->mu);
-        usleep(100000);
-        pthread_mutex_lock(&s->mu);
-        unsigned n1 = s->n_requests;
-        pthread_mutex_unlock(&s->mu);
-        if (n1 == n0)
+        if (w1 != w0)
             break;
+        usleep(1000);
     }
     pthread_mutex_lock(&s->mu);
     memcpy(s->regs, fa->defaults, sizeof s->regs);
@@ -418,7 +418,8 @@ static int run_fault(const char *cfg_text, int mode, unsigned nsets, unsigned lo
     pthread_t th;
     pthread_create(&th, NULL, fault_publisher, &fa);
     memset(out, 0, sizeof *out);
-    psdrx_run_opts ro = {.max_snapshots = max_sets, .timeout_ms = mode == 2 ? 1500 : 300,
+    /* mode 2 (PL reset): a long timeout, the restart must be noticed between wait slices */
+    psdrx_run_opts ro = {.max_snapshots = max_sets, .timeout_ms = mode == 2 ? 60000 : 300,
                          .configure = 1};
     int rc = psdrx_run_loop(d, &cfg, &caps, &ro, sink, out, st, err, 640);
     pthread_join(th, NULL);
@@ -585,6 +586,9 @@ static void test_run_pl_restart(void **state)
     if (rc)
         fail_msg("run loop: %s", err);
     assert_int_equal(st.restarts, 1);
+    /* with a 60 s timeout the reset PL (no interrupts) was noticed within a wait slice:
+     * four 2 ms hops, never a wait of the whole timeout */
+    assert_true(srv.max_wait_ms <= 8);
     assert_int_equal(out.n, 2 * 12 + 1);
     /* 6 sets, the restart line at the end of the last window read (t = (6 + 4) * 2 ms), then
      * the sets of the new enable on the new epoch */

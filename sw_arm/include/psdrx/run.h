@@ -66,7 +66,9 @@ typedef int (*psdrx_emit_fn)(void *ctx, double t, int agent, const char *status,
 
 typedef struct {
     unsigned long long max_snapshots; /* 0: until stopped */
-    int timeout_ms;                   /* per interrupt wait */
+    int timeout_ms;                   /* longest wait without an interrupt (the wait is cut into
+                                         slices of a few result periods, the PL signature
+                                         checked after each when configure) */
     int configure;                    /* 1: the caller programmed the PL with
                                          psdrx_pl_configure: watch the SCRATCH signature and
                                          reprogram the PL after a restart */
