@@ -100,7 +100,7 @@ def _float_tone(out, cfg, beats):
     for j in range(amp.shape[0]):
         for a in run["agents"]:
             # the same set as the application's line: window end minus the band's delay
-            t = ((j + k) * hop - delay[a["band"]]) / evaluate.FS
+            t = modelchain.tone_time(j + 1, k, hop, delay[a["band"]])
             lines.append({"t": t, "agent": a["id"], "v": [float(x) for x in amp[j, a["band"]]]})
     return lines
 

@@ -35,6 +35,13 @@ def _signed(words, bits):
     return np.where(w >= (1 << (bits - 1)), w - (1 << bits), w)
 
 
+def tone_time(seq, k, hop_n, delay_n):
+    """t of the tone set SEQ (1, 2, ...) as `psdrx run` dates it [s]: the end of its window,
+    (SEQ + K - 1) hops of hop_n ADC samples, minus the band's delay run.tone_delay (ADC
+    samples); integer arithmetic first, one division, so the value equals the app's."""
+    return ((seq + k - 1) * hop_n - delay_n) / FS
+
+
 def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
     """Model of the tone sets the application reads: list of (t, agent id, v (4,))."""
     run = cfg["run"]
@@ -51,12 +58,9 @@ def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
     use_noise = run.get("noise_band", True)
     out = []
     for s in range(res.shape[0]):
-        seq = s + 1
-        end_n = (seq + k - 1) * (hop * p.decim)      # window end [ADC samples], as the app
         for a in agents:
             b = a["band"]
-            # dated at the window end minus the band's delay (the app's formula, exact)
-            t = (end_n - delay[b]) / FS
+            t = tone_time(s + 1, k, hop * p.decim, delay[b])
             v = []
             for c in range(4):
                 ss = float(res[s, b, c])
