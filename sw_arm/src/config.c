@@ -121,6 +121,22 @@ static int get_uint(ctx_t *c, yyjson_val *obj, const char *sect, const char *key
     return 0;
 }
 
+/* Optional per-band array run.KEY: absent (n = 0) or an array of 1 .. PSDRX_MAX_BANDS. */
+static int get_band_array(ctx_t *c, yyjson_val *run, const char *key, const char *what,
+                          yyjson_val **arr, size_t *n)
+{
+    *arr = yyjson_obj_get(run, key);
+    *n = 0;
+    if (!*arr)
+        return 0;
+    if (!yyjson_is_arr(*arr) || yyjson_arr_size(*arr) < 1 ||
+        yyjson_arr_size(*arr) > PSDRX_MAX_BANDS)
+        return fail(c, "key \"run.%s\" must be an array of 1 .. %d %s (one per band)", key,
+                    PSDRX_MAX_BANDS, what);
+    *n = yyjson_arr_size(*arr);
+    return 0;
+}
+
 static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
 {
     static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
@@ -146,40 +162,31 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
     if (nb && !yyjson_is_bool(nb))
         return fail(c, "key \"run.noise_band\" must be true or false");
     r->noise_band = nb ? yyjson_is_true(nb) : 1;
+    yyjson_val *nk, *td;
+    size_t n;
     for (int b = 0; b < PSDRX_MAX_BANDS; b++)
         r->noise_k[b] = 1.0;
-    yyjson_val *nk = yyjson_obj_get(run, "noise_k");
-    if (nk) {
-        if (!yyjson_is_arr(nk) || yyjson_arr_size(nk) < 1 || yyjson_arr_size(nk) > PSDRX_MAX_BANDS)
-            return fail(c, "key \"run.noise_k\" must be an array of 1 .. %d numbers (one per "
-                           "band)",
-                        PSDRX_MAX_BANDS);
-        for (size_t b = 0; b < yyjson_arr_size(nk); b++) {
-            yyjson_val *v = yyjson_arr_get(nk, b);
-            if (!yyjson_is_num(v) || !(yyjson_get_num(v) >= 0.0) ||
-                !isfinite(yyjson_get_num(v)))
-                return fail(c, "key \"run.noise_k\"[%zu] must be a finite number >= 0", b);
-            r->noise_k[b] = yyjson_get_num(v);
-        }
+    if (get_band_array(c, run, "noise_k", "numbers", &nk, &n))
+        return -1;
+    for (size_t b = 0; b < n; b++) {
+        yyjson_val *v = yyjson_arr_get(nk, b);
+        if (!yyjson_is_num(v) || !(yyjson_get_num(v) >= 0.0) || !isfinite(yyjson_get_num(v)))
+            return fail(c, "key \"run.noise_k\"[%zu] must be a finite number >= 0", b);
+        r->noise_k[b] = yyjson_get_num(v);
     }
     /* run.tone_delay: ADC samples from the pins to each band's sum of squares (CIC + band-pass
      * group delay, tools/tone_coefs.py); a tone set is dated at its window end minus it */
     for (int b = 0; b < PSDRX_MAX_BANDS; b++)
         r->tone_delay[b] = 0;
-    yyjson_val *td = yyjson_obj_get(run, "tone_delay");
-    if (td) {
-        if (!yyjson_is_arr(td) || yyjson_arr_size(td) < 1 || yyjson_arr_size(td) > PSDRX_MAX_BANDS)
-            return fail(c, "key \"run.tone_delay\" must be an array of 1 .. %d integers (one per "
-                           "band)",
-                        PSDRX_MAX_BANDS);
-        for (size_t b = 0; b < yyjson_arr_size(td); b++) {
-            yyjson_val *v = yyjson_arr_get(td, b);
-            if (!yyjson_is_uint(v) || yyjson_get_uint(v) > PSDRX_MAX_TONE_DELAY)
-                return fail(c, "key \"run.tone_delay\"[%zu] must be an integer in 0 .. %d (ADC "
-                               "samples)",
-                            b, PSDRX_MAX_TONE_DELAY);
-            r->tone_delay[b] = (unsigned)yyjson_get_uint(v);
-        }
+    if (get_band_array(c, run, "tone_delay", "integers", &td, &n))
+        return -1;
+    for (size_t b = 0; b < n; b++) {
+        yyjson_val *v = yyjson_arr_get(td, b);
+        if (!yyjson_is_uint(v) || yyjson_get_uint(v) > PSDRX_MAX_TONE_DELAY)
+            return fail(c, "key \"run.tone_delay\"[%zu] must be an integer in 0 .. %d (ADC "
+                           "samples)",
+                        b, PSDRX_MAX_TONE_DELAY);
+        r->tone_delay[b] = (unsigned)yyjson_get_uint(v);
     }
     unsigned gn = 0;
     if (get_uint(c, run, "run", "gold_n", &gn, 0, 10, 10))
