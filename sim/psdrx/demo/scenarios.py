@@ -280,7 +280,8 @@ def fault_saturation_gold(t0_s=0.034, t1_s=0.037, periods=8):
     run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},))
     return Preset("fault_saturation_gold", f"Fault: a {1e3 * (t1_s - t0_s):g} ms flash saturates "
                   "the ADC during a Gold period", _fault_scenario((ag,), (sc.Flash(t0_s, t1_s),)),
-                  (periods * 511 * 200 + GOLD_TAIL_SAMPLES) / 10e6, run, "fault", extra={"fault": "saturation"})
+                  (periods * 511 * 200 + GOLD_TAIL_SAMPLES) / 10e6, run, "fault",
+                  extra={"fault": "saturation"})
 
 
 def _neighbour_agents():

@@ -487,8 +487,8 @@ def tone_delay(p: "ToneHwParams", coefs: np.ndarray, tones_hz: Sequence[float],
     the CIC's group delay cic_order (decim - 1) / 2 plus the quantised band-pass's group delay
     at the band's tone (decimated samples x decim), rounded.  The envelope of a tone reaches
     the window sums this much later, so `psdrx run` dates a tone set at its window end minus
-    this delay (CONFIG.json run.tone_delay, written by sw_arm/tools/tone_coefs.py); 2324
-    samples = 232 us for the default plan (2 kHz bands)."""
+    this delay (CONFIG.json run.tone_delay, written by sw_arm/tools/tone_coefs.py); 2311 ..
+    2312 samples = 231 us for the default plan (2 kHz bands; sim/tests/test_tone_delay.py)."""
     from scipy import signal
 
     if len(tones_hz) != p.nbands:
