@@ -62,7 +62,7 @@ def bench_point(n, snr_db, periods, records, seed0):
     for r in range(records):
         sc = make_scenario(n, snr_db, 60.0)
         # + the next period's first half chips: the last period is published after them
-        rec = scenario.simulate(sc, n_samples=periods * per + G.P2_HALF_CHIPS * p.sph + 10,
+        rec = scenario.simulate(sc, n_samples=periods * per + G.tail_samples(p) + 10,
                                 seed=seed0 + r)
         tr = rec.truth[0]
         if crlb_sr is None:
@@ -143,7 +143,8 @@ def main(argv=None):
     for r in results:
         lines.append(f"| {r['n']} | {r['snr_db']:+d} | {r['rmse_um']:.2f} | {r['crlb_um']:.2f} | "
                      f"{r['ratio']:.2f} | {r['p_detect']:.3f} | {r['p_false']:.3f} |")
-    lines.append(f"\nlatency (RTL, cycles from a period's last sample to its last result word): {lat}")
+    lines.append("\nlatency (RTL, cycles from a period's last sample to its last result word): "
+                 f"{lat}")
     table = "\n".join(lines)
     path.with_suffix(".md").write_text(table + "\n")
     print(table)

@@ -39,9 +39,8 @@ from .. import scenario as sc
 from ..geometry import Lens, Plane
 from ..hw import gold as hw_gold
 
-# samples after a Gold period until the PL publishes it: the next period's first two half
-# chips (its second peak is read at their fresh writes; psdrx.hw.gold.P2_HALF_CHIPS)
-GOLD_TAIL_SAMPLES = hw_gold.P2_HALF_CHIPS * hw_gold.Params().sph
+# samples after a Gold period until the PL publishes it (psdrx.hw.gold.tail_samples)
+GOLD_TAIL_SAMPLES = hw_gold.tail_samples(hw_gold.Params())
 
 # The receiver every preset uses: the S5991-01 behind the 16 mm lens with a small optical
 # centre offset and barrel distortion, TIA channels matched to 1 % with offsets, as after the

@@ -57,6 +57,12 @@ FLAG_FE_SAT = 1 << 1     # a half-chip word saturated
 FLAG_ACQ_SAT = 1 << 2    # an acquisition input word saturated
 
 
+def tail_samples(p: "Params"):
+    """ADC samples after a period until the RTL can publish it: the next period's first
+    P2_HALF_CHIPS half chips (its second peak is read at their fresh writes)."""
+    return P2_HALF_CHIPS * p.sph
+
+
 def length(n):
     """Code length N = 2^n - 1 [chips] for a supported n."""
     if n not in TAPS:

@@ -45,12 +45,6 @@ def gap_of():
     return GAPS.get(os.environ.get("GOLD_CFG", "fast"), 10)
 
 
-def tail_of(p):
-    """Samples after a period until its result can be published: the next period's first
-    G.P2_HALF_CHIPS half chips (the second peak is read at their fresh writes)."""
-    return G.P2_HALF_CHIPS * p.sph
-
-
 def params_of(cfg):
     return G.Params(nch=cfg["NCH"], nslots=cfg["NSLOTS"], nmax=cfg["NMAX"], sph=cfg["SPH"],
                     dc_log2=cfg["DC_LOG2"], fe_shift=cfg["FE_SHIFT"])
@@ -233,7 +227,7 @@ async def test_single_agent(dut):
     rng = np.random.default_rng(11)
     off = float(rng.uniform(0, N))
     ppm = float(rng.uniform(-100, 100))
-    x = G.synth_bpsk(3 * 2 * N * p.sph + tail_of(p) + 5, p.sph,
+    x = G.synth_bpsk(3 * 2 * N * p.sph + G.tail_samples(p) + 5, p.sph,
                      [agent(n, 3, AMP, off, float(rng.uniform(0, 6.28)), ppm)],
                      sigma=60.0, seed=2)
     cfg = G.Config(n=n, codes=(3, 3, 7, N + 1), enable=(True, True, True, False),
@@ -291,7 +285,7 @@ async def test_peak_at_wrap(dut):
     for tau in (0, 1, 2 * N - 2, 2 * N - 1):
         # chip 0 starts half a chip (one half chip) before lag tau's window, 1/4 chip late
         off = ((1 - tau) / 2.0 - 0.5) % N + 0.25
-        x = G.synth_bpsk(2 * per + tail_of(p) + 3, p.sph,
+        x = G.synth_bpsk(2 * per + G.tail_samples(p) + 3, p.sph,
                          [agent(n, 7, AMP, off, 0.7)], sigma=20.0, seed=tau)
         await tb.reset()
         tb.results.clear()
@@ -372,8 +366,8 @@ async def test_max_rate(dut):
     p = params_of(cfg_env(None))
     n = p.nmax
     N = G.length(n)
-    x = G.synth_bpsk(3 * 2 * N * p.sph + tail_of(p), p.sph, [agent(n, 3, AMP, 2.0)], sigma=20,
-                     seed=4)
+    x = G.synth_bpsk(3 * 2 * N * p.sph + G.tail_samples(p), p.sph, [agent(n, 3, AMP, 2.0)],
+                     sigma=20, seed=4)
     cfg = G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=9)
     tb = TB(dut, p)
     tb.set_cfg(cfg)
@@ -401,7 +395,7 @@ async def test_overrun_flag(dut):
     if n < 9:
         return
     N = G.length(n)
-    x = G.synth_bpsk(2 * 2 * N * p.sph + tail_of(p), p.sph, [agent(n, 3, AMP, 2.0)],
+    x = G.synth_bpsk(2 * 2 * N * p.sph + G.tail_samples(p), p.sph, [agent(n, 3, AMP, 2.0)],
                      sigma=20, seed=4)
     tb = TB(dut, p)
     tb.set_cfg(G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=9))
@@ -432,7 +426,7 @@ async def test_multi_access(dut):
     ags = [agent(n, codes[0], AMP, offs[0], 0.2, 50.0),
            agent(n, codes[1], AMP, offs[1], 2.0, -80.0),
            agent(n, codes[2], amp_w, offs[2], 4.0, 10.0)]
-    x = G.synth_bpsk(2 * per + tail_of(p) + 11, p.sph, ags, sigma=150.0, seed=13)
+    x = G.synth_bpsk(2 * per + G.tail_samples(p) + 11, p.sph, ags, sigma=150.0, seed=13)
     cfg = G.Config(n=n, codes=codes, acq_shift=9, thr_ps=0x20, thr_pm=0x100)
     tb, exp = await run_and_compare(dut, x, cfg)
     for e in exp:
@@ -456,8 +450,8 @@ async def test_n_change(dut):
     per5 = 2 * G.length(5) * p.sph
     per9 = 2 * G.length(9) * p.sph
     x5 = G.synth_bpsk(2 * per5, p.sph, [agent(5, 1, AMP, 7.5)], sigma=30, seed=21)
-    x9 = G.synth_bpsk(per9 + tail_of(p) + 30, p.sph, [agent(9, 3, AMP, 100.25, 1.1, 30.0)], sigma=30,
-                      seed=22)
+    x9 = G.synth_bpsk(per9 + G.tail_samples(p) + 30, p.sph,
+                      [agent(9, 3, AMP, 100.25, 1.1, 30.0)], sigma=30, seed=22)
     x = np.concatenate([x5, x9])
     cfg0 = G.Config(n=5, codes=(1, 2, 3, 4), acq_shift=9)
     cfg1 = G.Config(n=9, codes=(3, 4, 5, 6), acq_shift=9)
@@ -485,7 +479,8 @@ async def test_real_timing(dut):
     N = G.length(n)
     per = 2 * N * p.sph
     periods = int(os.environ.get("GOLD_PERIODS", "2"))
-    x = scenario.quick_record(kind="gold", n_samples=periods * per + tail_of(p) + 20, snr_db=0.0, seed=3,
+    x = scenario.quick_record(kind="gold", n_samples=periods * per + G.tail_samples(p) + 20,
+                              snr_db=0.0, seed=3,
                               codes=((n, 3),), impact_mm=((1.0, -0.5),), clock_ppm=60.0)
     cfg = G.Config(n=n, codes=(3, 4, 5, 6), acq_shift=10)
     tb = TB(dut, p)

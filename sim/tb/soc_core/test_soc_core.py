@@ -244,7 +244,7 @@ async def test_gold_multi_access(dut):
     agents = [dict(n=n, index=3, amp=(500.0, 420.0, 380.0, 450.0), offset=7.3, phase=0.4, ppm=40.0),
               dict(n=n, index=11, amp=(250.0, 210.0, 190.0, 225.0), offset=19.6, phase=2.1, ppm=-70.0)]
     # + the next period's first half chips: a period is published after them (pass 2)
-    x = G.synth_bpsk(4 * 2 * N * p.sph + G.P2_HALF_CHIPS * p.sph + 9, p.sph, agents, sigma=20.0,
+    x = G.synth_bpsk(4 * 2 * N * p.sph + G.tail_samples(p) + 9, p.sph, agents, sigma=20.0,
                      seed=4)
     cfg = G.Config(n=n, codes=(3, 11, 20, N + 1), enable=(True, True, True, False), acq_shift=9,
                    thr_ps=0x20, thr_pm=0x100)
