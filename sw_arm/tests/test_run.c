@@ -471,13 +471,19 @@ static void test_run_tone_faults(void **state)
     assert_int_equal(st.restarts, 0);
 }
 
+/* CFG_TONE with run keys (JSON text ending in ", ") put in front of "window_ms" */
+static void tone_cfg_with(char *buf, size_t size, const char *keys)
+{
+    const char *p = strstr(CFG_TONE, "\"window_ms\"");
+    snprintf(buf, size, "%.*s%s%s", (int)(p - CFG_TONE), CFG_TONE, keys, p);
+}
+
 static void test_run_min_snr_db(void **state)
 {
     (void)state;
     /* the threshold is the config's: at 5 dB set 5 (8 dB over the floor) is measured */
     char cfg[2048], err[640];
-    const char *p = strstr(CFG_TONE, "\"window_ms\"");
-    snprintf(cfg, sizeof cfg, "%.*s\"min_snr_db\": 5, %s", (int)(p - CFG_TONE), CFG_TONE, p);
+    tone_cfg_with(cfg, sizeof cfg, "\"min_snr_db\": 5, ");
     static sock_server srv;
     static sink_t out;
     psdrx_run_stats st;
@@ -493,7 +499,7 @@ static void test_run_min_snr_db(void **state)
     assert_int_equal(st.no_signal, 2);
     /* out of range: a clear configuration error */
     psdrx_config c;
-    snprintf(cfg, sizeof cfg, "%.*s\"min_snr_db\": 100, %s", (int)(p - CFG_TONE), CFG_TONE, p);
+    tone_cfg_with(cfg, sizeof cfg, "\"min_snr_db\": 100, ");
     assert_int_not_equal(psdrx_config_parse(cfg, "cfg", &c, err, sizeof err), 0);
     assert_non_null(strstr(err, "run.min_snr_db"));
 }
@@ -505,9 +511,7 @@ static void test_run_tone_delay(void **state)
      * is dated at its window end minus its band's delay, exactly; a clipped sample during the
      * delay after the window input still marks the set (agent 12: one set more than 11) */
     char cfg[2048], err[640];
-    const char *p = strstr(CFG_TONE, "\"window_ms\"");
-    snprintf(cfg, sizeof cfg, "%.*s\"tone_delay\": [3000, 0, 25000], %s", (int)(p - CFG_TONE),
-             CFG_TONE, p);
+    tone_cfg_with(cfg, sizeof cfg, "\"tone_delay\": [3000, 0, 25000], ");
     static sock_server srv;
     static sink_t out;
     psdrx_run_stats st;
@@ -538,16 +542,13 @@ static void test_run_tone_delay(void **state)
     assert_int_equal(sat12, 8);          /* sets 6 .. 13 */
     /* malformed: a clear configuration error */
     psdrx_config c;
-    snprintf(cfg, sizeof cfg, "%.*s\"tone_delay\": [3000, -1], %s", (int)(p - CFG_TONE),
-             CFG_TONE, p);
-    assert_int_not_equal(psdrx_config_parse(cfg, "cfg", &c, err, sizeof err), 0);
-    assert_non_null(strstr(err, "run.tone_delay"));
-    snprintf(cfg, sizeof cfg, "%.*s\"tone_delay\": [1.5], %s", (int)(p - CFG_TONE), CFG_TONE,
-             p);
-    assert_int_not_equal(psdrx_config_parse(cfg, "cfg", &c, err, sizeof err), 0);
-    snprintf(cfg, sizeof cfg, "%.*s\"tone_delay\": [2000000], %s", (int)(p - CFG_TONE),
-             CFG_TONE, p);
-    assert_int_not_equal(psdrx_config_parse(cfg, "cfg", &c, err, sizeof err), 0);
+    const char *bad[] = {"\"tone_delay\": [3000, -1], ", "\"tone_delay\": [1.5], ",
+                         "\"tone_delay\": [2000000], "};
+    for (unsigned i = 0; i < 3; i++) {
+        tone_cfg_with(cfg, sizeof cfg, bad[i]);
+        assert_int_not_equal(psdrx_config_parse(cfg, "cfg", &c, err, sizeof err), 0);
+        assert_non_null(strstr(err, "run.tone_delay"));
+    }
 }
 
 static void test_run_gold_saturation(void **state)
