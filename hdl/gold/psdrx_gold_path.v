@@ -210,7 +210,8 @@ wire lane_p2 = lane_valid && fresh_reg && p2_arm_reg && (q_reg <= p2_lastq_reg);
 wire lane_p2_last = lane_p2 && ph_reg && (q_reg == p2_lastq_reg);
 
 // post-processing state (declared here for the overrun check)
-localparam [2:0] P_PEAK_ST = 3'd1;
+localparam [2:0] P_IDLE = 3'd0, P_PEAK = 3'd1, P_EL = 3'd2, P_SQ = 3'd3, P_DIV = 3'd4,
+                 P_PUB = 3'd5, P_FIN = 3'd6;
 reg [2:0] p_state_reg;
 reg el_run_reg;
 
@@ -270,7 +271,7 @@ always @(posedge clk) begin
         default: begin
             if (q_reg == 0) begin
                 // the electrode pass of the previous period must have read this entry
-                if ((p_state_reg == P_PEAK_ST) || (el_run_reg && m_reg >= el_addr_reg)) begin
+                if ((p_state_reg == P_PEAK) || (el_run_reg && m_reg >= el_addr_reg)) begin
                     sticky_reg[3] <= 1'b1;
                 end
             end
@@ -525,9 +526,6 @@ reg m_valid_reg, m_last_reg;
 reg [7:0] m_idx_reg;
 reg [31:0] m_data_reg;
 reg [31:0] seq_cnt_reg;
-
-localparam [2:0] P_IDLE = 3'd0, P_PEAK = P_PEAK_ST, P_EL = 3'd2, P_SQ = 3'd3, P_DIV = 3'd4,
-                 P_PUB = 3'd5, P_FIN = 3'd6;
 
 integer t;
 always @(posedge clk) begin
