@@ -1,6 +1,7 @@
 # PCPA front end (seed 000): 16-photodiode circular array -- model, bench, 16-channel tone path.
 # Python: sim/psdrx/pcpa, tests: sim/tests/test_pcpa*.py, sim/tb/pcpa_*;
-# C: sw_arm/src/pcpa*.c (built by sw_arm/cmake/pcpa.cmake), docs/pcpa.md.
+# C: sw_arm/src/pcpa.c and the subcommands sw_arm/cli/cmd_pcpa.c (test: sw_arm/cmake/pcpa.cmake),
+# docs/pcpa.md.
 
 # The same tone-path RTL built for the array: 16 channels, 1 MS/s per channel (DECIM = 5 ->
 # 200 kS/s filter rate), four tone bands.

@@ -72,7 +72,11 @@ add_library(psdrx_core STATIC src/core.c src/calib.c src/intrinsics.c src/config
 target_include_directories(psdrx_core PUBLIC include ${LAPACKE_INCLUDE})
 target_link_libraries(psdrx_core PUBLIC yyjson ${LINALG_LIBS} m)
 
-add_executable(psdrx cli/main.c cli/cmd_solve.c cli/cmd_calibrate.c cli/cmd_run.c src/mqtt_out.c)
+# the command line (cli/): dispatcher, option framework and file helpers, one cmd_*.c per
+# group of subcommands
+set(PSDRX_CLI_COMMON cli/cli_args.c cli/cli_io.c)
+add_executable(psdrx cli/main.c ${PSDRX_CLI_COMMON} cli/cmd_solve.c cli/cmd_calibrate.c
+               cli/cmd_run.c cli/cmd_pcpa.c src/mqtt_out.c)
 target_link_libraries(psdrx PRIVATE psdrx_core)
 # MQTT output (docs/site.md): libmosquitto has no static archive in Debian 12, so a static
 # build (PSDRX_STATIC, the ARM default) has no MQTT unless a libmosquitto.a is found
@@ -98,7 +102,7 @@ if(PSDRX_STATIC)
 endif()
 install(TARGETS psdrx RUNTIME DESTINATION bin)
 
-# PCPA front end (seed 000): bearing estimators, locate, calibration builder, their CLI
+# PCPA front end (seed 000): bearing estimators, locate, calibration builder, their test
 include(cmake/pcpa.cmake)
 
 add_executable(bench_solve bench/bench_solve.c)

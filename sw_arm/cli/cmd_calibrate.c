@@ -1,5 +1,4 @@
 /* psdrx calibrate-plane / calibrate-electrical. */
-#include <getopt.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -20,7 +19,7 @@
 static int emit(yyjson_mut_doc *doc, const char *path, const char *who)
 {
     int rc = PSDRX_EXIT_OK;
-    FILE *f = cli_open(path, "w", "output");
+    FILE *f = cli_open(who, path, "w", "output");
     if (!f) {
         yyjson_mut_doc_free(doc);
         return PSDRX_EXIT_IO;
@@ -61,6 +60,44 @@ static int update_config(const char *cfg_path, const char *out_path, const char 
     return emit(m, out_path, who);
 }
 
+/* the own options of calibrate-plane (--template) and calibrate-intrinsics (--views,
+ * --no-nonlin, --template prints the example) */
+typedef struct {
+    const char *input, *wcfg;
+    int no_nonlin;
+} path_opts;
+
+static const char intr_example[] =
+    "{\n"
+    "  \"_comment\": \"psdrx calibrate-intrinsics input: a planar template of >= 5 LEDs at "
+    "known positions [mm] seen in >= 3 views (tilt it 20-40 deg about x and about y); impact = "
+    "measured spot [mm] before undistortion (\\\"meas\\\" from psdrx solve --meas), every LED in "
+    "every view, in template order\",\n"
+    "  \"template\": [[-100, -100], [0, -100], [100, -100], [-100, 0], [0, 0], [100, 0],\n"
+    "               [-100, 100], [0, 100], [100, 100]],\n"
+    "  \"views\": [\n"
+    "    {\"impact\": [[-1.6, -1.6], [0, -1.6], [1.6, -1.6], [-1.6, 0], [0, 0], [1.6, 0],\n"
+    "                [-1.6, 1.6], [0, 1.6], [1.6, 1.6]]},\n"
+    "    {\"impact\": [[...], ...]},\n"
+    "    {\"impact\": [[...], ...]}\n"
+    "  ],\n"
+    "  \"nonlin\": true,\n"
+    "  \"f0_mm\": 16.0\n"
+    "}\n";
+
+static int path_opt(void *ctx, int o, const char *arg)
+{
+    path_opts *po = ctx;
+    switch (o) {
+    case 'T':
+    case 'V': po->input = arg; return CLI_GO_ON;
+    case 'w': po->wcfg = arg; return CLI_GO_ON;
+    case 'n': po->no_nonlin = 1; return CLI_GO_ON;
+    case 't': fputs(intr_example, stdout); return PSDRX_EXIT_OK;
+    default: return PSDRX_EXIT_USAGE;
+    }
+}
+
 static void plane_usage(FILE *o)
 {
     fprintf(o,
@@ -93,30 +130,20 @@ static void plane_usage(FILE *o)
 
 int cmd_calibrate_plane(int argc, char **argv)
 {
-    static const struct option opts[] = {{"config", required_argument, NULL, 'c'},
-                                         {"template", required_argument, NULL, 'T'},
-                                         {"output", required_argument, NULL, 'o'},
-                                         {"write-config", required_argument, NULL, 'w'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
-    const char *cfg_path = NULL, *tpl_path = NULL, *out_path = "-", *wcfg = NULL;
-    int o;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, "c:T:o:w:h", opts, NULL)) != -1) {
-        switch (o) {
-        case 'c': cfg_path = optarg; break;
-        case 'T': tpl_path = optarg; break;
-        case 'o': out_path = optarg; break;
-        case 'w': wcfg = optarg; break;
-        case 'h': plane_usage(stdout); return PSDRX_EXIT_OK;
-        default: plane_usage(stderr); return PSDRX_EXIT_USAGE;
-        }
-    }
-    if (optind != argc || !cfg_path || !tpl_path) {
-        fprintf(stderr, "psdrx calibrate-plane: --config and --template are required\n");
-        plane_usage(stderr);
-        return PSDRX_EXIT_USAGE;
-    }
+    static const struct option extra[] = {{"template", required_argument, NULL, 'T'},
+                                          {"write-config", required_argument, NULL, 'w'},
+                                          {NULL, 0, NULL, 0}};
+    cli_cmd cc = {.name = "calibrate-plane", .usage = plane_usage,
+                  .common = CLI_CONFIG | CLI_NEED_CONFIG | CLI_OUTPUT,
+                  .need = "--config and --template are required"};
+    path_opts po = {NULL, NULL, 0};
+    int prc = cli_parse(&cc, argc, argv, extra, "T:w:", path_opt, &po);
+    if (prc != CLI_GO_ON)
+        return prc;
+    if (!po.input)
+        return cli_usage_error(&cc, cc.need);
+    const char *cfg_path = cc.cfg_path, *tpl_path = po.input, *out_path = cc.out_path,
+               *wcfg = po.wcfg;
     psdrx_config cfg;
     char err[512];
     if (psdrx_config_load(cfg_path, &cfg, err, sizeof err)) {
@@ -247,7 +274,7 @@ static ssize_t capture_line(FILE *f, char *buf)
 /* Load the "v" arrays of a JSON-lines capture. Returns count, or (size_t)-1 on error. */
 static size_t load_capture(const char *path, double (**out)[PSDRX_NCH])
 {
-    FILE *f = cli_open(path, "r", "capture");
+    FILE *f = cli_open("calibrate-electrical", path, "r", "capture");
     if (!f)
         return (size_t)-1;
     size_t n = 0, cap = 0;
@@ -340,49 +367,53 @@ static void elec_usage(FILE *o)
             "exit codes: 0 ok, 2 usage, 3 config, 4 input/output, 6 calibration failed\n");
 }
 
+typedef struct {
+    const char *dark, *flat, *wcfg;
+    psdrx_capture_mode mode;
+} elec_opts;
+
+static int elec_opt(void *ctx, int o, const char *arg)
+{
+    elec_opts *eo = ctx;
+    switch (o) {
+    case 'd': eo->dark = arg; return CLI_GO_ON;
+    case 'f': eo->flat = arg; return CLI_GO_ON;
+    case 'w': eo->wcfg = arg; return CLI_GO_ON;
+    case 'm':
+        if (!strcmp(arg, "adc"))
+            eo->mode = PSDRX_CAPTURE_ADC;
+        else if (!strcmp(arg, "linear"))
+            eo->mode = PSDRX_CAPTURE_LINEAR;
+        else if (!strcmp(arg, "rms"))
+            eo->mode = PSDRX_CAPTURE_RMS;
+        else {
+            fprintf(stderr, "psdrx calibrate-electrical: --mode must be adc, linear or rms\n");
+            return PSDRX_EXIT_USAGE;
+        }
+        return CLI_GO_ON;
+    default: return PSDRX_EXIT_USAGE;
+    }
+}
+
 int cmd_calibrate_electrical(int argc, char **argv)
 {
-    static const struct option opts[] = {{"dark", required_argument, NULL, 'd'},
-                                         {"flat", required_argument, NULL, 'f'},
-                                         {"mode", required_argument, NULL, 'm'},
-                                         {"output", required_argument, NULL, 'o'},
-                                         {"config", required_argument, NULL, 'c'},
-                                         {"write-config", required_argument, NULL, 'w'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
-    const char *dark_p = NULL, *flat_p = NULL, *out_path = "-", *cfg_path = NULL, *wcfg = NULL;
-    int o;
-    psdrx_capture_mode mode = PSDRX_CAPTURE_ADC;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, "d:f:m:o:c:w:h", opts, NULL)) != -1) {
-        switch (o) {
-        case 'd': dark_p = optarg; break;
-        case 'f': flat_p = optarg; break;
-        case 'm':
-            if (!strcmp(optarg, "adc"))
-                mode = PSDRX_CAPTURE_ADC;
-            else if (!strcmp(optarg, "linear"))
-                mode = PSDRX_CAPTURE_LINEAR;
-            else if (!strcmp(optarg, "rms"))
-                mode = PSDRX_CAPTURE_RMS;
-            else {
-                fprintf(stderr, "psdrx calibrate-electrical: --mode must be adc, linear or rms\n");
-                return PSDRX_EXIT_USAGE;
-            }
-            break;
-        case 'o': out_path = optarg; break;
-        case 'c': cfg_path = optarg; break;
-        case 'w': wcfg = optarg; break;
-        case 'h': elec_usage(stdout); return PSDRX_EXIT_OK;
-        default: elec_usage(stderr); return PSDRX_EXIT_USAGE;
-        }
-    }
-    if (optind != argc || !dark_p || !flat_p || (wcfg && !cfg_path)) {
-        fprintf(stderr, "psdrx calibrate-electrical: --dark and --flat are required "
-                        "(--write-config needs --config)\n");
-        elec_usage(stderr);
-        return PSDRX_EXIT_USAGE;
-    }
+    static const struct option extra[] = {{"dark", required_argument, NULL, 'd'},
+                                          {"flat", required_argument, NULL, 'f'},
+                                          {"mode", required_argument, NULL, 'm'},
+                                          {"write-config", required_argument, NULL, 'w'},
+                                          {NULL, 0, NULL, 0}};
+    cli_cmd cc = {.name = "calibrate-electrical", .usage = elec_usage,
+                  .common = CLI_CONFIG | CLI_OUTPUT,
+                  .need = "--dark and --flat are required (--write-config needs --config)"};
+    elec_opts eo = {NULL, NULL, NULL, PSDRX_CAPTURE_ADC};
+    int prc = cli_parse(&cc, argc, argv, extra, "d:f:m:w:", elec_opt, &eo);
+    if (prc != CLI_GO_ON)
+        return prc;
+    if (!eo.dark || !eo.flat || (eo.wcfg && !cc.cfg_path))
+        return cli_usage_error(&cc, cc.need);
+    const char *dark_p = eo.dark, *flat_p = eo.flat, *out_path = cc.out_path,
+               *cfg_path = cc.cfg_path, *wcfg = eo.wcfg;
+    const psdrx_capture_mode mode = eo.mode;
     if (cfg_path) {
         psdrx_config cfg;
         char err[512];
@@ -455,24 +486,6 @@ int cmd_calibrate_electrical(int argc, char **argv)
 }
 
 /* ---------------------------------------------------------------- calibrate-intrinsics */
-
-static const char intr_example[] =
-    "{\n"
-    "  \"_comment\": \"psdrx calibrate-intrinsics input: a planar template of >= 5 LEDs at "
-    "known positions [mm] seen in >= 3 views (tilt it 20-40 deg about x and about y); impact = "
-    "measured spot [mm] before undistortion (\\\"meas\\\" from psdrx solve --meas), every LED in "
-    "every view, in template order\",\n"
-    "  \"template\": [[-100, -100], [0, -100], [100, -100], [-100, 0], [0, 0], [100, 0],\n"
-    "               [-100, 100], [0, 100], [100, 100]],\n"
-    "  \"views\": [\n"
-    "    {\"impact\": [[-1.6, -1.6], [0, -1.6], [1.6, -1.6], [-1.6, 0], [0, 0], [1.6, 0],\n"
-    "                [-1.6, 1.6], [0, 1.6], [1.6, 1.6]]},\n"
-    "    {\"impact\": [[...], ...]},\n"
-    "    {\"impact\": [[...], ...]}\n"
-    "  ],\n"
-    "  \"nonlin\": true,\n"
-    "  \"f0_mm\": 16.0\n"
-    "}\n";
 
 static void intr_usage(FILE *o)
 {
@@ -587,34 +600,23 @@ out:
 
 int cmd_calibrate_intrinsics(int argc, char **argv)
 {
-    static const struct option opts[] = {{"config", required_argument, NULL, 'c'},
-                                         {"views", required_argument, NULL, 'V'},
-                                         {"no-nonlin", no_argument, NULL, 'n'},
-                                         {"template", no_argument, NULL, 't'},
-                                         {"output", required_argument, NULL, 'o'},
-                                         {"write-config", required_argument, NULL, 'w'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
-    const char *cfg_path = NULL, *views_path = NULL, *out_path = "-", *wcfg = NULL;
-    int o, no_nonlin = 0;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, "c:V:nto:w:h", opts, NULL)) != -1) {
-        switch (o) {
-        case 'c': cfg_path = optarg; break;
-        case 'V': views_path = optarg; break;
-        case 'n': no_nonlin = 1; break;
-        case 't': fputs(intr_example, stdout); return PSDRX_EXIT_OK;
-        case 'o': out_path = optarg; break;
-        case 'w': wcfg = optarg; break;
-        case 'h': intr_usage(stdout); return PSDRX_EXIT_OK;
-        default: intr_usage(stderr); return PSDRX_EXIT_USAGE;
-        }
-    }
-    if (optind != argc || !cfg_path || !views_path) {
-        fprintf(stderr, "psdrx calibrate-intrinsics: --config and --views are required\n");
-        intr_usage(stderr);
-        return PSDRX_EXIT_USAGE;
-    }
+    static const struct option extra[] = {{"views", required_argument, NULL, 'V'},
+                                          {"no-nonlin", no_argument, NULL, 'n'},
+                                          {"template", no_argument, NULL, 't'},
+                                          {"write-config", required_argument, NULL, 'w'},
+                                          {NULL, 0, NULL, 0}};
+    cli_cmd cc = {.name = "calibrate-intrinsics", .usage = intr_usage,
+                  .common = CLI_CONFIG | CLI_NEED_CONFIG | CLI_OUTPUT,
+                  .need = "--config and --views are required"};
+    path_opts po = {NULL, NULL, 0};
+    int prc = cli_parse(&cc, argc, argv, extra, "V:ntw:", path_opt, &po);
+    if (prc != CLI_GO_ON)
+        return prc;
+    if (!po.input)
+        return cli_usage_error(&cc, cc.need);
+    const char *cfg_path = cc.cfg_path, *views_path = po.input, *out_path = cc.out_path,
+               *wcfg = po.wcfg;
+    const int no_nonlin = po.no_nonlin;
     psdrx_config cfg;
     char err[512];
     if (psdrx_config_load(cfg_path, &cfg, err, sizeof err)) {

@@ -1,7 +1,5 @@
 /* psdrx run / probe: talk to the PL through a register backend. */
 #include <errno.h>
-#include <limits.h>
-#include <getopt.h>
 #include <netdb.h>
 #include <signal.h>
 #include <stdio.h>
@@ -172,30 +170,6 @@ static int open_udp(const char *hostport)
     return fd;
 }
 
-/* A decimal integer option in lo .. hi: digits only (no sign, no blanks), no overflow.
- * Returns 0, or prints a message naming the option and returns -1. */
-static int parse_uint_opt(const char *cmd, const char *name, const char *s,
-                          unsigned long long lo, unsigned long long hi,
-                          unsigned long long *out)
-{
-    unsigned long long v = 0;
-    int ok = *s != '\0';
-    for (const char *p = s; ok && *p; p++) {
-        if (*p < '0' || *p > '9' || v > (ULLONG_MAX - (unsigned)(*p - '0')) / 10) {
-            ok = 0;
-            break;
-        }
-        v = v * 10 + (unsigned)(*p - '0');
-    }
-    if (!ok || v < lo || v > hi) {
-        fprintf(stderr, "psdrx %s: %s needs a whole number in %llu .. %llu, got \"%s\"\n", cmd,
-                name, lo, hi, s);
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
 /* --mqtt URL or output.mqtt: the MQTT output with the receiver's identity (docs/site.md) */
 typedef struct {
     const char *url, *user, *password_file, *cafile, *receiver_id;
@@ -301,74 +275,82 @@ static void run_usage(FILE *o)
             "            new set, 9 PL restarts in a row without a set between)\n");
 }
 
+/* the own options of run */
+typedef struct {
+    const cli_cmd *cli;
+    const char *spec, *udp, *record;
+    int raw, csv, configure, allow_devmem, timeout_ms;
+    unsigned long long count;
+    mqtt_args ma;
+} run_opts;
+
+static int run_opt(void *ctx, int o, const char *arg)
+{
+    run_opts *r = ctx;
+    unsigned long long t;
+    int rc;
+    switch (o) {
+    case 'd': r->spec = arg; break;
+    case 'u': r->udp = arg; break;
+    case 'n': return cli_opt_uint(r->cli, "--count", arg, 1, PSDRX_RUN_MAX_COUNT, &r->count);
+    case 't':
+        if ((rc = cli_opt_uint(r->cli, "--timeout-ms", arg, 1, PSDRX_RUN_MAX_TIMEOUT_MS, &t)) ==
+            CLI_GO_ON)
+            r->timeout_ms = (int)t;
+        return rc;
+    case 'N': r->configure = 0; break;
+    case 'R': r->record = arg; break;
+    case 'M': r->allow_devmem = 1; break;
+    case 'W': r->raw = 1; break;
+    case 'Q': r->ma.url = arg; break;
+    case 'U': r->ma.user = arg; break;
+    case 'P': r->ma.password_file = arg; break;
+    case 'A': r->ma.cafile = arg; break;
+    case 'I': r->ma.receiver_id = arg; break;
+    case 'F':
+        if (strcmp(arg, "json") && strcmp(arg, "csv")) {
+            fprintf(stderr, "psdrx run: --format must be json or csv, got \"%s\"\n", arg);
+            return PSDRX_EXIT_USAGE;
+        }
+        r->csv = strcmp(arg, "csv") == 0;
+        break;
+    default: return PSDRX_EXIT_USAGE;
+    }
+    return CLI_GO_ON;
+}
+
 int cmd_run(int argc, char **argv)
 {
-    static const struct option opts[] = {{"device", required_argument, NULL, 'd'},
-                                         {"config", required_argument, NULL, 'c'},
-                                         {"output", required_argument, NULL, 'o'},
-                                         {"udp", required_argument, NULL, 'u'},
-                                         {"count", required_argument, NULL, 'n'},
-                                         {"timeout-ms", required_argument, NULL, 't'},
-                                         {"no-configure", no_argument, NULL, 'N'},
-                                         {"record", required_argument, NULL, 'R'},
-                                         {"allow-devmem", no_argument, NULL, 'M'},
-                                         {"raw", no_argument, NULL, 'W'},
-                                         {"format", required_argument, NULL, 'F'},
-                                         {"mqtt", required_argument, NULL, 'Q'},
-                                         {"mqtt-user", required_argument, NULL, 'U'},
-                                         {"mqtt-password-file", required_argument, NULL, 'P'},
-                                         {"mqtt-cafile", required_argument, NULL, 'A'},
-                                         {"receiver-id", required_argument, NULL, 'I'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
-    const char *spec = NULL, *cfg_path = NULL, *out_path = "-", *udp = NULL, *record = NULL;
-    int raw = 0, csv = 0;
-    mqtt_args ma = {0};
-    unsigned long long count = 0;
-    int timeout_ms = 2000, configure = 1, allow_devmem = 0, o;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, "d:c:o:u:n:t:h", opts, NULL)) != -1) {
-        switch (o) {
-        case 'd': spec = optarg; break;
-        case 'c': cfg_path = optarg; break;
-        case 'o': out_path = optarg; break;
-        case 'u': udp = optarg; break;
-        case 'n':
-            if (parse_uint_opt("run", "--count", optarg, 1, PSDRX_RUN_MAX_COUNT, &count))
-                return PSDRX_EXIT_USAGE;
-            break;
-        case 't': {
-            unsigned long long t;
-            if (parse_uint_opt("run", "--timeout-ms", optarg, 1, PSDRX_RUN_MAX_TIMEOUT_MS, &t))
-                return PSDRX_EXIT_USAGE;
-            timeout_ms = (int)t;
-            break;
-        }
-        case 'N': configure = 0; break;
-        case 'R': record = optarg; break;
-        case 'M': allow_devmem = 1; break;
-        case 'W': raw = 1; break;
-        case 'Q': ma.url = optarg; break;
-        case 'U': ma.user = optarg; break;
-        case 'P': ma.password_file = optarg; break;
-        case 'A': ma.cafile = optarg; break;
-        case 'I': ma.receiver_id = optarg; break;
-        case 'F':
-            if (strcmp(optarg, "json") && strcmp(optarg, "csv")) {
-                fprintf(stderr, "psdrx run: --format must be json or csv, got \"%s\"\n", optarg);
-                return PSDRX_EXIT_USAGE;
-            }
-            csv = strcmp(optarg, "csv") == 0;
-            break;
-        case 'h': run_usage(stdout); return PSDRX_EXIT_OK;
-        default: run_usage(stderr); return PSDRX_EXIT_USAGE;
-        }
-    }
-    if (optind != argc || !spec || !cfg_path) {
-        fprintf(stderr, "psdrx run: --device and --config are required\n");
-        run_usage(stderr);
-        return PSDRX_EXIT_USAGE;
-    }
+    static const struct option extra[] = {{"device", required_argument, NULL, 'd'},
+                                          {"udp", required_argument, NULL, 'u'},
+                                          {"count", required_argument, NULL, 'n'},
+                                          {"timeout-ms", required_argument, NULL, 't'},
+                                          {"no-configure", no_argument, NULL, 'N'},
+                                          {"record", required_argument, NULL, 'R'},
+                                          {"allow-devmem", no_argument, NULL, 'M'},
+                                          {"raw", no_argument, NULL, 'W'},
+                                          {"format", required_argument, NULL, 'F'},
+                                          {"mqtt", required_argument, NULL, 'Q'},
+                                          {"mqtt-user", required_argument, NULL, 'U'},
+                                          {"mqtt-password-file", required_argument, NULL, 'P'},
+                                          {"mqtt-cafile", required_argument, NULL, 'A'},
+                                          {"receiver-id", required_argument, NULL, 'I'},
+                                          {NULL, 0, NULL, 0}};
+    cli_cmd cc = {.name = "run", .usage = run_usage,
+                  .common = CLI_CONFIG | CLI_NEED_CONFIG | CLI_OUTPUT,
+                  .need = "--device and --config are required"};
+    run_opts r = {.cli = &cc, .configure = 1, .timeout_ms = 2000};
+    int prc = cli_parse(&cc, argc, argv, extra, "d:u:n:t:", run_opt, &r);
+    if (prc != CLI_GO_ON)
+        return prc;
+    if (!r.spec)
+        return cli_usage_error(&cc, cc.need);
+    const char *spec = r.spec, *cfg_path = cc.cfg_path, *out_path = cc.out_path, *udp = r.udp,
+               *record = r.record;
+    const int raw = r.raw, csv = r.csv, timeout_ms = r.timeout_ms, configure = r.configure,
+              allow_devmem = r.allow_devmem;
+    const unsigned long long count = r.count;
+    const mqtt_args ma = r.ma;
     psdrx_config cfg;
     char err[640];
     if (psdrx_config_load(cfg_path, &cfg, err, sizeof err)) {
@@ -393,7 +375,7 @@ int cmd_run(int argc, char **argv)
         return PSDRX_EXIT_USAGE;
     }
     if (strcmp(out_path, "none") != 0) {
-        ec.out = cli_open(out_path, "w", "output");
+        ec.out = cli_open("run", out_path, "w", "output");
         if (!ec.out)
             return PSDRX_EXIT_IO;
     }
@@ -539,26 +521,18 @@ static void probe_usage(FILE *o)
 
 int cmd_probe(int argc, char **argv)
 {
-    static const struct option opts[] = {{"device", required_argument, NULL, 'd'},
-                                         {"allow-devmem", no_argument, NULL, 'M'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
-    const char *spec = NULL;
-    int allow = 0, o;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, "d:h", opts, NULL)) != -1) {
-        switch (o) {
-        case 'd': spec = optarg; break;
-        case 'M': allow = 1; break;
-        case 'h': probe_usage(stdout); return PSDRX_EXIT_OK;
-        default: probe_usage(stderr); return PSDRX_EXIT_USAGE;
-        }
-    }
-    if (!spec || optind != argc) {
-        probe_usage(stderr);
-        return PSDRX_EXIT_USAGE;
-    }
-    psdrx_dev_opts dopts = {.allow_devmem = allow};
+    static const struct option extra[] = {{"device", required_argument, NULL, 'd'},
+                                          {"allow-devmem", no_argument, NULL, 'M'},
+                                          {NULL, 0, NULL, 0}};
+    cli_cmd cc = {.name = "probe", .usage = probe_usage};
+    run_opts r = {.cli = &cc};
+    int prc = cli_parse(&cc, argc, argv, extra, "d:", run_opt, &r);
+    if (prc != CLI_GO_ON)
+        return prc;
+    if (!r.spec)
+        return cli_usage_error(&cc, "--device is required");
+    const char *spec = r.spec;
+    psdrx_dev_opts dopts = {.allow_devmem = r.allow_devmem};
     psdrx_dev *d;
     char err[640];
     if (psdrx_dev_open(spec, &dopts, &d, err, sizeof err)) {

@@ -1,6 +1,5 @@
 /* psdrx solve: JSON lines of electrode values -> JSON lines of positions. */
 #include <errno.h>
-#include <getopt.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -190,85 +189,58 @@ static int solve_stream(solve_ctx *c, FILE *in, const char *in_path)
     return rc;
 }
 
+typedef struct {
+    const cli_cmd *cli;
+    int meas;
+    size_t max_line;
+} solve_opts;
+
+static int solve_opt(void *ctx, int o, const char *arg)
+{
+    solve_opts *so = ctx;
+    char *end;
+    switch (o) {
+    case 'm': so->meas = 1; return CLI_GO_ON;
+    case 'L': {
+        unsigned long long v = strtoull(arg, &end, 10);
+        if (*end || !*arg || arg[0] == '-' || v < PSDRX_LINES_MIN_MAX ||
+            v > PSDRX_LINES_MAX_MAX) {
+            fprintf(stderr, "psdrx solve: --max-line needs a number of bytes in %u .. %u, "
+                            "got \"%s\"\n",
+                    PSDRX_LINES_MIN_MAX, PSDRX_LINES_MAX_MAX, arg);
+            return PSDRX_EXIT_USAGE;
+        }
+        so->max_line = (size_t)v;
+        return CLI_GO_ON;
+    }
+    default: return PSDRX_EXIT_USAGE;
+    }
+}
+
 int cmd_solve(int argc, char **argv)
 {
-    static const struct option opts[] = {{"config", required_argument, NULL, 'c'},
-                                         {"input", required_argument, NULL, 'i'},
-                                         {"output", required_argument, NULL, 'o'},
-                                         {"strict", no_argument, NULL, 's'},
-                                         {"quiet", no_argument, NULL, 'q'},
-                                         {"meas", no_argument, NULL, 'm'},
-                                         {"max-line", required_argument, NULL, 'L'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
-    const char *cfg_path = NULL, *in_path = "-", *out_path = "-";
-    int strict = 0, quiet = 0, meas = 0, o;
-    size_t max_line = PSDRX_LINES_DEFAULT_MAX;
-    char *end;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, "c:i:o:qh", opts, NULL)) != -1) {
-        switch (o) {
-        case 'c': cfg_path = optarg; break;
-        case 'i': in_path = optarg; break;
-        case 'o': out_path = optarg; break;
-        case 's': strict = 1; break;
-        case 'q': quiet = 1; break;
-        case 'm': meas = 1; break;
-        case 'L': {
-            unsigned long long v = strtoull(optarg, &end, 10);
-            if (*end || !*optarg || optarg[0] == '-' || v < PSDRX_LINES_MIN_MAX ||
-                v > PSDRX_LINES_MAX_MAX) {
-                fprintf(stderr, "psdrx solve: --max-line needs a number of bytes in %u .. %u, "
-                                "got \"%s\"\n",
-                        PSDRX_LINES_MIN_MAX, PSDRX_LINES_MAX_MAX, optarg);
-                return PSDRX_EXIT_USAGE;
-            }
-            max_line = (size_t)v;
-            break;
-        }
-        case 'h': solve_usage(stdout); return PSDRX_EXIT_OK;
-        default: solve_usage(stderr); return PSDRX_EXIT_USAGE;
-        }
-    }
-    if (optind != argc || !cfg_path) {
-        fprintf(stderr, "psdrx solve: %s\n",
-                !cfg_path ? "--config is required" : "unexpected argument");
-        solve_usage(stderr);
-        return PSDRX_EXIT_USAGE;
-    }
+    static const struct option extra[] = {{"meas", no_argument, NULL, 'm'},
+                                          {"max-line", required_argument, NULL, 'L'},
+                                          {NULL, 0, NULL, 0}};
+    cli_cmd cc = {.name = "solve", .usage = solve_usage,
+                  .common = CLI_CONFIG | CLI_NEED_CONFIG | CLI_INPUT | CLI_OUTPUT | CLI_RECORDS};
+    solve_opts so = {&cc, 0, PSDRX_LINES_DEFAULT_MAX};
+    int rc = cli_parse(&cc, argc, argv, extra, "", solve_opt, &so);
+    if (rc != CLI_GO_ON)
+        return rc;
     psdrx_config cfg;
     char err[512];
-    if (psdrx_config_load(cfg_path, &cfg, err, sizeof err)) {
+    if (psdrx_config_load(cc.cfg_path, &cfg, err, sizeof err)) {
         fprintf(stderr, "psdrx solve: config error: %s\n", err);
         return PSDRX_EXIT_CONFIG;
     }
-    FILE *in = cli_open(in_path, "r", "input");
-    if (!in)
+    if (cli_open_streams(&cc, 1, 1) != CLI_GO_ON)
         return PSDRX_EXIT_IO;
-    FILE *out = cli_open(out_path, "w", "output");
-    if (!out) {
-        cli_close(in);
-        return PSDRX_EXIT_IO;
-    }
-    solve_ctx c = {.model = &cfg.model, .out = out, .out_path = out_path, .quiet = quiet,
-                   .meas = meas, .max_line = max_line};
-    int rc = solve_stream(&c, in, in_path);
+    solve_ctx c = {.model = &cfg.model, .out = cc.out, .out_path = cc.out_path,
+                   .quiet = cc.quiet, .meas = so.meas, .max_line = so.max_line};
+    rc = solve_stream(&c, cc.in, cc.in_path);
     if (flush_out(&c) != 0 && rc == PSDRX_EXIT_OK)
         rc = PSDRX_EXIT_IO;
-    if (!c.werr && fflush(out) != 0 && rc == PSDRX_EXIT_OK) {
-        fprintf(stderr, "psdrx solve: write error on output \"%s\"\n", out_path);
-        rc = PSDRX_EXIT_IO;
-    }
     free(c.obuf);
-    unsigned long long nbad = c.nbad, lineno = c.lineno;
-    if (nbad)
-        fprintf(stderr, "psdrx solve: %llu of %llu lines not ok\n", nbad, lineno);
-    cli_close(in);
-    if (out != stdout && fclose(out) != 0 && rc == PSDRX_EXIT_OK) {
-        fprintf(stderr, "psdrx solve: write error on output \"%s\"\n", out_path);
-        rc = PSDRX_EXIT_IO;
-    }
-    if (rc == PSDRX_EXIT_OK && strict && nbad)
-        rc = PSDRX_EXIT_RECORDS;
-    return rc;
+    return cli_finish(&cc, rc, c.nbad, c.lineno, "lines");
 }

@@ -1,10 +1,8 @@
 /* psdrx — command-line front end. `psdrx --help` lists the subcommands. */
-#include <errno.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "cli.h"
-#include "psdrx/pcpa.h"
 
 #ifndef PSDRX_VERSION_STRING
 #define PSDRX_VERSION_STRING "0.1.0"
@@ -65,27 +63,11 @@ int main(int argc, char **argv)
     if (!strcmp(c, "probe"))
         return cmd_probe(argc - 1, argv + 1);
     if (!strcmp(c, "bearing"))
-        return psdrx_cmd_bearing(argc - 1, argv + 1);
+        return cmd_bearing(argc - 1, argv + 1);
     if (!strcmp(c, "locate"))
-        return psdrx_cmd_locate(argc - 1, argv + 1);
+        return cmd_locate(argc - 1, argv + 1);
     if (!strcmp(c, "pcpa-calibrate"))
-        return psdrx_cmd_pcpa_calibrate(argc - 1, argv + 1);
+        return cmd_pcpa_calibrate(argc - 1, argv + 1);
     fprintf(stderr, "psdrx: unknown command \"%s\" (see psdrx --help)\n", c);
     return PSDRX_EXIT_USAGE;
-}
-
-FILE *cli_open(const char *path, const char *mode, const char *what)
-{
-    if (!strcmp(path, "-"))
-        return mode[0] == 'r' ? stdin : stdout;
-    FILE *f = fopen(path, mode);
-    if (!f)
-        fprintf(stderr, "psdrx: cannot open %s \"%s\": %s\n", what, path, strerror(errno));
-    return f;
-}
-
-void cli_close(FILE *f)
-{
-    if (f && f != stdin && f != stdout && f != stderr)
-        fclose(f);
 }

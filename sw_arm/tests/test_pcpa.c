@@ -1,4 +1,4 @@
-/* PCPA golden-vector and CLI tests: every output of src/pcpa.c and src/pcpa_cli.c against the
+/* PCPA golden-vector and CLI tests: every output of src/pcpa.c and cli/cmd_pcpa.c against the
  * numpy reference (vectors from `python -m psdrx.pcpa.vectors DIR`, DIR = argv[1]).
  * Tolerance: |c - ref| <= 1e-9 |ref| + 1e-9 (angles in deg, positions in m); statuses, grid
  * indices and inlier sets exactly. The first differing index is printed. */
@@ -15,6 +15,7 @@
 
 #include <cmocka.h>
 
+#include "cli.h"
 #include "psdrx/pcpa.h"
 
 #define REL 1e-9
@@ -422,7 +423,7 @@ static void test_cli_bearing(void **state)
     path_of(cfg, sizeof cfg, "pcpa_config.json");
     path_of(in, sizeof in, "bearing_in.jsonl");
     path_of(out, sizeof out, "bearing_out.jsonl");
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--input", in,
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", NULL),
                      0);
     lines_t got = read_lines(out);
@@ -440,10 +441,10 @@ static void test_cli_bearing(void **state)
     }
     free_lines(&got);
     /* --strict: the bad lines make it exit 5; --method fd works without calibration */
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--input", in,
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", "--strict", NULL),
                      5);
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "-c", cfg, "-m", "fd", "-i", in, "-o",
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", "-c", cfg, "-m", "fd", "-i", in, "-o",
                              out, "-q", NULL),
                      0);
     got = read_lines(out);
@@ -466,7 +467,7 @@ static void test_cli_locate(void **state)
     path_of(cfg, sizeof cfg, "pcpa_config.json");
     path_of(in, sizeof in, "locate_in.jsonl");
     path_of(out, sizeof out, "locate_out.jsonl");
-    assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", cfg, "--input", in,
+    assert_int_equal(run_cmd(cmd_locate, "locate", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", NULL),
                      0);
     lines_t got = read_lines(out);
@@ -486,7 +487,7 @@ static void test_cli_locate(void **state)
     }
     free_lines(&got);
     /* plain least squares (--no-robust) */
-    assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", cfg, "--input", in,
+    assert_int_equal(run_cmd(cmd_locate, "locate", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", "--no-robust", NULL),
                      0);
     got = read_lines(out);
@@ -509,7 +510,7 @@ static void test_cli_calibrate(void **state)
     path_of(cfg, sizeof cfg, "pcpa_config.json");
     path_of(in, sizeof in, "calib_in.jsonl");
     path_of(out, sizeof out, "calib_out.json");
-    assert_int_equal(run_cmd(psdrx_cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg,
+    assert_int_equal(run_cmd(cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg,
                              "--input", in, "--output", out, "--m", "72", "--beacon-deg", "30",
                              NULL),
                      0);
@@ -528,7 +529,7 @@ static void test_cli_calibrate(void **state)
     }
     yyjson_doc_free(gotdoc);
     /* too coarse for a 1 deg gap limit: exit 6 */
-    assert_int_equal(run_cmd(psdrx_cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg,
+    assert_int_equal(run_cmd(cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg,
                              "--input", in, "--output", out, "--max-gap-deg", "1", NULL),
                      6);
 }
@@ -541,14 +542,14 @@ static void test_cli_errors(void **state)
     path_of(in, sizeof in, "bearing_in.jsonl");
     path_of(out, sizeof out, "err_out.jsonl");
     path_of(bad, sizeof bad, "bad_config.json");
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", NULL), 2);
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--bogus", NULL), 2);
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--method", "xx",
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", NULL), 2);
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", "--config", cfg, "--bogus", NULL), 2);
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", "--config", cfg, "--method", "xx",
                              "--input", in, NULL),
                      2);
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", "/nonexistent.json", NULL),
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", "--config", "/nonexistent.json", NULL),
                      3);
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", cfg, "--input",
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", "--config", cfg, "--input",
                              "/nonexistent/in.jsonl", NULL),
                      4);
     FILE *f = fopen(bad, "w");
@@ -556,25 +557,25 @@ static void test_cli_errors(void **state)
     fputs("{\"n_channels\": 16, \"method\": \"ls\", \"beacons\": []}", f);
     fclose(f);
     /* LS without calibration; locate with no beacons */
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--config", bad, "--input", in,
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", "--config", bad, "--input", in,
                              "--output", out, NULL),
                      3);
-    assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", bad, "--input", in,
+    assert_int_equal(run_cmd(cmd_locate, "locate", "--config", bad, "--input", in,
                              "--output", out, NULL),
                      3);
-    assert_int_equal(run_cmd(psdrx_cmd_locate, "locate", "--config", cfg, "--inlier-deg", "-1",
+    assert_int_equal(run_cmd(cmd_locate, "locate", "--config", cfg, "--inlier-deg", "-1",
                              NULL),
                      2);
     f = fopen(bad, "w");
     assert_non_null(f);
     fputs("{\"n_channels\": 2}", f);
     fclose(f);
-    assert_int_equal(run_cmd(psdrx_cmd_pcpa_calibrate, "pcpa-calibrate", "--config", bad, NULL),
+    assert_int_equal(run_cmd(cmd_pcpa_calibrate, "pcpa-calibrate", "--config", bad, NULL),
                      3);
-    assert_int_equal(run_cmd(psdrx_cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg, "--m",
+    assert_int_equal(run_cmd(cmd_pcpa_calibrate, "pcpa-calibrate", "--config", cfg, "--m",
                              "2", NULL),
                      2);
-    assert_int_equal(run_cmd(psdrx_cmd_bearing, "bearing", "--help", NULL), 0);
+    assert_int_equal(run_cmd(cmd_bearing, "bearing", "--help", NULL), 0);
 }
 
 /* ---------------------------------------------------------------- throughput (bench mode) */

@@ -147,13 +147,6 @@ psdrx_pcpa_status psdrx_pcpa_locate_ransac(size_t k, const double *bx, const dou
                                            const double *bearing_deg, double inlier_deg,
                                            psdrx_pcpa_pose *out, unsigned char *inliers);
 
-/* ---------------------------------------------------------------- CLI (src/pcpa_cli.c) */
-/* `psdrx bearing`, `psdrx locate`, `psdrx pcpa-calibrate`: argv[0] is the subcommand name;
- * return the process exit code (sw_arm/cli/cli.h). Linked into the psdrx executable only. */
-int psdrx_cmd_bearing(int argc, char **argv);
-int psdrx_cmd_locate(int argc, char **argv);
-int psdrx_cmd_pcpa_calibrate(int argc, char **argv);
-
 #ifdef __cplusplus
 }
 #endif

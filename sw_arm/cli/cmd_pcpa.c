@@ -1,27 +1,14 @@
 /* psdrx bearing / locate / pcpa-calibrate: the PCPA subcommands (docs/pcpa.md).
  * The math is in src/pcpa.c; this file holds the PCPA.json parser and the JSON-lines I/O. */
-#include <errno.h>
-#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "cli.h"
 #include "psdrx/json.h"
 #include "psdrx/numconv.h"
 #include "psdrx/pcpa.h"
-
-/* exit codes: the same values as sw_arm/cli/cli.h (kept local so that this file links
- * without the dispatcher) */
-enum {
-    EX_OK = 0,
-    EX_INTERNAL = 1,
-    EX_USAGE = 2,
-    EX_CONFIG = 3,
-    EX_IO = 4,
-    EX_RECORDS = 5,
-    EX_CALIB = 6,
-};
 
 typedef enum { METHOD_LS = 0, METHOD_FD = 1 } pcpa_method;
 
@@ -36,23 +23,6 @@ typedef struct {
     int robust;
     double inlier_deg;
 } pcpa_config;
-
-static FILE *open_file(const char *path, const char *mode, const char *cmd, const char *what)
-{
-    if (!strcmp(path, "-"))
-        return mode[0] == 'r' ? stdin : stdout;
-    FILE *f = fopen(path, mode);
-    if (!f)
-        fprintf(stderr, "psdrx %s: cannot open %s \"%s\": %s\n", cmd, what, path,
-                strerror(errno));
-    return f;
-}
-
-static void close_file(FILE *f)
-{
-    if (f && f != stdin && f != stdout && f != stderr)
-        fclose(f);
-}
 
 /* JSON integer in the signed 64-bit range (is_int) and its value (0 otherwise) */
 static int is_int(yyjson_val *v)
@@ -273,126 +243,40 @@ static void strip(char *line, ssize_t *len)
 }
 
 /* ---------------------------------------------------------------- shared command scaffolding
- * Every PCPA subcommand: the options -c/--config, -i/--input, -o/--output, -h/--help (bearing
- * and locate also --strict, -q/--quiet) plus its own; PCPA.json; the input and output streams;
- * a JSON-lines loop; the same end (read/write errors, summary, --strict, exit code). */
+ * Every PCPA subcommand: the cli.h options -c/--config (required), -i/--input, -o/--output
+ * (bearing and locate also --strict, -q/--quiet) plus its own; PCPA.json; a JSON-lines loop
+ * over the input; the cli_finish end. */
 typedef struct {
-    const char *name;                  /* "bearing", "locate", "pcpa-calibrate" */
-    void (*usage)(FILE *);
-    int records;                       /* 1: --strict / --quiet exist (per-line statuses) */
-    const char *cfg_path, *in_path, *out_path;
-    int quiet, strict;
+    cli_cmd cli;
     pcpa_config cfg;
-    FILE *in, *out;
     char *line;
     size_t cap;
     unsigned long long lineno;
 } pcpa_cmd;
 
-/* the command's own options: returns 0, or the exit code to stop with */
-typedef int (*pcpa_opt_fn)(void *ctx, int opt, const char *arg);
-
-#define PCPA_MAX_OPTS 16
-
-/* Parses argv: common options, then `extra` (NULL-terminated long options) and extra_short
- * (getopt short options, "" for none) through fn. Returns -1 to go on, or the exit code
- * (0 after --help, EX_USAGE). */
-static int cmd_args(pcpa_cmd *c, int argc, char **argv, const struct option *extra,
-                    const char *extra_short, pcpa_opt_fn fn, void *ctx)
-{
-    static const struct option common[] = {
-        {"config", required_argument, NULL, 'c'}, {"input", required_argument, NULL, 'i'},
-        {"output", required_argument, NULL, 'o'}, {"help", no_argument, NULL, 'h'},
-        {"strict", no_argument, NULL, 's'},       {"quiet", no_argument, NULL, 'q'}};
-    struct option all[PCPA_MAX_OPTS];
-    size_t k = 0, ncommon = c->records ? 6 : 4;
-    for (size_t i = 0; i < ncommon; i++)
-        all[k++] = common[i];
-    for (; extra && extra->name && k + 1 < PCPA_MAX_OPTS; extra++)
-        all[k++] = *extra;
-    all[k] = (struct option){NULL, 0, NULL, 0};
-    char shortopts[32];
-    snprintf(shortopts, sizeof shortopts, "%s%s", c->records ? "c:i:o:qh" : "c:i:o:h",
-             extra_short);
-    c->in_path = c->out_path = "-";
-    int o;
-    optind = 1;
-    while ((o = getopt_long(argc, argv, shortopts, all, NULL)) != -1) {
-        switch (o) {
-        case 'c': c->cfg_path = optarg; break;
-        case 'i': c->in_path = optarg; break;
-        case 'o': c->out_path = optarg; break;
-        case 's': c->strict = 1; break;
-        case 'q': c->quiet = 1; break;
-        case 'h': c->usage(stdout); return EX_OK;
-        case '?': c->usage(stderr); return EX_USAGE;
-        default: {
-            int rc = fn ? fn(ctx, o, optarg) : EX_USAGE;
-            if (rc)
-                return rc;
-        }
-        }
-    }
-    if (optind != argc || !c->cfg_path) {
-        fprintf(stderr, "psdrx %s: %s\n", c->name,
-                !c->cfg_path ? "--config is required" : "unexpected argument");
-        c->usage(stderr);
-        return EX_USAGE;
-    }
-    return -1;
-}
-
-/* a finite number option (> 0 when positive): 0, or EX_USAGE with a message */
-static int opt_number(const char *cmd, const char *opt, const char *arg, int positive,
-                      double *out)
-{
-    char *end;
-    double v = strtod(arg, &end);
-    if (*end || end == arg || !isfinite(v) || (positive && !(v > 0.0))) {
-        fprintf(stderr, "psdrx %s: --%s must be a number%s\n", cmd, opt, positive ? " > 0" : "");
-        return EX_USAGE;
-    }
-    *out = v;
-    return 0;
-}
-
-/* PCPA.json -> c->cfg; EX_CONFIG (message on stderr) or 0 */
+/* PCPA.json -> c->cfg; PSDRX_EXIT_CONFIG (message on stderr) or CLI_GO_ON */
 static int cmd_load(pcpa_cmd *c)
 {
     char err[512];
-    if (load_config(c->cfg_path, &c->cfg, err, sizeof err)) {
-        fprintf(stderr, "psdrx %s: config error: %s\n", c->name, err);
-        return EX_CONFIG;
+    if (load_config(c->cli.cfg_path, &c->cfg, err, sizeof err)) {
+        fprintf(stderr, "psdrx %s: config error: %s\n", c->cli.name, err);
+        return PSDRX_EXIT_CONFIG;
     }
-    return 0;
+    return CLI_GO_ON;
 }
 
-/* config-level error after loading: message, config freed, EX_CONFIG */
+/* config-level error after loading: message, config freed, PSDRX_EXIT_CONFIG */
 static int cmd_config_error(pcpa_cmd *c, const char *msg)
 {
-    fprintf(stderr, "psdrx %s: config error: %s\n", c->name, msg);
+    fprintf(stderr, "psdrx %s: config error: %s\n", c->cli.name, msg);
     free_config(&c->cfg);
-    return EX_CONFIG;
-}
-
-/* opens the input (and the output when want_out): 0 or EX_IO (message on stderr) */
-static int cmd_open(pcpa_cmd *c, int want_out)
-{
-    c->in = open_file(c->in_path, "r", c->name, "input");
-    if (c->in && want_out) {
-        c->out = open_file(c->out_path, "w", c->name, "output");
-        if (!c->out) {
-            close_file(c->in);
-            c->in = NULL;
-        }
-    }
-    return c->in ? 0 : EX_IO;
+    return PSDRX_EXIT_CONFIG;
 }
 
 /* next input line without its line end (NUL-terminated), or NULL at the end of the input */
 static char *cmd_next_line(pcpa_cmd *c, size_t *len)
 {
-    ssize_t n = getline(&c->line, &c->cap, c->in);
+    ssize_t n = getline(&c->line, &c->cap, c->cli.in);
     if (n < 0)
         return NULL;
     c->lineno++;
@@ -402,32 +286,14 @@ static char *cmd_next_line(pcpa_cmd *c, size_t *len)
     return c->line;
 }
 
-/* The common end: read error on the input, write error on the output, "N of M UNIT not ok",
- * streams closed, config freed, --strict. rc: the status so far. */
+/* cli_finish, then the line buffer and the config freed */
 static int cmd_finish(pcpa_cmd *c, int rc, unsigned long long nbad, unsigned long long total,
                       const char *unit)
 {
-    if (c->in && ferror(c->in) && rc == EX_OK) {
-        fprintf(stderr, "psdrx %s: read error on input \"%s\"\n", c->name, c->in_path);
-        rc = EX_IO;
-    }
+    rc = cli_finish(&c->cli, rc, nbad, total, unit);
     free(c->line);
     c->line = NULL;
-    if (c->out && (fflush(c->out) != 0 || ferror(c->out)) && rc == EX_OK) {
-        fprintf(stderr, "psdrx %s: write error on output \"%s\"\n", c->name, c->out_path);
-        rc = EX_IO;
-    }
-    if (nbad)
-        fprintf(stderr, "psdrx %s: %llu of %llu %s not ok\n", c->name, nbad, total, unit);
-    close_file(c->in);
-    if (c->out && c->out != stdout && fclose(c->out) != 0 && rc == EX_OK) {
-        fprintf(stderr, "psdrx %s: write error on output \"%s\"\n", c->name, c->out_path);
-        rc = EX_IO;
-    }
-    c->in = c->out = NULL;
     free_config(&c->cfg);
-    if (rc == EX_OK && c->strict && nbad)
-        rc = EX_RECORDS;
     return rc;
 }
 
@@ -504,31 +370,33 @@ static const char *parse_bearing_line(const char *line, size_t len, size_t n, do
 static int bearing_opt(void *ctx, int o, const char *arg)
 {
     if (o != 'm')
-        return EX_USAGE;
+        return PSDRX_EXIT_USAGE;
     *(const char **)ctx = arg;
-    return 0;
+    return CLI_GO_ON;
 }
 
-int psdrx_cmd_bearing(int argc, char **argv)
+int cmd_bearing(int argc, char **argv)
 {
     static const struct option extra[] = {{"method", required_argument, NULL, 'm'},
                                           {NULL, 0, NULL, 0}};
-    pcpa_cmd c = {.name = "bearing", .usage = bearing_usage, .records = 1};
+    pcpa_cmd c = {.cli = {.name = "bearing", .usage = bearing_usage,
+                          .common = CLI_CONFIG | CLI_NEED_CONFIG | CLI_INPUT | CLI_OUTPUT |
+                                    CLI_RECORDS}};
     const char *method_s = NULL;
-    int rc = cmd_args(&c, argc, argv, extra, "m:", bearing_opt, &method_s);
-    if (rc >= 0 || (rc = cmd_load(&c)) != 0)
+    int rc = cli_parse(&c.cli, argc, argv, extra, "m:", bearing_opt, &method_s);
+    if (rc != CLI_GO_ON || (rc = cmd_load(&c)) != CLI_GO_ON)
         return rc;
     if (method_s && parse_method(method_s, &c.cfg.method)) {
         fprintf(stderr, "psdrx bearing: --method must be ls or fd\n");
         free_config(&c.cfg);
-        return EX_USAGE;
+        return PSDRX_EXIT_USAGE;
     }
     if (c.cfg.method == METHOD_LS && !c.cfg.has_cal)
         return cmd_config_error(&c, "method ls needs \"calibration\" (build it with psdrx "
                                     "pcpa-calibrate)");
-    if (cmd_open(&c, 1)) {
+    if (cli_open_streams(&c.cli, 1, 1) != CLI_GO_ON) {
         free_config(&c.cfg);
-        return EX_IO;
+        return PSDRX_EXIT_IO;
     }
     const char *mname = c.cfg.method == METHOD_LS ? "ls" : "fd";
     if (c.cfg.method != METHOD_LS && c.cfg.has_cal && !c.cfg.cal.fd_ok)
@@ -566,20 +434,20 @@ int psdrx_cmd_bearing(int argc, char **argv)
         if (strcmp(st, "ok")) {
             nbad++;
             b = NAN;
-            if (!c.quiet)
+            if (!c.cli.quiet)
                 fprintf(stderr, "psdrx bearing: line %llu: %s: %s\n", c.lineno, st, msg);
         }
-        fputs("{\"t\": ", c.out);
-        put_num(c.out, has_t ? t : NAN);
+        fputs("{\"t\": ", c.cli.out);
+        put_num(c.cli.out, has_t ? t : NAN);
         if (has_b)
-            fprintf(c.out, ", \"beacon\": %lld", beacon);
+            fprintf(c.cli.out, ", \"beacon\": %lld", beacon);
         else
-            fputs(", \"beacon\": null", c.out);
-        fputs(", \"bearing_deg\": ", c.out);
-        put_num(c.out, b);
-        fprintf(c.out, ", \"method\": \"%s\", \"status\": \"%s\"}\n", mname, st);
+            fputs(", \"beacon\": null", c.cli.out);
+        fputs(", \"bearing_deg\": ", c.cli.out);
+        put_num(c.cli.out, b);
+        fprintf(c.cli.out, ", \"method\": \"%s\", \"status\": \"%s\"}\n", mname, st);
     }
-    return cmd_finish(&c, EX_OK, nbad, c.lineno, "lines");
+    return cmd_finish(&c, PSDRX_EXIT_OK, nbad, c.lineno, "lines");
 }
 
 /* ---------------------------------------------------------------- locate */
@@ -666,6 +534,7 @@ static int emit_instant(FILE *out, const instant *g, const pcpa_config *cfg, int
 }
 
 typedef struct {
+    const cli_cmd *cli;
     int robust;                        /* -1: the config's */
     double inlier;                     /* NaN: the config's */
 } locate_opts;
@@ -674,23 +543,25 @@ static int locate_opt(void *ctx, int o, const char *arg)
 {
     locate_opts *lo = ctx;
     switch (o) {
-    case 'r': lo->robust = 1; return 0;
-    case 'n': lo->robust = 0; return 0;
-    case 'd': return opt_number("locate", "inlier-deg", arg, 1, &lo->inlier);
-    default: return EX_USAGE;
+    case 'r': lo->robust = 1; return CLI_GO_ON;
+    case 'n': lo->robust = 0; return CLI_GO_ON;
+    case 'd': return cli_opt_number(lo->cli, "--inlier-deg", arg, 1, &lo->inlier);
+    default: return PSDRX_EXIT_USAGE;
     }
 }
 
-int psdrx_cmd_locate(int argc, char **argv)
+int cmd_locate(int argc, char **argv)
 {
     static const struct option extra[] = {{"robust", no_argument, NULL, 'r'},
                                           {"no-robust", no_argument, NULL, 'n'},
                                           {"inlier-deg", required_argument, NULL, 'd'},
                                           {NULL, 0, NULL, 0}};
-    pcpa_cmd c = {.name = "locate", .usage = locate_usage, .records = 1};
-    locate_opts lo = {-1, NAN};
-    int rc = cmd_args(&c, argc, argv, extra, "", locate_opt, &lo);
-    if (rc >= 0 || (rc = cmd_load(&c)) != 0)
+    pcpa_cmd c = {.cli = {.name = "locate", .usage = locate_usage,
+                          .common = CLI_CONFIG | CLI_NEED_CONFIG | CLI_INPUT | CLI_OUTPUT |
+                                    CLI_RECORDS}};
+    locate_opts lo = {&c.cli, -1, NAN};
+    int rc = cli_parse(&c.cli, argc, argv, extra, "", locate_opt, &lo);
+    if (rc != CLI_GO_ON || (rc = cmd_load(&c)) != CLI_GO_ON)
         return rc;
     if (c.cfg.nb < 3)
         return cmd_config_error(&c, "\"beacons\" must list >= 3 beacons");
@@ -698,9 +569,9 @@ int psdrx_cmd_locate(int argc, char **argv)
         c.cfg.robust = lo.robust;
     if (isfinite(lo.inlier))
         c.cfg.inlier_deg = lo.inlier;
-    if (cmd_open(&c, 1)) {
+    if (cli_open_streams(&c.cli, 1, 1) != CLI_GO_ON) {
         free_config(&c.cfg);
-        return EX_IO;
+        return PSDRX_EXIT_IO;
     }
     const pcpa_config *cfg = &c.cfg;
     unsigned long long nbad = 0, ninst = 0;
@@ -714,7 +585,7 @@ int psdrx_cmd_locate(int argc, char **argv)
         yyjson_val *root = yyjson_doc_get_root(doc);
         yyjson_val *jt = yyjson_obj_get(root, "t");
         if (!yyjson_is_obj(root) || !yyjson_is_num(jt)) {
-            if (!c.quiet)
+            if (!c.cli.quiet)
                 fprintf(stderr, "psdrx locate: line %llu: bad_json: needs an object with a "
                                 "numeric \"t\"; skipped\n",
                         c.lineno);
@@ -723,7 +594,7 @@ int psdrx_cmd_locate(int argc, char **argv)
         }
         double t = yyjson_get_num(jt);
         if (open && t != g.t) {
-            emit_instant(c.out, &g, cfg, c.quiet, &nbad);
+            emit_instant(c.cli.out, &g, cfg, c.cli.quiet, &nbad);
             ninst++;
             open = 0;
         }
@@ -754,7 +625,7 @@ int psdrx_cmd_locate(int argc, char **argv)
         if (!why && g.k >= PSDRX_PCPA_MAX_BEACONS)
             why = "too many beacons in one instant";
         if (why) {
-            if (!c.quiet)
+            if (!c.cli.quiet)
                 fprintf(stderr, "psdrx locate: line %llu: %s; skipped\n", c.lineno, why);
         } else {
             g.id[g.k] = cfg->id[bi];
@@ -766,10 +637,10 @@ int psdrx_cmd_locate(int argc, char **argv)
         yyjson_doc_free(doc);
     }
     if (open) {
-        emit_instant(c.out, &g, cfg, c.quiet, &nbad);
+        emit_instant(c.cli.out, &g, cfg, c.cli.quiet, &nbad);
         ninst++;
     }
-    return cmd_finish(&c, EX_OK, nbad, ninst, "instants");
+    return cmd_finish(&c, PSDRX_EXIT_OK, nbad, ninst, "instants");
 }
 
 /* ---------------------------------------------------------------- pcpa-calibrate */
@@ -798,6 +669,7 @@ static void calib_usage(FILE *o)
 }
 
 typedef struct {
+    const cli_cmd *cli;
     long m;
     double beacon_deg, max_gap;
 } calib_opts;
@@ -812,32 +684,34 @@ static int calib_opt(void *ctx, int o, const char *arg)
         if (*end || co->m < 3 || co->m > PSDRX_PCPA_MAX_M) {
             fprintf(stderr, "psdrx pcpa-calibrate: --m must be an integer in 3..%d\n",
                     PSDRX_PCPA_MAX_M);
-            return EX_USAGE;
+            return PSDRX_EXIT_USAGE;
         }
-        return 0;
-    case 'b': return opt_number("pcpa-calibrate", "beacon-deg", arg, 0, &co->beacon_deg);
-    case 'g': return opt_number("pcpa-calibrate", "max-gap-deg", arg, 1, &co->max_gap);
-    default: return EX_USAGE;
+        return CLI_GO_ON;
+    case 'b': return cli_opt_number(co->cli, "--beacon-deg", arg, 0, &co->beacon_deg);
+    case 'g': return cli_opt_number(co->cli, "--max-gap-deg", arg, 1, &co->max_gap);
+    default: return PSDRX_EXIT_USAGE;
     }
 }
 
-int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
+int cmd_pcpa_calibrate(int argc, char **argv)
 {
     static const struct option extra[] = {{"m", required_argument, NULL, 'M'},
                                           {"beacon-deg", required_argument, NULL, 'b'},
                                           {"max-gap-deg", required_argument, NULL, 'g'},
                                           {NULL, 0, NULL, 0}};
-    pcpa_cmd c = {.name = "pcpa-calibrate", .usage = calib_usage, .records = 0};
-    calib_opts co = {360, 0.0, 10.0};
-    int rc = cmd_args(&c, argc, argv, extra, "", calib_opt, &co);
-    if (rc >= 0 || (rc = cmd_load(&c)) != 0)
+    pcpa_cmd c = {.cli = {.name = "pcpa-calibrate", .usage = calib_usage,
+                          .common = CLI_CONFIG | CLI_NEED_CONFIG | CLI_INPUT | CLI_OUTPUT}};
+    calib_opts co = {&c.cli, 360, 0.0, 10.0};
+    int rc = cli_parse(&c.cli, argc, argv, extra, "", calib_opt, &co);
+    if (rc != CLI_GO_ON || (rc = cmd_load(&c)) != CLI_GO_ON)
         return rc;
     const long m = co.m;
     const double beacon_deg = co.beacon_deg, max_gap = co.max_gap;
     size_t n = c.cfg.n;
     free_config(&c.cfg);
-    if (cmd_open(&c, 0))
-        return EX_IO;
+    if (cli_open_streams(&c.cli, 1, 0) != CLI_GO_ON)
+        return PSDRX_EXIT_IO;
+    rc = PSDRX_EXIT_OK;
     size_t cap_n = 0, cnt = 0, len;
     double *bear = NULL, *vec = NULL;
     char *line;
@@ -863,7 +737,7 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
             if (!nb || !nv) {
                 yyjson_doc_free(doc);
                 fprintf(stderr, "psdrx pcpa-calibrate: out of memory\n");
-                rc = EX_INTERNAL;
+                rc = PSDRX_EXIT_INTERNAL;
                 break;
             }
             cap_n = nc;
@@ -881,7 +755,7 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
                     "\"v\": [%zu numbers]}\n",
                     c.lineno, n);
             yyjson_doc_free(doc);
-            rc = EX_CALIB;
+            rc = PSDRX_EXIT_CALIB;
             break;
         }
         bear[cnt] = yyjson_is_num(ja) ? beacon_deg - yyjson_get_num(ja)
@@ -891,7 +765,7 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
     }
     rc = cmd_finish(&c, rc, 0, 0, "lines"); /* input: read error, closed */
     double *r = NULL;
-    if (rc == EX_OK) {
+    if (rc == PSDRX_EXIT_OK) {
         r = malloc(n * (size_t)m * sizeof(double));
         double gap = NAN;
         psdrx_pcpa_status st =
@@ -903,25 +777,24 @@ int psdrx_cmd_pcpa_calibrate(int argc, char **argv)
             if (st == PSDRX_PCPA_E_CALIB_GAP)
                 fprintf(stderr, " (largest gap %.3f deg, --max-gap-deg %.3f)", gap, max_gap);
             fputc('\n', stderr);
-            rc = st == PSDRX_PCPA_E_NOMEM ? EX_INTERNAL : EX_CALIB;
+            rc = st == PSDRX_PCPA_E_NOMEM ? PSDRX_EXIT_INTERNAL : PSDRX_EXIT_CALIB;
         }
     }
-    if (rc == EX_OK) {
-        c.out = open_file(c.out_path, "w", c.name, "output");
-        if (!c.out) {
-            rc = EX_IO;
+    if (rc == PSDRX_EXIT_OK) {
+        if (cli_open_streams(&c.cli, 0, 1) != CLI_GO_ON) {
+            rc = PSDRX_EXIT_IO;
         } else {
-            fprintf(c.out, "{\"m\": %ld, \"n\": %zu, \"captures\": %zu, \"R\": [", m, n, cnt);
+            fprintf(c.cli.out, "{\"m\": %ld, \"n\": %zu, \"captures\": %zu, \"R\": [", m, n, cnt);
             for (size_t i = 0; i < n; i++) {
-                fputs(i ? ",\n  [" : "\n  [", c.out);
+                fputs(i ? ",\n  [" : "\n  [", c.cli.out);
                 for (long j = 0; j < m; j++) {
                     if (j)
-                        fputs(", ", c.out);
-                    put_num(c.out, r[i * (size_t)m + (size_t)j]);
+                        fputs(", ", c.cli.out);
+                    put_num(c.cli.out, r[i * (size_t)m + (size_t)j]);
                 }
-                fputc(']', c.out);
+                fputc(']', c.cli.out);
             }
-            fputs("]}\n", c.out);
+            fputs("]}\n", c.cli.out);
             rc = cmd_finish(&c, rc, 0, 0, "lines"); /* output: write error, closed */
         }
     }
