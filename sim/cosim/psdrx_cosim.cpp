@@ -5,7 +5,8 @@
 // transaction or waits for the interrupt, exactly as the PL would run beside the ARM. ADC
 // samples (a raw file of little-endian int16 quadruples [X1, X2, Y1, Y2] at 10 MS/s, written
 // by the scenario simulator) are driven onto psdrx_top's ADC pins through the same capture
-// logic the board uses. Protocol: docs/cosim_protocol.md.
+// logic the board uses. Protocol: docs/cosim_protocol.md (opcodes, statuses and frame layout
+// from sw_arm/include/psdrx/sock_proto.h).
 //
 // The record starts when the client enables the ADC capture (CTRL.ADC_EN); until then the
 // ADC outputs zero. With --beats FILE the harness writes every sample beat that entered
@@ -49,12 +50,10 @@
 #include "verilated.h"
 
 #include "cosim_pins.h"
+#include "psdrx/sock_proto.h"
 
 namespace {
 
-constexpr uint32_t kProtoVersion = 1;
-enum Op : uint32_t { OP_READ32 = 1, OP_WRITE32 = 2, OP_WAIT_IRQ = 3, OP_HELLO = 4 };
-enum Status : int32_t { ST_OK = 0, ST_SLVERR = 1, ST_TIMEOUT = 2, ST_BAD_REQUEST = 3, ST_END = 4 };
 
 constexpr uint64_t kCyclesPerMs = 100000;  // 100 MHz fabric clock
 constexpr uint64_t kBusTimeout = 10000;    // cycles before a bus transaction counts as hung
@@ -164,7 +163,7 @@ public:
                 const uint32_t resp = top_->s_axil_bresp;
                 tick();
                 top_->s_axil_bready = 0;
-                return resp == 0 ? ST_OK : ST_SLVERR;
+                return resp == 0 ? PSDRX_SOCK_ST_OK : PSDRX_SOCK_ST_SLVERR;
             }
             tick();
             if (cycle_ - start > kBusTimeout) return hung("write response", addr);
@@ -195,7 +194,7 @@ public:
                 tick();
                 top_->s_axil_rready = 0;
                 if (resp != 0) *data = 0;
-                return resp == 0 ? ST_OK : ST_SLVERR;
+                return resp == 0 ? PSDRX_SOCK_ST_OK : PSDRX_SOCK_ST_SLVERR;
             }
             tick();
             if (cycle_ - start > kBusTimeout) return hung("read data", addr);
@@ -203,7 +202,7 @@ public:
     }
 
     // Run until the level interrupt is asserted, the simulated timeout passes, or the sample
-    // record ends (then ST_END: no further results can come).
+    // record ends (then PSDRX_SOCK_ST_END: no further results can come).
     int32_t wait_irq(uint32_t timeout_ms) {
         const uint64_t limit = cycle_ + uint64_t(timeout_ms) * kCyclesPerMs;
         uint64_t end_at = 0;
@@ -212,14 +211,14 @@ public:
             // code period) before reporting the end of the record.
             if (input_ended()) {
                 if (!end_at) end_at = cycle_ + kEndGrace;
-                if (cycle_ >= end_at) return ST_END;
+                if (cycle_ >= end_at) return PSDRX_SOCK_ST_END;
             }
-            if (cycle_ >= limit) return ST_TIMEOUT;
+            if (cycle_ >= limit) return PSDRX_SOCK_ST_TIMEOUT;
             maybe_reset();
             // Run in bursts: the interrupt is checked every cycle inside tick().
             for (int i = 0; i < 64 && !irq_prev_; ++i) tick();
         }
-        return ST_OK;
+        return PSDRX_SOCK_ST_OK;
     }
 
 private:
@@ -251,7 +250,7 @@ private:
         top_->s_axil_awvalid = 0;
         top_->s_axil_wvalid = 0;
         top_->s_axil_arvalid = 0;
-        return ST_SLVERR;
+        return PSDRX_SOCK_ST_SLVERR;
     }
     void map_samples() {
         int fd = ::open(opt_.samples_path.c_str(), O_RDONLY);
@@ -319,14 +318,6 @@ bool write_full(int fd, const void* buf, size_t len) {
         len -= size_t(r);
     }
     return true;
-}
-
-uint32_t le32(const uint8_t* b) { return uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24; }
-void put_le32(uint8_t* b, uint32_t v) {
-    b[0] = uint8_t(v);
-    b[1] = uint8_t(v >> 8);
-    b[2] = uint8_t(v >> 16);
-    b[3] = uint8_t(v >> 24);
 }
 
 void usage(FILE* f) {
@@ -449,28 +440,29 @@ int main(int argc, char** argv) {
         ::setsockopt(cli, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
     }
     uint64_t n_req = 0;
-    uint8_t req[12];
+    uint8_t req[PSDRX_SOCK_REQ_BYTES];
     while (read_full(cli, req, sizeof req)) {
-        const uint32_t op = le32(req), addr = le32(req + 4), data = le32(req + 8);
-        int32_t st = ST_OK;
+        const uint32_t op = psdrx_sock_get32(req + PSDRX_SOCK_REQ_OP);
+        const uint32_t addr = psdrx_sock_get32(req + PSDRX_SOCK_REQ_ADDR);
+        const uint32_t data = psdrx_sock_get32(req + PSDRX_SOCK_REQ_DATA);
+        int32_t st = PSDRX_SOCK_ST_OK;
         uint32_t out = 0;
         switch (op) {
-        case OP_HELLO: out = kProtoVersion; break;
-        case OP_READ32:
-            st = (addr & 3u) ? ST_BAD_REQUEST : sim.read32(addr, &out);
+        case PSDRX_SOCK_OP_HELLO: out = PSDRX_SOCK_PROTO_VERSION; break;
+        case PSDRX_SOCK_OP_READ32:
+            st = (addr & 3u) ? int32_t(PSDRX_SOCK_ST_BAD_REQUEST) : sim.read32(addr, &out);
             break;
-        case OP_WRITE32:
-            st = (addr & 3u) ? ST_BAD_REQUEST : sim.write32(addr, data);
+        case PSDRX_SOCK_OP_WRITE32:
+            st = (addr & 3u) ? int32_t(PSDRX_SOCK_ST_BAD_REQUEST) : sim.write32(addr, data);
             break;
-        case OP_WAIT_IRQ:
+        case PSDRX_SOCK_OP_WAIT_IRQ:
             st = sim.wait_irq(data);
             out = uint32_t(sim.irq_count());
             break;
-        default: st = ST_BAD_REQUEST; break;
+        default: st = PSDRX_SOCK_ST_BAD_REQUEST; break;
         }
-        uint8_t resp[8];
-        put_le32(resp, uint32_t(st));
-        put_le32(resp + 4, out);
+        uint8_t resp[PSDRX_SOCK_RESP_BYTES];
+        psdrx_sock_pack_resp(resp, st, out);
         if (!write_full(cli, resp, sizeof resp)) break;
         ++n_req;
     }

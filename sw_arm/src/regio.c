@@ -18,16 +18,12 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "psdrx/sock_proto.h"
 #include "psdrx_regs.h"
 
 #define PSDRX_STR_(x) #x
 #define PSDRX_STR(x) PSDRX_STR_(x)
 
-#define SOCK_PROTO_VERSION 1u
-#define SOCK_OP_READ32 1u
-#define SOCK_OP_WRITE32 2u
-#define SOCK_OP_WAIT_IRQ 3u
-#define SOCK_OP_HELLO 4u
 /* wall-clock limit for one WAIT_IRQ answer (the simulated PL may be 1000x slower than real time) */
 #define SOCK_WAIT_GUARD_MS (30 * 60 * 1000)
 
@@ -246,11 +242,8 @@ static int open_devmem(psdrx_dev *d, const char *addr_s, const psdrx_dev_opts *o
 static int sock_xfer(psdrx_dev *d, uint32_t op, uint32_t addr, uint32_t data, int wait_ms,
                      int32_t *status, uint32_t *rdata)
 {
-    unsigned char q[12], r[8];
-    const uint32_t w[3] = {op, addr, data};
-    for (int i = 0; i < 3; i++)
-        for (int b = 0; b < 4; b++)
-            q[i * 4 + b] = (unsigned char)(w[i] >> (8 * b));
+    unsigned char q[PSDRX_SOCK_REQ_BYTES], r[PSDRX_SOCK_RESP_BYTES];
+    psdrx_sock_pack_req(q, op, addr, data);
     const long long deadline = now_ms() + wait_ms;
     if (d->stop && *d->stop)
         return seterr(d, PSDRX_DEV_E_INTR, "stop requested (signal)");
@@ -277,9 +270,9 @@ static int sock_xfer(psdrx_dev *d, uint32_t op, uint32_t addr, uint32_t data, in
         long long left = deadline - now_ms();
         if (left <= 0)
             return seterr(d, PSDRX_DEV_E_IO,
-                          "no complete response from the simulator within %d ms (%zu of 8 "
+                          "no complete response from the simulator within %d ms (%zu of %d "
                           "bytes)",
-                          wait_ms, off);
+                          wait_ms, off, PSDRX_SOCK_RESP_BYTES);
         struct pollfd p = {.fd = d->fd, .events = POLLIN};
         int pr = poll(&p, 1, poll_slice(d, left));
         if (d->stop && *d->stop)
@@ -298,24 +291,22 @@ static int sock_xfer(psdrx_dev *d, uint32_t op, uint32_t addr, uint32_t data, in
                           n < 0 ? strerror(errno) : "connection closed by the simulator");
         off += (size_t)n;
     }
-    uint32_t s = 0, v = 0;
-    for (int b = 0; b < 4; b++) {
-        s |= (uint32_t)r[b] << (8 * b);
-        v |= (uint32_t)r[4 + b] << (8 * b);
-    }
-    *status = (int32_t)s;
-    *rdata = v;
+    *status = (int32_t)psdrx_sock_get32(r + PSDRX_SOCK_RESP_STATUS);
+    *rdata = psdrx_sock_get32(r + PSDRX_SOCK_RESP_DATA);
     return PSDRX_DEV_OK;
 }
 
 static int sock_status(psdrx_dev *d, int32_t st, const char *what, uint32_t addr)
 {
     switch (st) {
-    case 0: return PSDRX_DEV_OK;
-    case 1: return seterr(d, PSDRX_DEV_E_BUS, "%s 0x%04x: SLVERR (unmapped address)", what, addr);
-    case 2: return seterr(d, PSDRX_DEV_E_TIMEOUT, "%s: timeout", what);
-    case 3: return seterr(d, PSDRX_DEV_E_PROTO, "%s 0x%04x: simulator says BAD_REQUEST", what, addr);
-    case 4: return seterr(d, PSDRX_DEV_E_EOF, "%s: the simulated PL's sample record ended", what);
+    case PSDRX_SOCK_ST_OK: return PSDRX_DEV_OK;
+    case PSDRX_SOCK_ST_SLVERR:
+        return seterr(d, PSDRX_DEV_E_BUS, "%s 0x%04x: SLVERR (unmapped address)", what, addr);
+    case PSDRX_SOCK_ST_TIMEOUT: return seterr(d, PSDRX_DEV_E_TIMEOUT, "%s: timeout", what);
+    case PSDRX_SOCK_ST_BAD_REQUEST:
+        return seterr(d, PSDRX_DEV_E_PROTO, "%s 0x%04x: simulator says BAD_REQUEST", what, addr);
+    case PSDRX_SOCK_ST_END:
+        return seterr(d, PSDRX_DEV_E_EOF, "%s: the simulated PL's sample record ended", what);
     default: return seterr(d, PSDRX_DEV_E_PROTO, "%s: unknown status %d", what, (int)st);
     }
 }
@@ -374,13 +365,14 @@ static int open_sock(psdrx_dev *d, const char *path)
         return crc;
     int32_t st;
     uint32_t ver;
-    int rc = sock_xfer(d, SOCK_OP_HELLO, 0, SOCK_PROTO_VERSION, d->response_ms, &st, &ver);
+    int rc = sock_xfer(d, PSDRX_SOCK_OP_HELLO, 0, PSDRX_SOCK_PROTO_VERSION, d->response_ms, &st,
+                       &ver);
     if (rc)
         return rc;
-    if (st != 0 || ver != SOCK_PROTO_VERSION)
+    if (st != PSDRX_SOCK_ST_OK || ver != PSDRX_SOCK_PROTO_VERSION)
         return seterr(d, PSDRX_DEV_E_PROTO,
                       "HELLO: status %d, protocol version %u (this program speaks %u)", (int)st,
-                      ver, SOCK_PROTO_VERSION);
+                      ver, PSDRX_SOCK_PROTO_VERSION);
     return PSDRX_DEV_OK;
 }
 
@@ -471,7 +463,7 @@ int psdrx_dev_read32(psdrx_dev *d, uint32_t off, uint32_t *val)
         break;
     case K_SOCK: {
         int32_t st;
-        if ((rc = sock_xfer(d, SOCK_OP_READ32, off, 0, d->response_ms, &st, &v)))
+        if ((rc = sock_xfer(d, PSDRX_SOCK_OP_READ32, off, 0, d->response_ms, &st, &v)))
             return rc;
         if ((rc = sock_status(d, st, "READ32", off)))
             return rc;
@@ -508,7 +500,7 @@ int psdrx_dev_write32(psdrx_dev *d, uint32_t off, uint32_t val)
     case K_SOCK: {
         int32_t st;
         uint32_t dummy;
-        if ((rc = sock_xfer(d, SOCK_OP_WRITE32, off, val, d->response_ms, &st, &dummy)))
+        if ((rc = sock_xfer(d, PSDRX_SOCK_OP_WRITE32, off, val, d->response_ms, &st, &dummy)))
             return rc;
         if ((rc = sock_status(d, st, "WRITE32", off)))
             return rc;
@@ -545,8 +537,9 @@ int psdrx_dev_wait_irq(psdrx_dev *d, int timeout_ms, uint32_t *count, uint32_t *
         int32_t st;
         /* The server counts the timeout in PL (simulated) time, which runs far slower than
          * real time: the wall-clock guard only catches a server that hangs. */
-        rc = sock_xfer(d, SOCK_OP_WAIT_IRQ, 0, (uint32_t)timeout_ms, SOCK_WAIT_GUARD_MS, &st, &c);
-        if (rc == PSDRX_DEV_OK && st == 2)
+        rc = sock_xfer(d, PSDRX_SOCK_OP_WAIT_IRQ, 0, (uint32_t)timeout_ms, SOCK_WAIT_GUARD_MS,
+                       &st, &c);
+        if (rc == PSDRX_DEV_OK && st == PSDRX_SOCK_ST_TIMEOUT)
             rc = seterr(d, PSDRX_DEV_E_TIMEOUT, "no interrupt within %d ms", timeout_ms);
         else if (rc == PSDRX_DEV_OK)
             rc = sock_status(d, st, "WAIT_IRQ", 0);

@@ -12,6 +12,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "psdrx/sock_proto.h"
 #include "psdrx_regs.h"
 
 static int io_all(int fd, unsigned char *b, size_t n, int rd)
@@ -26,17 +27,6 @@ static int io_all(int fd, unsigned char *b, size_t n, int rd)
         o += (size_t)k;
     }
     return 0;
-}
-
-static uint32_t le32(const unsigned char *b)
-{
-    return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
-}
-
-static void put32(unsigned char *b, uint32_t v)
-{
-    for (int i = 0; i < 4; i++)
-        b[i] = (unsigned char)(v >> (8 * i));
 }
 
 static int stopping(sock_server *s)
@@ -74,30 +64,32 @@ static int answer(sock_server *s, int fd, unsigned char *r, size_t n)
 
 static void serve(sock_server *s, int fd)
 {
-    unsigned char q[12], r[8];
+    unsigned char q[PSDRX_SOCK_REQ_BYTES], r[PSDRX_SOCK_RESP_BYTES];
     while (io_all(fd, q, sizeof q, 1) == 0) {
-        uint32_t op = le32(q), addr = le32(q + 4), data = le32(q + 8);
-        int32_t st = 0;
+        uint32_t op = psdrx_sock_get32(q + PSDRX_SOCK_REQ_OP);
+        uint32_t addr = psdrx_sock_get32(q + PSDRX_SOCK_REQ_ADDR);
+        uint32_t data = psdrx_sock_get32(q + PSDRX_SOCK_REQ_DATA);
+        int32_t st = PSDRX_SOCK_ST_OK;
         uint32_t out = 0;
         if (s->hostile == SOCK_HOSTILE_SILENT ||
-            (s->hostile == SOCK_HOSTILE_SILENT_WAIT && op == 3)) {
+            (s->hostile == SOCK_HOSTILE_SILENT_WAIT && op == PSDRX_SOCK_OP_WAIT_IRQ)) {
             hold(s, fd);
             break;
         }
         pthread_mutex_lock(&s->mu);
         s->n_requests++;
-        if (s->hostile == SOCK_HOSTILE_EMPTY_IRQ && op == 3) {
+        if (s->hostile == SOCK_HOSTILE_EMPTY_IRQ && op == PSDRX_SOCK_OP_WAIT_IRQ) {
             s->n_waits++;
             out = ++s->irq_count;
-        } else if (s->hostile == SOCK_HOSTILE_SCRATCH0 && op == 1 &&
+        } else if (s->hostile == SOCK_HOSTILE_SCRATCH0 && op == PSDRX_SOCK_OP_READ32 &&
                    addr == PSDRX_SCRATCH_OFFSET) {
             out = 0;
-        } else if (op == 4) {
+        } else if (op == PSDRX_SOCK_OP_HELLO) {
             out = (uint32_t)s->hello_version;
-        } else if (op == 1 || op == 2) {
+        } else if (op == PSDRX_SOCK_OP_READ32 || op == PSDRX_SOCK_OP_WRITE32) {
             if ((addr & 3u) || addr >= 0x8000u) {
-                st = 1;
-            } else if (op == 1) {
+                st = PSDRX_SOCK_ST_SLVERR;
+            } else if (op == PSDRX_SOCK_OP_READ32) {
                 if (addr == PSDRX_TONE_RES_SEQ_OFFSET)
                     s->tone_unread = 0;
                 if (addr == PSDRX_GOLD_RES_SEQ_OFFSET)
@@ -121,7 +113,7 @@ static void serve(sock_server *s, int fd)
             } else {
                 s->regs[addr / 4] = data;
             }
-        } else if (op == 3) {
+        } else if (op == PSDRX_SOCK_OP_WAIT_IRQ) {
             s->n_waits++;
             if (data > s->max_wait_ms)
                 s->max_wait_ms = data;
@@ -136,18 +128,14 @@ static void serve(sock_server *s, int fd)
             while (!s->irq_level && !s->stop)
                 if (pthread_cond_timedwait(&s->cv, &s->mu, &ts) == ETIMEDOUT)
                     break;
-            if (s->irq_level) {
-                out = s->irq_count;
-            } else {
-                st = 2;
-                out = s->irq_count;
-            }
+            if (!s->irq_level)
+                st = PSDRX_SOCK_ST_TIMEOUT;
+            out = s->irq_count;
         } else {
-            st = 3;
+            st = PSDRX_SOCK_ST_BAD_REQUEST;
         }
         pthread_mutex_unlock(&s->mu);
-        put32(r, (uint32_t)st);
-        put32(r + 4, out);
+        psdrx_sock_pack_resp(r, st, out);
         if (answer(s, fd, r, sizeof r) != 0)
             break;
     }
