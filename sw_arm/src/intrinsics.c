@@ -426,6 +426,105 @@ static void normal_eq(const double *J, const double *r, size_t m, size_t np, dou
             A[a * np + b] = A[b * np + a];
 }
 
+/* ---------------------------------------------------------------- Levenberg-Marquardt */
+
+/* A least-squares problem for lm_solve: m residuals res(ctx, p) of np parameters, their
+ * Jacobian jac(ctx, p) (row-major m x np; p may be changed during the call and restored; rp,
+ * rm: scratch of m) and the caller's scratch (pn, g, d: np; rn, rp, rm: m; J: m x np; A, Ad:
+ * np x np; piv: np). */
+typedef struct {
+    size_t np, m;
+    void (*res)(const void *ctx, const double *p, double *r);
+    void (*jac)(const void *ctx, double *p, double *J, double *rp, double *rm);
+    const void *ctx;
+    int max_iter;
+    double *pn, *rn, *rp, *rm, *J, *A, *Ad, *g, *d;
+    lapack_int *piv;
+} lm_problem;
+
+/* Levenberg-Marquardt from p (r: its residuals, *cost: their sum of squares) with damping
+ * lambda * diag(J^T J) (from 1e-3, x10 on a rejected or singular step, /10 down to 1e-12 on an
+ * accepted one) until a step gains less than 1e-18 * cost or changes every parameter by less
+ * than 1e-14 (1 + |p|), or max_iter iterations; then three Gauss-Newton steps to the
+ * stationary point J^T r = 0 (as the numpy reference). On return p, r and *cost are those of
+ * the optimum, A = J^T J and g = J^T r at it; returns the LM iterations run. */
+static int lm_solve(const lm_problem *lp, double *p, double *r, double *cost)
+{
+    const size_t np = lp->np, m = lp->m;
+    double lam = 1e-3;
+    int it;
+    for (it = 1; it <= lp->max_iter; it++) {
+        lp->jac(lp->ctx, p, lp->J, lp->rp, lp->rm);
+        normal_eq(lp->J, r, m, np, lp->A, lp->g);
+        int improved = 0;
+        double cn = *cost;
+        while (lam < 1e16) {
+            memcpy(lp->Ad, lp->A, np * np * sizeof *lp->A);
+            for (size_t a = 0; a < np; a++) {
+                lp->Ad[a * np + a] += lam * lp->A[a * np + a];
+                lp->d[a] = -lp->g[a];
+            }
+            if (LAPACKE_dgesv(LAPACK_ROW_MAJOR, (lapack_int)np, 1, lp->Ad, (lapack_int)np,
+                              lp->piv, lp->d, 1) != 0) {
+                lam *= 10.0;
+                continue;
+            }
+            for (size_t a = 0; a < np; a++)
+                lp->pn[a] = p[a] + lp->d[a];
+            lp->res(lp->ctx, lp->pn, lp->rn);
+            cn = sumsq(lp->rn, m);
+            if (cn <= *cost) {
+                improved = 1;
+                lam = fmax(lam / 10.0, 1e-12);
+                break;
+            }
+            lam *= 10.0;
+        }
+        if (!improved)
+            break;
+        double dec = *cost - cn;
+        memcpy(p, lp->pn, np * sizeof *p);
+        memcpy(r, lp->rn, m * sizeof *r);
+        *cost = cn;
+        int small = 1;
+        for (size_t a = 0; a < np; a++)
+            if (!(fabs(lp->d[a]) <= 1e-14 * (1.0 + fabs(p[a]))))
+                small = 0;
+        if (dec <= 1e-18 * *cost || small)
+            break;
+    }
+    if (it > lp->max_iter)
+        it = lp->max_iter;
+    for (int gn = 0; gn < 3; gn++) {
+        lp->jac(lp->ctx, p, lp->J, lp->rp, lp->rm);
+        normal_eq(lp->J, r, m, np, lp->A, lp->g);
+        for (size_t a = 0; a < np; a++)
+            lp->d[a] = -lp->g[a];
+        if (LAPACKE_dgesv(LAPACK_ROW_MAJOR, (lapack_int)np, 1, lp->A, (lapack_int)np, lp->piv,
+                          lp->d, 1) != 0)
+            break;
+        for (size_t a = 0; a < np; a++)
+            p[a] += lp->d[a];
+        lp->res(lp->ctx, p, r);
+        *cost = sumsq(r, m);
+    }
+    lp->jac(lp->ctx, p, lp->J, lp->rp, lp->rm);
+    normal_eq(lp->J, r, m, np, lp->A, lp->g);
+    return it;
+}
+
+/* lm_problem callbacks of the intrinsics fit */
+static void intr_res(const void *ctx, const double *p, double *r)
+{
+    residuals(ctx, p, r);
+}
+
+static void intr_jac(const void *ctx, double *p, double *J, double *rp, double *rm)
+{
+    const problem *pb = ctx;
+    jacobian(pb, p, 8 + (size_t)pb->nl + 6 * pb->nv, J, rp, rm);
+}
+
 psdrx_status psdrx_calibrate_intrinsics(size_t n, const double (*tpl)[2], size_t nv,
                                         const double (*impact)[2], double lx, double ly,
                                         int nonlin, double f0, psdrx_intrinsics *out,
@@ -483,8 +582,9 @@ psdrx_status psdrx_calibrate_intrinsics(size_t n, const double (*tpl)[2], size_t
     double *VT = malloc(np * np * sizeof *VT), *sup = malloc(np * sizeof *sup);
     double *bx = malloc(n * nv * PSDRX_N_NONLIN * sizeof *bx);
     double *by = malloc(n * nv * PSDRX_N_NONLIN * sizeof *by);
+    lapack_int *piv = malloc(np * sizeof *piv);
     if (!Hs || !p || !pn || !r || !rn || !rp || !rm || !J || !A || !Ad || !g || !d || !sv ||
-        !U || !VT || !sup || !bx || !by) {
+        !U || !VT || !sup || !bx || !by || !piv) {
         say(why, whylen, "out of memory");
         st = PSDRX_E_PARAM;
         goto done;
@@ -544,82 +644,12 @@ psdrx_status psdrx_calibrate_intrinsics(size_t n, const double (*tpl)[2], size_t
         psdrx_nonlin_fields(lx, ly, impact[i][0], impact[i][1], bx + i * PSDRX_N_NONLIN,
                             by + i * PSDRX_N_NONLIN);
     problem pb = {n, nv, nl, tpl, impact, bx, by};
+    const lm_problem lp = {np, m, intr_res, intr_jac, &pb, 200, pn, rn, rp, rm, J, A, Ad, g, d,
+                           piv};
     residuals(&pb, p, r);
-    double cost = sumsq(r, m), lam = 1e-3;
-    int it;
-    for (it = 1; it <= 200; it++) {
-        jacobian(&pb, p, np, J, rp, rm);
-        normal_eq(J, r, m, np, A, g);
-        int improved = 0;
-        double cn = cost;
-        while (lam < 1e16) {
-            memcpy(Ad, A, np * np * sizeof *A);
-            for (size_t a = 0; a < np; a++) {
-                Ad[a * np + a] += lam * A[a * np + a];
-                d[a] = -g[a];
-            }
-            lapack_int ipiv[PSDRX_INTR_MAX_PARAMS + 6 * 64];
-            lapack_int *piv = np <= sizeof ipiv / sizeof ipiv[0] ? ipiv
-                                                                  : malloc(np * sizeof *piv);
-            lapack_int info =
-                piv ? LAPACKE_dgesv(LAPACK_ROW_MAJOR, (lapack_int)np, 1, Ad, (lapack_int)np,
-                                    piv, d, 1)
-                    : -1;
-            if (piv != ipiv)
-                free(piv);
-            if (info != 0) {
-                lam *= 10.0;
-                continue;
-            }
-            for (size_t a = 0; a < np; a++)
-                pn[a] = p[a] + d[a];
-            residuals(&pb, pn, rn);
-            cn = sumsq(rn, m);
-            if (cn <= cost) {
-                improved = 1;
-                lam = fmax(lam / 10.0, 1e-12);
-                break;
-            }
-            lam *= 10.0;
-        }
-        if (!improved)
-            break;
-        double dec = cost - cn;
-        memcpy(p, pn, np * sizeof *p);
-        memcpy(r, rn, m * sizeof *r);
-        cost = cn;
-        int small = 1;
-        for (size_t a = 0; a < np; a++)
-            if (!(fabs(d[a]) <= 1e-14 * (1.0 + fabs(p[a]))))
-                small = 0;
-        if (dec <= 1e-18 * cost || small)
-            break;
-    }
-    if (it > 200)
-        it = 200;
-    /* polish: Gauss-Newton steps to the stationary point J^T r = 0 (the reference's) */
-    for (int gn = 0; gn < 3; gn++) {
-        jacobian(&pb, p, np, J, rp, rm);
-        normal_eq(J, r, m, np, A, g);
-        for (size_t a = 0; a < np; a++)
-            d[a] = -g[a];
-        lapack_int ipiv[PSDRX_INTR_MAX_PARAMS + 6 * 64];
-        lapack_int *piv = np <= sizeof ipiv / sizeof ipiv[0] ? ipiv : malloc(np * sizeof *piv);
-        lapack_int info = piv ? LAPACKE_dgesv(LAPACK_ROW_MAJOR, (lapack_int)np, 1, A,
-                                              (lapack_int)np, piv, d, 1)
-                              : -1;
-        if (piv != ipiv)
-            free(piv);
-        if (info != 0)
-            break;
-        for (size_t a = 0; a < np; a++)
-            p[a] += d[a];
-        residuals(&pb, p, r);
-        cost = sumsq(r, m);
-    }
+    double cost = sumsq(r, m);
+    const int it = lm_solve(&lp, p, r, &cost);
     /* covariance at the optimum: s^2 (J^T J)^-1 through the diagonally scaled matrix */
-    jacobian(&pb, p, np, J, rp, rm);
-    normal_eq(J, r, m, np, A, g);
     for (size_t a = 0; a < np; a++) {
         sup[a] = sqrt(A[a * np + a]);
         if (!(sup[a] > 0.0)) {
@@ -708,6 +738,7 @@ done:
     free(sup);
     free(bx);
     free(by);
+    free(piv);
     return st;
 }
 
@@ -728,17 +759,30 @@ static void pose_res(const psdrx_lens *l, size_t n, const double (*T)[2], const 
     }
 }
 
-static void pose_jac(const psdrx_lens *l, size_t n, const double (*T)[2], const double (*U)[2],
-                     double q[6], double *J, double *rp, double *rm)
+/* lm_problem callbacks of the pose refinement: q = Rodrigues vector, t */
+typedef struct {
+    const psdrx_lens *l;
+    size_t n;
+    const double (*T)[2], (*U)[2];
+} pose_problem;
+
+static void pose_lm_res(const void *ctx, const double *q, double *r)
 {
+    const pose_problem *pp = ctx;
+    pose_res(pp->l, pp->n, pp->T, pp->U, q, r);
+}
+
+static void pose_lm_jac(const void *ctx, double *q, double *J, double *rp, double *rm)
+{
+    const pose_problem *pp = ctx;
     for (int j = 0; j < 6; j++) {
         double h = 1e-4 * (1.0 + fabs(q[j])), q0 = q[j];
         q[j] = q0 + h;
-        pose_res(l, n, T, U, q, rp);
+        pose_lm_res(pp, q, rp);
         q[j] = q0 - h;
-        pose_res(l, n, T, U, q, rm);
+        pose_lm_res(pp, q, rm);
         q[j] = q0;
-        for (size_t i = 0; i < 2 * n; i++)
+        for (size_t i = 0; i < 2 * pp->n; i++)
             J[i * 6 + j] = (rp[i] - rm[i]) / (2.0 * h);
     }
 }
@@ -759,76 +803,26 @@ psdrx_status psdrx_refine_pose(const psdrx_lens *l, size_t n, const double (*T)[
         goto done;
     }
     double q[6], qn[6], A[36], Ad[36], g[6], d[6];
+    lapack_int piv[6];
+    const pose_problem pp = {l, n, T, U};
+    const lm_problem lp = {6, m, pose_lm_res, pose_lm_jac, &pp, 100, qn, rn, rp, rm, J, A, Ad,
+                           g, d, piv};
     rodrigues_inv((const double (*)[3])R, q);
     memcpy(q + 3, t, 3 * sizeof *t);
     pose_res(l, n, T, U, q, r);
-    double cost = sumsq(r, m), lam = 1e-3;
-    for (int it = 0; it < 100; it++) {
-        pose_jac(l, n, T, U, q, J, rp, rm);
-        normal_eq(J, r, m, 6, A, g);
-        int improved = 0;
-        double cn = cost;
-        while (lam < 1e16) {
-            lapack_int piv[6];
-            memcpy(Ad, A, sizeof A);
-            for (int a = 0; a < 6; a++) {
-                Ad[a * 6 + a] += lam * A[a * 6 + a];
-                d[a] = -g[a];
-            }
-            if (LAPACKE_dgesv(LAPACK_ROW_MAJOR, 6, 1, Ad, 6, piv, d, 1) != 0) {
-                lam *= 10.0;
-                continue;
-            }
-            for (int a = 0; a < 6; a++)
-                qn[a] = q[a] + d[a];
-            pose_res(l, n, T, U, qn, rn);
-            cn = sumsq(rn, m);
-            if (cn <= cost) {
-                improved = 1;
-                lam = fmax(lam / 10.0, 1e-12);
-                break;
-            }
-            lam *= 10.0;
-        }
-        if (!improved)
-            break;
-        double dec = cost - cn;
-        memcpy(q, qn, sizeof q);
-        memcpy(r, rn, m * sizeof *r);
-        cost = cn;
-        int small = 1;
-        for (int a = 0; a < 6; a++)
-            if (!(fabs(d[a]) <= 1e-14 * (1.0 + fabs(q[a]))))
-                small = 0;
-        if (dec <= 1e-18 * cost || small)
-            break;
-    }
-    for (int gn = 0; gn < 3; gn++) {
-        lapack_int piv[6];
-        pose_jac(l, n, T, U, q, J, rp, rm);
-        normal_eq(J, r, m, 6, A, g);
-        for (int a = 0; a < 6; a++)
-            d[a] = -g[a];
-        if (LAPACKE_dgesv(LAPACK_ROW_MAJOR, 6, 1, A, 6, piv, d, 1) != 0)
-            break;
-        for (int a = 0; a < 6; a++)
-            q[a] += d[a];
-        pose_res(l, n, T, U, q, r);
-    }
+    double cost = sumsq(r, m);
+    lm_solve(&lp, q, r, &cost);
     /* (J^T J)^-1 */
-    pose_jac(l, n, T, U, q, J, rp, rm);
-    normal_eq(J, r, m, 6, A, g);
     double Id[36] = {0};
     for (int a = 0; a < 6; a++)
         Id[a * 6 + a] = 1.0;
-    lapack_int piv[6];
     if (LAPACKE_dgesv(LAPACK_ROW_MAJOR, 6, 6, A, 6, piv, Id, 6) != 0) {
         st = PSDRX_E_DEGENERATE;
         goto done;
     }
     for (int a = 0; a < 36; a++)
         cov[a / 6][a % 6] = Id[a];
-    *s2 = m > 6 ? sumsq(r, m) / (double)(m - 6) : NAN;
+    *s2 = m > 6 ? cost / (double)(m - 6) : NAN;
     rodrigues(q, R);
     memcpy(t, q + 3, 3 * sizeof *t);
 done:
