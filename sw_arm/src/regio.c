@@ -311,6 +311,20 @@ static int sock_status(psdrx_dev *d, int32_t st, const char *what, uint32_t addr
     }
 }
 
+/* d->fd: a stream socket of family connected to sa; peer names it in the message */
+static int connect_stream(psdrx_dev *d, int family, const struct sockaddr *sa, socklen_t len,
+                          const char *peer)
+{
+    d->fd = socket(family, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (d->fd < 0)
+        return seterr(d, PSDRX_DEV_E_IO, "socket: %s", strerror(errno));
+    if (connect(d->fd, sa, len) != 0)
+        return seterr(d, PSDRX_DEV_E_IO, "cannot connect to %s: %s (is the co-simulation "
+                                         "running?)",
+                      peer, strerror(errno));
+    return PSDRX_DEV_OK;
+}
+
 /* sock:tcp:ADDR:PORT: a numeric IPv4 address and a port 1..65535 */
 static int connect_tcp(psdrx_dev *d, const char *hostport)
 {
@@ -328,13 +342,11 @@ static int connect_tcp(psdrx_dev *d, const char *hostport)
     if (inet_pton(AF_INET, host, &sa.sin_addr) != 1)
         return seterr(d, PSDRX_DEV_E_ARG, "sock:tcp: \"%s\" is not a numeric IPv4 address", host);
     sa.sin_port = htons((uint16_t)port);
-    d->fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (d->fd < 0)
-        return seterr(d, PSDRX_DEV_E_IO, "socket: %s", strerror(errno));
-    if (connect(d->fd, (struct sockaddr *)&sa, sizeof sa) != 0)
-        return seterr(d, PSDRX_DEV_E_IO, "cannot connect to tcp:%s: %s (is the co-simulation "
-                                         "running?)",
-                      hostport, strerror(errno));
+    char peer[256];
+    snprintf(peer, sizeof peer, "tcp:%.200s", hostport);
+    int rc = connect_stream(d, AF_INET, (const struct sockaddr *)&sa, sizeof sa, peer);
+    if (rc)
+        return rc;
     /* one small request at a time, each waiting for its response: no Nagle delay */
     int one = 1;
     setsockopt(d->fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
@@ -347,14 +359,7 @@ static int connect_unix(psdrx_dev *d, const char *path)
     if (strlen(path) >= sizeof sa.sun_path)
         return seterr(d, PSDRX_DEV_E_ARG, "socket path too long");
     strcpy(sa.sun_path, path);
-    d->fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (d->fd < 0)
-        return seterr(d, PSDRX_DEV_E_IO, "socket: %s", strerror(errno));
-    if (connect(d->fd, (struct sockaddr *)&sa, sizeof sa) != 0)
-        return seterr(d, PSDRX_DEV_E_IO, "cannot connect to %s: %s (is the co-simulation "
-                                         "running?)",
-                      path, strerror(errno));
-    return PSDRX_DEV_OK;
+    return connect_stream(d, AF_UNIX, (const struct sockaddr *)&sa, sizeof sa, path);
 }
 
 /* sock:PATH (UNIX socket) or sock:tcp:ADDR:PORT; then the HELLO handshake */
@@ -450,23 +455,31 @@ static int check_off(psdrx_dev *d, uint32_t off, const char *what)
     return PSDRX_DEV_OK;
 }
 
-int psdrx_dev_read32(psdrx_dev *d, uint32_t off, uint32_t *val)
+/* One 32-bit register access through any backend: a write of val, or a read into *out.
+ * Recorded to the trace (R/W lines) when it succeeds. */
+static int reg_access(psdrx_dev *d, int write, uint32_t off, uint32_t val, uint32_t *out)
 {
     int rc;
-    uint32_t v = 0;
+    uint32_t v = write ? val : 0;
     switch (d->kind) {
     case K_UIO:
     case K_DEVMEM:
-        if ((rc = check_off(d, off, "read")))
+        if ((rc = check_off(d, off, write ? "write" : "read")))
             return rc;
-        v = d->regs[off / 4];
+        if (write)
+            d->regs[off / 4] = val;
+        else
+            v = d->regs[off / 4];
         break;
     case K_SOCK: {
         int32_t st;
-        if ((rc = sock_xfer(d, PSDRX_SOCK_OP_READ32, off, 0, d->response_ms, &st, &v)))
+        uint32_t got;
+        if ((rc = sock_xfer(d, write ? PSDRX_SOCK_OP_WRITE32 : PSDRX_SOCK_OP_READ32, off,
+                            write ? val : 0, d->response_ms, &st, &got)) ||
+            (rc = sock_status(d, st, write ? "WRITE32" : "READ32", off)))
             return rc;
-        if ((rc = sock_status(d, st, "READ32", off)))
-            return rc;
+        if (!write)
+            v = got;
         break;
     }
     case K_REPLAY: {
@@ -474,53 +487,34 @@ int psdrx_dev_read32(psdrx_dev *d, uint32_t off, uint32_t *val)
         uint32_t a = 0, x = 0;
         if ((rc = replay_next(d, &op, &a, &x)))
             return rc;
-        if (op != 'R' || a != off)
-            return seterr(d, PSDRX_DEV_E_REPLAY,
-                          "trace line %lu: program reads 0x%04x, trace has %c 0x%04x",
-                          d->replay_line, off, op, a);
-        v = x;
-        break;
-    }
-    }
-    rec(d, "R 0x%04x 0x%08x\n", off, v);
-    *val = v;
-    return PSDRX_DEV_OK;
-}
-
-int psdrx_dev_write32(psdrx_dev *d, uint32_t off, uint32_t val)
-{
-    int rc;
-    switch (d->kind) {
-    case K_UIO:
-    case K_DEVMEM:
-        if ((rc = check_off(d, off, "write")))
-            return rc;
-        d->regs[off / 4] = val;
-        break;
-    case K_SOCK: {
-        int32_t st;
-        uint32_t dummy;
-        if ((rc = sock_xfer(d, PSDRX_SOCK_OP_WRITE32, off, val, d->response_ms, &st, &dummy)))
-            return rc;
-        if ((rc = sock_status(d, st, "WRITE32", off)))
-            return rc;
-        break;
-    }
-    case K_REPLAY: {
-        char op = 0;
-        uint32_t a = 0, x = 0;
-        if ((rc = replay_next(d, &op, &a, &x)))
-            return rc;
-        if (op != 'W' || a != off || x != val)
+        if (write && (op != 'W' || a != off || x != val))
             return seterr(d, PSDRX_DEV_E_REPLAY,
                           "trace line %lu: program writes 0x%08x to 0x%04x, trace has %c "
                           "0x%04x 0x%08x",
                           d->replay_line, val, off, op, a, x);
+        if (!write && (op != 'R' || a != off))
+            return seterr(d, PSDRX_DEV_E_REPLAY,
+                          "trace line %lu: program reads 0x%04x, trace has %c 0x%04x",
+                          d->replay_line, off, op, a);
+        if (!write)
+            v = x;
         break;
     }
     }
-    rec(d, "W 0x%04x 0x%08x\n", off, val);
+    rec(d, "%c 0x%04x 0x%08x\n", write ? 'W' : 'R', off, v);
+    if (out)
+        *out = v;
     return PSDRX_DEV_OK;
+}
+
+int psdrx_dev_read32(psdrx_dev *d, uint32_t off, uint32_t *val)
+{
+    return reg_access(d, 0, off, 0, val);
+}
+
+int psdrx_dev_write32(psdrx_dev *d, uint32_t off, uint32_t val)
+{
+    return reg_access(d, 1, off, val, NULL);
 }
 
 int psdrx_dev_wait_irq(psdrx_dev *d, int timeout_ms, uint32_t *count, uint32_t *missed)
