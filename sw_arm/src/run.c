@@ -278,6 +278,33 @@ static int seq_step(uint32_t seq, int *have, uint32_t *last, psdrx_run_stats *st
     return 1;
 }
 
+/* The line of agent a in the set ln: status NULL solves v (ok, a solver status, or
+ * adc_saturated with the position when sat says the window may hold clipped samples); a
+ * status given (no_signal, not_detected) is the line's. v NULL: a line without amplitudes. */
+static void emit_agent(const psdrx_config *cfg, unsigned a, const char *status, const double *v,
+                       int sat, int last, psdrx_emit_line *ln, psdrx_emit_fn emit, void *ctx,
+                       psdrx_run_stats *st, int *stop_req)
+{
+    psdrx_position pos;
+    if (!status) {
+        psdrx_status s = psdrx_solve(&cfg->model, v, &pos);
+        status = psdrx_status_name(s);
+        if (s == PSDRX_OK && sat) {
+            status = "adc_saturated";
+            st->saturated++;
+        }
+    }
+    st->positions++;
+    ln->agent = cfg->run.agent[a].id;
+    ln->status = status;
+    ln->pos = &pos;
+    ln->v = v;
+    ln->last = last;
+    if (emit(ctx, ln))
+        *stop_req = 1;
+    ln->pos = NULL;
+}
+
 static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c,
                    psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st, run_state *rs,
                    int *stop_req, char *err, size_t errlen)
@@ -344,27 +371,12 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         }
         /* no_signal: the floor-removed band power below min_snr_db over the noise floor the
          * noise-reference band measured in this band (without a noise band: no power) */
-        const char *status;
-        psdrx_position pos;
+        const char *status = NULL;
         if (!(sig > 0.0) || sig < thr * floor_p) {
             status = "no_signal";
             st->no_signal++;
-        } else {
-            psdrx_status s = psdrx_solve(&cfg->model, v, &pos);
-            status = psdrx_status_name(s);
-            if (s == PSDRX_OK && sat) {
-                status = "adc_saturated";
-                st->saturated++;
-            }
         }
-        st->positions++;
-        ln.agent = r->agent[a].id;
-        ln.status = status;
-        ln.pos = &pos;
-        ln.v = v;
-        ln.last = a == last_a;
-        if (emit(ctx, &ln))
-            *stop_req = 1;
+        emit_agent(cfg, a, status, v, sat, a == last_a, &ln, emit, ctx, st, stop_req);
     }
     return PSDRX_DEV_OK;
 }
@@ -397,36 +409,20 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, vo
         unsigned s = r->agent[a].slot;
         uint32_t det;
         RD(PSDRX_GOLD_RES_SLOT_DET_OFFSET(s), det);
-        psdrx_position pos;
-        const char *status;
         double v[4];
-        int have_v = 0;
         if (!(det & PSDRX_GOLD_RES_SLOT_DET_DETECT_MASK)) {
-            status = "not_detected";
             st->not_detected++;
-        } else {
-            have_v = 1;
-            for (unsigned ch = 0; ch < 4; ch++) {
-                int rc = read64(d, PSDRX_GOLD_RES_SLOT_MAG_LO_OFFSET(s, ch),
-                                PSDRX_GOLD_RES_SLOT_MAG_HI_OFFSET(s, ch), &v[ch], err, errlen);
-                if (rc)
-                    return rc;
-            }
-            psdrx_status ps = psdrx_solve(&cfg->model, v, &pos);
-            status = psdrx_status_name(ps);
-            if (ps == PSDRX_OK && sat) {
-                status = "adc_saturated";
-                st->saturated++;
-            }
+            emit_agent(cfg, a, "not_detected", NULL, sat, a == last_a, &ln, emit, ctx, st,
+                       stop_req);
+            continue;
         }
-        st->positions++;
-        ln.agent = r->agent[a].id;
-        ln.status = status;
-        ln.pos = &pos;
-        ln.v = have_v ? v : NULL;
-        ln.last = a == last_a;
-        if (emit(ctx, &ln))
-            *stop_req = 1;
+        for (unsigned ch = 0; ch < 4; ch++) {
+            int rc = read64(d, PSDRX_GOLD_RES_SLOT_MAG_LO_OFFSET(s, ch),
+                            PSDRX_GOLD_RES_SLOT_MAG_HI_OFFSET(s, ch), &v[ch], err, errlen);
+            if (rc)
+                return rc;
+        }
+        emit_agent(cfg, a, NULL, v, sat, a == last_a, &ln, emit, ctx, st, stop_req);
     }
     return PSDRX_DEV_OK;
 }
