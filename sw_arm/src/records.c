@@ -384,6 +384,8 @@ int psdrx_record_equal(const psdrx_record *a, const psdrx_record *b)
  * line is about 530 bytes, each number leaves PSDRX_NUM_ROOM); a smaller caller buffer gets a
  * copy when the line fits. */
 #define LIT(p, s) (memcpy((p), (s), sizeof(s) - 1), (p) += sizeof(s) - 1)
+/* the literal s, then the number d */
+#define LIT_NUM(p, s, d) (LIT(p, s), (p) = put_num((p), (d)))
 
 static inline char *put_num(char *p, double d)
 {
@@ -437,8 +439,7 @@ static char *put_head(char *p, const psdrx_record *rec)
     else
         LIT(p, "null");
     if (rec && rec->has_wall) {
-        LIT(p, ", \"wall\": ");
-        p = put_num(p, rec->wall);
+        LIT_NUM(p, ", \"wall\": ", rec->wall);
     }
     if (!rec || !rec->no_agent) {
         LIT(p, ", \"agent\": ");
@@ -486,25 +487,16 @@ size_t psdrx_format_result_ex(char *buf, size_t buflen, const psdrx_record *rec,
     char tmp[PSDRX_REC_LINE_MAX];
     char *room = buflen >= PSDRX_REC_LINE_MAX ? buf : tmp, *p = put_head(room, rec);
     if (has_position(status, pos)) {
-        LIT(p, ", \"x\": ");
-        p = put_num(p, pos->x);
-        LIT(p, ", \"y\": ");
-        p = put_num(p, pos->y);
-        LIT(p, ", \"z\": ");
-        p = put_num(p, pos->z);
-        LIT(p, ", \"theta_x\": ");
-        p = put_num(p, pos->theta_x);
-        LIT(p, ", \"theta_y\": ");
-        p = put_num(p, pos->theta_y);
-        LIT(p, ", \"impact\": [");
-        p = put_num(p, pos->impact_x);
-        LIT(p, ", ");
-        p = put_num(p, pos->impact_y);
+        LIT_NUM(p, ", \"x\": ", pos->x);
+        LIT_NUM(p, ", \"y\": ", pos->y);
+        LIT_NUM(p, ", \"z\": ", pos->z);
+        LIT_NUM(p, ", \"theta_x\": ", pos->theta_x);
+        LIT_NUM(p, ", \"theta_y\": ", pos->theta_y);
+        LIT_NUM(p, ", \"impact\": [", pos->impact_x);
+        LIT_NUM(p, ", ", pos->impact_y);
         if (with_meas) {
-            LIT(p, "], \"meas\": [");
-            p = put_num(p, pos->meas_x);
-            LIT(p, ", ");
-            p = put_num(p, pos->meas_y);
+            LIT_NUM(p, "], \"meas\": [", pos->meas_x);
+            LIT_NUM(p, ", ", pos->meas_y);
         }
         *p++ = ']';
     }
