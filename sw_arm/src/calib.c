@@ -8,22 +8,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Hartley normalisation: centroid to the origin, mean distance sqrt(2). */
+/* the Hartley normalisation of p as a matrix T: [[s, 0, -s cx], [0, s, -s cy], [0, 0, 1]] */
 static psdrx_status hartley(size_t n, const double (*p)[2], double T[3][3])
 {
-    double cx = 0.0, cy = 0.0, d = 0.0;
-    for (size_t i = 0; i < n; i++) {
-        cx += p[i][0];
-        cy += p[i][1];
-    }
-    cx /= (double)n;
-    cy /= (double)n;
-    for (size_t i = 0; i < n; i++)
-        d += hypot(p[i][0] - cx, p[i][1] - cy);
-    d /= (double)n;
-    if (!(d > 0.0) || !isfinite(d))
-        return PSDRX_E_DEGENERATE;
-    double s = sqrt(2.0) / d;
+    double s, cx, cy;
+    psdrx_status st = psdrx_dlt_norm(n, p, &s, &cx, &cy);
+    if (st != PSDRX_OK)
+        return st;
     memset(T, 0, sizeof(double[3][3]));
     T[0][0] = s;
     T[0][2] = -s * cx;
@@ -105,28 +96,12 @@ psdrx_status psdrx_calibrate_plane(const psdrx_lens *lens, size_t n,
     double Tt[3][3], Ti[3][3];
     if ((st = hartley(n, txy, Tt)) != PSDRX_OK || (st = hartley(n, (const double (*)[2])u, Ti)))
         goto done;
-    for (size_t i = 0; i < n; i++) {
-        double X = Tt[0][0] * txy[i][0] + Tt[0][2], Y = Tt[1][1] * txy[i][1] + Tt[1][2];
-        double x = Ti[0][0] * u[i][0] + Ti[0][2], y = Ti[1][1] * u[i][1] + Ti[1][2];
-        double r0[9] = {X, Y, 1, 0, 0, 0, -x * X, -x * Y, -x};
-        double r1[9] = {0, 0, 0, X, Y, 1, -y * X, -y * Y, -y};
-        memcpy(&a[(2 * i) * 9], r0, sizeof r0);
-        memcpy(&a[(2 * i + 1) * 9], r1, sizeof r1);
-    }
-    double s9[9], vt[81], superb[8];
-    lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)(2 * n), 9, a, 9,
-                                     s9, NULL, 1, vt, 9, superb);
-    if (info != 0) {
-        st = PSDRX_E_LAPACK;
-        goto done;
-    }
-    if (!(s9[7] > 1e-12 * s9[0])) {
-        st = PSDRX_E_DEGENERATE;
-        goto done;
-    }
+    for (size_t i = 0; i < n; i++)
+        psdrx_dlt_rows(a, i, Tt[0][0] * txy[i][0] + Tt[0][2], Tt[1][1] * txy[i][1] + Tt[1][2],
+                       Ti[0][0] * u[i][0] + Ti[0][2], Ti[1][1] * u[i][1] + Ti[1][2]);
     double Hn[3][3], H[3][3];
-    for (int i = 0; i < 9; i++)
-        Hn[i / 3][i % 3] = vt[8 * 9 + i];
+    if ((st = psdrx_dlt_solve(n, a, Hn)) != PSDRX_OK)
+        goto done;
     /* H = Ti^-1 Hn Tt */
     double Tiinv[3][3] = {{1.0 / Ti[0][0], 0, -Ti[0][2] / Ti[0][0]},
                           {0, 1.0 / Ti[1][1], -Ti[1][2] / Ti[1][1]},
@@ -171,7 +146,7 @@ psdrx_status psdrx_calibrate_plane(const psdrx_lens *lens, size_t n,
         q[i * 3 + 1] = r2v[i];
         q[i * 3 + 2] = r3v[i];
     }
-    info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'A', 'A', 3, 3, q, 3, sq, uq, 3, vq, 3, sup2);
+    lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'A', 'A', 3, 3, q, 3, sq, uq, 3, vq, 3, sup2);
     if (info != 0) {
         st = PSDRX_E_LAPACK;
         goto done;

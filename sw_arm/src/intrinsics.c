@@ -55,53 +55,68 @@ static int spread_ok(size_t n, const double (*p)[2])
     return sqrt(fmax(psdrx_spread_ratio(n, p), 0.0)) > 1e-9;
 }
 
+psdrx_status psdrx_dlt_norm(size_t n, const double (*p)[2], double *s, double *cx, double *cy)
+{
+    double mx = 0.0, my = 0.0, d = 0.0;
+    for (size_t i = 0; i < n; i++) {
+        mx += p[i][0];
+        my += p[i][1];
+    }
+    mx /= (double)n;
+    my /= (double)n;
+    for (size_t i = 0; i < n; i++)
+        d += hypot(p[i][0] - mx, p[i][1] - my);
+    d /= (double)n;
+    if (!(d > 0.0) || !isfinite(d))
+        return PSDRX_E_DEGENERATE;
+    *s = sqrt(2.0) / d;
+    *cx = mx;
+    *cy = my;
+    return PSDRX_OK;
+}
+
+void psdrx_dlt_rows(double *a, size_t i, double X, double Y, double x, double y)
+{
+    const double r[18] = {X, Y, 1, 0, 0, 0, -x * X, -x * Y, -x,
+                          0, 0, 0, X, Y, 1, -y * X, -y * Y, -y};
+    memcpy(&a[2 * i * 9], r, sizeof r);
+}
+
+psdrx_status psdrx_dlt_solve(size_t n, double *a, double Hn[3][3])
+{
+    double s9[9], vt[81], sup[8];
+    lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)(2 * n), 9, a, 9,
+                                     s9, NULL, 1, vt, 9, sup);
+    if (info != 0)
+        return PSDRX_E_LAPACK;
+    if (!(s9[7] > 1e-12 * s9[0]))
+        return PSDRX_E_DEGENERATE;
+    for (int i = 0; i < 9; i++)
+        Hn[i / 3][i % 3] = vt[8 * 9 + i];
+    return PSDRX_OK;
+}
+
 /* normalised DLT homography dst ~ H src (the reference's psdrx.calib.homography) */
 static psdrx_status homography(size_t n, const double (*src)[2], const double (*dst)[2],
                                double H[3][3])
 {
     double Ts[3], Td[3]; /* s, cx, cy */
-    const double (*pp[2])[2] = {src, dst};
-    for (int k = 0; k < 2; k++) {
-        double cx = 0, cy = 0, d = 0;
-        for (size_t i = 0; i < n; i++) {
-            cx += pp[k][i][0];
-            cy += pp[k][i][1];
-        }
-        cx /= (double)n;
-        cy /= (double)n;
-        for (size_t i = 0; i < n; i++)
-            d += hypot(pp[k][i][0] - cx, pp[k][i][1] - cy);
-        d /= (double)n;
-        if (!(d > 0.0))
-            return PSDRX_E_DEGENERATE;
-        double *T = k ? Td : Ts;
-        T[0] = sqrt(2.0) / d;
-        T[1] = cx;
-        T[2] = cy;
-    }
+    psdrx_status st;
+    if ((st = psdrx_dlt_norm(n, src, &Ts[0], &Ts[1], &Ts[2])) != PSDRX_OK ||
+        (st = psdrx_dlt_norm(n, dst, &Td[0], &Td[1], &Td[2])) != PSDRX_OK)
+        return st;
     double *a = malloc(2 * n * 9 * sizeof *a);
     if (!a)
         return PSDRX_E_PARAM;
-    for (size_t i = 0; i < n; i++) {
-        double X = Ts[0] * (src[i][0] - Ts[1]), Y = Ts[0] * (src[i][1] - Ts[2]);
-        double x = Td[0] * (dst[i][0] - Td[1]), y = Td[0] * (dst[i][1] - Td[2]);
-        double r0[9] = {X, Y, 1, 0, 0, 0, -x * X, -x * Y, -x};
-        double r1[9] = {0, 0, 0, X, Y, 1, -y * X, -y * Y, -y};
-        memcpy(&a[(2 * i) * 9], r0, sizeof r0);
-        memcpy(&a[(2 * i + 1) * 9], r1, sizeof r1);
-    }
-    double s9[9], vt[81], sup[8];
-    lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)(2 * n), 9, a, 9,
-                                     s9, NULL, 1, vt, 9, sup);
-    free(a);
-    if (info != 0)
-        return PSDRX_E_LAPACK;
-    if (!(s9[7] > 1e-12 * s9[0]))
-        return PSDRX_E_DEGENERATE;
-    /* H = Td^-1 Hn Ts, Ts = [[s,0,-s cx],[0,s,-s cy],[0,0,1]] */
+    for (size_t i = 0; i < n; i++)
+        psdrx_dlt_rows(a, i, Ts[0] * (src[i][0] - Ts[1]), Ts[0] * (src[i][1] - Ts[2]),
+                       Td[0] * (dst[i][0] - Td[1]), Td[0] * (dst[i][1] - Td[2]));
     double Hn[3][3], M[3][3];
-    for (int i = 0; i < 9; i++)
-        Hn[i / 3][i % 3] = vt[8 * 9 + i];
+    st = psdrx_dlt_solve(n, a, Hn);
+    free(a);
+    if (st != PSDRX_OK)
+        return st;
+    /* H = Td^-1 Hn Ts, Ts = [[s,0,-s cx],[0,s,-s cy],[0,0,1]] */
     double TsM[3][3] = {{Ts[0], 0, -Ts[0] * Ts[1]}, {0, Ts[0], -Ts[0] * Ts[2]}, {0, 0, 1}};
     double TdI[3][3] = {{1.0 / Td[0], 0, Td[1]}, {0, 1.0 / Td[0], Td[2]}, {0, 0, 1}};
     for (int i = 0; i < 3; i++)

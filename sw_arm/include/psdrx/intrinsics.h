@@ -48,6 +48,18 @@ const char *psdrx_intr_param_name(int i);
 void psdrx_nonlin_fields(double lx, double ly, double x, double y, double bx[PSDRX_N_NONLIN],
                          double by[PSDRX_N_NONLIN]);
 
+/* The normalised DLT homography (seed eq 6; the numpy reference psdrx.calib.homography) in
+ * three steps, shared by the plane calibration and the intrinsics fit:
+ * psdrx_dlt_norm: the Hartley normalisation of n points: centroid (*cx, *cy) and scale
+ *   *s = sqrt(2) / mean distance from it (PSDRX_E_DEGENERATE if the points coincide);
+ * psdrx_dlt_rows: rows 2i, 2i+1 of the 2n x 9 DLT matrix a for the normalised
+ *   correspondence (X, Y) -> (x, y);
+ * psdrx_dlt_solve: Hn, the unit-norm right singular vector of a with the smallest singular
+ *   value (a is overwritten; PSDRX_E_DEGENERATE below rank 8, PSDRX_E_LAPACK). */
+psdrx_status psdrx_dlt_norm(size_t n, const double (*p)[2], double *s, double *cx, double *cy);
+void psdrx_dlt_rows(double *a, size_t i, double X, double Y, double x, double y);
+psdrx_status psdrx_dlt_solve(size_t n, double *a, double Hn[3][3]);
+
 /* Calibrate from nv views of an n-point planar template: tpl[i] [mm] on the template,
  * impact[v * n + i] the measured point of LED i in view v [mm]. nonlin: also fit the PSD
  * correction; f0_mm: nominal focal length (scales the closed form only). Outputs: out,
