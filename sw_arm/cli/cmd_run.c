@@ -364,7 +364,7 @@ int cmd_run(int argc, char **argv)
         return PSDRX_EXIT_CONFIG;
     }
     psdrx_run_stats st;
-    emit_ctx ec; /* with its batch buffer (40 KiB) */
+    emit_ctx ec; /* with its batch buffer (RUN_BATCH_BYTES) */
     memset(&ec, 0, sizeof ec);
     ec.udp = -1;
     ec.raw = raw;

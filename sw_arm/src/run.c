@@ -107,7 +107,7 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
                  need);
         return PSDRX_RUN_E_CONFIG;
     }
-    /* TONE_HOP in decimated samples, TONE_WINDOW in hops (register map v1.2) */
+    /* TONE_HOP in decimated samples, TONE_WINDOW in hops (docs/regmap.md) */
     double hop_adc = r->hop_ms * 1e-3 * PSDRX_FS_HZ;
     double hop_dec = c->decim ? hop_adc / c->decim : 0.0;
     double hops = r->window_ms / r->hop_ms;

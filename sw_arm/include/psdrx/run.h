@@ -9,8 +9,8 @@
  * slot s: V_c = MAG[s][c] (already sqrt(I^2 + Q^2)); then the config's electrical calibration.
  * Time stamps, one per set: t = end of the set's window, (SEQ + K - 1) * hop / fs (tone, K hops
  * per window) minus the mean run.tone_delay of the bands the tone agents use, SEQ * (2^n - 1) *
- * 200 / fs (Gold), fs = 10 MS/s, plus the epoch after a PL restart; wall = CLOCK_REALTIME when
- * the set was read.
+ * (samples per chip) / fs (Gold), fs = 10 MS/s, plus the epoch after a PL restart; wall =
+ * CLOCK_REALTIME when the set was read.
  *
  * Fault statuses (docs/faults.md): a tone set whose floor-removed band power is below
  * run.min_snr_db over its noise floor is "no_signal"; a Gold slot without detection is
@@ -18,7 +18,7 @@
  * and cleared at every interrupt) is "adc_saturated" (position still computed); a PL that lost
  * its configuration (SCRATCH signature gone, or SEQ going backwards) gives one "pl_restart"
  * line (agent PSDRX_RUN_NO_AGENT), is reprogrammed and the run continues.
- * Register map v1.2: TONE_HOP = hop in decimated samples (hop_ms * fs / CAPS2.DECIM, whole),
+ * Register map (docs/regmap.md): TONE_HOP = hop in decimated samples (hop_ms * fs / CAPS2.DECIM, whole),
  * TONE_WINDOW = window_ms / hop_ms hops (1 .. 32), written while CTRL.TONE_EN = 0.
  */
 #ifndef PSDRX_RUN_H
@@ -39,8 +39,8 @@ extern "C" {
 /* agent argument of the emit callback for a line that concerns no agent (pl_restart) */
 #define PSDRX_RUN_NO_AGENT (-2147483647 - 1)
 /* upper bound of the PL's publish latency (last sample of a window -> SEQ), added to the
- * saturation interval; measured 81 cycles (tone) and 32.4 us (Gold n = 10), docs/tone_path.md
- * and docs/gold_path.md */
+ * saturation interval; the latencies themselves are measured on the RTL by `make test-tone`
+ * (tone path, docs/tone_path.md) and `make bench-gold` (Gold path, docs/gold_path.md) */
 #define PSDRX_RUN_PUBLISH_MARGIN_S 100e-6
 /* livelock bounds: this many interrupts in a row without a new result set (IRQ_STATUS and
  * SEQ unchanged), or this many PL restarts in a row without a result set between them, end
