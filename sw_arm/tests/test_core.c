@@ -10,6 +10,8 @@
 
 #include <cmocka.h>
 
+#include "test_util.h"
+
 #include "psdrx/core.h"
 
 static psdrx_model default_model(void)
@@ -27,16 +29,6 @@ static psdrx_model default_model(void)
     return m;
 }
 
-/* bilinear corner model of docs/architecture.md */
-static void split(double x, double y, double I, double v[4])
-{
-    double u = 2 * x / 9.0, w = 2 * y / 9.0;
-    v[0] = I / 4 * (1 - u) * (1 - w);
-    v[1] = I / 4 * (1 + u) * (1 + w);
-    v[2] = I / 4 * (1 + u) * (1 - w);
-    v[3] = I / 4 * (1 - u) * (1 + w);
-}
-
 static void close_rel(double a, double b, double rel)
 {
     double tol = rel * fmax(1.0, fabs(b));
@@ -51,7 +43,7 @@ static void test_impact_inverts_split(void **state)
     const double pts[][2] = {{0, 0}, {4.5, 4.5}, {-4.5, 4.5}, {1.25, -3.0}, {-2.2, -0.7}};
     for (size_t i = 0; i < sizeof pts / sizeof pts[0]; i++) {
         double v[4], x, y;
-        split(pts[i][0], pts[i][1], 3.7, v);
+        test_split(pts[i][0], pts[i][1], 3.7, v);
         assert_int_equal(psdrx_impact_point(&psd, v, &x, &y), PSDRX_OK);
         close_rel(x, pts[i][0], 1e-14);
         close_rel(y, pts[i][1], 1e-14);
@@ -162,7 +154,7 @@ static void test_solve_all_statuses(void **state)
     psdrx_model m = default_model();
     psdrx_position pos;
     double v[4];
-    split(1.6, -0.8, 1.0, v);
+    test_split(1.6, -0.8, 1.0, v);
     assert_int_equal(psdrx_solve(&m, v, &pos), PSDRX_OK);
     close_rel(pos.x, 2500 * 0.1, 1e-13);
     close_rel(pos.y, -2500 * 0.05, 1e-13);
@@ -177,14 +169,14 @@ static void test_solve_all_statuses(void **state)
     assert_int_equal(psdrx_solve(&m, off, &pos), PSDRX_E_OFF_SENSOR);
     psdrx_model md = m;
     md.lens.k1 = -2.0; /* rmax = 0.408, g(rmax) * f = 4.35 mm: corner 6.36 mm not reachable */
-    split(4.5, 4.5, 1.0, v);
+    test_split(4.5, 4.5, 1.0, v);
     assert_int_equal(psdrx_solve(&md, v, &pos), PSDRX_E_UNDISTORT);
     psdrx_model mp = m;
     mp.plane = (psdrx_plane){{1, 0, 0, -500}};
     assert_int_equal(psdrx_model_check(&mp), PSDRX_OK);
-    split(0.0, 1.0, 1.0, v);
+    test_split(0.0, 1.0, 1.0, v);
     assert_int_equal(psdrx_solve(&mp, v, &pos), PSDRX_E_PARALLEL);
-    split(-1.0, 1.0, 1.0, v);
+    test_split(-1.0, 1.0, 1.0, v);
     assert_int_equal(psdrx_solve(&mp, v, &pos), PSDRX_E_BEHIND);
     /* every status has a distinct name and a message */
     for (int s = 0; s < PSDRX_STATUS_COUNT; s++) {

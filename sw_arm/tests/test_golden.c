@@ -13,6 +13,8 @@
 
 #include <cmocka.h>
 
+#include "test_util.h"
+
 #include "psdrx/config.h"
 #include "psdrx/core.h"
 
@@ -25,17 +27,8 @@ static yyjson_doc *load(const char *name)
 {
     char p[4096];
     snprintf(p, sizeof p, "%s/%s", g_dir, name);
-    yyjson_read_err je;
-    yyjson_doc *r = yyjson_read_file(p, 0, NULL, &je);
-    if (!r)
-        fail_msg("cannot load %s: %s", p, je.msg);
-    return r;
+    return test_load_json(p);
 }
-
-/* for each element v (index i) of the array arr */
-#define ARR_FOREACH(arr, i, v)                                                                   \
-    for (yyjson_arr_iter it_##v = yyjson_arr_iter_with(arr);                                    \
-         (i = it_##v.idx, v = yyjson_arr_iter_next(&it_##v)) != NULL;)
 
 static double num(yyjson_val *o, const char *k)
 {

@@ -15,6 +15,8 @@
 
 #include <cmocka.h>
 
+#include "test_util.h"
+
 #include "cli.h"
 #include "psdrx/pcpa.h"
 
@@ -24,20 +26,6 @@
 static const char *g_dir;
 static yyjson_doc *g_doc;
 static yyjson_val *g_root;
-
-static yyjson_doc *load_path(const char *p)
-{
-    yyjson_read_err je;
-    yyjson_doc *r = yyjson_read_file(p, 0, NULL, &je);
-    if (!r)
-        fail_msg("cannot load %s: %s", p, je.msg);
-    return r;
-}
-
-/* for each element v (index i) of the array arr */
-#define ARR_FOREACH(arr, i, v)                                                                   \
-    for (yyjson_arr_iter it_##v = yyjson_arr_iter_with(arr);                                    \
-         (i = it_##v.idx, v = yyjson_arr_iter_next(&it_##v)) != NULL;)
 
 static void path_of(char *buf, size_t n, const char *name)
 {
@@ -514,7 +502,7 @@ static void test_cli_calibrate(void **state)
                              "--input", in, "--output", out, "--m", "72", "--beacon-deg", "30",
                              NULL),
                      0);
-    yyjson_doc *gotdoc = load_path(out);
+    yyjson_doc *gotdoc = test_load_json(out);
     yyjson_val *got = yyjson_doc_get_root(gotdoc);
     yyjson_val *exp = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "calib_expected");
     yyjson_val *r = yyjson_obj_get(got, "R");

@@ -18,6 +18,8 @@
 
 #include <cmocka.h>
 
+#include "test_util.h"
+
 #include "psdrx/config.h"
 #include "psdrx/run.h"
 #include "psdrx_regs.h"
@@ -74,15 +76,6 @@ static void spot(unsigned a, unsigned k, double *x, double *y)
     *y = 2.5 - 0.3 * k - 0.5 * a;
 }
 
-static void split(double x, double y, double amp, double v[4])
-{
-    double u = 2 * x / 9, w = 2 * y / 9;
-    v[0] = amp / 4 * (1 - u) * (1 - w);
-    v[1] = amp / 4 * (1 + u) * (1 + w);
-    v[2] = amp / 4 * (1 + u) * (1 - w);
-    v[3] = amp / 4 * (1 - u) * (1 + w);
-}
-
 typedef struct {
     sock_server *srv;
 } pub_arg;
@@ -96,7 +89,7 @@ static void *publisher(void *arg)
         for (unsigned a = 0; a < 2; a++) {
             double x, y, v[4];
             spot(a, k, &x, &y);
-            split(x, y, 4.0e5, v);
+            test_split(x, y, 4.0e5, v);
             unsigned band = a ? 2 : 0;
             for (unsigned c = 0; c < 4; c++)
                 ss[band * 4 + c] = (uint64_t)llround(v[c] * v[c]) + noise;
@@ -116,7 +109,7 @@ static void *publisher(void *arg)
             uint64_t mag[16] = {0};
             double x, y, v[4];
             spot(2, k, &x, &y);
-            split(x, y, 7.0e8, v);
+            test_split(x, y, 7.0e8, v);
             for (unsigned c = 0; c < 4; c++)
                 mag[4 + c] = (uint64_t)llround(v[c]);
             sock_server_publish_gold(s, k / 4, mag, 4, k == 8 ? 0u : 2u);
@@ -297,12 +290,12 @@ static void tone_set(sock_server *s, unsigned seq, unsigned k, double snr_db_a0)
         if (a == 0 && snr_db_a0 > -900.0) {
             /* sum_c v_c^2 = 10^(snr/10) * 4 NOISE: amp^2 / 16 * sum of squared fractions */
             double fr[4], q = 0;
-            split(x, y, 1.0, fr);
+            test_split(x, y, 1.0, fr);
             for (unsigned c = 0; c < 4; c++)
                 q += fr[c] * fr[c];
             amp = snr_db_a0 < 0 ? 0.0 : sqrt(pow(10.0, snr_db_a0 / 10.0) * 4 * NOISE / q);
         }
-        split(x, y, amp, v);
+        test_split(x, y, amp, v);
         unsigned band = a ? 2 : 0;
         for (unsigned c = 0; c < 4; c++)
             ss[band * 4 + c] = (uint64_t)llround(v[c] * v[c] + NOISE);
@@ -317,7 +310,7 @@ static void gold_set(sock_server *s, unsigned g)
     uint64_t mag[16] = {0};
     double x, y, v[4];
     spot(2, g, &x, &y);
-    split(x, y, 7.0e8, v);
+    test_split(x, y, 7.0e8, v);
     for (unsigned c = 0; c < 4; c++)
         mag[4 + c] = (uint64_t)llround(v[c]);
     sock_server_publish_gold(s, g, mag, 4, 2u);
