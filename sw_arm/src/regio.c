@@ -405,8 +405,14 @@ static int replay_getline(psdrx_dev *d, char *line, size_t size)
     return 1;
 }
 
-/* next non-comment line of the trace: op char, addr, data */
-static int replay_next(psdrx_dev *d, char *op, uint32_t *a, uint32_t *v)
+/* one trace line: R addr data | W addr data | I count | T */
+typedef struct {
+    char op;
+    uint32_t a, x;
+} trace_line;
+
+/* next non-comment line of the trace into *t */
+static int replay_next(psdrx_dev *d, trace_line *t)
 {
     char line[PSDRX_REPLAY_LINE_MAX + 1];
     int got;
@@ -424,9 +430,9 @@ static int replay_next(psdrx_dev *d, char *op, uint32_t *a, uint32_t *v)
             y > 0xffffffffULL)
             return seterr(d, PSDRX_DEV_E_REPLAY, "trace line %lu: malformed \"%.40s\"",
                           d->replay_line, p);
-        *op = c;
-        *a = (uint32_t)x;
-        *v = (uint32_t)y;
+        t->op = c;
+        t->a = (uint32_t)x;
+        t->x = (uint32_t)y;
         return PSDRX_DEV_OK;
     }
     if (got < 0)
@@ -483,21 +489,20 @@ static int reg_access(psdrx_dev *d, int write, uint32_t off, uint32_t val, uint3
         break;
     }
     case K_REPLAY: {
-        char op = 0;
-        uint32_t a = 0, x = 0;
-        if ((rc = replay_next(d, &op, &a, &x)))
+        trace_line t = {0, 0, 0};
+        if ((rc = replay_next(d, &t)))
             return rc;
-        if (write && (op != 'W' || a != off || x != val))
+        if (write && (t.op != 'W' || t.a != off || t.x != val))
             return seterr(d, PSDRX_DEV_E_REPLAY,
                           "trace line %lu: program writes 0x%08x to 0x%04x, trace has %c "
                           "0x%04x 0x%08x",
-                          d->replay_line, val, off, op, a, x);
-        if (!write && (op != 'R' || a != off))
+                          d->replay_line, val, off, t.op, t.a, t.x);
+        if (!write && (t.op != 'R' || t.a != off))
             return seterr(d, PSDRX_DEV_E_REPLAY,
                           "trace line %lu: program reads 0x%04x, trace has %c 0x%04x",
-                          d->replay_line, off, op, a);
+                          d->replay_line, off, t.op, t.a);
         if (!write)
-            v = x;
+            v = t.x;
         break;
     }
     }
@@ -540,18 +545,17 @@ int psdrx_dev_wait_irq(psdrx_dev *d, int timeout_ms, uint32_t *count, uint32_t *
         break;
     }
     case K_REPLAY: {
-        char op = 0;
-        uint32_t a = 0, x = 0;
-        if ((rc = replay_next(d, &op, &a, &x)))
+        trace_line t = {0, 0, 0};
+        if ((rc = replay_next(d, &t)))
             return rc;
-        if (op == 'T')
+        if (t.op == 'T')
             rc = seterr(d, PSDRX_DEV_E_TIMEOUT, "no interrupt within %d ms (trace)", timeout_ms);
-        else if (op != 'I')
+        else if (t.op != 'I')
             return seterr(d, PSDRX_DEV_E_REPLAY,
                           "trace line %lu: program waits for the interrupt, trace has %c 0x%04x",
-                          d->replay_line, op, a);
+                          d->replay_line, t.op, t.a);
         else
-            c = a;
+            c = t.a;
         break;
     }
     default:
