@@ -231,6 +231,23 @@ done:
     return st;
 }
 
+/* channel c of n records: mean, variance (two-pass, ddof 0 as numpy's var) and mean square */
+static void channel_moments(size_t n, const double (*x)[PSDRX_NCH], int c, double *mean,
+                            double *var, double *msq)
+{
+    double m = 0.0, v = 0.0, ms = 0.0;
+    for (size_t i = 0; i < n; i++)
+        m += x[i][c];
+    m /= (double)n;
+    for (size_t i = 0; i < n; i++) {
+        v += (x[i][c] - m) * (x[i][c] - m);
+        ms += x[i][c] * x[i][c];
+    }
+    *mean = m;
+    *var = v / (double)n;
+    *msq = ms / (double)n;
+}
+
 psdrx_status psdrx_electrical_from_captures(size_t nd, const double (*dark)[PSDRX_NCH],
                                             size_t nf, const double (*flat)[PSDRX_NCH],
                                             psdrx_capture_mode mode, psdrx_electrical *out,
@@ -250,26 +267,9 @@ psdrx_status psdrx_electrical_from_captures(size_t nd, const double (*dark)[PSDR
                 return PSDRX_E_NONFINITE;
     double F[PSDRX_NCH], md[PSDRX_NCH], vd[PSDRX_NCH], msd[PSDRX_NCH], meanF = 0.0;
     for (int c = 0; c < PSDRX_NCH; c++) {
-        /* two-pass mean / variance (ddof 0, as numpy's var) */
-        double m = 0.0, v = 0.0, ms = 0.0, mf = 0.0, vf = 0.0, msf = 0.0;
-        for (size_t i = 0; i < nd; i++)
-            m += dark[i][c];
-        m /= (double)nd;
-        for (size_t i = 0; i < nd; i++) {
-            v += (dark[i][c] - m) * (dark[i][c] - m);
-            ms += dark[i][c] * dark[i][c];
-        }
-        v /= (double)nd;
-        ms /= (double)nd;
-        for (size_t i = 0; i < nf; i++)
-            mf += flat[i][c];
-        mf /= (double)nf;
-        for (size_t i = 0; i < nf; i++) {
-            vf += (flat[i][c] - mf) * (flat[i][c] - mf);
-            msf += flat[i][c] * flat[i][c];
-        }
-        vf /= (double)nf;
-        msf /= (double)nf;
+        double m, v, ms, mf, vf, msf;
+        channel_moments(nd, dark, c, &m, &v, &ms);
+        channel_moments(nf, flat, c, &mf, &vf, &msf);
         md[c] = m;
         vd[c] = v;
         msd[c] = ms;
