@@ -156,18 +156,9 @@ public:
             if (w_hs) { w = true; top_->s_axil_wvalid = 0; }
             if (cycle_ - start > kBusTimeout) return hung("write", addr);
         }
-        for (;;) {
-            top_->clk = 0;
-            top_->eval();
-            if (top_->s_axil_bvalid) {
-                const uint32_t resp = top_->s_axil_bresp;
-                tick();
-                top_->s_axil_bready = 0;
-                return resp == 0 ? PSDRX_SOCK_ST_OK : PSDRX_SOCK_ST_SLVERR;
-            }
-            tick();
-            if (cycle_ - start > kBusTimeout) return hung("write response", addr);
-        }
+        return response([this] { return top_->s_axil_bvalid != 0; },
+                        [this] { return uint32_t(top_->s_axil_bresp); }, top_->s_axil_bready, start,
+                        "write response", addr);
     }
 
     int32_t read32(uint32_t addr, uint32_t* data) {
@@ -185,20 +176,13 @@ public:
             if (ar_hs) { top_->s_axil_arvalid = 0; break; }
             if (cycle_ - start > kBusTimeout) return hung("read", addr);
         }
-        for (;;) {
-            top_->clk = 0;
-            top_->eval();
-            if (top_->s_axil_rvalid) {
-                *data = top_->s_axil_rdata;
-                const uint32_t resp = top_->s_axil_rresp;
-                tick();
-                top_->s_axil_rready = 0;
-                if (resp != 0) *data = 0;
-                return resp == 0 ? PSDRX_SOCK_ST_OK : PSDRX_SOCK_ST_SLVERR;
-            }
-            tick();
-            if (cycle_ - start > kBusTimeout) return hung("read data", addr);
-        }
+        return response([this] { return top_->s_axil_rvalid != 0; },
+                        [this, data] {
+                            const uint32_t resp = top_->s_axil_rresp;
+                            *data = resp == 0 ? uint32_t(top_->s_axil_rdata) : 0u;
+                            return resp;
+                        },
+                        top_->s_axil_rready, start, "read data", addr);
     }
 
     // Run until the level interrupt is asserted, the simulated timeout passes, or the sample
@@ -222,6 +206,25 @@ public:
     }
 
 private:
+    // The response channel of a transaction started at cycle start: a tick per cycle until
+    // valid(); take() reads the response (BRESP / RRESP, and the data) before the handshake's
+    // tick, then ready drops. OK or SLVERR; hung() after kBusTimeout cycles.
+    template <class Valid, class Take, class Ready>
+    int32_t response(Valid valid, Take take, Ready& ready, uint64_t start, const char* what, uint32_t addr) {
+        for (;;) {
+            top_->clk = 0;
+            top_->eval();
+            if (valid()) {
+                const uint32_t resp = take();
+                tick();
+                ready = 0;
+                return resp == 0 ? PSDRX_SOCK_ST_OK : PSDRX_SOCK_ST_SLVERR;
+            }
+            tick();
+            if (cycle_ - start > kBusTimeout) return hung(what, addr);
+        }
+    }
+
     void idle() {
         for (uint64_t i = 0; i < opt_.idle_cycles; ++i) tick();
         maybe_reset();
