@@ -23,6 +23,7 @@ int cli_parse(cli_cmd *c, int argc, char **argv, const struct option *extra,
                   {CLI_RECORDS, {"strict", no_argument, NULL, 's'}, ""},
                   {CLI_RECORDS, {"quiet", no_argument, NULL, 'q'}, "q"},
                   {0, {"help", no_argument, NULL, 'h'}, "h"}};
+    const char *xs = extra_short ? extra_short : "";
     struct option all[CLI_MAX_OPTS + 1];
     char shortopts[2 * CLI_MAX_OPTS + 1] = "";
     size_t k = 0;
@@ -32,15 +33,17 @@ int cli_parse(cli_cmd *c, int argc, char **argv, const struct option *extra,
             strcat(shortopts, common[i].shortopt);
         }
     for (; extra && extra->name; extra++) {
-        if (k == CLI_MAX_OPTS || strlen(shortopts) + strlen(extra_short) >= sizeof shortopts) {
-            fprintf(stderr, "psdrx %s: internal error: more than %d options\n", c->name,
-                    CLI_MAX_OPTS);
-            return PSDRX_EXIT_INTERNAL;
-        }
+        if (k == CLI_MAX_OPTS)
+            break;
         all[k++] = *extra;
     }
+    if ((extra && extra->name) || strlen(shortopts) + strlen(xs) >= sizeof shortopts) {
+        fprintf(stderr, "psdrx %s: internal error: more than %d options\n", c->name,
+                CLI_MAX_OPTS);
+        return PSDRX_EXIT_INTERNAL;
+    }
     all[k] = (struct option){NULL, 0, NULL, 0};
-    strcat(shortopts, extra_short ? extra_short : "");
+    strcat(shortopts, xs);
     if (c->common & CLI_INPUT)
         c->in_path = "-";
     if (c->common & CLI_OUTPUT)
