@@ -115,6 +115,11 @@ struct psdrx_mqtt {
     atomic_int connected;
     atomic_ullong handed, written, dropped, connects, disconnects;
     atomic_ullong sets;                     /* position messages handed over */
+    /* the library's last error line (TLS: OpenSSL's reason), for the one message per failed
+     * connection streak; written by the log callback, read by the network thread */
+    pthread_mutex_t logmu;
+    char last_err[256];
+    int reported;                           /* network thread only */
 };
 
 int psdrx_mqtt_available(void) { return 1; }
@@ -276,6 +281,7 @@ static void on_connect(struct mosquitto *mosq, void *obj, int rc)
     }
     atomic_fetch_add(&m->connects, 1);
     atomic_store(&m->connected, 1);
+    m->reported = 0;
     pthread_mutex_lock(&m->mu);
     publish_status_locked(m);
     pthread_mutex_unlock(&m->mu);
@@ -288,6 +294,34 @@ static void on_disconnect(struct mosquitto *mosq, void *obj, int rc)
     psdrx_mqtt *m = obj;
     if (atomic_exchange(&m->connected, 0))
         atomic_fetch_add(&m->disconnects, 1);
+}
+
+static void on_log(struct mosquitto *mosq, void *obj, int level, const char *str)
+{
+    (void)mosq;
+    psdrx_mqtt *m = obj;
+    if (!(level & MOSQ_LOG_ERR) || !str)
+        return;
+    pthread_mutex_lock(&m->logmu);
+    snprintf(m->last_err, sizeof m->last_err, "%s", str);
+    pthread_mutex_unlock(&m->logmu);
+}
+
+/* once per streak of failed connections (reset by a successful connect): what failed, with
+ * the library's reason (a TLS certificate that does not verify against the CA file, ...) */
+static void report_failure(psdrx_mqtt *m, int rc)
+{
+    if (m->reported)
+        return;
+    m->reported = 1;
+    char why[256];
+    pthread_mutex_lock(&m->logmu);
+    snprintf(why, sizeof why, "%s", m->last_err);
+    m->last_err[0] = '\0';
+    pthread_mutex_unlock(&m->logmu);
+    fprintf(stderr, "psdrx run: MQTT %s:%d: no connection: %s%s%s%s; sets are dropped, "
+            "retrying with back-off\n", m->host, m->port, mosquitto_strerror(rc),
+            why[0] ? " (" : "", why, why[0] ? ")" : "");
 }
 
 static void on_publish(struct mosquitto *mosq, void *obj, int mid)
@@ -320,8 +354,7 @@ static void *net_thread(void *arg)
                            : mosquitto_reconnect_async(m->mosq);
             if (rc != MOSQ_ERR_SUCCESS) {
                 if (first && rc != MOSQ_ERR_ERRNO)
-                    fprintf(stderr, "psdrx run: MQTT %s:%d: %s (retrying)\n", m->host, m->port,
-                            mosquitto_strerror(rc));
+                    report_failure(m, rc);
                 first = 0;
                 sleep_unless_stopped(m, backoff);
                 backoff = backoff < 16 ? 2 * backoff : 30;
@@ -335,6 +368,8 @@ static void *net_thread(void *arg)
             backoff = 1;
         if (rc != MOSQ_ERR_SUCCESS) {
             have_socket = 0;
+            if (!atomic_load(&m->connected))    /* an attempt that never got connected */
+                report_failure(m, rc);
             on_disconnect(m->mosq, m, rc);
             sleep_unless_stopped(m, backoff);
             backoff = backoff < 16 ? 2 * backoff : 30;
@@ -402,6 +437,7 @@ int psdrx_mqtt_open(const psdrx_mqtt_opts *o, const psdrx_model *model,
     for (unsigned i = 0; i < run->n_agents; i++)
         m->set[run->agent[i].kind ? 1 : 0].want++;
     pthread_mutex_init(&m->mu, NULL);
+    pthread_mutex_init(&m->logmu, NULL);
     build_status(m, "online", 0, 0, 0, 0);
 
     mosquitto_lib_init();
@@ -435,6 +471,7 @@ int psdrx_mqtt_open(const psdrx_mqtt_opts *o, const psdrx_model *model,
     mosquitto_connect_callback_set(m->mosq, on_connect);
     mosquitto_disconnect_callback_set(m->mosq, on_disconnect);
     mosquitto_publish_callback_set(m->mosq, on_publish);
+    mosquitto_log_callback_set(m->mosq, on_log);
     mosquitto_int_option(m->mosq, MOSQ_OPT_TCP_NODELAY, 1);
     /* publish from this thread only queues; the network thread writes */
     mosquitto_threaded_set(m->mosq, true);
@@ -465,6 +502,7 @@ fail:
     if (m->mosq)
         mosquitto_destroy(m->mosq);
     pthread_mutex_destroy(&m->mu);
+    pthread_mutex_destroy(&m->logmu);
     free(m);
     mosquitto_lib_cleanup();
     return -1;
@@ -634,6 +672,7 @@ void psdrx_mqtt_close(psdrx_mqtt *m, psdrx_mqtt_counters *final)
     mosquitto_destroy(m->mosq);
     mosquitto_lib_cleanup();
     pthread_mutex_destroy(&m->mu);
+    pthread_mutex_destroy(&m->logmu);
     free(m);
 }
 

@@ -3,7 +3,8 @@
   psdrx-site serve --site site.json --broker mqtt://user:pass@host:port/ [--http HOST:PORT]
   psdrx-site poses --site site.json --messages rec.jsonl --from A --to B [--write out.json]
 
-Exit codes: 0 ok, 2 usage, 3 site.json error, 4 I/O, 5 pose estimation failed.
+Exit codes: 0 ok, 2 usage, 3 site.json error, 4 I/O, 5 pose estimation failed, 6 the broker
+cannot be used (TLS verification failed, or it refused the service's credentials).
 """
 
 import argparse
@@ -11,6 +12,7 @@ import json
 import signal
 import sys
 import threading
+import time
 
 import numpy as np
 
@@ -21,22 +23,33 @@ def cmd_serve(a):
     from .service import Service
     s = site_mod.load(a.site)
     host, _, port = a.http.rpartition(":")
-    svc = Service(s, a.broker, http=(host or "127.0.0.1", int(port)), tracks_hz=a.tracks_hz,
-                  record_messages=a.record_messages, cafile=a.cafile,
-                  fusion_opts={"late_s": a.late_ms / 1e3},
-                  record_tracks=a.record_tracks).start()
+    try:
+        svc = Service(s, a.broker, http=(host or "127.0.0.1", int(port)), tracks_hz=a.tracks_hz,
+                      record_messages=a.record_messages, cafile=a.cafile,
+                      fusion_opts={"late_s": a.late_ms / 1e3},
+                      record_tracks=a.record_tracks)
+    except ValueError as e:                      # the broker URL
+        print(f"psdrx-site serve: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:                         # --cafile unreadable or not a certificate
+        print(f"psdrx-site serve: --cafile {a.cafile}: {e}", file=sys.stderr)
+        return 4
+    svc.start()
     print(json.dumps({"http": f"http://{host or '127.0.0.1'}:{svc.http_port}/"}), flush=True)
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: done.set())
-    done.wait(a.seconds if a.seconds > 0 else None)
+    deadline = time.monotonic() + a.seconds if a.seconds > 0 else None
+    while not done.wait(0.05) and not svc.failed.is_set():
+        if deadline is not None and time.monotonic() >= deadline:
+            break
     snap = svc.snapshot()
     svc.stop()
     if a.state_out:
         with open(a.state_out, "w") as f:
             json.dump(snap, f)
     print(json.dumps({"counters": snap["counters"]}), file=sys.stderr)
-    return 0
+    return 6 if svc.error else 0
 
 
 def cmd_poses(a):

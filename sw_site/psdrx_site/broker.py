@@ -1,6 +1,7 @@
 """A Mosquitto broker on 127.0.0.1 for the site test, demo and benchmark: its own config,
-password file (mosquitto_passwd) and `allow_anonymous false`, on a free port chosen by the OS;
-start, stop and restart on the same port (the broker-restart fault)."""
+password file (mosquitto_passwd) and `allow_anonymous false`, on a free port chosen by the OS,
+optionally TLS only (certificates from `make_certs`); start, stop and restart on the same port
+(the broker-restart fault)."""
 
 import os
 import shutil
@@ -20,16 +21,46 @@ def free_port():
         return s.getsockname()[1]
 
 
-class Broker:
-    """mosquitto -c <dir>/mosquitto.conf: users {name: password}, listener 127.0.0.1:port."""
+def _openssl(*args, cwd):
+    r = subprocess.run(["openssl", *args], cwd=cwd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"openssl {args[0]}: {r.stderr.strip()[-500:]}")
 
-    def __init__(self, users, port=None, workdir=None):
+
+def make_certs(d, name="ca"):
+    """A fresh CA (<name>.pem, <name>.key) and a server certificate it signs for 127.0.0.1 and
+    localhost (<name>-server.pem, <name>-server.key), EC P-256, valid 2 days, in directory d.
+    Returns {"cafile", "certfile", "keyfile"}."""
+    os.makedirs(d, exist_ok=True)
+    ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
+    _openssl("req", "-x509", *ec, "-keyout", f"{name}.key", "-out", f"{name}.pem", "-days", "2",
+             "-subj", f"/CN=psdrx test CA {name}", "-addext", "basicConstraints=critical,CA:TRUE",
+             "-addext", "keyUsage=critical,keyCertSign,cRLSign", cwd=d)
+    _openssl("req", *ec, "-keyout", f"{name}-server.key", "-out", f"{name}-server.csr",
+             "-subj", "/CN=127.0.0.1", cwd=d)
+    with open(os.path.join(d, f"{name}-server.ext"), "w") as f:
+        f.write("subjectAltName=IP:127.0.0.1,DNS:localhost\nbasicConstraints=CA:FALSE\n"
+                "keyUsage=critical,digitalSignature\nextendedKeyUsage=serverAuth\n")
+    _openssl("x509", "-req", "-in", f"{name}-server.csr", "-CA", f"{name}.pem", "-CAkey",
+             f"{name}.key", "-set_serial", "2", "-days", "2", "-extfile", f"{name}-server.ext",
+             "-out", f"{name}-server.pem", cwd=d)
+    return {"cafile": os.path.join(d, f"{name}.pem"),
+            "certfile": os.path.join(d, f"{name}-server.pem"),
+            "keyfile": os.path.join(d, f"{name}-server.key")}
+
+
+class Broker:
+    """mosquitto -c <dir>/mosquitto.conf: users {name: password}, listener 127.0.0.1:port;
+    with tls={"cafile", "certfile", "keyfile"} (make_certs) the listener speaks TLS only."""
+
+    def __init__(self, users, port=None, workdir=None, tls=None):
         if not os.path.exists(MOSQUITTO):
             raise RuntimeError("mosquitto not installed (Debian package mosquitto; make setup)")
         self.dir = workdir or tempfile.mkdtemp(prefix="psdrx-broker-")
         os.makedirs(self.dir, exist_ok=True)
         self.port = port or free_port()
         self.users = dict(users)
+        self.tls = tls
         self.proc = None
         pw = os.path.join(self.dir, "passwd")
         open(pw, "w").close()
@@ -42,6 +73,8 @@ class Broker:
             f.write(f"listener {self.port} 127.0.0.1\n"
                     "allow_anonymous false\n"
                     f"password_file {pw}\n"
+                    + (f"cafile {tls['cafile']}\ncertfile {tls['certfile']}\n"
+                       f"keyfile {tls['keyfile']}\n" if tls else "") +
                     "persistence false\n"
                     "max_queued_messages 10000\n"
                     "log_dest stderr\n"
@@ -51,8 +84,10 @@ class Broker:
                     + ("user root\n" if os.geteuid() == 0 else ""))
         self.log = os.path.join(self.dir, "mosquitto.log")
 
-    def url(self, user):
-        return f"mqtt://{user}:{self.users[user]}@127.0.0.1:{self.port}/"
+    def url(self, user, password=None):
+        scheme = "mqtts" if self.tls else "mqtt"
+        pw = self.users[user] if password is None else password
+        return f"{scheme}://{user}:{pw}@127.0.0.1:{self.port}/"
 
     def start(self, timeout=5.0):
         logf = open(self.log, "a")

@@ -19,11 +19,13 @@ import paho.mqtt.client as mqtt
 from .service import parse_url
 
 
-def connect(url, client_id):
+def connect(url, client_id, cafile=None):
     host, port, user, pw, tls = parse_url(url)
     c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=client_id)
     if user:
         c.username_pw_set(user, pw)
+    if tls:
+        c.tls_set(ca_certs=cafile)
     c.max_queued_messages_set(0)
     c.max_inflight_messages_set(1000)
     c.reconnect_delay_set(1, 30)
@@ -73,14 +75,16 @@ def synthetic_sets(recv, paths, t, sigma, rng):
 class Publisher:
     """One receiver's session on the broker: positions and retained status, last will."""
 
-    def __init__(self, url, rid, session=None):
+    def __init__(self, url, rid, session=None, cafile=None):
         self.rid = rid
         self.session = session if session is not None else random.randrange(1 << 31)
         self.msg = 0
         self.c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=f"pub-{rid}-{os.getpid()}")
-        host, port, user, pw, _ = parse_url(url)
+        host, port, user, pw, tls = parse_url(url)
         if user:
             self.c.username_pw_set(user, pw)
+        if tls:
+            self.c.tls_set(ca_certs=cafile)
         self.c.will_set(f"psdrx/{rid}/status",
                         json.dumps({"receiver": rid, "state": "offline", "session": self.session}),
                         qos=1, retain=True)

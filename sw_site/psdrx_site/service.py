@@ -4,10 +4,17 @@ Server-Sent Events of the same snapshot, /site.json).
 
 Threads: paho-mqtt's network loop runs the fusion under one lock; the HTTP server (stdlib
 ThreadingHTTPServer) and the tracks publisher read snapshots under the same lock.
+
+Broker errors: a broker that is down or restarts is retried (1 .. 30 s back-off). A broker
+that cannot be trusted (TLS: certificate not signed by --cafile, wrong host name) or that
+refuses the service's credentials before it ever accepted them is a configuration error: it is
+named in `error` (and on stderr) and `serve` ends with exit 6 rather than retrying forever.
 """
 
 import json
 import os
+import ssl
+import sys
 import threading
 import time
 import urllib.parse
@@ -56,15 +63,31 @@ class Service:
         self.mq.on_message = self._on_message
         self.mq.will_set("psdrx/site/status", json.dumps({"state": "offline"}), qos=1, retain=True)
         self.broker = (host, port)
+        self.tls = tls
         self.connects = 0
+        self.error = None                        # a fatal broker error (see the docstring)
+        self.failed = threading.Event()
         self.httpd = ThreadingHTTPServer(http, self._handler())
         self.httpd.daemon_threads = True
         self.http_port = self.httpd.server_address[1]
 
     # ---- MQTT -----------------------------------------------------------------------------
 
+    def _fail(self, msg):
+        self.error = msg
+        print(f"psdrx-site serve: {msg}", file=sys.stderr, flush=True)
+        self.failed.set()
+
     def _on_connect(self, client, userdata, flags, rc, props=None):
         if rc != 0:
+            where = f"broker {self.broker[0]}:{self.broker[1]}"
+            if self.connects == 0:
+                # never accepted: the credentials are wrong, retrying will not help
+                self._fail(f"{where} refused the connection: {rc}")
+                client.disconnect()
+            else:
+                print(f"psdrx-site serve: {where} refused the connection: {rc} (retrying)",
+                      file=sys.stderr, flush=True)
             return
         self.connects += 1
         # QoS 0 for positions (a late set is useless), QoS 1 for the retained status
@@ -97,6 +120,7 @@ class Service:
         with self.lock:
             s = self.fusion.snapshot(time.monotonic())
         s["broker_connects"] = self.connects
+        s["broker_error"] = self.error
         return s
 
     # ---- HTTP -----------------------------------------------------------------------------
@@ -146,8 +170,20 @@ class Service:
     # ---- lifecycle ------------------------------------------------------------------------
 
     def start(self):
-        self.mq.connect_async(*self.broker, keepalive=10)
-        self.mq.loop_start()
+        # the first attempt in this thread, so that its TLS error can be named; a broker that
+        # is not up yet is retried by the network thread
+        try:
+            self.mq.connect(*self.broker, keepalive=10)
+        except ssl.SSLCertVerificationError as e:
+            self._fail(f"TLS with broker {self.broker[0]}:{self.broker[1]}: certificate verify "
+                       f"failed ({e.verify_message}): is --cafile the CA that signed the "
+                       f"broker's certificate, and the URL's host the one it names?")
+        except ssl.SSLError as e:
+            self._fail(f"TLS with broker {self.broker[0]}:{self.broker[1]} failed: {e.reason or e}")
+        except OSError:
+            self.mq.connect_async(*self.broker, keepalive=10)
+        if not self.failed.is_set():
+            self.mq.loop_start()
         self.threads = [threading.Thread(target=self.httpd.serve_forever, daemon=True),
                         threading.Thread(target=self._publish_tracks, daemon=True)]
         for t in self.threads:
@@ -160,7 +196,9 @@ class Service:
             with self.lock, open(self.record_tracks, "w") as f:
                 for r in self.fusion.record:
                     f.write(json.dumps(r) + "\n")
-        self.mq.publish("psdrx/site/status", json.dumps({"state": "offline"}), qos=1, retain=True)
+        if self.mq.is_connected():
+            self.mq.publish("psdrx/site/status", json.dumps({"state": "offline"}), qos=1,
+                            retain=True)
         self.mq.disconnect()
         self.mq.loop_stop()
         self.httpd.shutdown()
