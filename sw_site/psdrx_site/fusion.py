@@ -27,6 +27,46 @@ import math
 import time
 
 CHI2_2DOF_999 = 13.8155
+I64 = 1 << 63
+
+
+def _float(s):
+    v = float(s)
+    if math.isinf(v):
+        raise ValueError(f"number {s[:40]} out of range")
+    return v
+
+
+def _int(s):
+    # integers beyond 64 bits are read as doubles (as yyjson does)
+    v = int(s)
+    return v if -I64 <= v < 2 * I64 else _float(s)
+
+
+def _no_constant(s):
+    raise ValueError(f"{s} is not JSON")
+
+
+def loads_strict(payload):
+    """Strict JSON (RFC 8259, UTF-8): no NaN/Infinity literals, no number out of double range;
+    the reading of the compiled path (yyjson), so that both accept the same messages."""
+    if isinstance(payload, (bytes, bytearray)):
+        payload = payload.decode("utf-8")
+    return json.loads(payload, parse_float=_float, parse_int=_int, parse_constant=_no_constant)
+
+
+def _i64(v):
+    return not isinstance(v, bool) and isinstance(v, int) and -I64 <= v < I64
+
+
+def _num(v):
+    """A JSON number as a finite float, else ValueError."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError
+    v = float(v)
+    if not math.isfinite(v):
+        raise ValueError
+    return v
 
 
 class Track:
@@ -143,10 +183,10 @@ class Fusion:
     def handle_status(self, rid, payload, now):
         self.c["status_messages"] += 1
         try:
-            st = json.loads(payload)
+            st = loads_strict(payload)
             if not isinstance(st, dict) or not isinstance(st.get("state"), str):
                 raise ValueError
-        except ValueError:
+        except (ValueError, RecursionError):
             self.c["malformed"] += 1
             return
         rs = self.rx.get(rid)
@@ -165,13 +205,12 @@ class Fusion:
             self.c["unknown_receiver"] += 1
             return 0
         try:
-            m = json.loads(payload)
+            m = loads_strict(payload)
             rec, ses, msg, t, pos = m["receiver"], m["session"], m["msg"], m["t"], m["positions"]
-            if (rec != rid or not isinstance(ses, int) or not isinstance(msg, int)
-                    or isinstance(t, bool) or not isinstance(t, (int, float))
-                    or not math.isfinite(t) or not isinstance(pos, list)):
+            if (rec != rid or not _i64(ses) or not _i64(msg) or not isinstance(pos, list)):
                 raise ValueError
-        except (ValueError, KeyError, TypeError):
+            t = _num(t)
+        except (ValueError, KeyError, TypeError, RecursionError):
             self.c["malformed"] += 1
             return 0
         rs = self.rx[rid]
@@ -208,14 +247,14 @@ class Fusion:
                 continue
             try:
                 a = p["agent"]
-                xyz = (float(p["x"]), float(p["y"]), float(p["z"]))
-                if isinstance(a, bool) or not isinstance(a, int) or not all(map(math.isfinite, xyz)):
+                xyz = (_num(p["x"]), _num(p["y"]), _num(p["z"]))
+                if not _i64(a):
                     raise ValueError
                 cov = p.get("cov")
                 if cov is not None:
-                    cov = [float(v) for v in cov]
-                    if len(cov) != 6 or not all(map(math.isfinite, cov)):
+                    if not isinstance(cov, list) or len(cov) != 6:
                         raise ValueError
+                    cov = [_num(v) for v in cov]
             except (KeyError, ValueError, TypeError):
                 self.c["malformed"] += 1
                 continue
@@ -233,9 +272,13 @@ class Fusion:
             if self._update(a, ts, (w[0], w[1]), R, rid):
                 fused += 1
         wall = m.get("wall")
-        if isinstance(wall, (int, float)):
+        if isinstance(wall, (int, float)) and not isinstance(wall, bool):
             self.latency.append(time.time() - wall)
         return fused
+
+    def handle_batch(self, items):
+        """[(receiver id, payload, arrival)] in arrival order -> positions fused."""
+        return sum(self.handle_positions(rid, p, now) for rid, p, now in items)
 
     def _update(self, agent, ts, z, R, rid):
         tr = self.tracks.get(agent)
@@ -284,10 +327,10 @@ class Fusion:
 
     # ---- views ----------------------------------------------------------------------------
 
-    def tracks_message(self, now):
+    def tracks_message(self, now, tracks=None):
         """psdrx/site/tracks payload (dict): every track's state and who sees it."""
         out = []
-        for a, tr in sorted(self.tracks.items()):
+        for a, tr in sorted((self.tracks if tracks is None else tracks).items()):
             out.append({"agent": a, "t": tr.ts, "x": tr.x[0], "y": tr.x[1], "vx": tr.x[2],
                         "vy": tr.x[3], "sx": math.sqrt(max(tr.P[0][0], 0.0)),
                         "sy": math.sqrt(max(tr.P[1][1], 0.0)), "updates": tr.n,
@@ -312,9 +355,10 @@ class Fusion:
                        "positions": rs.positions,
                        "counters": (rs.status or {}).get("counters"),
                        "footprint": r.footprint, "t": r.tt})
-        tm = self.tracks_message(now)
+        trs = self.tracks
+        tm = self.tracks_message(now, trs)
         for d in tm["tracks"]:
-            d["trail"] = [[round(x, 1), round(y, 1)] for _, x, y in self.tracks[d["agent"]].trail]
+            d["trail"] = [[round(x, 1), round(y, 1)] for _, x, y in trs[d["agent"]].trail]
         lat = sorted(list(self.latency)[-5000:])
         return {"site": self.site.name, "floor_mm": self.site.floor_mm, "receivers": rx,
                 "tracks": tm["tracks"], "counters": dict(self.c),

@@ -1,5 +1,7 @@
 """Fusion without a broker: message checks, filter accuracy, covariance weighting, handover,
-late measurements, pose estimation (psdrx_site.fusion, psdrx_site.poses)."""
+late measurements (each for the Python reference psdrx_site.fusion and the compiled path
+psdrx_site.cfusion), the compiled path equal to the reference on a recorded stream, pose
+estimation (psdrx_site.poses)."""
 
 import json
 import math
@@ -11,6 +13,7 @@ import numpy as np
 import pytest
 
 from psdrx_site import layout, poses, publisher, site as site_mod
+from psdrx_site.cfusion import CFusion
 from psdrx_site.fusion import Fusion
 
 
@@ -30,8 +33,13 @@ def site():
     return layout.grid_site()
 
 
-def test_bad_messages_are_counted_and_never_fused(site):
-    f = Fusion(site)
+@pytest.fixture(params=["python", "c"])
+def F(request):
+    return Fusion if request.param == "python" else CFusion
+
+
+def test_bad_messages_are_counted_and_never_fused(site, F):
+    f = F(site)
     r1 = site.receivers["r1"]
     ok = msg("r1", 7, 1, 0.0, [world_entry(r1, 1, 800.0, 800.0, 0.0)])
     assert f.handle_positions("r1", ok, 100.0) == 1
@@ -96,9 +104,9 @@ def run_path(f, site, path, duration, rate, sigma, rng, bias=None, receivers=Non
     return out
 
 
-def test_track_accuracy_and_handover_without_jump(site):
+def test_track_accuracy_and_handover_without_jump(site, F):
     rng = random.Random(3)
-    f = Fusion(site)
+    f = F(site)
     sigma = 2.0
     line = lambda t: (300.0 + 700.0 * t, 1000.0)                 # r1 -> r2 at 0.7 m/s
     res = run_path(f, site, line, 4.0, 500.0, sigma, rng)
@@ -113,8 +121,8 @@ def test_track_accuracy_and_handover_without_jump(site):
     assert f.c["gated"] <= 0.005 * f.c["positions"] and f.c["track_restarts"] == 0
 
 
-def test_covariance_weighting(site):
-    f = Fusion(site)
+def test_covariance_weighting(site, F):
+    f = F(site)
     r1, r2 = site.receivers["r1"], site.receivers["r2"]
     x, y = 2000.0, 1000.0                                        # in both footprints
     f.handle_positions("r1", msg("r1", 1, 1, 0.0, [world_entry(r1, 1, x, y, 0.0, 1.0)]), 10.0)
@@ -124,8 +132,8 @@ def test_covariance_weighting(site):
     assert f.tracks[1].x[0] - x == pytest.approx(20.0 / 101.0, rel=1e-6)
 
 
-def test_late_measurement_within_window_uses_the_motion_model(site):
-    f = Fusion(site, accel_mm_s2=1e-3)
+def test_late_measurement_within_window_uses_the_motion_model(site, F):
+    f = F(site, accel_mm_s2=1e-3)
     r1 = site.receivers["r1"]
     v = 1000.0                                                   # mm/s along x
     for k in range(200):
@@ -201,3 +209,128 @@ def test_site_json_errors_name_the_key(tmp_path, doc, needle):
     r = subprocess.run([sys.executable, "-m", "psdrx_site", "serve", "--site", str(p), "--broker",
                         "mqtt://127.0.0.1:1/"], capture_output=True, text=True)
     assert r.returncode == 3 and needle in r.stderr, r.stderr
+
+
+def record_stream(path, site, seconds=3.0, rate=500.0, seed=11):
+    """A stream in the format of `serve --record-messages` ({"arrival", "topic", "payload"}):
+    four agents crossing the receivers' footprints with noise, and every kind of fault the
+    fusion counts: a receiver biased by 150 mm for a while (gated runs, track restarts), a
+    receiver silent for 1.2 s (lost tracks), positions dated 30 ms and 300 ms in the past,
+    duplicates, reordering, a receiver restart (new session), positions without covariance, with
+    a degenerate one, with other statuses, and malformed messages and entries of every kind."""
+    rng = random.Random(seed)
+    paths = layout.crossing_paths(seconds)
+    paths[4] = lambda t: (3400.0 + 100.0 * math.sin(t), 500.0)   # seen by r2 alone
+    paths[5] = lambda t: (600.0, 3300.0 + 100.0 * t)             # seen by r3 alone
+    sessions = {rid: 100 + i for i, rid in enumerate(site.receivers)}
+    nmsg = {rid: 0 for rid in site.receivers}
+    out = []
+
+    def emit(arrival, rid, body):
+        out.append({"arrival": arrival, "topic": f"psdrx/{rid}/positions",
+                    "payload": body if isinstance(body, str) else body.decode("utf-8", "replace")})
+
+    n = int(seconds * rate)
+    for k in range(n):
+        t = k / rate
+        for rid, r in site.receivers.items():
+            if rid == "r3" and 1.0 < t < 2.2:                   # silent: tracks get lost
+                continue
+            if rid == "r4" and k == n // 2:                     # restarted: a new session
+                sessions[rid] += 1000
+                nmsg[rid] = 0
+            ents = publisher.synthetic_sets(r, paths, t, 1.5, rng)
+            for e in ents:
+                if rid == "r2" and 0.8 < t < 1.4:               # a bias beyond the gate
+                    e["x"] += 150.0
+                if rng.random() < 0.05:
+                    del e["cov"]
+                elif rng.random() < 0.02:
+                    e["cov"] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # degenerate: default sigma
+                if rng.random() < 0.02:
+                    e["status"] = rng.choice(["no_signal", "adc_saturated", "not_detected"])
+            if rng.random() < 0.01:
+                ents.append(rng.choice([5, {"agent": 1, "status": "ok", "x": "1", "y": 0, "z": 0},
+                                        {"agent": True, "status": "ok", "x": 0, "y": 0, "z": 0},
+                                        {"agent": 2 ** 70, "status": "ok", "x": 0, "y": 0, "z": 0},
+                                        {"agent": 1, "status": "ok", "x": 0, "y": 0, "z": 0,
+                                         "cov": [1, 2]},
+                                        {"agent": 1, "status": "ok", "y": 0, "z": 0}]))
+            nmsg[rid] += 1
+            dt_late = 0.03 if rng.random() < 0.02 else (0.3 if rng.random() < 0.003 else 0.0)
+            if rid == "r1" and t > 2.5:                         # its network slows down: late
+                dt_late = 0.3
+            # r4's latency varies by up to 90 ms (late: never; its positions dated up to 90 ms
+            # before the others': the exact past-position update)
+            jitter = 0.09 * rng.random() if rid == "r4" else 0.002 * rng.random()
+            arrival = 50.0 + t + jitter + dt_late
+            body = msg(rid, sessions[rid], nmsg[rid], t, ents, wall=1.0e9 + t)
+            emit(arrival, rid, body)
+            u = rng.random()
+            if u < 0.005:
+                emit(arrival + 1e-4, rid, body)                # duplicate
+            elif u < 0.01:
+                emit(arrival + 1e-4, rid, msg(rid, sessions[rid], nmsg[rid] - 1, t - 0.001, ents))
+            elif u < 0.02:
+                emit(arrival, rid, rng.choice([
+                    b"not json", b"[1, 2]", b"{}", b'{"receiver": "' + rid.encode() + b'"}',
+                    msg(rid, "7", nmsg[rid] + 1, t, ents), msg(rid, True, nmsg[rid] + 1, t, ents),
+                    msg(rid, sessions[rid], nmsg[rid] + 1, "1", ents),
+                    msg("r9", sessions[rid], nmsg[rid] + 1, t, ents),
+                    msg(rid, sessions[rid], 2 ** 64, t, ents),
+                    msg(rid, sessions[rid], nmsg[rid] + 1, t, ents).replace(b'"t": ', b'"t": NaN, "u": ', 1),
+                    msg(rid, sessions[rid], nmsg[rid] + 1, t, [{"agent": 1, "status": "ok",
+                                                                "x": 0, "y": 0, "z": 0}]).replace(b'"x": 0', b'"x": 1e999'),
+                    b'{"receiver": "' + rid.encode() + b'", "positions": [], "session": 1, "msg": 1, "t": 1,}',
+                    b"\xff\xfe{}"]))
+        if k == n // 3:
+            emit(50.0 + t, "ghost", msg("ghost", 1, 1, t, []))
+    # repeated keys: the last one counts (in both)
+    emit(50.0 + seconds, "r1", b'{"receiver": "r9", "receiver": "r1", "session": 100, "msg": 1, '
+                                b'"msg": 999999, "t": 99.0, "positions": []}')
+    out.sort(key=lambda d: d["arrival"])
+    with open(path, "w") as f:
+        for d in out:
+            f.write(json.dumps(d) + "\n")
+    return len(out)
+
+
+def track_state(f):
+    return {a: (tr.x, tr.P, tr.ts, tr.n, tr.gated_run, tr.born, list(tr.trail), tr.rx_seen)
+            for a, tr in f.tracks.items()}
+
+
+def test_compiled_fusion_equals_the_reference_on_a_recorded_stream(tmp_path, site):
+    rec = tmp_path / "rec.jsonl"
+    n = record_stream(rec, site)
+    msgs = []
+    with open(rec) as fh:
+        for line in fh:
+            d = json.loads(line)
+            msgs.append((d["topic"].split("/")[1], d["payload"].encode(), d["arrival"]))
+    ref, cc = Fusion(site), CFusion(site)
+    for i, (rid, body, now) in enumerate(msgs):
+        assert ref.handle_positions(rid, body, now) == cc.handle_positions(rid, body, now), i
+        if i % 97 == 0:
+            assert ref.c == cc.c, i
+            assert track_state(ref) == track_state(cc), i
+    c = ref.c
+    print("recorded stream:", n, "messages;", c)
+    # the stream exercises every counter of the message checks
+    for k in ("malformed", "unknown_receiver", "duplicate", "out_of_order", "late", "gated",
+              "track_restarts", "sessions"):
+        assert c[k] > 0, (k, c)
+    assert c == cc.c and track_state(ref) == track_state(cc)
+    a, b = ref.snapshot(60.0), cc.snapshot(60.0)
+    for s in (a, b):
+        s.pop("latency_ms")
+    assert a == b
+    # the same through batches of any size (the service's path)
+    cb = CFusion(site)
+    i = 0
+    rng = random.Random(2)
+    while i < len(msgs):
+        k = rng.choice([1, 7, 64, 500])
+        cb.handle_batch(msgs[i:i + k])
+        i += k
+    assert cb.c == c and track_state(cb) == track_state(ref)
