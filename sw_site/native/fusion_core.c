@@ -2,17 +2,21 @@
  * track update, the same arithmetic as the Python reference psdrx_site.fusion (each expression
  * evaluated in the reference's order, IEEE double, no contraction into fused multiply-adds), so
  * that both give bit-identical tracks and counters. Parsing: yyjson (strict JSON). Loaded by
- * psdrx_site.cfusion through ctypes; one object per fusion, not thread safe (the caller holds
- * the fusion's lock). Allocation happens when the object is made, at an agent's first
+ * psdrx_site.cfusion through ctypes; every entry point takes the object's mutex. Optionally the
+ * object subscribes to psdrx/+/positions itself (fc_mqtt_start: libmosquitto's network thread
+ * fuses each message as it arrives, no Python on the way). Allocation happens when the object is made, at an agent's first
  * position (its track) and in yyjson's reusable pool, never per position. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
+#include <pthread.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
 #include "yyjson.h"
+#include <mosquitto.h>
 
 #if defined(__FP_FAST_FMA) && !defined(PSDRX_FUSION_ALLOW_FMA)
 #error "build with -ffp-contract=off: the results must equal the Python reference bit for bit"
@@ -56,6 +60,10 @@ typedef struct {
     yyjson_alc *alc;
     double *lat_arr, *lat_val;  /* ring: arrival (service clock), latency [s] */
     size_t lat_n, lat_head;
+    pthread_mutex_t mu;
+    struct mosquitto *mosq;     /* fc_mqtt_start */
+    int mqtt_rc;                /* CONNACK of the last connect: -1 none yet, 0 accepted */
+    int64_t mqtt_connects, mqtt_msgs, mqtt_subacks;
 } fc;
 
 /* the view of one track for Python (ctypes.Structure of the same layout) */
@@ -103,6 +111,8 @@ fc *fc_new(int nrx, const double *poses, const char *const *ids, double gate, do
     f->q = accel * accel;
     f->lost_s = lost_s;
     f->def_var = default_sigma * default_sigma;
+    pthread_mutex_init(&f->mu, NULL);
+    f->mqtt_rc = -1;
     return f;
 fail:
     free(f->rx);
@@ -115,10 +125,14 @@ fail:
     return NULL;
 }
 
+void fc_mqtt_stop(fc *f);
+
 void fc_free(fc *f)
 {
     if (!f)
         return;
+    fc_mqtt_stop(f);
+    pthread_mutex_destroy(&f->mu);
     for (size_t i = 0; i < f->cap; i++)
         if (f->slot[i]) {
             free(f->slot[i]->rx_seen);
@@ -379,7 +393,7 @@ static double wall_now(void)
 /* Fusion.handle_positions of the reference: one message of receiver rx (index in site order,
  * -1: not in site.json) arrived at now (service clock, s); the number of positions fused,
  * -1 when out of memory. */
-int fc_handle(fc *f, int rx, const char *buf, size_t len, double now)
+static int handle(fc *f, int rx, const char *buf, size_t len, double now)
 {
     f->c[C_MESSAGES]++;
     if (rx < 0 || rx >= f->nrx) {
@@ -510,36 +524,57 @@ int fc_handle(fc *f, int rx, const char *buf, size_t len, double now)
     return fused;
 }
 
+int fc_handle(fc *f, int rx, const char *buf, size_t len, double now)
+{
+    pthread_mutex_lock(&f->mu);
+    int k = handle(f, rx, buf, len, now);
+    pthread_mutex_unlock(&f->mu);
+    return k;
+}
+
 /* n messages: receiver indices rx[i], bytes buf[off[i] .. off[i+1]), arrivals now[i]; the
  * positions fused by each into fused[i] (may be NULL). Returns the total, -1 out of memory. */
 int64_t fc_handle_batch(fc *f, int n, const int32_t *rx, const char *buf, const int64_t *off,
                         const double *now, int32_t *fused)
 {
     int64_t tot = 0;
+    pthread_mutex_lock(&f->mu);
     for (int i = 0; i < n; i++) {
-        int k = fc_handle(f, rx[i], buf + off[i], (size_t)(off[i + 1] - off[i]), now[i]);
-        if (k < 0)
-            return -1;
+        int k = handle(f, rx[i], buf + off[i], (size_t)(off[i + 1] - off[i]), now[i]);
+        if (k < 0) {
+            tot = -1;
+            break;
+        }
         if (fused)
             fused[i] = k;
         tot += k;
     }
+    pthread_mutex_unlock(&f->mu);
     return tot;
 }
 
-void fc_counters(const fc *f, int64_t *out)
+void fc_counters(fc *f, int64_t *out)
 {
+    pthread_mutex_lock(&f->mu);
     memcpy(out, f->c, sizeof f->c);
+    pthread_mutex_unlock(&f->mu);
 }
 
 int fc_ncounters(void) { return C_N; }
 
-size_t fc_ntracks(const fc *f) { return f->ntracks; }
+size_t fc_ntracks(fc *f)
+{
+    pthread_mutex_lock(&f->mu);
+    size_t n = f->ntracks;
+    pthread_mutex_unlock(&f->mu);
+    return n;
+}
 
 /* up to max tracks (any order) */
-size_t fc_tracks(const fc *f, fc_track_view *out, size_t max)
+size_t fc_tracks(fc *f, fc_track_view *out, size_t max)
 {
     size_t k = 0;
+    pthread_mutex_lock(&f->mu);
     for (size_t i = 0; i < f->cap && k < max; i++) {
         const track_t *t = f->slot[i];
         if (!t)
@@ -554,33 +589,40 @@ size_t fc_tracks(const fc *f, fc_track_view *out, size_t max)
         v->born = t->born;
         v->last_trail = t->last_trail;
     }
+    pthread_mutex_unlock(&f->mu);
     return k;
 }
 
 /* the trail of agent's track, oldest first, as (ts, x, y) triples; its length (-1: no track) */
 int fc_trail(fc *f, int64_t agent, double *out, int max)
 {
+    pthread_mutex_lock(&f->mu);
     track_t *t = *find_slot(f, agent);
-    if (!t)
-        return -1;
-    int n = t->trail_len < max ? t->trail_len : max, skip = t->trail_len - n;
-    for (int i = 0; i < n; i++)
-        memcpy(out + 3 * i, t->trail[(t->trail_head + skip + i) % TRAIL], 3 * sizeof(double));
+    int n = -1;
+    if (t) {
+        n = t->trail_len < max ? t->trail_len : max;
+        int skip = t->trail_len - n;
+        for (int i = 0; i < n; i++)
+            memcpy(out + 3 * i, t->trail[(t->trail_head + skip + i) % TRAIL], 3 * sizeof(double));
+    }
+    pthread_mutex_unlock(&f->mu);
     return n;
 }
 
 /* per receiver, the service time agent's track last took one of its positions (NaN: never) */
 int fc_rx_seen(fc *f, int64_t agent, double *out)
 {
+    pthread_mutex_lock(&f->mu);
     track_t *t = *find_slot(f, agent);
-    if (!t)
-        return -1;
-    memcpy(out, t->rx_seen, (size_t)f->nrx * sizeof(double));
-    return f->nrx;
+    if (t)
+        memcpy(out, t->rx_seen, (size_t)f->nrx * sizeof(double));
+    pthread_mutex_unlock(&f->mu);
+    return t ? f->nrx : -1;
 }
 
-void fc_rx(const fc *f, int i, fc_rx_view *v)
+void fc_rx(fc *f, int i, fc_rx_view *v)
 {
+    pthread_mutex_lock(&f->mu);
     const rx_t *r = &f->rx[i];
     v->has_session = r->has_session;
     v->session = r->session;
@@ -590,11 +632,13 @@ void fc_rx(const fc *f, int i, fc_rx_view *v)
     v->t = r->tlast;
     v->offset = r->has_offset ? r->offset : NAN;
     v->last_arrival = r->last_arrival;
+    pthread_mutex_unlock(&f->mu);
 }
 
 /* the last up to max (arrival, latency) pairs, oldest first; how many */
-size_t fc_latency(const fc *f, double *arrival, double *latency, size_t max)
+size_t fc_latency(fc *f, double *arrival, double *latency, size_t max)
 {
+    pthread_mutex_lock(&f->mu);
     size_t n = f->lat_n < max ? f->lat_n : max, skip = f->lat_n - n;
     for (size_t i = 0; i < n; i++) {
         size_t k = (f->lat_head + skip + i) % LAT_N;
@@ -602,5 +646,121 @@ size_t fc_latency(const fc *f, double *arrival, double *latency, size_t max)
             arrival[i] = f->lat_arr[k];
         latency[i] = f->lat_val[k];
     }
+    pthread_mutex_unlock(&f->mu);
     return n;
+}
+
+/* ---- the subscriber: libmosquitto's thread fuses psdrx/<id>/positions as they arrive ---- */
+
+static double mono_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);    /* Python's time.monotonic() */
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void on_message(struct mosquitto *m, void *obj, const struct mosquitto_message *msg)
+{
+    (void)m;
+    fc *f = obj;
+    double now = mono_now();
+    const char *tp = msg->topic;
+    if (strncmp(tp, "psdrx/", 6) != 0)
+        return;
+    const char *id = tp + 6, *sl = strchr(id, '/');
+    if (!sl || strcmp(sl, "/positions") != 0 || (sl - id == 4 && memcmp(id, "site", 4) == 0))
+        return;
+    size_t n = (size_t)(sl - id);
+    int rx = -1;
+    for (int i = 0; i < f->nrx; i++)
+        if (f->rx[i].id_len == n && memcmp(f->rx[i].id, id, n) == 0) {
+            rx = i;
+            break;
+        }
+    pthread_mutex_lock(&f->mu);
+    f->mqtt_msgs++;
+    handle(f, rx, msg->payload ? msg->payload : "", (size_t)msg->payloadlen, now);
+    pthread_mutex_unlock(&f->mu);
+}
+
+static void on_connect(struct mosquitto *m, void *obj, int rc)
+{
+    fc *f = obj;
+    pthread_mutex_lock(&f->mu);
+    f->mqtt_rc = rc;
+    if (rc == 0)
+        f->mqtt_connects++;
+    pthread_mutex_unlock(&f->mu);
+    if (rc == 0)
+        mosquitto_subscribe(m, NULL, "psdrx/+/positions", 0);
+}
+
+static void on_subscribe(struct mosquitto *m, void *obj, int mid, int n, const int *qos)
+{
+    (void)m, (void)mid, (void)n, (void)qos;
+    fc *f = obj;
+    pthread_mutex_lock(&f->mu);
+    f->mqtt_subacks++;
+    pthread_mutex_unlock(&f->mu);
+}
+
+/* Subscribe to psdrx/+/positions on host:port (TLS when cafile is given) and fuse every
+ * message in libmosquitto's own thread, reconnecting by itself (1 .. 30 s). 0, or a message
+ * in err. */
+int fc_mqtt_start(fc *f, const char *host, int port, const char *user, const char *pass,
+                  const char *cafile, const char *client_id, char *err, size_t errlen)
+{
+    mosquitto_lib_init();
+    f->mosq = mosquitto_new(client_id, true, f);
+    int rc;
+    if (!f->mosq) {
+        snprintf(err, errlen, "cannot create the MQTT client");
+        return -1;
+    }
+    if ((user && (rc = mosquitto_username_pw_set(f->mosq, user, pass))) ||
+        (cafile && (rc = mosquitto_tls_set(f->mosq, cafile, NULL, NULL, NULL, NULL)))) {
+        snprintf(err, errlen, "MQTT: %s", mosquitto_strerror(rc));
+        goto fail;
+    }
+    mosquitto_message_callback_set(f->mosq, on_message);
+    mosquitto_connect_callback_set(f->mosq, on_connect);
+    mosquitto_subscribe_callback_set(f->mosq, on_subscribe);
+    mosquitto_reconnect_delay_set(f->mosq, 1, 30, true);
+    if ((rc = mosquitto_connect_async(f->mosq, host, port, 10)) != MOSQ_ERR_SUCCESS &&
+        rc != MOSQ_ERR_ERRNO) {
+        snprintf(err, errlen, "MQTT %s:%d: %s", host, port, mosquitto_strerror(rc));
+        goto fail;
+    }
+    if ((rc = mosquitto_loop_start(f->mosq)) != MOSQ_ERR_SUCCESS) {
+        snprintf(err, errlen, "MQTT: %s", mosquitto_strerror(rc));
+        goto fail;
+    }
+    return 0;
+fail:
+    mosquitto_destroy(f->mosq);
+    f->mosq = NULL;
+    return -1;
+}
+
+void fc_mqtt_stop(fc *f)
+{
+    if (!f->mosq)
+        return;
+    mosquitto_disconnect(f->mosq);
+    mosquitto_loop_stop(f->mosq, true);
+    mosquitto_destroy(f->mosq);
+    f->mosq = NULL;
+    mosquitto_lib_cleanup();
+}
+
+/* [CONNACK code of the last connect (-1: none yet), connects, messages received, subscriptions
+ * acknowledged] */
+void fc_mqtt_state(fc *f, int64_t *out)
+{
+    pthread_mutex_lock(&f->mu);
+    out[0] = f->mqtt_rc;
+    out[1] = f->mqtt_connects;
+    out[2] = f->mqtt_msgs;
+    out[3] = f->mqtt_subacks;
+    pthread_mutex_unlock(&f->mu);
 }

@@ -43,8 +43,8 @@ def cmd_serve(a):
     while not done.wait(0.05) and not svc.failed.is_set():
         if deadline is not None and time.monotonic() >= deadline:
             break
-    snap = svc.snapshot()
     svc.stop()
+    snap = svc.snapshot()
     if a.state_out:
         with open(a.state_out, "w") as f:
             json.dump(snap, f)

@@ -8,9 +8,14 @@ exactly as `psdrx-site serve` does. Measured over the steady part of each step: 
 positions fused per second, fusion latency (publisher's wall clock in the message to the end of
 its fusion; same host), CPU of the fusion process, the broker and the publishers (/proc).
 Steps: the target rate first, then lower rates to find what one fusion process sustains.
+The fusion is the compiled path (psdrx_site.cfusion) with its own libmosquitto subscriber, as
+in `psdrx-site serve`; `--subscriber paho` feeds it batches from paho-mqtt instead, `--fusion
+python` measures the reference. The feeders run at niceness 10 (`--nice-publishers`):
+on a shared machine the process measured is the fusion.
 """
 
 import argparse
+import collections
 import json
 import math
 import multiprocessing as mp
@@ -23,7 +28,7 @@ import paho.mqtt.client as mqtt
 
 from . import layout
 from .broker import Broker
-from .fusion import Fusion
+from .cfusion import make_fusion
 
 USERS = {"rx": "bench-rx", "site": "bench-site"}
 
@@ -53,11 +58,13 @@ def tree_cpu_s(pid):
     return tot
 
 
-def publisher_proc(port, rids, site_json, rate, seconds, agents, q):
+def publisher_proc(port, rids, site_json, rate, seconds, agents, q, nice=0):
     """Feeds one `mosquitto_pub -l` per receiver (a C client: one message per stdin line) with
     pre-formatted sets on the receiver period; only t, msg and wall change per message."""
     import subprocess
     from . import publisher, site as site_mod
+    if nice:
+        os.nice(nice)          # the feeders yield to the fusion (the process measured)
     s = site_mod.parse(site_json)
     rng = random.Random(os.getpid())
     session = rng.randrange(1 << 31)
@@ -112,50 +119,65 @@ def publisher_proc(port, rids, site_json, rate, seconds, agents, q):
     q.put((n, late))
 
 
-def step(broker, site, receivers, agents, rate, seconds, nproc):
-    fusion = Fusion(site, late_s=10.0)       # latency is measured, not cut off
+def step(broker, site, receivers, agents, rate, seconds, nproc, impl="c", nice=0,
+         subscriber="c"):
+    # the path of `psdrx-site serve`: the network thread queues, the fusion thread fuses batches
+    os.environ["PSDRX_SITE_FUSION"] = impl
+    fusion = make_fusion(site, late_s=10.0)       # latency is measured, not cut off
     lock = threading.Lock()
-    lat = []
-    count = [0, 0]
-    window = [None, None]
+    inbox = collections.deque()
+    stop = threading.Event()
 
     def on_message(cl, u, m):
-        now = time.monotonic()
-        rid = m.topic.split("/")[1]
-        with lock:
-            n = fusion.handle_positions(rid, m.payload, now)
-            wall = fusion.latency[-1] if fusion.latency else None
-            if window[0] is not None and window[0] <= now < window[1]:
-                count[0] += 1
-                count[1] += n
-                if wall is not None:
-                    lat.append(wall)
+        inbox.append((m.topic.split("/")[1], m.payload, time.monotonic()))
 
-    c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id="bench-fusion")
-    c.username_pw_set("site", USERS["site"])
-    c.on_message = on_message
-    c.connect("127.0.0.1", broker.port)
-    c.subscribe("psdrx/+/positions", 0)
-    c.loop_start()
+    def fuse_loop():
+        while not stop.is_set() or inbox:
+            n = len(inbox)
+            if not n:
+                time.sleep(0.001)
+                continue
+            items = [inbox.popleft() for _ in range(n)]
+            with lock:
+                fusion.handle_batch(items)
+
+    def counters():
+        with lock:
+            c = fusion.c
+        return c["messages"], c["fused"]
+
+    fth = threading.Thread(target=fuse_loop, daemon=True)
+    fth.start()
+    if subscriber == "c":
+        fusion.mqtt_start("127.0.0.1", broker.port, "site", USERS["site"], None, "bench-fusion")
+    else:
+        c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id="bench-fusion")
+        c.username_pw_set("site", USERS["site"])
+        c.on_message = on_message
+        c.connect("127.0.0.1", broker.port)
+        c.subscribe("psdrx/+/positions", 0)
+        c.loop_start()
     time.sleep(0.3)
     rids = list(site.receivers)[:receivers]
     q = mp.Queue()
     sj = site.to_json()
     procs = [mp.Process(target=publisher_proc,
-                        args=(broker.port, rids[i::nproc], sj, rate, seconds, agents, q))
+                        args=(broker.port, rids[i::nproc], sj, rate, seconds, agents, q, nice))
              for i in range(nproc)]
     for p in procs:
         p.start()
     # steady part: from 1 s after the start to 0.5 s before the end
     t_start = time.monotonic()
-    window[0], window[1] = t_start + 1.0, t_start + seconds - 0.5
+    window = (t_start + 1.0, t_start + seconds - 0.5)
     time.sleep(1.0)
+    m0, f0 = counters()
     cpu0 = time.process_time()
     b0 = proc_cpu_s(broker.proc.pid)
     p0 = sum(tree_cpu_s(p.pid) for p in procs)
     w0 = time.monotonic()
     time.sleep(max(seconds - 1.5, 0.5))
     w1 = time.monotonic()
+    m1, f1 = counters()
     cpu1 = time.process_time()
     b1 = proc_cpu_s(broker.proc.pid)
     p1 = sum(tree_cpu_s(p.pid) for p in procs)
@@ -167,10 +189,19 @@ def step(broker, site, receivers, agents, rate, seconds, nproc):
     for p in procs:
         p.join(timeout=30)
     time.sleep(1.0)
-    c.disconnect()
-    c.loop_stop()
+    if subscriber == "c":
+        fusion.mqtt_stop()
+    else:
+        c.disconnect()
+        c.loop_stop()
+    stop.set()
+    fth.join(timeout=60)
     dt = w1 - w0
-    lat.sort()
+    with lock:
+        if hasattr(fusion, "latencies"):
+            lat = sorted(d for a, d in fusion.latencies() if window[0] <= a < window[1])
+        else:
+            lat = sorted(fusion.latency)
 
     def pct(p):
         return round(1e3 * lat[min(len(lat) - 1, int(p * (len(lat) - 1)))], 3) if lat else None
@@ -178,13 +209,14 @@ def step(broker, site, receivers, agents, rate, seconds, nproc):
     return {"receivers": len(rids), "agents": agents, "rate_per_receiver": rate,
             "offered_msgs_per_s": round(len(rids) * rate, 1),
             "published_msgs_per_s": round(sent / seconds, 1),
-            "msgs_per_s": round(count[0] / (window[1] - window[0]), 1),
-            "positions_per_s": round(count[1] / (window[1] - window[0]), 1),
+            "fusion": impl, "subscriber": subscriber,
+            "msgs_per_s": round((m1 - m0) / dt, 1),
+            "positions_per_s": round((f1 - f0) / dt, 1),
             "fusion_latency_ms": {"p50": pct(0.5), "p99": pct(0.99)},
             "cpu_pct": round(100 * (cpu1 - cpu0) / dt, 1),
             # CPU of the fusion process per message it handled (network thread included)
-            "fusion_cpu_us_per_msg": (round(1e6 * (cpu1 - cpu0) / (count[0] * dt / (window[1] - window[0])), 1)
-                                      if count[0] else None),
+            "fusion_cpu_us_per_msg": (round(1e6 * (cpu1 - cpu0) / (m1 - m0), 1)
+                                      if m1 > m0 else None),
             "cpu_pct_broker": round(100 * (b1 - b0) / dt, 1),
             "cpu_pct_publishers": round(100 * (p1 - p0) / dt, 1),
             "publisher_ticks_late": late, "counters": dict(fusion.c)}
@@ -199,14 +231,23 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--procs", type=int, default=2, help="feeder processes")
     ap.add_argument("--sweep", default="500,250,100,50", help="lower rates tried after the target")
+    ap.add_argument("--fusion", default="c", choices=("c", "python"),
+                    help="the compiled fusion (psdrx_site.cfusion) or the Python reference")
+    ap.add_argument("--subscriber", default="c", choices=("c", "paho"),
+                    help="with the compiled fusion: its own libmosquitto subscriber (as `serve`) "
+                         "or paho-mqtt queueing batches for it")
+    ap.add_argument("--nice-publishers", type=int, default=10,
+                    help="niceness of the feeders and their mosquitto_pub clients")
     a = ap.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
     nx = math.ceil(math.sqrt(a.receivers))
     site = layout.grid_site(nx=nx, ny=math.ceil(a.receivers / nx), floor=1700.0 * nx + 300.0)
     rows = []
+    load0 = os.getloadavg()
     with Broker(USERS) as broker:
         for rate in [a.rate] + [float(x) for x in a.sweep.split(",") if x]:
-            r = step(broker, site, a.receivers, a.agents, rate, a.seconds, a.procs)
+            r = step(broker, site, a.receivers, a.agents, rate, a.seconds, a.procs, a.fusion,
+                     a.nice_publishers, a.subscriber if a.fusion == "c" else "paho")
             rows.append(r)
             print(json.dumps({k: v for k, v in r.items() if k != "counters"}), flush=True)
     target = rows[0]
@@ -223,11 +264,14 @@ def main(argv=None):
                 "sustained": ({k: best[k] for k in ("rate_per_receiver", "msgs_per_s",
                                                     "positions_per_s", "fusion_latency_ms",
                                                     "cpu_pct")} if best else None),
-                "steps": rows, "host_cpus": os.cpu_count(),
+                "fusion": a.fusion, "steps": rows, "host_cpus": os.cpu_count(),
+                "loadavg_at_start": load0,
                 "loadavg_at_end": os.getloadavg()})
     with open(os.path.join(a.out, "site.json"), "w") as f:
         json.dump(out, f, indent=1)
     with open(os.path.join(a.out, "site.md"), "w") as f:
+        f.write(f"fusion: {a.fusion}, subscriber: {rows[0]['subscriber']}; load average at start {load0[0]:.1f}, at end "
+                f"{out['loadavg_at_end'][0]:.1f} ({os.cpu_count()} CPUs)\n\n")
         f.write("| sets/s per receiver | offered msgs/s | fused msgs/s | positions/s | "
                 "latency p50 ms | p99 ms | fusion CPU % | broker CPU % | publishers CPU % |\n"
                 "|---|---|---|---|---|---|---|---|---|\n")

@@ -71,7 +71,8 @@ def build(verbose=False):
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
     os.close(fd)
-    cmd = [cc, *CFLAGS, f"-I{y}", "-o", tmp, str(SOURCE), str(y / "yyjson.c"), "-lm"]
+    cmd = [cc, *CFLAGS, f"-I{y}", "-o", tmp, str(SOURCE), str(y / "yyjson.c"), "-lmosquitto",
+           "-lpthread", "-lm"]
     if verbose:
         print(" ".join(cmd))
     r = subprocess.run(cmd, capture_output=True, text=True)
@@ -121,6 +122,11 @@ def lib():
         L.fc_rx.argtypes = [P, I, P]
         L.fc_latency.restype = SZ
         L.fc_latency.argtypes = [P, P, P, SZ]
+        L.fc_mqtt_start.restype = I
+        L.fc_mqtt_start.argtypes = [P, ctypes.c_char_p, I, ctypes.c_char_p, ctypes.c_char_p,
+                                    ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, SZ]
+        L.fc_mqtt_stop.argtypes = [P]
+        L.fc_mqtt_state.argtypes = [P, P]
         if L.fc_ncounters() != len(COUNTERS):
             raise NativeError("fusion library and psdrx_site.fusion disagree on the counters")
         _lib = L
@@ -173,6 +179,27 @@ class CFusion(Fusion):
         f, self._f = getattr(self, "_f", None), None
         if f:
             self.L.fc_free(f)
+
+    # ---- the library's own subscriber -----------------------------------------------------
+
+    def mqtt_start(self, host, port, user=None, password=None, cafile=None, client_id="psdrx-site"):
+        """Subscribe to psdrx/+/positions in the library (libmosquitto's thread fuses each
+        message on arrival: no Python per message). RuntimeError with the reason on failure."""
+        err = ctypes.create_string_buffer(512)
+        enc = lambda v: v.encode() if v is not None else None
+        if self.L.fc_mqtt_start(self._f, host.encode(), port, enc(user), enc(password),
+                                enc(cafile), client_id.encode(), err, len(err)) != 0:
+            raise RuntimeError(err.value.decode())
+
+    def mqtt_stop(self):
+        self.L.fc_mqtt_stop(self._f)
+
+    def mqtt_state(self):
+        """(CONNACK code of the last connect or None, connects, messages received,
+        subscriptions acknowledged)"""
+        v = (ctypes.c_int64 * 4)()
+        self.L.fc_mqtt_state(self._f, v)
+        return (None if v[0] < 0 else v[0]), v[1], v[2], v[3]
 
     # ---- messages -------------------------------------------------------------------------
 

@@ -2,8 +2,14 @@
 psdrx/site/tracks, and serve the live view (HTTP: / the page, /state a JSON snapshot, /events
 Server-Sent Events of the same snapshot, /site.json).
 
-Threads: paho-mqtt's network loop runs the fusion under one lock; the HTTP server (stdlib
-ThreadingHTTPServer) and the tracks publisher read snapshots under the same lock.
+Threads: with the compiled fusion (psdrx_site.cfusion) the positions are subscribed by the
+library itself: libmosquitto's network thread fuses each message as it arrives, no Python on
+the way. Otherwise (the Python reference, `--record-messages`, or TLS with the OS trust store)
+paho-mqtt's network thread only queues each positions message (receiver, bytes, arrival) and
+the fusion thread takes the queue every millisecond and fuses it as one batch under the
+fusion lock. paho-mqtt carries the status messages (applied under the same lock), the tracks
+and the service's own status. The HTTP server (stdlib ThreadingHTTPServer) and the tracks publisher read
+snapshots under the lock.
 
 Broker errors: a broker that is down or restarts is retried (1 .. 30 s back-off). A broker
 that cannot be trusted (TLS: certificate not signed by --cafile, wrong host name) or that
@@ -11,6 +17,7 @@ refuses the service's credentials before it ever accepted them is a configuratio
 named in `error` (and on stderr) and `serve` ends with exit 6 rather than retrying forever.
 """
 
+import collections
 import json
 import os
 import ssl
@@ -22,7 +29,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import paho.mqtt.client as mqtt
 
-from .fusion import Fusion
+from .cfusion import make_fusion
 
 WEB = os.path.join(os.path.dirname(__file__), "web")
 
@@ -46,8 +53,17 @@ class Service:
                  record_tracks=None):
         self.site = site
         self.record_tracks = record_tracks
-        self.fusion = Fusion(site, record=bool(record_tracks), **(fusion_opts or {}))
+        self.fusion = make_fusion(site, record=bool(record_tracks), **(fusion_opts or {}))
         self.lock = threading.Lock()
+        self.inbox = collections.deque()           # (receiver, payload, arrival), in order
+        self.batch_s = 0.001
+        host, port, user, pw, tls = parse_url(broker_url)
+        # the compiled fusion subscribes to the positions itself (no Python per message),
+        # unless every message is to be recorded here or TLS is to use the OS trust store
+        self.c_sub = (getattr(self.fusion, "compiled", False) and not record_messages
+                      and (not tls or cafile is not None))
+        self.c_sub_args = (host, port, user, pw, cafile if tls else None)
+        self.c_ready = False                     # the library's subscription acknowledged
         self.tracks_hz = tracks_hz
         self.sse_period = 1.0 / sse_hz
         self.stop_ev = threading.Event()
@@ -91,23 +107,43 @@ class Service:
             return
         self.connects += 1
         # QoS 0 for positions (a late set is useless), QoS 1 for the retained status
-        client.subscribe([("psdrx/+/positions", 0), ("psdrx/+/status", 1)])
-        client.publish("psdrx/site/status", json.dumps({"state": "online"}), qos=1, retain=True)
+        client.subscribe(([] if self.c_sub else [("psdrx/+/positions", 0)])
+                         + [("psdrx/+/status", 1)])
+        # "online" once the positions are subscribed (by the library: see start)
+        if not self.c_sub or self.c_ready:
+            client.publish("psdrx/site/status", json.dumps({"state": "online"}), qos=1,
+                           retain=True)
 
     def _on_message(self, client, userdata, msg):
         now = time.monotonic()
         parts = msg.topic.split("/")
         if len(parts) != 3 or parts[1] == "site":
             return
-        with self.lock:
-            if parts[2] == "positions":
-                self.fusion.handle_positions(parts[1], msg.payload, now)
-                if self.rec is not None:
-                    self.rec.write(json.dumps({"arrival": now, "topic": msg.topic,
-                                               "payload": msg.payload.decode("utf-8", "replace")})
-                                   + "\n")
-            elif parts[2] == "status":
+        if parts[2] == "positions":
+            self.inbox.append((parts[1], msg.payload, now))
+            if self.rec is not None:
+                self.rec.write(json.dumps({"arrival": now, "topic": msg.topic,
+                                           "payload": msg.payload.decode("utf-8", "replace")})
+                               + "\n")
+        elif parts[2] == "status":
+            with self.lock:
                 self.fusion.handle_status(parts[1], msg.payload, now)
+
+    def drain(self):
+        """Fuse what the network thread queued (one batch); the number of messages."""
+        q = self.inbox
+        n = len(q)
+        if n:
+            items = [q.popleft() for _ in range(n)]
+            with self.lock:
+                self.fusion.handle_batch(items)
+        return n
+
+    def _fuse_loop(self):
+        while not self.stop_ev.is_set():
+            if not self.drain():
+                time.sleep(self.batch_s)
+        self.drain()
 
     def _publish_tracks(self):
         period = 1.0 / self.tracks_hz
@@ -184,14 +220,28 @@ class Service:
             self.mq.connect_async(*self.broker, keepalive=10)
         if not self.failed.is_set():
             self.mq.loop_start()
+            if self.c_sub:
+                self.fusion.mqtt_start(*self.c_sub_args,
+                                       client_id=f"psdrx-site-fusion-{os.getpid()}")
+                t0 = time.monotonic()
+                while (self.fusion.mqtt_state()[3] == 0 and time.monotonic() - t0 < 10
+                       and not self.failed.is_set()):
+                    time.sleep(0.01)
+                self.c_ready = True
+                if self.mq.is_connected():
+                    self.mq.publish("psdrx/site/status", json.dumps({"state": "online"}), qos=1,
+                                    retain=True)
         self.threads = [threading.Thread(target=self.httpd.serve_forever, daemon=True),
-                        threading.Thread(target=self._publish_tracks, daemon=True)]
+                        threading.Thread(target=self._publish_tracks, daemon=True),
+                        threading.Thread(target=self._fuse_loop, daemon=True)]
         for t in self.threads:
             t.start()
         return self
 
     def stop(self):
         self.stop_ev.set()
+        for t in getattr(self, "threads", [])[2:]:
+            t.join(timeout=10)                   # the fusion thread's last batch
         if self.fusion.record is not None and self.record_tracks:
             with self.lock, open(self.record_tracks, "w") as f:
                 for r in self.fusion.record:
@@ -201,6 +251,8 @@ class Service:
                             retain=True)
         self.mq.disconnect()
         self.mq.loop_stop()
+        if self.c_sub:
+            self.fusion.mqtt_stop()
         self.httpd.shutdown()
         self.httpd.server_close()
         if self.rec:

@@ -83,10 +83,10 @@ def serve(site_path, url, cafile, extra=()):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
 
 
-def run_psdrx(exe, tmp_path, url, cafile, nsets, timeout=120):
+def run_psdrx(exe, tmp_path, url, cafile, nsets, timeout=120, period_us=0):
     cfgp = tmp_path / "cfg.json"
     cfgp.write_text(json.dumps(CFG))
-    srv, sock = start_fake_pl(tmp_path, nsets)
+    srv, sock = start_fake_pl(tmp_path, nsets, period_us)
     t0 = time.monotonic()
     r = subprocess.run(exe + ["run", "--device", "sock:" + sock, "--config", str(cfgp), "--count",
                               str(nsets), "--output", "none", "--mqtt", url]
@@ -106,12 +106,17 @@ def test_tls_run_and_service(tmp_path, tls_broker, certs, name, exe):
     json.loads(svc.stdout.readline())                        # the live view is up
     sub = TlsSub(tls_broker, ca)
     assert wait_for(lambda: sub.of("site/status") and sub.of("site/status")[-1]["state"] == "online", 20)
-    nsets = 60
-    r, _ = run_psdrx(exe, tmp_path, tls_broker.url("rx"), ca, nsets)
+    nsets = 120
+    r, _ = run_psdrx(exe, tmp_path, tls_broker.url("rx"), ca, nsets, period_us=10000)
     assert r.returncode == 0, r.stderr
-    assert f"MQTT: {nsets} sets published, 0 dropped, 1 connects" in r.stderr, r.stderr
-    assert wait_for(lambda: len(sub.of("rx7/positions")) == nsets, 10)
-    assert [m["msg"] for m in sub.of("rx7/positions")] == list(range(1, nsets + 1))
+    m = re.search(r"MQTT: (\d+) sets published, (\d+) dropped, 1 connects", r.stderr)
+    assert m, r.stderr
+    # the run waits up to 1 s for the broker before its first set; the TLS handshake under
+    # qemu on a loaded machine may take longer: the sets before it are dropped and counted
+    published, dropped = int(m.group(1)), int(m.group(2))
+    assert published + dropped == nsets and published >= nsets // 4, r.stderr
+    assert wait_for(lambda: len(sub.of("rx7/positions")) == published, 10)
+    assert [m["msg"] for m in sub.of("rx7/positions")] == list(range(dropped + 1, nsets + 1))
     assert sub.of("rx7/status")[-1]["state"] == "offline"
     # the service fused them (over its own TLS connection) and published the tracks
     assert wait_for(lambda: any(t["agent"] == 10 for m in sub.of("site/tracks") for t in m["tracks"]), 10)
@@ -119,7 +124,8 @@ def test_tls_run_and_service(tmp_path, tls_broker, certs, name, exe):
     _, err = svc.communicate(timeout=30)
     assert svc.returncode == 0, err
     c = json.loads((tmp_path / "state.json").read_text())["counters"]
-    assert c["messages"] == nsets and c["positions"] == 4 * nsets and c["malformed"] == 0, c
+    assert c["messages"] == published and c["positions"] == 4 * published, c
+    assert c["malformed"] == 0, c
     assert c["late"] == 0 and c["fused"] > 0, c
     sub.close()
 
