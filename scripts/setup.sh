@@ -34,6 +34,8 @@ APT_ARMHF=(libcmocka-dev:armhf liblapacke-dev:armhf libopenblas-dev:armhf libc6-
 # benchmark, libmosquitto for `psdrx run --mqtt` (host and ARM), Chromium for the live-view test
 APT_HOST+=(mosquitto mosquitto-clients libmosquitto-dev chromium)
 APT_ARMHF+=(libmosquitto-dev:armhf)
+# Site TLS test: the openssl command makes the test CA and the broker's certificate
+APT_HOST+=(openssl)
 # C only: the C application's packages (libmosquitto for the MQTT output)
 [ "$mode" = c ] && APT_HOST=("${APT_C[@]}" libmosquitto-dev)
 

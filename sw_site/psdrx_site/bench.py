@@ -222,6 +222,45 @@ def step(broker, site, receivers, agents, rate, seconds, nproc, impl="c", nice=0
             "publisher_ticks_late": late, "counters": dict(fusion.c)}
 
 
+def fusion_alone(site, receivers, agents, sets=1000):
+    """CPU per message of the fusion alone (no broker, no network: the bytes of the feeders'
+    messages handed over in batches of 200), compiled and reference: what one core would
+    carry. Returns {impl: {"cpu_us_per_msg", "positions_per_cpu_s"}}."""
+    from . import publisher
+    rng = random.Random(1)
+    rids = list(site.receivers)[:receivers]
+    items = []
+    spots = {rid: [(site.receivers[rid].tt[0] + rng.uniform(-400, 400),
+                    site.receivers[rid].tt[1] + rng.uniform(-400, 400)) for _ in range(agents)]
+             for rid in rids}
+    for k in range(sets):
+        t = k * 1e-3
+        for i, rid in enumerate(rids):
+            r = site.receivers[rid]
+            ents = []
+            for a, (xw, yw) in enumerate(spots[rid]):
+                p = publisher.to_receiver(r, xw + 0.5 * k, yw)
+                ents.append({"t": t, "agent": i * agents + a + 1, "x": p[0] + rng.gauss(0, 1),
+                             "y": p[1] + rng.gauss(0, 1), "z": p[2], "theta_x": 0.1,
+                             "theta_y": -0.1, "impact": [1.0, -1.0], "status": "ok",
+                             "cov": [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]})
+            items.append((rid, json.dumps({"receiver": rid, "session": 7, "msg": k + 1, "t": t,
+                                           "wall": time.time(), "positions": ents}).encode(),
+                          100.0 + t))
+    out = {}
+    for impl in ("c", "python"):
+        os.environ["PSDRX_SITE_FUSION"] = impl
+        f = make_fusion(site, late_s=10.0)
+        use = items if impl == "c" else items[:4000]
+        c0 = time.process_time()
+        for i in range(0, len(use), 200):
+            f.handle_batch(use[i:i + 200])
+        dt = time.process_time() - c0
+        out[impl] = {"messages": len(use), "cpu_us_per_msg": round(1e6 * dt / len(use), 2),
+                     "positions_per_cpu_s": round(f.c["fused"] / dt)}
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default="build/bench")
@@ -244,6 +283,8 @@ def main(argv=None):
     site = layout.grid_site(nx=nx, ny=math.ceil(a.receivers / nx), floor=1700.0 * nx + 300.0)
     rows = []
     load0 = os.getloadavg()
+    alone = fusion_alone(site, a.receivers, a.agents)
+    print(json.dumps({"fusion_alone": alone}), flush=True)
     with Broker(USERS) as broker:
         for rate in [a.rate] + [float(x) for x in a.sweep.split(",") if x]:
             r = step(broker, site, a.receivers, a.agents, rate, a.seconds, a.procs, a.fusion,
@@ -264,7 +305,7 @@ def main(argv=None):
                 "sustained": ({k: best[k] for k in ("rate_per_receiver", "msgs_per_s",
                                                     "positions_per_s", "fusion_latency_ms",
                                                     "cpu_pct")} if best else None),
-                "fusion": a.fusion, "steps": rows, "host_cpus": os.cpu_count(),
+                "fusion": a.fusion, "fusion_alone": alone, "steps": rows, "host_cpus": os.cpu_count(),
                 "loadavg_at_start": load0,
                 "loadavg_at_end": os.getloadavg()})
     with open(os.path.join(a.out, "site.json"), "w") as f:
@@ -272,6 +313,9 @@ def main(argv=None):
     with open(os.path.join(a.out, "site.md"), "w") as f:
         f.write(f"fusion: {a.fusion}, subscriber: {rows[0]['subscriber']}; load average at start {load0[0]:.1f}, at end "
                 f"{out['loadavg_at_end'][0]:.1f} ({os.cpu_count()} CPUs)\n\n")
+        f.write("fusion alone (no broker; CPU time per message of the feeders' bytes): "
+                + "; ".join(f"{k}: {v['cpu_us_per_msg']} us, {v['positions_per_cpu_s']} "
+                            f"positions per CPU second" for k, v in alone.items()) + "\n\n")
         f.write("| sets/s per receiver | offered msgs/s | fused msgs/s | positions/s | "
                 "latency p50 ms | p99 ms | fusion CPU % | broker CPU % | publishers CPU % |\n"
                 "|---|---|---|---|---|---|---|---|---|\n")
