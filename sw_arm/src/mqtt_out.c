@@ -273,10 +273,13 @@ static void on_connect(struct mosquitto *mosq, void *obj, int rc)
                 mosquitto_connack_string(rc));
         return;
     }
-    /* QoS 0 sets queued before a lost connection were discarded by the library: count them */
+    /* QoS 0 sets queued before a lost connection were discarded by the library: they move
+     * from published to dropped (so that published + dropped stays the sets handed in) */
     unsigned long long h = atomic_load(&m->handed), w = atomic_load(&m->written);
     if (h > w) {
-        atomic_fetch_add(&m->dropped, h - w);
+        unsigned long long lost = h - w, s = atomic_load(&m->sets);
+        atomic_fetch_add(&m->dropped, lost);
+        atomic_fetch_sub(&m->sets, lost < s ? lost : s);
         atomic_store(&m->written, h);
     }
     atomic_fetch_add(&m->connects, 1);
