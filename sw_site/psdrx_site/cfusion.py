@@ -1,8 +1,9 @@
 """The fusion's hot path compiled (sw_site/native/fusion_core.c, loaded with ctypes): the same
 Fusion interface as the Python reference psdrx_site.fusion, bit-identical tracks and counters
-(sw_site/tests/test_fusion.py compares both on recorded streams), about 40 times faster.
+(sw_site/tests/test_fusion.py compares both on a recorded stream), about 30 times less CPU
+per message (the `fusion alone` line of `make bench-site`).
 
-Why C through ctypes: a positions message costs the reference ~180 us of Python (JSON parse,
+Why C through ctypes: a positions message costs the reference ~200 us of Python (JSON parse,
 four world transforms, four 4-state Kalman updates), mostly interpreter overhead on scalars
 that numpy cannot vectorise across a message's sequential updates; the C path parses with
 yyjson (already the application's JSON library) and needs no new dependency beyond the
