@@ -90,10 +90,10 @@ class Publisher:
                         qos=1, retain=True)
         self.c.reconnect_delay_set(1, 5)
         self.c.max_inflight_messages_set(1000)
+        self.sent = self.dropped = 0              # before the connect: on_connect reads them
         self.c.on_connect = lambda *a: self.status()
         self.c.connect_async(host, port, keepalive=10)
         self.c.loop_start()
-        self.sent = self.dropped = 0
         t0 = time.monotonic()
         while not self.c.is_connected() and time.monotonic() - t0 < 10:
             time.sleep(0.01)
