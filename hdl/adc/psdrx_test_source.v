@@ -11,7 +11,8 @@
  * 16-bit LFSR x^16+x^14+x^13+x^11+1 per lane, seeds 0xACE1 ^ 0x1111*c, 12 low bits),
  * 4 replay (beats rec[0], rec[1], ... rec[len-1], rec[0], ... from a record of
  * 2**REC_AW beats loaded through the write port; len = cfg_rec_len clamped to
- * 1 .. 2**REC_AW). Other modes are off. Every change of cfg_mode restarts the pattern.
+ * 1 .. 2**REC_AW, taken one cycle after it is set). Other modes are off. Every change
+ * of cfg_mode restarts the pattern.
  * One beat every cfg_rate cycles (0 or 1: every cycle); a beat not accepted waits
  * (no loss). Lanes are 16-bit two's complement, ADC values in 12 bits (sign-extended)
  * for ramp and PRBS; constant and replay lanes are passed as written.
@@ -66,8 +67,14 @@ wire active = mode_reg == MODE_CONST || mode_reg == MODE_RAMP || mode_reg == MOD
               mode_reg == MODE_REPLAY;
 wire load = !restart && active && cnt_reg == 16'd0 && (!m_tvalid_reg || m_axis_tready);
 
-wire [REC_AW:0]   len = (cfg_rec_len == {(REC_AW+1){1'b0}}) ? {{REC_AW{1'b0}}, 1'b1} :
-                        (cfg_rec_len > DEPTH) ? DEPTH[REC_AW:0] : cfg_rec_len;
+// the clamped replay length, registered: the length register's decode stays off the path
+// from rd_addr_reg to the record's read address (the length is set before the mode)
+wire [REC_AW:0]   len_in = (cfg_rec_len == {(REC_AW+1){1'b0}}) ? {{REC_AW{1'b0}}, 1'b1} :
+                           (cfg_rec_len > DEPTH) ? DEPTH[REC_AW:0] : cfg_rec_len;
+reg  [REC_AW:0]   len;
+always @(posedge clk) begin
+    len <= len_in;
+end
 wire [REC_AW:0]   rd_addr_inc = {1'b0, rd_addr_reg} + 1'b1;
 wire [REC_AW-1:0] rd_addr_step = (rd_addr_inc >= len) ? {REC_AW{1'b0}} : rd_addr_inc[REC_AW-1:0];
 wire [REC_AW-1:0] rd_addr_next = restart ? {REC_AW{1'b0}} :
