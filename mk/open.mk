@@ -11,7 +11,7 @@ OPEN_CACHE ?= $(shell d=/var/cache/psdrx-open; mkdir -p $$d 2>/dev/null && test 
 OPEN_BIN  := $(OPEN_CACHE)/bin
 OPEN_DB   := $(OPEN_CACHE)/prjxray-db
 OPEN_STAMP := $(OPEN_CACHE)/.installed
-OPEN_SRCS := $(sort $(wildcard hdl/common/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/soc/*.v)) \
+OPEN_SRCS := $(sort $(wildcard hdl/common/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/soc/*.v hdl/soc/gen/*.v)) \
              hdl/openflow/psdrx_axi3_lite.v hdl/openflow/psdrx_open_top.v
 OPEN_PY   := scripts/openflow
 # the static (electrostatic) placer: HeAP legalisation of psdrx_top takes minutes per iteration
@@ -22,15 +22,23 @@ OPEN_NEXTPNR_ARGS ?= --placer static
 setup-open: ## open flow: install nextpnr-himbaechel-xilinx + Project X-Ray (pinned, private prefix)
 	@bash scripts/openflow/setup_open.sh $(OPEN_CACHE)
 
+# fallback when a pinned nextpnr binary has left Debian unstable: build it and its xc7z010
+# chip database from the pinned Debian source package (tens of CPU-minutes; not in make test)
+.PHONY: setup-open-src
+setup-open-src: ## open flow fallback: nextpnr-himbaechel-xilinx + chipdb built from the pinned Debian source package
+	@nice -n 10 bash scripts/openflow/build_nextpnr_src.sh $(OPEN_CACHE) 2
+
 $(OPEN_STAMP): scripts/openflow/setup_open.sh scripts/openflow/packages.lock
 	@bash scripts/openflow/setup_open.sh $(OPEN_CACHE)
 
-# synthesis: the whole PL with the PS7 top, BUFG/ODDR clocking (PSDRX_XILINX) as in Vivado
+# synthesis: the whole PL with the PS7 top, BUFG/ODDR clocking (PSDRX_XILINX) as in Vivado;
+# -nosrl: delay lines stay in flip-flops (35,200 on the part, about a quarter in use) and
+# leave the LUT sites, the resource psdrx_top is short of, to logic
 $(OPEN)/psdrx_top.json: $(OPEN_SRCS) | $(SETUP)
 	@mkdir -p $(OPEN)
-	@echo "[open] yosys synth_xilinx -flatten -arch xc7 (psdrx_open_top)"
+	@echo "[open] yosys synth_xilinx -flatten -nosrl -arch xc7 (psdrx_open_top)"
 	@t0=$$(date +%s); nice -n 5 $(YOSYS) -q -l $(OPEN)/yosys.log -p "read_verilog -DPSDRX_XILINX -defer $(OPEN_SRCS); \
-	  hierarchy -top psdrx_open_top; synth_xilinx -flatten -arch xc7 -top psdrx_open_top; \
+	  hierarchy -top psdrx_open_top; synth_xilinx -flatten -nosrl -arch xc7 -top psdrx_open_top; \
 	  tee -q -o $(OPEN)/yosys_stat.json stat -json; write_json $@.tmp" && \
 	  echo $$(( $$(date +%s) - t0 )) > $(OPEN)/yosys.seconds
 	@mv $@.tmp $@
@@ -91,8 +99,10 @@ lint-open_bridge: $(SETUP)
 	@iverilog -g2005 -Wall -o /dev/null -s psdrx_axi3_lite hdl/openflow/psdrx_axi3_lite.v
 LINT_TARGETS += lint-open_bridge
 
-# Not in TEST_TARGETS: psdrx_top is over the 60 % LUT fit target (62.3 %, docs/board_guide.md,
-# "Results on psdrx_top") and meets 100 MHz by 1 % only, so this target fails for now.
+# psdrx_top through the whole open flow: the bitstream, its bitread round trip and
+# timing-report's gates (exit 1 on a clock below its constraint or a placed LUT/DSP/BRAM
+# figure above the fit targets). Not in TEST_TARGETS until a placed run of today's RTL shows
+# LUT <= 60 % (docs/board_guide.md, "Results on psdrx_top").
 test-open: bitstream-open $(OPEN)/roundtrip.ok timing-report ## open flow on psdrx_top: bitstream, bitread round trip, timing + fit targets
 
 # self-test of the toolchain and the FASM -> frames -> .bit path on a 26-bit counter (~1 min)
