@@ -463,8 +463,12 @@ psdrx_gold_div #(.NW(52), .DW(SUMW), .QW(16)) div_inst (
     .done(div_done), .quot(div_q)
 );
 
-// the selected slot's values and electrode accumulator (I, Q) (AND-OR multiplexers)
-reg [EW-1:0] sel_ei, sel_eq;
+// the selected slot's values and electrode accumulator (I, Q) (AND-OR multiplexers; the
+// accumulator in two levels, channel within each slot then slot: one LUT6 per bit and level
+// instead of a flat NSLOTS*NCH-way select)
+reg [2*EW-1:0] sel_el, sel_ch;
+wire [EW-1:0] sel_ei = sel_el[0 +: EW];
+wire [EW-1:0] sel_eq = sel_el[EW +: EW];
 reg [35:0] sel_m1, sel_s;
 reg [SUMW-1:0] sel_sum;
 reg [NMAX:0] sel_lag;
@@ -472,8 +476,8 @@ reg [10:0] sel_code;
 reg sel_en, sel_det;
 integer u, c;
 always @* begin
-    sel_ei = 0;
-    sel_eq = 0;
+    sel_el = 0;
+    sel_ch = 0;
     sel_m1 = 0;
     sel_s = 0;
     sel_sum = 0;
@@ -482,12 +486,11 @@ always @* begin
     sel_en = 1'b0;
     sel_det = 1'b0;
     for (u = 0; u < NSLOTS; u = u + 1) begin
+        sel_ch = 0;
         for (c = 0; c < NCH; c = c + 1) begin
-            sel_ei = sel_ei | (el_acc[2*EW*(u*NCH+c) +: EW] &
-                               {EW{ps_reg == u[SIW-1:0] && pc_reg == c[CIW-1:0]}});
-            sel_eq = sel_eq | (el_acc[2*EW*(u*NCH+c)+EW +: EW] &
-                               {EW{ps_reg == u[SIW-1:0] && pc_reg == c[CIW-1:0]}});
+            sel_ch = sel_ch | (el_acc[2*EW*(u*NCH+c) +: 2*EW] & {(2*EW){pc_reg == c[CIW-1:0]}});
         end
+        sel_el = sel_el | (sel_ch & {(2*EW){ps_reg == u[SIW-1:0]}});
         sel_m1 = sel_m1 | (pk_peak[36*u +: 36] & {36{ps_reg == u[SIW-1:0]}});
         sel_s = sel_s | (pk_second[36*u +: 36] & {36{ps_reg == u[SIW-1:0]}});
         sel_sum = sel_sum | (pk_sum[SUMW*u +: SUMW] & {SUMW{ps_reg == u[SIW-1:0]}});
