@@ -90,7 +90,9 @@ Acquire::IndexTargets::deb::DEP-11-icons-small::DefaultEnabled "false";
 EOF
     export APT_CONFIG="$a/apt.conf"
     echo "setup_open: apt-get update (private config $APT_CONFIG, suite unstable)"
-    apt-get -q update >"$cache/apt-update.log" 2>&1 || {
+    # gpgv named directly: apt-key's own search for it writes to /dev/null as the _apt user,
+    # which fails where /dev/null is not world-writable
+    apt-get -q update -o Apt::Key::gpgvcommand=/usr/bin/gpgv >"$cache/apt-update.log" 2>&1 || {
         echo "setup_open: error: apt-get update failed, see $cache/apt-update.log" >&2; exit 4; }
     specs=()
     for p in "${missing[@]}"; do
