@@ -1,6 +1,6 @@
 # psdrx pin and timing constraints for the Avnet MicroZed 7010 / 7020 (CLG400), used by
 # scripts/vivado/build.tcl. Every psdrx_top board port is constrained here and every port
-# named here exists on psdrx_top (checked by sim/tb/soc_build/test_soc_build.py).
+# named here exists on psdrx_top (checked by sim/tests/test_soc_build.py).
 #
 # ADC: two AD9238-class dual 12-bit parallel-CMOS ADCs (docs/adc.md), 10 MS/s. The PL makes
 # the 10 MHz sample clock (psdrx_adc_clkgen: FCLK_CLK0 / 10, BUFG) and forwards it to each

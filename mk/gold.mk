@@ -12,4 +12,4 @@ bench-gold: $(SETUP) ## Gold path benchmark (Table 9 analogue, bit-exact model +
 BENCH_TARGETS += bench-gold
 
 test-gold: $(SETUP) ## only the Gold path tests (model and cocotb, Icarus + Verilator)
-	$(PY) -m pytest -n $(PYTEST_JOBS) sim/tb/gold_path sim/tb/gold_model
+	$(PY) -m pytest -n $(PYTEST_JOBS) sim/tb/gold_path sim/tests/test_gold_model.py

@@ -1,5 +1,6 @@
 # Reference model (sim/psdrx): scenario simulator, float receiver, CRLB, reports.
-# The model's unit tests live in sim/tests and run in the aggregate `test-py` (pytest).
+# The tests of the models, the generators and the tools live in sim/tests and run in the
+# aggregate `test-py` (pytest).
 
 REPORT_DIR := $(BUILD)/report
 N ?=
@@ -15,5 +16,5 @@ model-report: $(SETUP) ## writes build/report/model_report.md + PNGs (Table 6/9 
 	@mkdir -p $(REPORT_DIR)
 	$(PY) -m psdrx.report --out $(REPORT_DIR)
 
-test-model: $(SETUP) ## pytest of the reference model only (sim/tests)
+test-model: $(SETUP) ## pytest of the models, generators and tools (sim/tests: no HDL simulation)
 	$(PY) -m pytest -n $(PYTEST_JOBS) sim/tests $(PYTEST_ARGS)

@@ -13,7 +13,7 @@ $(eval $(call hdl_block,tone_path_16ch,psdrx_tone_path,$(PCPA_TONE_SRC),$(PCPA_T
 
 .PHONY: test-pcpa bench-pcpa
 test-pcpa: $(SETUP) ## PCPA model tests and the 16-channel tone-path cocotb test (Icarus + Verilator)
-	$(PY) -m pytest -n $(PYTEST_JOBS) sim/tests/test_pcpa.py $(wildcard sim/tests/test_pcpa_*.py) $(wildcard sim/tb/pcpa_*)
+	$(PY) -m pytest -n $(PYTEST_JOBS) sim/tests/test_pcpa.py sim/tb/pcpa_tone16
 
 bench-pcpa: $(SETUP) sw-host ## PCPA bearing (LS/FD vs noise, reflection, tilt), room localisation, C estimates/s -> build/bench/pcpa.json
 	@mkdir -p $(BUILD)/bench

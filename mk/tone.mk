@@ -9,7 +9,7 @@ $(eval $(call hdl_block,psdrx_tone_path,psdrx_tone_path,$(TONE_SRC),,))
 $(eval $(call hdl_block,psdrx_async_fifo,psdrx_async_fifo,$(COMMON_SRC),,))
 $(eval $(call hdl_block,psdrx_adc_frontend,psdrx_adc_frontend,$(ADC_SRC),,))
 
-# Icarus 11 in plain Verilog-2005 mode (the cocotb runner uses -g2012; this keeps us honest)
+# Icarus 11 in plain Verilog-2005 mode (-g2005, as the cocotb testbenches are built)
 .PHONY: lint-iverilog-tone
 lint-iverilog-tone: $(SETUP) ## iverilog -g2005 elaboration of the tone, common and ADC blocks
 	@mkdir -p $(BUILD)/lint
@@ -20,8 +20,9 @@ lint-iverilog-tone: $(SETUP) ## iverilog -g2005 elaboration of the tone, common 
 LINT_TARGETS += lint-iverilog-tone
 
 .PHONY: test-tone bench-tone
-test-tone: $(SETUP) ## cocotb tests of the tone path, ADC capture and test source (Icarus + Verilator)
-	$(PY) -m pytest -n $(PYTEST_JOBS) $(wildcard sim/tb/tone_*) $(wildcard sim/tb/adc_*)
+test-tone: $(SETUP) ## tone-path model tests; cocotb tests of the tone path, ADC capture and test source (Icarus + Verilator)
+	$(PY) -m pytest -n $(PYTEST_JOBS) sim/tb/tone_path sim/tb/tone_sat_shift sim/tb/adc_capture \
+	  sim/tb/adc_frontend sim/tests/test_tone_model.py
 
 bench-tone: $(SETUP) ## tone-path impact-point RMSE vs CRLB (bit-exact model) -> build/bench/tone.json
 	@mkdir -p $(BUILD)/bench

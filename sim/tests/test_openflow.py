@@ -4,15 +4,11 @@ Project X-Ray format is written per test; the real flow runs in `make test-open`
 
 import json
 import struct
-import sys
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts" / "openflow"))
-import bitbin  # noqa: E402
-import xdc_open  # noqa: E402
-import xray_frames as xf  # noqa: E402
+from scripts.openflow import bitbin, xdc_open
+from scripts.openflow import xray_frames as xf
 
 PART = "xc7ztest-1"
 

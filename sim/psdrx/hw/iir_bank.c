@@ -6,7 +6,7 @@
  * sample; this loop runs over time outside and over sections x bands x lanes inside, with the
  * same int64 arithmetic as the numpy reference (products and sums wrap like numpy's int64:
  * they are formed in uint64).  Word-for-word equality with the reference is tested in
- * sim/tb/tone_model/test_tone_model.py.
+ * sim/tests/test_tone_model.py.
  *
  * Layouts (C order, int64): xd (m, nl); coef (nbt, nsec, 4) = alpha, beta, g1, g2;
  * s1, s2 (nsec, nbt, nl) updated in place; y (m, nbt, nl); ovf (m, nl) uint8.

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 TOP_V = ROOT / "hdl" / "soc" / "psdrx_top.v"
 XDC = ROOT / "constraints" / "psdrx_microzed.xdc"
 DTS = ROOT / "dts" / "psdrx-overlay.dts"

@@ -4,16 +4,14 @@ be accepted by Icarus (-g2005), Verilator (-Wall) and yosys, and the C header mu
 as C11 for the host and the ARM target."""
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[3]
-sys.path.insert(0, str(ROOT / "scripts" / "regmap"))
-import gen  # noqa: E402
+from psdrx import regs as R
+from scripts.regmap import gen
 
-from psdrx import regs as R  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 SOC_V = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
          "hdl/soc/psdrx_snap_ram.v"]
