@@ -194,7 +194,7 @@ def test_xdc_expands_variables_and_patterns(tmp_path):
 
 
 def test_timing_report_passes_and_fails(tmp_path):
-    import timing_report
+    from scripts.openflow import timing_report
     stat = {"design": {"num_cells_by_type": {"LUT6": 10, "FDRE": 5, "DSP48E1": 1,
                                              "RAMB36E1": 2, "RAMB18E1": 1}}}
     (tmp_path / "stat.json").write_text(json.dumps(stat))
