@@ -1,6 +1,7 @@
 # Shared rule templates used by the area fragments (mk/<area>.mk).
 
-# Python tests: the model's unit tests and every cocotb testbench (pytest collects sim/).
+# Python tests (pytest.ini): the model, generator and tool tests (sim/tests) and every cocotb
+# testbench (sim/tb, built and run on Icarus and Verilator by sim/tb/runner.py).
 PYTEST_JOBS ?= 2
 PYTEST_ARGS ?=
 .PHONY: test-py

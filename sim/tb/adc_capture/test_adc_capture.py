@@ -6,7 +6,6 @@ Two unrelated clocks; every received word is compared with the sent sequence
 
 import os
 import random
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,8 +15,8 @@ from cocotb.clock import Clock
 from cocotb.triggers import FallingEdge, ReadOnly, RisingEdge
 
 from psdrx.hw import adc
+from tb.runner import SIMULATORS, run
 
-ROOT = Path(__file__).resolve().parents[3]
 NCH, ADC_W = 4, 12
 
 
@@ -173,23 +172,12 @@ async def run_otr_flags(dut):
     assert int(dut.stat_otr.value) == 0
 
 
-SOURCES = [ROOT / "hdl" / "adc" / "psdrx_adc_capture.v", ROOT / "hdl" / "common" / "psdrx_async_fifo.v",
-           ROOT / "hdl" / "common" / "psdrx_sync_bit.v"]
+SOURCES = ["hdl/adc/psdrx_adc_capture.v", "hdl/common/psdrx_async_fifo.v", "hdl/common/psdrx_sync_bit.v"]
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 @pytest.mark.parametrize("offset_binary", [0, 1])
 def test_adc_capture(simulator, offset_binary):
-    from cocotb_tools.runner import get_runner
-
-    build_dir = ROOT / "build" / "sim" / f"adc_capture-{simulator}-ob{offset_binary}"
-    runner = get_runner(simulator)
-    runner.build(sources=[str(s) for s in SOURCES], hdl_toplevel="psdrx_adc_capture",
-                 parameters={"NCH": NCH, "ADC_W": ADC_W, "OFFSET_BINARY": offset_binary,
-                             "FIFO_ADDR_W": 3},
-                 build_dir=build_dir, timescale=("1ns", "1ps"),
-                 build_args=["--timing"] if simulator == "verilator" else [], always=False)
-    runner.test(hdl_toplevel="psdrx_adc_capture", test_module="test_adc_capture",
-                test_dir=Path(__file__).parent, build_dir=build_dir,
-                extra_env={"ADC_OFFSET_BINARY": str(offset_binary), "PYTHONPATH": str(ROOT / "sim")},
-                results_xml=str(build_dir / "results.xml"))
+    run(simulator, "psdrx_adc_capture", SOURCES, __name__, name=f"adc_capture-ob{offset_binary}",
+        parameters={"NCH": NCH, "ADC_W": ADC_W, "OFFSET_BINARY": offset_binary, "FIFO_ADDR_W": 3},
+        env={"ADC_OFFSET_BINARY": offset_binary})

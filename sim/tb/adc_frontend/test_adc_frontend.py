@@ -4,7 +4,6 @@ psdrx.hw.adc.test_source, and the ADC path selected through the same output regi
 """
 
 import random
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,8 +13,8 @@ from cocotb.clock import Clock
 from cocotb.triggers import FallingEdge, ReadOnly, RisingEdge
 
 from psdrx.hw import adc
+from tb.runner import SIMULATORS, run
 
-ROOT = Path(__file__).resolve().parents[3]
 NCH, REC_AW = 4, 6
 
 
@@ -161,19 +160,11 @@ async def run_adc_select(dut):
     check("ramp after ADC", got2, adc.test_source(adc.MODE_RAMP, 50, NCH, value=[3, 5, 7, 11]))
 
 
-SOURCES = [ROOT / "hdl" / "adc" / f for f in ("psdrx_adc_frontend.v", "psdrx_adc_capture.v", "psdrx_test_source.v")] + \
-          [ROOT / "hdl" / "common" / f for f in ("psdrx_async_fifo.v", "psdrx_sync_bit.v")]
+SOURCES = [f"hdl/adc/{f}" for f in ("psdrx_adc_frontend.v", "psdrx_adc_capture.v", "psdrx_test_source.v")] + \
+          [f"hdl/common/{f}" for f in ("psdrx_async_fifo.v", "psdrx_sync_bit.v")]
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_adc_frontend(simulator):
-    from cocotb_tools.runner import get_runner
-
-    build_dir = ROOT / "build" / "sim" / f"adc_frontend-{simulator}"
-    runner = get_runner(simulator)
-    runner.build(sources=[str(s) for s in SOURCES], hdl_toplevel="psdrx_adc_frontend",
-                 parameters={"NCH": NCH, "REC_AW": REC_AW}, build_dir=build_dir, timescale=("1ns", "1ps"),
-                 build_args=["--timing"] if simulator == "verilator" else [], always=False)
-    runner.test(hdl_toplevel="psdrx_adc_frontend", test_module="test_adc_frontend",
-                test_dir=Path(__file__).parent, build_dir=build_dir,
-                extra_env={"PYTHONPATH": str(ROOT / "sim")}, results_xml=str(build_dir / "results.xml"))
+    run(simulator, "psdrx_adc_frontend", SOURCES, __name__, name="adc_frontend",
+        parameters={"NCH": NCH, "REC_AW": REC_AW})

@@ -9,7 +9,6 @@ compared, the first differing operand printed.  Icarus and Verilator.
 import math
 import os
 import random
-from pathlib import Path
 
 import pytest
 
@@ -17,7 +16,8 @@ import cocotb
 from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, RisingEdge, ReadOnly
 
-TOP = Path(__file__).resolve().parents[3]
+from tb.runner import SIMULATORS, run
+
 NW, DW, QW = 52, 47, 16
 W = 54
 
@@ -93,27 +93,15 @@ async def test_isqrt(dut):
 
 
 def _run_block(simulator, top, params, test):
-    from cocotb_tools.runner import get_runner
-    from cocotb_tools.check_results import get_results
-    build = TOP / "build" / "sim" / f"gold_arith-{top}-{simulator}"
-    runner = get_runner(simulator)
-    build_args = (["-Wno-fatal", "--output-split", "0"] if simulator == "verilator" else [])
-    runner.build(sources=[TOP / "hdl" / "gold" / f"{top}.v"], hdl_toplevel=top,
-                 parameters=params, build_dir=build, build_args=build_args, always=True,
-                 timescale=("1ns", "1ps"))
-    res = runner.test(hdl_toplevel=top, test_module="test_gold_arith", testcase=[test],
-                      build_dir=build, test_dir=Path(__file__).parent,
-                      extra_env={"PYTHONPATH": str(Path(__file__).parent)},
-                      results_xml=str(build / "results.xml"))
-    total, fails = get_results(Path(res))
-    assert total == 1 and fails == 0, f"{test} failed on {simulator}"
+    run(simulator, top, [f"hdl/gold/{top}.v"], __name__, name=f"gold_arith-{top}",
+        parameters=params, testcases=[test])
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_gold_div(simulator):
     _run_block(simulator, "psdrx_gold_div", dict(NW=NW, DW=DW, QW=QW), "test_div")
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_gold_isqrt(simulator):
     _run_block(simulator, "psdrx_gold_isqrt", dict(W=W), "test_isqrt")

@@ -25,8 +25,7 @@ from cocotb.triggers import ClockCycles, RisingEdge, ReadOnly
 from cocotb.utils import get_sim_time
 
 from psdrx.hw import gold as G
-
-TOP = Path(__file__).resolve().parents[3]
+from tb.runner import SIMULATORS, rtl, run
 
 CONFIGS = {
     "fast": dict(NCH=4, NSLOTS=4, NMAX=5, SPH=8, DC_LOG2=6, FE_SHIFT=4),
@@ -500,36 +499,27 @@ async def test_real_timing(dut):
 
 
 # ----------------------------------------------------------------------------- pytest
-SOURCES = sorted((TOP / "hdl" / "gold").glob("*.v")) + [TOP / "hdl/common/psdrx_sat_shift.v"]
+SOURCES = rtl("gold") + ["hdl/common/psdrx_sat_shift.v"]
 
 FAST_TESTS = ["test_single_agent", "test_noise_only", "test_full_scale", "test_peak_at_wrap",
               "test_reset_mid_period", "test_code_change", "test_multi_access",
               "test_max_rate"]
 
 
+# psdrx_gold_frontend sizes its phase constants (PH_MID, PH_LAST, PH_QUART, PH_WRAP) to PH_W bits
+# from 32-bit expressions; with the short test chips (SPH = 8, PH_W = 4) Verilator reports that
+# truncation (WIDTHTRUNC) although every value fits. The product's SPH = 100 builds without it.
+SHORT_CHIP_ARGS = ["-Wno-WIDTHTRUNC"]
+
+
 def run_sim(simulator, cfg_name, tests, extra_env=None):
-    from cocotb_tools.runner import get_runner
     cfg = CONFIGS[cfg_name]
-    build = TOP / "build" / "sim" / f"gold_path-{simulator}-{cfg_name}"
-    runner = get_runner(simulator)
-    # the PyPI wheel leaves CFG_CXXFLAGS_PCH_I empty: build unsplit (no precompiled header)
-    build_args = (["-Wno-fatal", "-Wno-WIDTH", "-Wno-UNUSED", "--output-split", "0"]
-                  if simulator == "verilator" else [])
-    runner.build(sources=SOURCES, hdl_toplevel="psdrx_gold_path", parameters=cfg,
-                 build_dir=build, build_args=build_args, always=True,
-                 timescale=("1ns", "1ps"))
-    env = {"GOLD_CFG": cfg_name, "PYTHONPATH": str(TOP / "sim") + os.pathsep +
-           str(Path(__file__).parent)}
-    env.update(extra_env or {})
-    res = runner.test(hdl_toplevel="psdrx_gold_path", test_module="test_gold_path",
-                      testcase=tests, build_dir=build, test_dir=Path(__file__).parent,
-                      extra_env=env, results_xml=str(build / f"results-{'-'.join(tests)[:40]}.xml"))
-    from cocotb_tools.check_results import get_results
-    total, fails = get_results(Path(res))
-    assert total == len(tests) and fails == 0, f"{fails} of {total} cocotb tests failed"
+    run(simulator, "psdrx_gold_path", SOURCES, __name__, name=f"gold_path-{cfg_name}",
+        parameters=cfg, testcases=tests, env={"GOLD_CFG": cfg_name, **(extra_env or {})},
+        build_args=SHORT_CHIP_ARGS if simulator == "verilator" and cfg["SPH"] < 100 else ())
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_gold_path_fast(simulator):
     run_sim(simulator, "fast", FAST_TESTS)
 

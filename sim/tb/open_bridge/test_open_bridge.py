@@ -5,8 +5,6 @@ buses. Every read word is compared with a byte model of the 64 KiB window; write
 reads at 0x43C0_xxxx land at Lite address xxxx; BID/RID are checked by the master.
 """
 import random
-import sys
-from pathlib import Path
 
 import cocotb
 import pytest
@@ -14,7 +12,7 @@ from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, with_timeout
 from cocotbext.axi import AxiBurstType, AxiBus, AxiLiteBus, AxiLiteRam, AxiMaster
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
+from tb.runner import SIMULATORS, run
 
 BASE = 0x43C0_0000
 SOURCES = ["hdl/openflow/psdrx_axi3_lite.v", "sim/tb/open_bridge/tb_open_bridge.v"]
@@ -69,7 +67,6 @@ async def bursts_match_model(dut):
     assert got.data == data[12:16] * 4
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_open_bridge(simulator):
-    from simrun import run
-    run(simulator, "tb_open_bridge", SOURCES, "test_open_bridge", "open_bridge")
+    run(simulator, "tb_open_bridge", SOURCES, __name__, name="open_bridge")

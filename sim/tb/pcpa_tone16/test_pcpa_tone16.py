@@ -11,8 +11,6 @@ first differing index is reported. Then the bearings computed from the RTL's win
 
 import json
 import os
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,10 +21,8 @@ from cocotb.triggers import ReadOnly, RisingEdge
 
 from psdrx.hw import tone
 from psdrx.pcpa import array, estimators, scene
-
-ROOT = Path(__file__).resolve().parents[3]
-sys.path.insert(0, str(ROOT / "sim" / "tb" / "tone_path"))
-from tone_tb import assert_equal, send_samples  # noqa: E402
+from tb.common.tone_tb import assert_equal, send_samples
+from tb.runner import SIMULATORS, run
 
 #: run configurations: synthesis parameters and the run-time setup (rate, tones, window)
 CONFIGS = {
@@ -194,27 +190,14 @@ async def run_pcpa_scene(dut):
 
 
 # --------------------------------------------------------------------------- pytest entry
-SOURCES = [ROOT / "hdl" / "tone" / f for f in ("psdrx_tone_path.v", "psdrx_cic_decim.v",
-                                                  "psdrx_iir_bank.v", "psdrx_sumsq.v")] + \
-          [ROOT / "hdl" / "common" / "psdrx_sat_shift.v"]
+SOURCES = [f"hdl/tone/{f}" for f in ("psdrx_tone_path.v", "psdrx_cic_decim.v", "psdrx_iir_bank.v",
+                                      "psdrx_sumsq.v")] + ["hdl/common/psdrx_sat_shift.v"]
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 @pytest.mark.parametrize("cfg_name", list(CONFIGS))
 def test_pcpa_tone16(simulator, cfg_name):
-    from cocotb_tools.runner import get_runner
-
     cfg = CONFIGS[cfg_name]
     params = tone.ToneHwParams(**cfg["params"])
-    build_dir = ROOT / "build" / "sim" / f"pcpa_tone16-{simulator}-nch16-decim{params.decim}"
-    runner = get_runner(simulator)
-    runner.build(sources=[str(s) for s in SOURCES], hdl_toplevel="psdrx_tone_path",
-                 parameters=params.verilog_params(), build_dir=build_dir,
-                 # the PyPI wheel's verilated.mk leaves CFG_CXXFLAGS_PCH_I empty, which breaks the
-                 # split (precompiled-header) build of this larger 16-lane model: build it unsplit
-                 build_args=(["-Wno-fatal", "--output-split", "0"]
-                             if simulator == "verilator" else []), always=False)
-    runner.test(hdl_toplevel="psdrx_tone_path", test_module="test_pcpa_tone16",
-                test_dir=Path(__file__).parent, build_dir=build_dir,
-                extra_env={"PCPA_TONE_CFG": json.dumps(cfg), "PYTHONPATH": str(ROOT / "sim")},
-                results_xml=str(build_dir / "results.xml"))
+    run(simulator, "psdrx_tone_path", SOURCES, __name__, name=f"pcpa_tone16-nch16-decim{params.decim}",
+        parameters=params.verilog_params(), env={"PCPA_TONE_CFG": json.dumps(cfg)})

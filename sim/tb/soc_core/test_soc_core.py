@@ -4,8 +4,6 @@ AXI4-Lite exactly as the ARM application does (coefficients, window, enable, wai
 interrupt, read SEQ then the set, clear IRQ_STATUS). Every result word read over the bus is
 compared with the bit-exact integer model (psdrx.hw.tone)."""
 import random
-import sys
-from pathlib import Path
 
 import cocotb
 import numpy as np
@@ -13,13 +11,12 @@ import pytest
 from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge, with_timeout
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
-from axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok  # noqa: E402
-
-from psdrx import regs as R  # noqa: E402
-from psdrx import scenario  # noqa: E402
-from psdrx.hw import gold as G  # noqa: E402
-from psdrx.hw import tone  # noqa: E402
+from psdrx import regs as R
+from psdrx import scenario
+from psdrx.hw import gold as G
+from psdrx.hw import tone
+from tb.common.axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok
+from tb.runner import PL, SIMULATORS, rtl, run
 
 # Gold path in its fast test configuration (n = 5, 8 samples per half chip)
 GOLD_FAST = dict(NSLOTS=4, NMAX=5, SPH=8, DC_LOG2=6, FE_SHIFT=4)
@@ -291,22 +288,21 @@ async def test_gold_multi_access(dut):
     assert (await tb.rd(R.STATUS)) & R.STATUS_GOLD_VALID_MASK
 
 
-SOURCES = (["hdl/soc/psdrx_core.v", "hdl/soc/psdrx_tone_mirror.v", "hdl/soc/psdrx_ctrl.v",
-            "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v", "hdl/soc/psdrx_snap_ram.v"]
-           + sorted(str(p.relative_to(Path(__file__).resolve().parents[3]))
-                    for d in ("hdl/tone", "hdl/gold", "hdl/common")
-                    for p in (Path(__file__).resolve().parents[3] / d).glob("*.v")))
+# the whole PL's RTL (generated register block included, wherever it lives under hdl/soc);
+# the simulators elaborate psdrx_core and what it instantiates
+SOURCES = rtl(*PL)
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_soc_core(simulator):
-    from simrun import run
-    run(simulator, "psdrx_core", SOURCES, "test_soc_core", "soc_core", parameters=CORE_PARAMS,
-        testcase="test_ids_and_caps,test_tone_scenario,test_tone_cfg_errors")
+    run(simulator, "psdrx_core", SOURCES, __name__, name="soc_core", parameters=CORE_PARAMS,
+        testcases=["test_ids_and_caps", "test_tone_scenario", "test_tone_cfg_errors"])
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_soc_core_gold(simulator):
-    from simrun import run
-    run(simulator, "psdrx_core", SOURCES, "test_soc_core", "soc_core_gold",
-        parameters={**CORE_PARAMS, **GOLD_FAST}, testcase="test_gold_multi_access")
+    # GOLD_FAST's short chips (SPH = 8): psdrx_gold_frontend's phase constants are sized from
+    # 32-bit expressions, which Verilator reports as WIDTHTRUNC although every value fits
+    run(simulator, "psdrx_core", SOURCES, __name__, name="soc_core_gold",
+        parameters={**CORE_PARAMS, **GOLD_FAST}, testcases=["test_gold_multi_access"],
+        build_args=["-Wno-WIDTHTRUNC"] if simulator == "verilator" else ())

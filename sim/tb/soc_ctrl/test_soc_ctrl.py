@@ -1,6 +1,6 @@
 """cocotb testbench of psdrx_ctrl: AXI4-Lite slave + generated register file + RAM-backed
 capture-on-read snapshots + level interrupt, against the integer register model
-(soc_common/regmodel.py). Result sets are streamed into the <area>_wr_* ports word by word
+(tb/common/regmodel.py). Result sets are streamed into the <area>_wr_* ports word by word
 (random order, random gaps) and committed, as psdrx_core's producers do.
 
 Every read word, every write response, every field output port, the interrupt and the
@@ -12,20 +12,17 @@ low.
 """
 import logging
 import random
-import sys
-from pathlib import Path
 
 import cocotb
 import pytest
 from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, Combine, FallingEdge, RisingEdge
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
-from axil import (AxilStabilityMonitor, channels, pause_gen, quiet_master,  # noqa: E402
-                  set_pauses, write_strb)
-from regmodel import OKAY, SLVERR, RegModel  # noqa: E402
-
-from psdrx import regs as R  # noqa: E402
+from psdrx import regs as R
+from tb.common.axil import (AxilStabilityMonitor, channels, pause_gen, quiet_master, set_pauses,
+                            write_strb)
+from tb.common.regmodel import OKAY, SLVERR, RegModel
+from tb.runner import PL, SIMULATORS, rtl, run
 
 
 class TB:
@@ -540,11 +537,11 @@ async def test_pulses(dut):
     assert tb.pulse_count["tone_commit_commit"] == 3
 
 
-SOURCES = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
-           "hdl/soc/psdrx_snap_ram.v"]
+# the whole PL's RTL (generated register block included, wherever it lives under hdl/soc); the
+# simulators elaborate psdrx_ctrl (register file, AXI4-Lite slave, snapshot RAMs) alone
+SOURCES = rtl(*PL)
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_soc_ctrl(simulator):
-    from simrun import run
-    run(simulator, "psdrx_ctrl", SOURCES, "test_soc_ctrl", "soc_ctrl")
+    run(simulator, "psdrx_ctrl", SOURCES, __name__, name="soc_ctrl")

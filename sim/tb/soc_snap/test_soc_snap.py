@@ -16,6 +16,8 @@ import pytest
 from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
 
+from tb.runner import SIMULATORS, run
+
 IDX_W = 4
 N = 1 << IDX_W
 
@@ -176,11 +178,7 @@ async def test_reader_sees_whole_sets(dut):
     assert reads > 5 and held_multi >= reads - 1
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_soc_snap(simulator):
-    import sys
-    from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
-    from simrun import run
-    run(simulator, "psdrx_snap_ram", ["hdl/soc/psdrx_snap_ram.v"], "test_soc_snap", "soc_snap",
+    run(simulator, "psdrx_snap_ram", ["hdl/soc/psdrx_snap_ram.v"], __name__, name="soc_snap",
         parameters={"IDX_W": IDX_W})

@@ -4,8 +4,6 @@ through the ADC pins driven by an ADC model clocked by the forwarded adc_clk0_ou
 The tone results read over AXI (IRQ, SEQ first, then the set) are compared word for word with
 the bit-exact model psdrx.hw.tone fed with the same samples."""
 import random
-import sys
-from pathlib import Path
 
 import cocotb
 import numpy as np
@@ -13,14 +11,12 @@ import pytest
 from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, RisingEdge, with_timeout
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "soc_common"))
-from axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok  # noqa: E402
+from psdrx import regs as R
+from psdrx import scenario
+from psdrx.hw import tone
+from tb.common.axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok
+from tb.runner import PL, SIMULATORS, rtl, run
 
-from psdrx import regs as R  # noqa: E402
-from psdrx import scenario  # noqa: E402
-from psdrx.hw import tone  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[3]
 HOP, K = 40, 2               # 1000 ADC samples per hop, window of 2 hops
 FREQS = (40e3, 50e3, 60e3, 80e3)
 IMPACT = ((1.0, -0.5), (-2.0, 1.0), (0.5, 2.5), (-1.5, -1.5))
@@ -189,11 +185,9 @@ async def test_adc_pins_scenario(dut):
     assert st & R.STATUS_SRC_ACTIVE_MASK
 
 
-SOURCES = sorted(str(p.relative_to(ROOT)) for d in ("hdl/soc", "hdl/adc", "hdl/tone", "hdl/gold", "hdl/common")
-                 for p in (ROOT / d).glob("*.v"))
+SOURCES = rtl(*PL)
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_soc_top(simulator):
-    from simrun import run
-    run(simulator, "psdrx_top", SOURCES, "test_soc_top", "soc_top")
+    run(simulator, "psdrx_top", SOURCES, __name__, name="soc_top")

@@ -7,8 +7,6 @@ The pytest entry builds each configuration once per simulator under build/sim/.
 
 import json
 import os
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,11 +16,8 @@ from cocotb.clock import Clock
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from psdrx.hw import tone
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from tone_tb import assert_equal, send_samples  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[3]
+from tb.common.tone_tb import assert_equal, send_samples
+from tb.runner import SIMULATORS, run
 
 
 # --------------------------------------------------------------------------- helpers
@@ -535,9 +530,8 @@ async def run_full_default_window(dut):
 
 
 # --------------------------------------------------------------------------- pytest entry
-HDL = ROOT / "hdl"
-SOURCES = [HDL / "tone" / f for f in ("psdrx_tone_path.v", "psdrx_cic_decim.v", "psdrx_iir_bank.v",
-                                      "psdrx_sumsq.v")] + [HDL / "common" / "psdrx_sat_shift.v"]
+SOURCES = [f"hdl/tone/{f}" for f in ("psdrx_tone_path.v", "psdrx_cic_decim.v", "psdrx_iir_bank.v",
+                                      "psdrx_sumsq.v")] + ["hdl/common/psdrx_sat_shift.v"]
 
 CONFIGS = {
     # default synthesis configuration, short windows at run time
@@ -553,24 +547,14 @@ CONFIGS = {
 
 
 def run_sim(simulator, cfg_name, testcases, extra_env=None, tag=""):
-    from cocotb_tools.runner import get_runner
-
     p, _ = CONFIGS[cfg_name]
     # one build directory per pytest entry: entries may run in parallel (pytest -n 2)
-    build_dir = ROOT / "build" / "sim" / f"tone_path-{simulator}-{cfg_name}{tag}"
-    runner = get_runner(simulator)
-    build_args = ["-Wno-fatal"] if simulator == "verilator" else []
-    runner.build(sources=[str(s) for s in SOURCES], hdl_toplevel="psdrx_tone_path",
-                 parameters=p.verilog_params(), build_dir=build_dir, build_args=build_args,
-                 always=False)
-    env = {"TONE_PARAMS": json.dumps(p.__dict__), "PYTHONPATH": str(ROOT / "sim")}
-    env.update(extra_env or {})
-    runner.test(hdl_toplevel="psdrx_tone_path", test_module="test_tone_path",
-                test_dir=Path(__file__).parent, build_dir=build_dir, extra_env=env,
-                testcase=testcases, results_xml=str(build_dir / f"results-{'-'.join(testcases)[:60]}.xml"))
+    run(simulator, "psdrx_tone_path", SOURCES, __name__, name=f"tone_path-{cfg_name}{tag}",
+        parameters=p.verilog_params(), testcases=testcases,
+        env={"TONE_PARAMS": json.dumps(p.__dict__), **(extra_env or {})})
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 @pytest.mark.parametrize("cfg_name", list(CONFIGS))
 def test_tone_path(simulator, cfg_name):
     run_sim(simulator, cfg_name, CONFIGS[cfg_name][1])

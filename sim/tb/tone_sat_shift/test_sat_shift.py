@@ -3,14 +3,14 @@ six configurations, every rounding mode and the toward-zero band, random and edg
 output word and saturation flag compared with an independent Python-integer reference."""
 
 import random
-from pathlib import Path
 
 import pytest
 
 import cocotb
 from cocotb.triggers import Timer
 
-ROOT = Path(__file__).resolve().parents[3]
+from tb.runner import SIMULATORS, run
+
 # (in_w, out_w, shift, round, tz_below) in the order of sat_shift_tb.v
 CONFIGS = [(45, 25, 16, 3, 12), (25, 18, 7, 3, 0), (28, 25, 2, 0, 0), (16, 12, 0, 0, 0),
            (12, 16, 3, 2, 0), (20, 8, 5, 1, 0)]
@@ -66,14 +66,7 @@ async def run_sat_shift(dut):
                 f"trial {trial} config {CONFIGS[i]} in {vals[i]}: RTL ({got}, {sat}) expected ({exp}, {exp_sat})"
 
 
-@pytest.mark.parametrize("simulator", ["icarus", "verilator"])
+@pytest.mark.parametrize("simulator", SIMULATORS)
 def test_sat_shift(simulator):
-    from cocotb_tools.runner import get_runner
-
-    build_dir = ROOT / "build" / "sim" / f"sat_shift-{simulator}"
-    runner = get_runner(simulator)
-    runner.build(sources=[str(ROOT / "hdl" / "common" / "psdrx_sat_shift.v"), str(Path(__file__).parent / "sat_shift_tb.v")],
-                 hdl_toplevel="sat_shift_tb", build_dir=build_dir, timescale=("1ns", "1ps"),
-                 build_args=["--timing"] if simulator == "verilator" else [], always=False)
-    runner.test(hdl_toplevel="sat_shift_tb", test_module="test_sat_shift", test_dir=Path(__file__).parent,
-                build_dir=build_dir, results_xml=str(build_dir / "results.xml"))
+    run(simulator, "sat_shift_tb", ["hdl/common/psdrx_sat_shift.v", "sim/tb/tone_sat_shift/sat_shift_tb.v"],
+        __name__, name="sat_shift")
