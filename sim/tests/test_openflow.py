@@ -4,15 +4,11 @@ Project X-Ray format is written per test; the real flow runs in `make test-open`
 
 import json
 import struct
-import sys
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts" / "openflow"))
-import bitbin  # noqa: E402
-import xdc_open  # noqa: E402
-import xray_frames as xf  # noqa: E402
+from scripts.openflow import bitbin, xdc_open
+from scripts.openflow import xray_frames as xf
 
 PART = "xc7ztest-1"
 
@@ -198,7 +194,7 @@ def test_xdc_expands_variables_and_patterns(tmp_path):
 
 
 def test_timing_report_passes_and_fails(tmp_path):
-    import timing_report
+    from scripts.openflow import timing_report
     stat = {"design": {"num_cells_by_type": {"LUT6": 10, "FDRE": 5, "DSP48E1": 1,
                                              "RAMB36E1": 2, "RAMB18E1": 1}}}
     (tmp_path / "stat.json").write_text(json.dumps(stat))
