@@ -31,12 +31,20 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 HERE = ROOT / "sim" / "formal"
 SOLVER = "z3"
+PDR_TIMEOUT = 1200
 
 AXIL = ["hdl/soc/psdrx_axil_slave.v", "sim/formal/psdrx_axil_slave_formal.v"]
 AXIL_REGS = AXIL + ["hdl/soc/psdrx_regs.v"]
 SNAP = ["hdl/soc/psdrx_snap_ram.v", "sim/formal/psdrx_snap_ram_formal.v"]
 FIFO = ["hdl/common/psdrx_sync_bit.v", "hdl/common/psdrx_async_fifo.v",
         "sim/formal/psdrx_async_fifo_formal.v"]
+
+# internal state of psdrx_async_fifo read by its harness (inductive invariants)
+FIFO_PROBES = {"f_wr_bin": "dut.wr_bin_reg", "f_wr_gray": "dut.wr_gray_reg",
+               "f_full": "dut.full_reg", "f_rd_bin": "dut.rd_bin_reg",
+               "f_rd_gray": "dut.rd_gray_reg", "f_r2w": "dut.rd2wr_sync.sync_reg",
+               "f_w2r": "dut.wr2rd_sync.sync_reg", "f_mem0": "dut.mem[0]",
+               "f_mem1": "dut.mem[1]", "f_mem2": "dut.mem[2]", "f_mem3": "dut.mem[3]"}
 
 # Mutants: (file, exact text, replacement, what the mutation breaks)
 MUT_AXIL = ("hdl/soc/psdrx_axil_slave.v",
@@ -56,13 +64,34 @@ MUT_FIFO = ("hdl/common/psdrx_async_fifo.v",
             "full_reg <= wr_gray_next == {~rd_gray_sync[PW-1], rd_gray_sync[PW-2:0]};",
             "full compares the Gray pointers as if binary (one inverted MSB): a full FIFO "
             "accepts more words")
+MUT_FIFO_EMPTY = ("hdl/common/psdrx_async_fifo.v",
+                  "wire          empty = rd_gray_reg == wr_gray_sync;",
+                  "wire          empty = rd_gray_reg == wr_gray_reg;",
+                  "empty compares with the unsynchronised write pointer: the read side takes a "
+                  "word before its pointer crossed")
+MUT_FIFO_ORDER = ("hdl/common/psdrx_async_fifo.v",
+                  "m_data_reg <= mem[rd_bin_reg[ADDR_W-1:0]];",
+                  "m_data_reg <= mem[rd_bin_next[ADDR_W-1:0]];",
+                  "the read side reads the RAM word one ahead of its pointer")
+MUT_FIFO_GRAY = ("hdl/common/psdrx_async_fifo.v",
+                 "wire [PW-1:0] wr_gray_next = wr_bin_next ^ (wr_bin_next >> 1);",
+                 "wire [PW-1:0] wr_gray_next = wr_bin_next;",
+                 "the write pointer crosses in binary (several bits change at once)")
+MUT_FIFO_RESET = ("hdl/common/psdrx_async_fifo.v",
+                  "        rd_gray_reg <= {PW{1'b0}};\n        m_valid_reg <= 1'b0;",
+                  "        rd_gray_reg <= {PW{1'b0}};",
+                  "the read-side reset leaves the output register valid")
 
 
 def job(name, top, srcs, mode, depth, params=None, mutant=None, multiclock=False,
-        what="", defines=(), memory_map=False):
+        what="", defines=(), memory_map=False, probes=None):
+    """One formal job. probes: harness wire -> flattened signal of the design (a wire
+    of the harness without a driver, connected after `flatten`: how a harness reads
+    internal state of the unmodified RTL)."""
     return dict(name=name, top=top, srcs=srcs, mode=mode, depth=depth, params=params or {},
-                mutant=mutant, defines=list(defines), memory_map=memory_map, multiclock=multiclock, expect="fail" if mutant else "pass",
-                what=what)
+                mutant=mutant, defines=list(defines), memory_map=memory_map,
+                multiclock=multiclock, probes=dict(probes or {}),
+                expect="fail" if mutant else "pass", what=what)
 
 
 def jobs_for(which):
@@ -71,7 +100,8 @@ def jobs_for(which):
     axil_regs = dict(top="psdrx_axil_slave_formal", srcs=AXIL_REGS,
                      params=dict(USE_REGS=1, ADDR_WIDTH=16))
     snap = dict(top="psdrx_snap_ram_formal", srcs=SNAP)
-    fifo = dict(top="psdrx_async_fifo_formal", srcs=FIFO, multiclock=True)
+    fifo = dict(top="psdrx_async_fifo_formal", srcs=FIFO, multiclock=True,
+                memory_map=True, probes=FIFO_PROBES)
     if which == "quick":
         return [
             job("axil_bmc", mode="bmc", depth=12, what="AXI4-Lite slave, abstract register bus", **axil),
@@ -92,8 +122,12 @@ def jobs_for(which):
         job("snap_mutant", mode="bmc", depth=8, mutant=MUT_SNAP, **snap),
         job("axil_regs_bmc", mode="bmc", depth=8, what="AXI4-Lite slave + psdrx_regs", **axil_regs),
         job("axil_regs_mutant", mode="bmc", depth=8, mutant=MUT_AXIL_REGS, **axil_regs),
-        job("fifo_bmc", mode="bmc", depth=24, what="async FIFO", **fifo),
-        job("fifo_mutant", mode="bmc", depth=24, mutant=MUT_FIFO, **fifo),
+        job("fifo_prove", mode="pdr", depth=0, what="async FIFO", **fifo),
+        job("fifo_mutant", mode="pdr", depth=0, mutant=MUT_FIFO, **fifo),
+        job("fifo_mutant_empty", mode="pdr", depth=0, mutant=MUT_FIFO_EMPTY, **fifo),
+        job("fifo_mutant_order", mode="pdr", depth=0, mutant=MUT_FIFO_ORDER, **fifo),
+        job("fifo_mutant_gray", mode="pdr", depth=0, mutant=MUT_FIFO_GRAY, **fifo),
+        job("fifo_mutant_reset", mode="pdr", depth=0, mutant=MUT_FIFO_RESET, **fifo),
     ]
 
 
@@ -132,15 +166,45 @@ def yosys_model(j, d, incdir):
     srcs = prepare_sources(j, d)
     chparams = "".join(f"chparam -set {k} {v} {j['top']}\n" for k, v in j["params"].items())
     defs = "".join(f"-D{d} " for d in j["defines"])
-    script = (f"read_verilog -formal -DFORMAL {defs}-I{incdir} " + " ".join(str(s) for s in srcs) + "\n"
-              + chparams
-              + f"prep -top {j['top']}\n"
-              + ("clk2fflogic\n" if j["multiclock"] else "async2sync\n")
-              + ("memory_map\n" if j["memory_map"] else "memory_nordff\n")
-              + "dffunmap\n"
-              + "opt_clean\n"
-              + "stat\n"
-              + "write_smt2 -wires model.smt2\n")
+    probes = ""
+    if j["probes"]:
+        probes = (f"hierarchy -top {j['top']}\nproc\nflatten\n"
+                  + ("memory_map\n" if j["memory_map"] else "")
+                  + f"cd {j['top']}\n"
+                  + "".join(f"connect -nounset -set {w} {sig}\n" for w, sig in j["probes"].items())
+                  + "cd ..\n")
+    front = (f"read_verilog -formal -DFORMAL {defs}-I{incdir} "
+             + " ".join(str(s) for s in srcs) + "\n"
+             + chparams
+             + probes
+             + f"prep -top {j['top']}\n")
+    if j["mode"] == "pdr":
+        # bit-level model for ABC: memories as flip-flops, one global clock, every
+        # undriven signal a free input, flip-flops without an initial value free at step 0
+        script = (front
+                  + "chformal -remove -cover\n"
+                  + "memory_map\n"
+                  + ("clk2fflogic\n" if j["multiclock"] else "async2sync\n")
+                  + "flatten\n"
+                  + "setundef -undriven -anyseq\n"
+                  + "setattr -unset keep\n"
+                  + "delete -output\n"
+                  + "opt -full\n"
+                  + "techmap\n"
+                  + "opt -fast\n"
+                  + "dffunmap\n"
+                  + "abc -g AND -fast\n"
+                  + "opt_clean\n"
+                  + "stat\n"
+                  + "write_aiger -I -B -zinit -map model.aim model.aig\n")
+    else:
+        script = (front
+                  + ("clk2fflogic\n" if j["multiclock"] else "async2sync\n")
+                  + ("memory_map\n" if j["memory_map"] else "memory_nordff\n")
+                  + "dffunmap\n"
+                  + "opt_clean\n"
+                  + "stat\n"
+                  + "write_smt2 -wires model.smt2\n")
     (d / "model.ys").write_text(script)
     r = subprocess.run(["yosys", "-q", "-l", "yosys.log", "-s", "model.ys"], cwd=d,
                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -158,6 +222,22 @@ def smtbmc(d, args, log):
     return m[-1] == "PASSED", r.stdout
 
 
+def abc_pdr(d, log):
+    """Property-directed reachability (IC3) of ABC on the AIGER model: a proof for all
+    time (the inductive invariant found by ABC is checked by ABC) or a counterexample."""
+    cmd = ["yosys-abc", "-c", f"read_aiger model.aig; fold; strash; pdr -T {PDR_TIMEOUT}; "
+           "write_cex -a trace.aiw"]
+    r = subprocess.run(cmd, cwd=d, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    (d / log).write_text(" ".join(cmd) + "\n" + r.stdout)
+    if "Property proved" in r.stdout:
+        return True, ""
+    m = re.search(r"asserted in frame (\d+)", r.stdout)
+    if m:
+        return False, f"counterexample at step {m.group(1)}"
+    raise RuntimeError(f"ABC pdr gave no result within {PDR_TIMEOUT} s (see {d / log}):\n"
+                       f"{r.stdout[-2000:]}")
+
+
 def child_cpu():
     r = resource.getrusage(resource.RUSAGE_CHILDREN)
     return r.ru_utime + r.ru_stime
@@ -173,7 +253,10 @@ def run_job(j, out, incdir):
     t_model = time.monotonic() - t0
     n = str(j["depth"])
     detail = ""
-    if j["mode"] == "bmc":
+    if j["mode"] == "pdr":
+        ok, cex = abc_pdr(d, "pdr.log")
+        detail = "proved for all time" if ok else cex
+    elif j["mode"] == "bmc":
         ok, _ = smtbmc(d, ["-t", n, "--dump-vcd", "trace.vcd"], "bmc.log")
     elif j["mode"] == "prove":
         ok, _ = smtbmc(d, ["-t", n, "--dump-vcd", "trace.vcd"], "bmc.log")
