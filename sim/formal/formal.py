@@ -34,7 +34,9 @@ SOLVER = "z3"
 PDR_TIMEOUT = 1200
 
 AXIL = ["hdl/soc/psdrx_axil_slave.v", "sim/formal/psdrx_axil_slave_formal.v"]
-AXIL_REGS = AXIL + ["hdl/soc/psdrx_regs.v"]
+REGS_V = "hdl/soc/psdrx_regs.v"
+AXIL_REGS = AXIL + [REGS_V]
+REGS = [REGS_V, "sim/formal/psdrx_regs_formal.v"]
 SNAP = ["hdl/soc/psdrx_snap_ram.v", "sim/formal/psdrx_snap_ram_formal.v"]
 FIFO = ["hdl/common/psdrx_sync_bit.v", "hdl/common/psdrx_async_fifo.v",
         "sim/formal/psdrx_async_fifo_formal.v"]
@@ -55,6 +57,32 @@ MUT_AXIL_REGS = ("hdl/soc/psdrx_axil_slave.v",
                  "rdata_next = reg_rd_err ? {DATA_WIDTH{1'b0}} : reg_rd_data;",
                  "rdata_next = reg_rd_data;",
                  "RDATA of an unmapped (SLVERR) read is not forced to 0")
+# psdrx_regs mutants (text of the generated file): one per access class and bus rule
+MUT_REGS = [
+    ("regs_mutant_strb", "if (wr_scratch && reg_wr_strb[1]) scratch_value_reg[15:8] <= reg_wr_data[15:8];",
+     "if (wr_scratch && reg_wr_strb[0]) scratch_value_reg[15:8] <= reg_wr_data[15:8];",
+     "RW: byte lane 1 of SCRATCH written under WSTRB bit 0"),
+    ("regs_mutant_w1c", "irq_status_tone_reg <= (wr_irq_status ? (irq_status_tone_reg & ~(reg_wr_data[0] & wr_mask[0])) : irq_status_tone_reg) | irq_status_tone_hwset;",
+     "irq_status_tone_reg <= (wr_irq_status ? (irq_status_tone_reg & ~reg_wr_data[0]) : irq_status_tone_reg) | irq_status_tone_hwset;",
+     "W1C: IRQ_STATUS.TONE cleared by a write whose strobe disables its lane"),
+    ("regs_mutant_pulse", "ctrl_soft_rst_reg <= wr_ctrl ? (reg_wr_data[8] & wr_mask[8]) : 1'd0;",
+     "ctrl_soft_rst_reg <= wr_ctrl ? (reg_wr_data[8] & wr_mask[8]) : ctrl_soft_rst_reg;",
+     "single pulse: CTRL.SOFT_RST stays high after the write"),
+    ("regs_mutant_swmod", "flags_cfg_err_swmod_reg <= wr_flags && (|wr_mask[4]);",
+     "flags_cfg_err_swmod_reg <= wr_flags;",
+     "swmod: FLAGS.CFG_ERR swmod pulses for a write that does not enable its lane"),
+    ("regs_mutant_decode", "8'h5: wr_hit = 1'b1;", "8'h6: wr_hit = 1'b1;",
+     "decode: a write to unmapped 0x018 answers OKAY, one to CAPS2 SLVERR"),
+    ("regs_mutant_reset", "tone_window_hops_reg <= 6'd10;", "tone_window_hops_reg <= 6'd11;",
+     "reset value of TONE_WINDOW.HOPS not the one of the map"),
+    ("regs_mutant_rdmux", "8'hc3: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_value_hi_value_reg; end",
+     "8'hc3: begin rd_hit = 1'b1; rd_mux[31:0] = tsrc_value_lo_value_reg; end",
+     "read: TSRC_VALUE_HI returns TSRC_VALUE_LO"),
+    ("regs_mutant_ext", "if (reg_rd_en) gold_res_rd_addr_reg <= reg_rd_addr[8:2];",
+     "if (reg_rd_en) gold_res_rd_addr_reg <= reg_rd_addr[9:3];",
+     "result area: GOLD_RES word index taken from the wrong address bits"),
+]
+
 MUT_SNAP = ("hdl/soc/psdrx_snap_ram.v",
             "wire [1:0] lat_next = (rd_en && rd_latch) ? pub_bank_reg : lat_bank_reg;",
             "wire [1:0] lat_next = lat_bank_reg;",
@@ -100,6 +128,7 @@ def jobs_for(which):
     axil_regs = dict(top="psdrx_axil_slave_formal", srcs=AXIL_REGS,
                      params=dict(USE_REGS=1, ADDR_WIDTH=16))
     snap = dict(top="psdrx_snap_ram_formal", srcs=SNAP)
+    regs = dict(top="psdrx_regs_formal", srcs=REGS)
     fifo = dict(top="psdrx_async_fifo_formal", srcs=FIFO, multiclock=True,
                 memory_map=True, probes=FIFO_PROBES)
     if which == "quick":
@@ -120,8 +149,10 @@ def jobs_for(which):
             what="snapshot RAM, bank invariant", **snap),
         job("snap_cover", mode="cover", depth=12, **snap),
         job("snap_mutant", mode="bmc", depth=8, mutant=MUT_SNAP, **snap),
-        job("axil_regs_bmc", mode="bmc", depth=8, what="AXI4-Lite slave + psdrx_regs", **axil_regs),
-        job("axil_regs_mutant", mode="bmc", depth=8, mutant=MUT_AXIL_REGS, **axil_regs),
+        job("regs_prove", mode="pdr", depth=0, what="psdrx_regs against the register table", **regs),
+        *[job(n, mode="pdr", depth=0, mutant=(REGS_V, a, b, w), **regs) for n, a, b, w in MUT_REGS],
+        job("axil_regs_prove", mode="pdr", depth=0, what="AXI4-Lite slave + psdrx_regs", **axil_regs),
+        job("axil_regs_mutant", mode="pdr", depth=0, mutant=MUT_AXIL_REGS, **axil_regs),
         job("fifo_prove", mode="pdr", depth=0, what="async FIFO", **fifo),
         job("fifo_mutant", mode="pdr", depth=0, mutant=MUT_FIFO, **fifo),
         job("fifo_mutant_empty", mode="pdr", depth=0, mutant=MUT_FIFO_EMPTY, **fifo),
@@ -145,6 +176,140 @@ def write_map(path):
     lines += ["            default: f_mapped = 1'b0;", "        endcase", "    end",
               "endfunction", ""]
     path.write_text("\n".join(lines))
+
+
+REGS_BUS_PORTS = {"clk", "rst", "reg_wr_addr", "reg_wr_data", "reg_wr_strb", "reg_wr_en",
+                  "reg_wr_ack", "reg_wr_err", "reg_rd_addr", "reg_rd_en", "reg_rd_data",
+                  "reg_rd_ack", "reg_rd_err"}
+
+
+def regs_ports(path):
+    """Port names of the generated psdrx_regs.v."""
+    return set(re.findall(r"^\s*(?:input|output)\s+wire\s+(?:\[[^\]]*\]\s*)?(\w+)",
+                          path.read_text(), re.M))
+
+
+def write_regs_ref(path, regs_v):
+    """psdrx_regs_ref.vh: a reference model of every register of sim/psdrx/regs.py, written
+    from the register table and the conventions of regs/psdrx.rdl (not from the
+    generator's Verilog), for the harness psdrx_regs_formal.v: free hardware inputs, the
+    psdrx_regs instance with every port connected, a shadow of every stored field, the
+    expected pulse of every single-pulse and swmod output, the assertions that every output
+    equals its shadow, and f_rd_expect: the word a read of an address must return."""
+    from psdrx import regs as R
+    decl, conn, shadow, asserts, rdcase = [], [], [], [], []
+    ports = set()
+    ext_words = {}
+    for name, reg in R.REGISTERS.items():
+        elems = R.elements(name)
+        if reg["ext"]:
+            ext_words.setdefault(reg["ext"], []).extend(a // 4 for _, a in elems)
+            continue
+        n = len(elems)
+        rd_parts = {e: [] for e in range(n)}
+        for f in reg["fields"]:
+            port = f"{name}_{f['name']}".lower()
+            w, lsb, kind, acc = f["width"], f["lsb"], f["kind"], f["access"]
+            tot = w * n
+            if kind == "const":
+                for e in range(n):
+                    rd_parts[e].append((lsb, w, f"{w}'d{f['reset']}"))
+                continue
+            if kind == "hwin":
+                ports.add(port)
+                decl.append(f"(* anyseq *) wire [{tot - 1}:0] f_{port};")
+                conn.append(f".{port}(f_{port})")
+                for e in range(n):
+                    rd_parts[e].append((lsb, w, f"f_{port}[{e * w + w - 1}:{e * w}]"))
+                continue
+            if kind != "store" or acc not in ("RW", "W1C", "W1P") or (f["hwset"] and acc != "W1C"):
+                raise RuntimeError(f"regs reference: no model for {name}.{f['name']} "
+                                   f"({kind}, {acc}, hwset={f['hwset']})")
+            ports.add(port)
+            decl.append(f"wire [{tot - 1}:0] o_{port};")
+            conn.append(f".{port}(o_{port})")
+            if f["hwset"]:
+                ports.add(port + "_hwset")
+                decl.append(f"(* anyseq *) wire [{tot - 1}:0] f_{port}_hwset;")
+                conn.append(f".{port}_hwset(f_{port}_hwset)")
+            if f["swmod"]:
+                ports.add(port + "_swmod")
+                decl.append(f"wire [{n - 1}:0] o_{port}_swmod;")
+                conn.append(f".{port}_swmod(o_{port}_swmod)")
+            for e, (_, addr) in enumerate(elems):
+                hit = f"(reg_wr_en && wr_word == 14'd{addr // 4})"
+                d = f"reg_wr_data[{lsb + w - 1}:{lsb}]"
+                m = f"wr_mask[{lsb + w - 1}:{lsb}]"
+                sh = f"m_{port}_{e}"
+                out = f"o_{port}[{e * w + w - 1}:{e * w}]"
+                if acc == "W1P":
+                    shadow.append(f"reg [{w - 1}:0] {sh};\nalways @(posedge clk) {sh} <= "
+                                  f"rst ? {w}'d0 : {hit} ? ({d} & {m}) : {w}'d0;")
+                    rd_parts[e].append((lsb, w, f"{w}'d0"))
+                else:
+                    if acc == "RW":
+                        upd = f"{hit} ? (({sh} & ~{m}) | ({d} & {m})) : {sh}"
+                    else:
+                        hs = f"f_{port}_hwset[{e * w + w - 1}:{e * w}]"
+                        upd = f"({hit} ? ({sh} & ~({d} & {m})) : {sh}) | {hs}"
+                    shadow.append(f"reg [{w - 1}:0] {sh};\nalways @(posedge clk) {sh} <= "
+                                  f"rst ? {w}'d{f['reset']} : {upd};")
+                    rd_parts[e].append((lsb, w, sh))
+                asserts.append(f"assert({out} == {sh});")
+                if f["swmod"]:
+                    shadow.append(f"reg {sh}_swmod;\nalways @(posedge clk) {sh}_swmod <= "
+                                  f"!rst && {hit} && (|{m});")
+                    asserts.append(f"assert(o_{port}_swmod[{e}] == {sh}_swmod);")
+        for e, (_, addr) in enumerate(elems):
+            val = " | ".join((ex if w == 32 else f"({{{{{32 - w}{{1'b0}}}}, {ex}}} << {lsb})")
+                             for lsb, w, ex in rd_parts[e]) or "32'd0"
+            rdcase.append(f"        14'd{addr // 4}: begin f_rd_map = 1'b1; f_rd_val = {val}; end")
+    areas = sorted(ext_words)
+    for k, area in enumerate(areas, start=1):
+        port = area.lower()
+        ports |= {port + "_rd_en", port + "_rd_addr", port + "_rd_data"}
+        decl.append(f"wire o_{port}_rd_en;\nwire [6:0] o_{port}_rd_addr;\n"
+                    f"(* anyseq *) wire [31:0] f_{port}_rd_data;")
+        conn += [f".{port}_rd_en(o_{port}_rd_en)", f".{port}_rd_addr(o_{port}_rd_addr)",
+                 f".{port}_rd_data(f_{port}_rd_data)"]
+        words = sorted(set(ext_words[area]))
+        rdcase.append(f"        {', '.join(f'14{chr(39)}d{x}' for x in words)}: "
+                      f"begin f_rd_map = 1'b1; f_rd_ext = 2'd{k}; end")
+    have = regs_ports(regs_v) - REGS_BUS_PORTS
+    if have != ports:
+        raise RuntimeError(f"regs reference: ports of {regs_v} and the register table differ: "
+                           f"only in the RTL {sorted(have - ports)}, only in the table "
+                           f"{sorted(ports - have)}")
+    if len(areas) != 2:
+        raise RuntimeError(f"regs reference: the harness expects 2 result areas, not {areas}")
+    text = ["// GENERATED by sim/formal/formal.py from sim/psdrx/regs.py: reference model of",
+            "// the register file for sim/formal/psdrx_regs_formal.v", ""]
+    text += decl
+    text += ["", "psdrx_regs #(.ADDR_WIDTH(16)) dut (",
+             "    .clk(clk), .rst(rst),",
+             "    .reg_wr_addr(reg_wr_addr), .reg_wr_data(reg_wr_data), .reg_wr_strb(reg_wr_strb),",
+             "    .reg_wr_en(reg_wr_en), .reg_wr_ack(reg_wr_ack), .reg_wr_err(reg_wr_err),",
+             "    .reg_rd_addr(reg_rd_addr), .reg_rd_en(reg_rd_en), .reg_rd_data(reg_rd_data),",
+             "    .reg_rd_ack(reg_rd_ack), .reg_rd_err(reg_rd_err),"]
+    text += ["    " + c + ("," if i + 1 < len(conn) else "") for i, c in enumerate(conn)]
+    text += [");", ""]
+    text += shadow
+    text += ["", "always @* begin", "    if (f_past_valid) begin"]
+    text += ["        " + a for a in asserts]
+    text += ["    end", "end", "",
+             "// what a read of rd_word returns: mapped?, the value, or the result area",
+             "reg        f_rd_map;", "reg [31:0] f_rd_val;", "reg [1:0]  f_rd_ext;",
+             "always @* begin", "    f_rd_map = 1'b0;", "    f_rd_val = 32'd0;",
+             "    f_rd_ext = 2'd0;", "    case (rd_word)"]
+    text += rdcase
+    text += ["        default: ;", "    endcase", "end",
+             f"wire [31:0] f_ext1_data = f_{areas[0].lower()}_rd_data;",
+             f"wire [31:0] f_ext2_data = f_{areas[1].lower()}_rd_data;",
+             f"wire        f_ext1_en = o_{areas[0].lower()}_rd_en;",
+             f"wire        f_ext2_en = o_{areas[1].lower()}_rd_en;",
+             f"wire [6:0]  f_ext1_addr = o_{areas[0].lower()}_rd_addr;",
+             f"wire [6:0]  f_ext2_addr = o_{areas[1].lower()}_rd_addr;", ""]
+    path.write_text("\n".join(text))
 
 
 def prepare_sources(j, d):
@@ -299,6 +464,11 @@ def main():
     incdir = out / "include"
     incdir.mkdir(exist_ok=True)
     write_map(incdir / "psdrx_map.vh")
+    try:
+        write_regs_ref(incdir / "psdrx_regs_ref.vh", ROOT / REGS_V)
+    except (RuntimeError, OSError) as e:
+        print(f"formal: error: {e}", file=sys.stderr)
+        return 2
     jobs = [j for j in jobs_for(a.set) if a.only is None or a.only in j["name"]]
     if not jobs:
         print(f"formal: error: no job matches --only {a.only}", file=sys.stderr)
