@@ -1,11 +1,16 @@
 #!/usr/bin/env python3
-"""Formal checks of the PL's bus and buffers: yosys (read_verilog -formal, prep, write_smt2)
-and yosys-smtbmc with z3, driven directly (Debian 12 has no SymbiYosys package).
+"""Formal checks of the PL's bus and buffers: yosys (read_verilog -formal, prep, write_smt2
+or write_aiger), yosys-smtbmc with z3 and ABC's pdr (yosys-abc), driven directly (Debian 12
+has no SymbiYosys package).
 
 Each job builds one formal harness of sim/formal/ around the unmodified RTL and runs
-  bmc   : bounded model check of every assertion to DEPTH cycles from reset,
+  bmc   : bounded model check of every assertion to DEPTH cycles from reset (smtbmc),
   prove : k-induction at DEPTH (base case = bmc to DEPTH, then the induction step),
-  cover : every cover() statement reached within DEPTH cycles.
+  cover : every cover() statement reached within DEPTH cycles,
+  pdr   : property-directed reachability (IC3) of ABC on a bit-level AIGER model: every
+          assertion proven for all time from reset, or a counterexample.
+A harness reads internal state of the RTL through probes: wires without a driver that
+the yosys script connects to flattened signals of the design (job argument `probes`).
 A mutant job first copies one RTL file into its build folder and replaces one exact piece
 of text in it (the replacement must match exactly once); it is expected to FAIL, and the job
 passes only if the solver finds the counterexample.
@@ -54,9 +59,9 @@ MUT_AXIL = ("hdl/soc/psdrx_axil_slave.v",
             "if (aw_full_reg && w_full_reg && !wr_busy_reg) begin",
             "a write is issued while the previous B response still waits for BREADY")
 MUT_AXIL_REGS = ("hdl/soc/psdrx_axil_slave.v",
-                 "rdata_next = reg_rd_err ? {DATA_WIDTH{1'b0}} : reg_rd_data;",
-                 "rdata_next = reg_rd_data;",
-                 "RDATA of an unmapped (SLVERR) read is not forced to 0")
+                 "bresp_next = reg_wr_err ? RESP_SLVERR : RESP_OKAY;",
+                 "bresp_next = RESP_OKAY;",
+                 "a write to an unmapped address answers OKAY")
 # psdrx_regs mutants (text of the generated file): one per access class and bus rule
 MUT_REGS = [
     ("regs_mutant_strb", "if (wr_scratch && reg_wr_strb[1]) scratch_value_reg[15:8] <= reg_wr_data[15:8];",
@@ -82,6 +87,8 @@ MUT_REGS = [
      "if (reg_rd_en) gold_res_rd_addr_reg <= reg_rd_addr[9:3];",
      "result area: GOLD_RES word index taken from the wrong address bits"),
 ]
+
+QUICK_REGS_MUTANTS = ("regs_mutant_strb", "regs_mutant_w1c", "regs_mutant_decode")
 
 MUT_SNAP = ("hdl/soc/psdrx_snap_ram.v",
             "wire [1:0] lat_next = (rd_en && rd_latch) ? pub_bank_reg : lat_bank_reg;",
@@ -139,6 +146,15 @@ def jobs_for(which):
             job("snap_banks_prove", mode="prove", depth=4, defines=["SNAP_BANKS_ONLY"],
                 what="snapshot RAM, bank invariant", **snap),
             job("snap_mutant", mode="bmc", depth=8, mutant=MUT_SNAP, **snap),
+            job("fifo_prove", mode="pdr", depth=0, what="async FIFO", **fifo),
+            job("fifo_mutant", mode="pdr", depth=0, mutant=MUT_FIFO, **fifo),
+            job("fifo_mutant_order", mode="pdr", depth=0, mutant=MUT_FIFO_ORDER, **fifo),
+            job("regs_prove", mode="pdr", depth=0, what="psdrx_regs against the register table",
+                **regs),
+            *[job(n, mode="pdr", depth=0, mutant=(REGS_V, a, b, w), **regs)
+              for n, a, b, w in MUT_REGS if n in QUICK_REGS_MUTANTS],
+            job("axil_regs_prove", mode="pdr", depth=0, what="AXI4-Lite slave + psdrx_regs",
+                **axil_regs),
         ]
     return [
         job("axil_prove", mode="prove", depth=12, what="AXI4-Lite slave, abstract register bus", **axil),
