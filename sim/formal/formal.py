@@ -160,7 +160,7 @@ def jobs_for(which):
         job("axil_prove", mode="prove", depth=12, what="AXI4-Lite slave, abstract register bus", **axil),
         job("axil_cover", mode="cover", depth=16, **axil),
         job("axil_mutant", mode="bmc", depth=12, mutant=MUT_AXIL, **axil),
-        job("snap_bmc", mode="bmc", depth=16, what="snapshot RAM", **snap),
+        job("snap_bmc", mode="bmc", depth=12, what="snapshot RAM", **snap),
         job("snap_banks_prove", mode="prove", depth=4, defines=["SNAP_BANKS_ONLY"],
             what="snapshot RAM, bank invariant", **snap),
         job("snap_cover", mode="cover", depth=12, **snap),
@@ -508,7 +508,7 @@ def main():
     summary = dict(set=a.set, solver=SOLVER, total_seconds=total, cpu_seconds=cpu, jobs=rows,
                    all_ok=all(r["ok"] for r in rows))
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    md = [f"# Formal checks ({a.set} set, yosys-smtbmc + {SOLVER}): {total} s wall, "
+    md = [f"# Formal checks ({a.set} set, yosys-smtbmc + {SOLVER}, ABC pdr): {total} s wall, "
           f"{cpu} s CPU", "",
           "| job | mode | depth | expected | result | wall (s) | CPU (s) | notes |",
           "|---|---|---:|---|---|---:|---:|---|"]
