@@ -9,7 +9,7 @@ N ?=
 gold-codes: $(SETUP) ## print the Gold code family used everywhere (N=9 or N=10), one code per line
 	@if [ "$(N)" != "9" ] && [ "$(N)" != "10" ]; then \
 	  echo "gold-codes: set N=9 or N=10 (got N='$(N)')" >&2; exit 2; fi
-	@$(PY) -m psdrx.gold $(N)
+	@$(PY) -m psdrx.gold_codes $(N)
 
 model-report: $(SETUP) ## writes build/report/model_report.md + PNGs (Table 6/9 analogues, circle, CRLB)
 	@mkdir -p $(REPORT_DIR)

@@ -21,7 +21,7 @@ from typing import Optional, Tuple
 import numpy as np
 from scipy import signal
 
-from . import gold as gold_mod
+from . import gold_codes
 from . import psd
 from .calib import band_noise_ratios, decimated_noise_psd, electrical, remove_noise_floor
 from .geometry import Lens, Plane, aoa, intersect_plane, undistort
@@ -191,7 +191,7 @@ class GoldConfig:
         if not self.codes:
             raise ValueError("GoldConfig: no code")
         for n, i in self.codes:
-            gold_mod.code(n, i)
+            gold_codes.code(n, i)
 
 
 def _circ_dist(a, b, m):
@@ -221,7 +221,7 @@ def gold_correlate(adc, cfg=GoldConfig()):
     res = {k: [] for k in ("corr", "lag_half", "code_phase_chips", "peak", "floor", "amp",
                            "peak_to_second", "peak_to_mean", "detected")}
     for n, idx in cfg.codes:
-        N = gold_mod.length(n)
+        N = gold_codes.length(n)
         per = N * spc
         need = cfg.skip + cfg.periods * per
         if adc.shape[0] < need:
@@ -234,7 +234,7 @@ def gold_correlate(adc, cfg=GoldConfig()):
         k = cfg.skip + np.arange(cfg.periods * per).reshape(cfg.periods, per)
         lo = np.exp(-2j * np.pi * cfg.carrier_hz / cfg.fs_hz * k)
         z = (x * lo[..., None]).reshape(cfg.periods, 2 * N, half, 4).sum(axis=2)
-        rep = np.repeat(gold_mod.symbols(n, idx), 2)
+        rep = np.repeat(gold_codes.symbols(n, idx), 2)
         Fr = np.conj(np.fft.fft(rep))
         C = np.fft.ifft(np.fft.fft(z, axis=1) * Fr[None, :, None], axis=1)  # (p, 2N, 4)
         Cs = np.fft.ifft(np.fft.fft(z.sum(axis=2), axis=1) * Fr[None, :], axis=1)

@@ -26,7 +26,7 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
-from . import gold as gold_mod
+from . import gold_codes
 from . import psd
 from .geometry import Lens, Plane, distort, project_ideal
 
@@ -49,7 +49,7 @@ class Gold:
     carrier_hz: float = 50e3
 
     def __post_init__(self):
-        gold_mod.code(self.n, self.index)  # validates n and index
+        gold_codes.code(self.n, self.index)  # validates n and index
 
 
 def tone(freq_hz=50e3):
@@ -394,7 +394,7 @@ def _resolve_phases(agents, rng):
         if isinstance(a.emission, Gold):
             co = a.code_offset_chips
             if co is None:
-                co = float(rng.uniform(0, gold_mod.length(a.emission.n)))
+                co = float(rng.uniform(0, gold_codes.length(a.emission.n)))
         out.append((ph, co))
     return out
 
@@ -464,7 +464,7 @@ def simulate_chunks(sc, n_samples, seed=0, chunk=1 << 18, truth_step=1000):
     fl = np.broadcast_to(np.asarray(amb.flicker_lsb, dtype=float), (4,))
     chips = []
     for a in sc.agents:
-        chips.append(gold_mod.symbols(a.emission.n, a.emission.index)
+        chips.append(gold_codes.symbols(a.emission.n, a.emission.index)
                      if isinstance(a.emission, Gold) else None)
     # Geometry on a coarse grid (every truth_step samples), interpolated linearly.
     n_truth = int(np.ceil(n_samples / truth_step)) + 1

@@ -57,7 +57,7 @@ def test_monte_carlo_tone_impact_within_10pct_of_crlb(spot):
 def test_monte_carlo_known_waveform_position_within_10pct_of_crlb():
     """Known waveform (Gold replica on the carrier): matched filter is efficient; the 3-D
     position through solve() on a tilted plane with distortion matches position_crlb."""
-    from psdrx import gold
+    from psdrx import gold_codes as gold
     rng = np.random.default_rng(12)
     lens = Lens(16.0, 0.05, -0.02, -0.02, 0.002)
     plane = Plane.tilted(3000.0, 12.0, 5.0)

@@ -1,4 +1,4 @@
-"""psdrx.gold: the family of docs/architecture.md is a three-valued Gold family."""
+"""psdrx.gold_codes: the family of docs/architecture.md is a three-valued Gold family."""
 
 import os
 import subprocess
@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from psdrx import gold
+from psdrx import gold_codes as gold
 
 
 def _three_values(n):
@@ -23,7 +23,7 @@ def test_mseq_definition(n):
         a = gold.mseq(n, which)
         assert a.shape == (N,) and a.dtype == np.uint8
         assert np.all(a[:n] == 1)
-        taps = gold.TAPS[n][which]
+        taps = gold.TAPS[n][which - 1]
         ext = np.concatenate([a, a[:n]])
         for k in range(N - n):
             assert ext[k + n] == np.bitwise_xor.reduce(ext[[k + j for j in taps]])
@@ -92,11 +92,11 @@ def _env():
 
 
 def test_cli_prints_family():
-    out = subprocess.run([sys.executable, "-m", "psdrx.gold", "9"], check=True,
+    out = subprocess.run([sys.executable, "-m", "psdrx.gold_codes", "9"], check=True,
                          capture_output=True, text=True, env=_env()).stdout.splitlines()
     fam = gold.family(9)
     assert len(out) == 513 and all(len(line) == 511 for line in out)
     assert out[0] == "".join(map(str, fam[0])) and out[-1] == "".join(map(str, fam[-1]))
-    bad = subprocess.run([sys.executable, "-m", "psdrx.gold", "11"], capture_output=True,
+    bad = subprocess.run([sys.executable, "-m", "psdrx.gold_codes", "11"], capture_output=True,
                          env=_env())
     assert bad.returncode == 2 and b"usage" in bad.stderr

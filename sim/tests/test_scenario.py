@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from psdrx import gold, psd, scenario as s
+from psdrx import gold_codes as gold, psd, scenario as s
 from psdrx.geometry import Lens, Plane, project
 
 

@@ -32,15 +32,9 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-# Exponents j < n with c_j = 1 (j = 0 always) of the preferred pair (p1, p2) for every n the
-# RTL supports.  n = 9, 10 are the product's (docs/architecture.md, identical to psdrx.gold);
-# n = 5, 6 are the short families used by the fast testbench configurations.
-TAPS = {
-    5: ((0, 2), (0, 2, 3, 4)),
-    6: ((0, 1), (0, 1, 2, 5)),
-    9: ((0, 4), (0, 3, 4, 6)),
-    10: ((0, 3), (0, 2, 3, 6, 8, 9)),
-}
+from .. import gold_codes
+from ..gold_codes import TAPS, length, mseq
+from ..plan import SAMPLES_PER_CHIP
 
 ADC_MIN, ADC_MAX = -2048, 2047
 LO_AMP = 127
@@ -64,55 +58,9 @@ def tail_samples(p: "Params"):
     return P2_HALF_CHIPS * p.sph
 
 
-def length(n):
-    """Code length N = 2^n - 1 [chips] for a supported n."""
-    if n not in TAPS:
-        raise ValueError(f"gold path: n must be one of {sorted(TAPS)}, got {n!r}")
-    return (1 << n) - 1
-
-
-def mseq(n, which):
-    """m-sequence of p1 (which=1) or p2 (which=2): uint8 (N,) of 0/1, a[0..n-1] = 1."""
-    return _mseq(n, which).copy()
-
-
-@lru_cache(maxsize=None)
-def _mseq(n, which):
-    N = length(n)
-    taps = TAPS[n][which - 1]
-    a = np.zeros(N + n, dtype=np.uint8)
-    a[:n] = 1
-    for k in range(N):
-        b = 0
-        for j in taps:
-            b ^= a[k + j]
-        a[k + n] = b
-    out = a[:N].copy()
-    out.flags.writeable = False
-    return out
-
-
 def code_bits(n, index):
-    """Code `index` of the family (0 <= index < N+2): uint8 (N,) bits (architecture.md)."""
-    N = length(n)
-    if not (isinstance(index, (int, np.integer)) and 0 <= index < N + 2):
-        raise ValueError(f"gold path: code index must be in [0, {N + 2}), got {index!r}")
-    return _code_bits(n, int(index)).copy()
-
-
-@lru_cache(maxsize=None)
-def _code_bits(n, index):
-    N = length(n)
-    u = _mseq(n, 1)
-    v = _mseq(n, 2)
-    if index == N:
-        out = u.copy()
-    elif index == N + 1:
-        out = v.copy()
-    else:
-        out = u ^ np.roll(v, -index)
-    out.flags.writeable = False
-    return out
+    """Code `index` of the family (0 <= index < N+2): uint8 (N,) bits (psdrx.gold_codes)."""
+    return gold_codes.code(n, index)
 
 
 def code_symbols(n, index):
@@ -131,9 +79,7 @@ def _replica(n, index):
     return sym, M
 
 
-def family(n):
-    """All N + 2 codes: uint8 (N+2, N)."""
-    return np.stack([code_bits(n, k) for k in range(length(n) + 2)])
+family = gold_codes.family
 
 
 def lo_table(sph, amp=LO_AMP):
@@ -150,7 +96,7 @@ class Params:
     nch: int = 4          # channels
     nslots: int = 4       # code slots
     nmax: int = 10        # largest supported n (memory depth)
-    sph: int = 100        # ADC samples per half chip (100 at 10 MS/s, 50 kHz chips)
+    sph: int = SAMPLES_PER_CHIP // 2   # ADC samples per half chip
     dc_log2: int = 14     # DC estimate block = 2^dc_log2 samples
     fe_shift: int = 9     # right shift of the half-chip integrator
 
@@ -159,6 +105,11 @@ class Params:
             raise ValueError("gold path: SPH must be even and >= 4")
         if self.nmax not in TAPS:
             raise ValueError(f"gold path: NMAX must be one of {sorted(TAPS)}")
+
+    def verilog_params(self) -> dict:
+        """Parameter overrides of psdrx_gold_path for these parameters."""
+        return {"NCH": self.nch, "NSLOTS": self.nslots, "NMAX": self.nmax, "SPH": self.sph,
+                "DC_LOG2": self.dc_log2, "FE_SHIFT": self.fe_shift}
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Unit and property tests of the Gold-path integer model (sim/psdrx/hw/gold.py).
 
-- the code generator family equals psdrx.gold (n = 9, 10) and the definition in
+- the code generator family equals psdrx.gold_codes (n = 9, 10) and the definition in
   docs/architecture.md; every pair of distinct codes has the three-valued periodic
   cross-correlation {-1, -t(n), t(n) - 2} (hypothesis draws the pairs);
 - the LFSR stepping the RTL uses (forward, backward, 4-step jump) reproduces the family;
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from psdrx import gold as ref
+from psdrx import gold_codes as ref
 from psdrx.hw import gold as G
 
 

@@ -1,14 +1,18 @@
-"""Gold code family used everywhere in psdrx (docs/architecture.md, "Gold codes").
+"""Gold code family used everywhere in psdrx (docs/architecture.md, "Gold codes"): the one
+definition of the LFSR taps, used by the scenario simulator, the float reference receiver and
+the bit-exact model of the PL (psdrx.hw.gold).
 
 Preferred pairs:
   n = 9:  p1 = x^9 + x^4 + 1,   p2 = x^9 + x^6 + x^4 + x^3 + 1
   n = 10: p1 = x^10 + x^3 + 1,  p2 = x^10 + x^9 + x^8 + x^6 + x^3 + x^2 + 1
+n = 9 and 10 are the product's (PRODUCT_N); n = 5 and 6 are short families the RTL also
+supports, used by the fast testbench configurations.
 An m-sequence a of p(x) = x^n + sum c_j x^j starts with a[0..n-1] = 1 and continues
 a[k+n] = XOR_{j<n, c_j=1} a[k+j]. With u from p1, v from p2 and N = 2^n - 1 the family has
 N + 2 codes: index k < N is u[i] ^ v[(i+k) mod N], index N is u, index N+1 is v.
 Bit b maps to the BPSK symbol 1 - 2b.
 
-``python -m psdrx.gold N`` prints the family, one code per line as 0/1 characters.
+``python -m psdrx.gold_codes N`` prints the family, one code per line as 0/1 characters.
 """
 
 import os
@@ -17,11 +21,15 @@ import sys
 
 import numpy as np
 
-# Exponents j < n with c_j = 1 (j = 0 always), per n and polynomial (1 or 2).
+# Exponents j < n with c_j = 1 (j = 0 always) of the preferred pair (p1, p2) per n:
+# TAPS[n][which - 1] for polynomial which = 1 or 2.
 TAPS = {
-    9: {1: (0, 4), 2: (0, 3, 4, 6)},
-    10: {1: (0, 3), 2: (0, 2, 3, 6, 8, 9)},
+    5: ((0, 2), (0, 2, 3, 4)),
+    6: ((0, 1), (0, 1, 2, 5)),
+    9: ((0, 4), (0, 3, 4, 6)),
+    10: ((0, 3), (0, 2, 3, 6, 8, 9)),
 }
+PRODUCT_N = (9, 10)
 
 
 def _check_n(n):
@@ -51,7 +59,7 @@ def mseq(n, which):
 
 @lru_cache(maxsize=None)
 def _mseq(n, which):
-    taps = TAPS[n][which]
+    taps = TAPS[n][which - 1]
     N = length(n)
     a = [1] * n + [0] * N              # Python ints: the recursion is serial
     for k in range(N):
@@ -105,8 +113,8 @@ def periodic_correlation(a, b):
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1 or argv[0] not in ("9", "10"):
-        print("usage: python -m psdrx.gold N   (N = 9 or 10)", file=sys.stderr)
+    if len(argv) != 1 or argv[0] not in [str(n) for n in PRODUCT_N]:
+        print("usage: python -m psdrx.gold_codes N   (N = 9 or 10)", file=sys.stderr)
         return 2
     fam = family(int(argv[0]))
     text = "\n".join("".join("1" if b else "0" for b in row) for row in fam) + "\n"
