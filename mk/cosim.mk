@@ -25,7 +25,7 @@ $(COSIM_BIN): $(SETUP) $(COSIM_RTL) $(COSIM_SRCS) sw_arm/include/psdrx_regs.h
 	  sim/cosim/psdrx_cosim.vlt $(COSIM_RTL) $(TOP)/sim/cosim/psdrx_cosim.cpp
 
 cosim: $(COSIM_BIN) sw-host sw-arm ## run one scenario end to end through the RTL (SCENARIO=short_tone|spiral_tone|..., CLIENT=host|arm)
-	$(PY) -m psdrx.demo.cosim --scenario $(SCENARIO) --client $(CLIENT) \
+	$(PY) -m psdrx.demo.rtlchain --scenario $(SCENARIO) --client $(CLIENT) \
 	  --server $(COSIM_BIN) --out $(BUILD)/cosim/$(SCENARIO)
 
 .PHONY: test-cosim

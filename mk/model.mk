@@ -13,7 +13,7 @@ gold-codes: $(SETUP) ## print the Gold code family used everywhere (N=9 or N=10)
 
 model-report: $(SETUP) ## writes build/report/model_report.md + PNGs (Table 6/9 analogues, circle, CRLB)
 	@mkdir -p $(REPORT_DIR)
-	$(PY) -m psdrx.report --out $(REPORT_DIR)
+	$(PY) -m psdrx.model_report --out $(REPORT_DIR)
 
 test-model: $(SETUP) ## pytest of the reference model only (sim/tests)
 	$(PY) -m pytest -n $(PYTEST_JOBS) sim/tests $(PYTEST_ARGS)

@@ -31,6 +31,7 @@ from psdrx import crlb, psd, scenario  # noqa: E402
 from psdrx.calib import remove_noise_floor  # noqa: E402
 from psdrx.geometry import Lens, Plane  # noqa: E402
 from psdrx.hw import tone  # noqa: E402
+from psdrx import design, plan  # noqa: E402
 
 SPOTS = {"centre": (0.0, 0.0), "periphery": (3.6, -3.6)}
 SNRS = (0, 10, 20, 30, 40)
@@ -57,12 +58,12 @@ def band_gains(p, coefs, fs):
     """|H| of CIC (with its 2**-shift scaling) times |H| of each band at its own centre."""
     from scipy import signal
 
-    freqs = list(tone.DEFAULT_TONES_HZ) + [tone.DEFAULT_NOISE_HZ]
+    freqs = list(plan.TONES_HZ) + [plan.NOISE_HZ]
     x = np.pi * np.asarray(freqs) / fs
     cic = (np.sin(p.decim * x) / np.sin(x)) ** p.cic_order / 2 ** p.cic_shift
     g = []
     for b, f in enumerate(freqs):
-        _, h = signal.sosfreqz(tone.words_to_sos(coefs[b], p.cfrac), worN=[f], fs=fs / p.decim)
+        _, h = signal.sosfreqz(design.words_to_sos(coefs[b], p.cfrac), worN=[f], fs=fs / p.decim)
         g.append(abs(h[0]))
     return np.abs(cic) * np.array(g)
 
@@ -72,10 +73,10 @@ def estimate(p, coefs, adc, hop, k):
     out = tone.run_tone_path(adc, p, coefs, hop, k)
     res = out["res"][1].astype(np.float64)                               # (nbt, trials, 4)
     ms = res / (hop * k)
-    band = list(tone.DEFAULT_TONES_HZ).index(F_AGENT)
-    floor = ms[-1] * tone.noise_k(p, coefs)[band]
+    band = list(plan.TONES_HZ).index(F_AGENT)
+    floor = ms[-1] * design.noise_k(p, coefs)[band]
     ms_net = remove_noise_floor(ms[band], floor)
-    gain = band_gains(p, coefs, tone.FS_ADC)[band]
+    gain = band_gains(p, coefs, plan.FS_HZ)[band]
     return np.sqrt(2 * ms_net) / gain, out
 
 
@@ -130,7 +131,7 @@ def main(argv=None):
     if args.trials < 2:
         ap.error("--trials must be >= 2")
     p = tone.ToneHwParams()
-    coefs = tone.bank_coefs(p)
+    coefs = design.bank_coefs(p)
     hop, k = 400, 10      # 1 ms hop, 10 ms window at 400 kS/s
     t0 = time.time()
     results = []
@@ -148,7 +149,7 @@ def main(argv=None):
                            "checked equal to the RTL by sim/tb/tone_path run_latency",
            "cycles_per_decimated_sample": p.cycles_per_dec_sample,
            "config": {"decim": p.decim, "cic_order": p.cic_order, "nbands": p.nbands, "nsec": p.nsec,
-                      "bw_hz": tone.DEFAULT_BW_HZ, "noise_hz": tone.DEFAULT_NOISE_HZ, "hop_dec": hop,
+                      "bw_hz": plan.BW_HZ, "noise_hz": plan.NOISE_HZ, "hop_dec": hop,
                       "win_hops": k, "window_adc_samples": hop * k * p.decim, "agent_hz": F_AGENT,
                       "trials": args.trials, "seed": args.seed},
            "targets": {"ratio_max": 2.0, "ratio_aim": 1.2, "bias_sigma_max": 0.1, "latency_max": 100},

@@ -6,7 +6,7 @@ application over sock: (host build, and the ARM build under qemu-arm) -> positio
      line (positions through the same `psdrx solve`);
   2. the ARM binary under qemu-arm drives the PL exactly as the host build does;
   3. the RTL chain stays within the stated tolerance of the float reference receiver
-     (psdrx.receiver): every position within 2 CRLB, the median within 0.5 CRLB (the two
+     (psdrx.reference): every position within 2 CRLB, the median within 0.5 CRLB (the two
      chains filter the same noise through different filters, so they differ by a fraction of
      the noise-limited error; the largest difference is the first Gold period after the enable,
      while the RTL's block DC estimate starts up);
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from psdrx import receiver
-from psdrx.demo import cosim, evaluate, modelchain, scenarios
+from psdrx import design, reference
+from psdrx.demo import rtlchain, evaluate, modelchain, scenarios
 
 TOP = Path(__file__).resolve().parents[2]
 SERVER = Path(os.environ.get("PSDRX_COSIM", TOP / "build" / "cosim" / "psdrx_cosim"))
@@ -37,8 +37,8 @@ def _run(name, client):
         raise FileNotFoundError(f"{SERVER} missing: run `make cosim-build`")
     preset = scenarios.get(name)
     out = OUT / f"{name}-{client}"
-    cosim.write_inputs(preset, out, seed=7)
-    cosim.run_chain(out, SERVER, client)
+    rtlchain.write_inputs(preset, out, seed=7)
+    rtlchain.run_chain(out, SERVER, client)
     return preset, out
 
 
@@ -76,7 +76,7 @@ def test_rtl_equals_bit_exact_model(which, tone_host, gold_host):
                               "v": model[(l["agent"], l["t"])]}) + "\n"
                   for l in _lines(out / "raw.jsonl"))
     got = _lines(out / "positions.jsonl")
-    want = cosim.solve_lines(raw, out / "config.json")
+    want = rtlchain.solve_lines(raw, out / "config.json")
     assert [g["status"] for g in got] == ["ok"] * len(got)
     for i, (g, w) in enumerate(zip(got, want)):
         assert g == w, f"position line {i} differs: RTL {g} model {w}"
@@ -86,8 +86,8 @@ def test_tcp_transport_drives_the_pl_like_the_unix_socket(tone_host):
     """sock:tcp: (the emulated board's way to the model) gives the same session as sock:PATH."""
     preset, out_host = tone_host
     out = OUT / "short_tone-tcp"
-    cosim.write_inputs(preset, out, seed=7)
-    cosim.run_chain(out, SERVER, "host", transport="tcp")
+    rtlchain.write_inputs(preset, out, seed=7)
+    rtlchain.run_chain(out, SERVER, "host", transport="tcp")
     assert "listening on tcp 127.0.0.1:" in (out / "server.log").read_text()
     assert _no_wall(out / "raw.jsonl") == _no_wall(out_host / "raw.jsonl")
     assert (out / "beats.bin").read_bytes() == (out_host / "beats.bin").read_bytes()
@@ -111,9 +111,9 @@ def _float_tone(out, cfg, beats):
     hop = int(round(run["hop_ms"] * 1e-3 * evaluate.FS))
     win = int(round(run["window_ms"] * 1e-3 * evaluate.FS))
     preset_tones = scenarios.get("short_tone").run
-    tc = receiver.ToneConfig(freqs_hz=preset_tones.tones, decim=25, bw_hz=2000.0, order=4,
+    tc = reference.ToneConfig(freqs_hz=preset_tones.tones, decim=25, bw_hz=2000.0, order=4,
                              window=win, hop=hop, noise_hz=preset_tones.noise_hz)
-    amp = receiver.tone_amplitudes(beats, tc)["amp"]
+    amp = reference.tone_amplitudes(beats, tc)["amp"]
     k = win // hop
     delay = modelchain.set_delay(run)
     lines = []
@@ -132,7 +132,7 @@ def _float_gold(out, cfg, beats):
     lines = []
     for j in range(len(beats) // P):
         for a in run["agents"]:
-            g = receiver.gold_correlate(beats, receiver.GoldConfig(codes=((n, a["gold_code"]),),
+            g = reference.gold_correlate(beats, reference.GoldConfig(codes=((n, a["gold_code"]),),
                                                                    skip=j * P))
             lines.append({"t": (j + 1) * P / evaluate.FS, "agent": a["id"],
                           "v": [float(x) for x in g["peak"][0]]})
@@ -145,7 +145,7 @@ def test_rtl_within_tolerance_of_float_reference(which, tone_host, gold_host):
     cfg, beats = _expected_sets(preset, out)
     ref = (_float_tone if which == "tone" else _float_gold)(out, cfg, beats)
     raw = "".join(json.dumps(l) + "\n" for l in ref)
-    fl = {(p["agent"], round(p["t"], 9)): p for p in cosim.solve_lines(raw, out / "config.json")}
+    fl = {(p["agent"], round(p["t"], 9)): p for p in rtlchain.solve_lines(raw, out / "config.json")}
     ev = evaluate.evaluate(out, preset)
     ratios = []
     for row in ev["rows"]:
@@ -175,10 +175,10 @@ def test_shipped_config_gives_positions():
         raise FileNotFoundError(f"{SERVER} missing: run `make cosim-build`")
     preset = scenarios.get("short_tone")
     out = OUT / "shipped-config"
-    cosim.write_inputs(preset, out, seed=7)
+    rtlchain.write_inputs(preset, out, seed=7)
     shutil.copyfile(SHIPPED, out / "config.json")
     # positions written by `psdrx run` itself, as the installed service does
-    cosim.run_chain(out, SERVER, "host", raw=False)
+    rtlchain.run_chain(out, SERVER, "host", raw=False)
     pos = _lines(out / "positions.jsonl")
     status = {a: [p["status"] for p in pos if p["agent"] == a] for a in (1, 2, 3, 4)}
     assert status[2] and status[2] == ["ok"] * len(status[2]), status[2]
@@ -195,12 +195,8 @@ def test_shipped_config_gives_positions():
 
 
 def test_shipped_config_coefs_are_the_designers():
-    """The shipped run.tone_coefs, noise_k and tone_delay are tone_coefs.py's defaults."""
-    import subprocess
-    import sys
-    p = subprocess.run([sys.executable, str(cosim.TONE_COEFS), str(SHIPPED)], check=True,
-                       capture_output=True, text=True, env=cosim._env())
-    want = json.loads(p.stdout)["run"]
+    """The shipped run.tone_coefs, noise_k and tone_delay are the designer's defaults."""
+    want = design.run_coefs()
     have = json.loads(SHIPPED.read_text())["run"]
     for key in ("tone_coefs", "noise_k", "tone_delay"):
         assert have[key] == want[key], key

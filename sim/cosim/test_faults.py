@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from psdrx.demo import cosim, faults, modelchain, scenarios
+from psdrx.demo import rtlchain, faults, modelchain, scenarios
 
 TOP = Path(__file__).resolve().parents[2]
 SERVER = Path(os.environ.get("PSDRX_COSIM", TOP / "build" / "cosim" / "psdrx_cosim"))
@@ -48,8 +48,8 @@ def _run(name, client="host"):
         raise FileNotFoundError(f"{SERVER} missing: run `make cosim-build`")
     preset = scenarios.get(name)
     out = OUT / (name if client == "host" else f"{name}-{client}")
-    cosim.write_inputs(preset, out, seed=SEED)
-    cosim.run_chain(out, SERVER, client, **cosim.chain_args(preset))
+    rtlchain.write_inputs(preset, out, seed=SEED)
+    rtlchain.run_chain(out, SERVER, client, **rtlchain.chain_args(preset))
     rows = faults.classify(out, preset)
     return preset, out, rows
 
@@ -157,7 +157,7 @@ def _positions_mode(name, out):
     pos_dir.mkdir(parents=True, exist_ok=True)
     for f in ("samples.bin", "config.json"):
         shutil.copy(out / f, pos_dir / f)
-    cosim.run_chain(pos_dir, SERVER, "host", raw=False, **cosim.chain_args(preset))
+    rtlchain.run_chain(pos_dir, SERVER, "host", raw=False, **rtlchain.chain_args(preset))
     direct = [json.loads(l) for l in (pos_dir / "positions.jsonl").read_text().splitlines()]
     raw = [json.loads(l) for l in (out / "raw.jsonl").read_text().splitlines()]
     solved = [json.loads(l) for l in (out / "positions.jsonl").read_text().splitlines()]

@@ -4,7 +4,7 @@ Electrical model: a raw per-channel value v_raw = v_true / gain_c + offset_c, i.
 the per-channel correction factor, and ``electrical`` returns gain * (v_raw - offset): the same
 convention as issue 6 and the application's CONFIG.json (``electrical.gain``, docs/app.md), so
 the numbers carry over unchanged.  For tone amplitudes (band-pass output) the ADC offset does
-not pass the filter; use offset = 0 there (the default in receiver.solve).
+not pass the filter; use offset = 0 there (the default in reference.solve).
 
 Plane calibration (seed section 3.1): a template of >= 5 IREDs (4 is the mathematical minimum)
 at known planar coordinates (Xt, Yt) [mm]; their measured impact points (x, y) [mm] are

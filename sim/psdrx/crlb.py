@@ -72,7 +72,7 @@ def position_crlb(amplitudes, sigma, n, lens=Lens(), plane=(0.0, 0.0, 1.0, -2500
     the lens and plane of solve().  Returns dict(sX, sY, sZ receiver-frame axes [mm],
     su, sv in-plane axes of Plane.basis() [mm], sr = sqrt(trace) radial [mm],
     cov (..., 3, 3), and the sensor-level dict of impact_crlb under 'sensor')."""
-    from .receiver import SolveConfig, solve
+    from .reference import SolveConfig, solve
     a = _check_amp(amplitudes)
     pl = Plane.from_tuple(plane)
     cfg = SolveConfig(lens=lens, plane=pl.as_tuple(), lx_mm=lx, ly_mm=ly)

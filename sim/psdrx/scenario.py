@@ -29,8 +29,8 @@ import numpy as np
 from . import gold_codes
 from . import psd
 from .geometry import Lens, Plane, distort, project_ideal
+from .plan import FS_HZ as FS
 
-FS = 10e6
 C_MM_PER_S = 299_792_458e3
 
 

@@ -5,7 +5,7 @@ import pytest
 
 from psdrx import crlb, psd
 from psdrx.geometry import Lens, Plane
-from psdrx.receiver import SolveConfig, solve
+from psdrx.reference import SolveConfig, solve
 
 
 def test_centre_closed_form():

@@ -222,7 +222,7 @@ def test_plane_uncertainty_is_honest():
 
 
 def test_solve_applies_the_correction_before_undistortion():
-    from psdrx.receiver import SolveConfig, solve_full
+    from psdrx.reference import SolveConfig, solve_full
     lens = Lens(16.2, 0.1, -0.1, 0.03, 0.0, 5e-4, -3e-4, 16.3)
     nl = tuple(0.01 * (j + 1) * (-1) ** j for j in range(calib.N_NONLIN))
     v = psd.electrode_split(np.array([2.0, -3.0]), np.array([1.0, 3.5])) * 700.0

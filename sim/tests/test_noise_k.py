@@ -2,19 +2,20 @@
 
 The CIC (order 3, decimation 25) colours white ADC noise: the noise power a tone band sees
 differs from the noise-reference band's by its droop (1.22x at 40 kHz against 70 kHz), which
-``psdrx.hw.tone.noise_k`` predicts and the application applies before subtracting the floor.
+``psdrx.design.noise_k`` predicts and the application applies before subtracting the floor.
 The float receiver's boxcar decimator keeps white noise white (factors 1)."""
 
 import numpy as np
 
-from psdrx import receiver
+from psdrx import reference
 from psdrx.hw import tone
+from psdrx import design
 
 
 def test_noise_k_matches_the_bit_exact_path_on_white_noise():
     p = tone.ToneHwParams()
-    coefs = tone.bank_coefs(p)
-    k = tone.noise_k(p, coefs)
+    coefs = design.bank_coefs(p)
+    k = design.noise_k(p, coefs)
     rng = np.random.default_rng(7)
     x = np.round(rng.normal(0.0, 60.0, size=(2_000_000, 4))).astype(np.int16)
     out = tone.run_tone_path(x, p, coefs, hop=400, k=10)
@@ -29,4 +30,4 @@ def test_noise_k_matches_the_bit_exact_path_on_white_noise():
 
 
 def test_float_receiver_noise_k_is_one_for_the_boxcar():
-    np.testing.assert_allclose(receiver.ToneConfig().noise_k(), 1.0, atol=1e-9)
+    np.testing.assert_allclose(reference.ToneConfig().noise_k(), 1.0, atol=1e-9)

@@ -343,10 +343,11 @@ def test_seed_rate_tone_path_integer_model(arr, cal):
     """The same tone-path parameters at the seed's rate: NCH = 16, DECIM = 2 on 40 kS/s
     multiplexed samples (filter rate 20 kS/s, tones 4/5/6/8 kHz) -> bearings from sqrt(sums)."""
     from psdrx.hw import tone
+    from psdrx import design
 
     p = tone.ToneHwParams(nch=16, nbands=4, decim=2)
     freqs = (4e3, 5e3, 6e3, 8e3)
-    coefs = tone.bank_coefs(p, tones_hz=freqs, noise_hz=4.5e3, bw_hz=400.0, fs=40e3)
+    coefs = design.bank_coefs(p, tones_hz=freqs, noise_hz=4.5e3, bw_hz=400.0, fs=40e3)
     pose = scene.Pose(2.5, 2.0, heading_deg=75.0)
     beacons = [scene.Beacon(x, y, freq_hz=f) for (x, y), f in
                zip([(0.05, 1.3), (4.95, 1.3), (4.95, 2.7), (2.5, 3.95)], freqs)]

@@ -1,9 +1,9 @@
-"""psdrx.receiver: noise-free round trips, noise floor, Gold acquisition, bad inputs."""
+"""psdrx.reference: noise-free round trips, noise floor, Gold acquisition, bad inputs."""
 
 import numpy as np
 import pytest
 
-from psdrx import receiver as r, scenario as s
+from psdrx import reference as r, scenario as s
 from psdrx.geometry import Lens, Plane
 
 LENS = Lens(16.0, 0.05, -0.03, -0.02, 0.003)
@@ -72,11 +72,12 @@ def test_tone_amplitude_scale_and_band_separation():
 
 def test_default_noise_band_is_shared_and_clear_of_the_tones():
     """One default noise-reference band (70 kHz) for the float receiver, the bit-exact tone
-    model and sw_arm/tools/tone_coefs.py, 10 kHz from the nearest default tone."""
+    model and psdrx.design, 10 kHz from the nearest default tone."""
     from psdrx.hw import tone
+    from psdrx import plan
     cfg = r.ToneConfig()
-    assert cfg.noise_hz == tone.DEFAULT_NOISE_HZ == 70e3
-    assert tuple(cfg.freqs_hz) == tuple(tone.DEFAULT_TONES_HZ)
+    assert cfg.noise_hz == plan.NOISE_HZ == 70e3
+    assert tuple(cfg.freqs_hz) == tuple(plan.TONES_HZ)
     assert min(abs(f - cfg.noise_hz) for f in cfg.freqs_hz) == 10e3
     spacing = np.diff(sorted(cfg.freqs_hz)).min()
     assert min(abs(f - cfg.noise_hz) for f in cfg.freqs_hz) >= spacing

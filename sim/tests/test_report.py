@@ -1,10 +1,10 @@
-"""psdrx.report: the report pipeline runs end to end (quick mode) and writes its files."""
+"""psdrx.model_report: the report pipeline runs end to end (quick mode) and writes its files."""
 
 import json
 
 import pytest
 
-from psdrx import report
+from psdrx import model_report as report
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")

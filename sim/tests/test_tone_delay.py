@@ -4,18 +4,19 @@ A tone whose amplitude is modulated at 50 Hz (the band-pass's group delay at +-5
 centre is within 6 ADC samples of the centre's; a moving agent's amplitudes change slower
 still) reaches the band-pass output with its envelope delayed by the CIC's and the
 band-pass's group delay at the tone;
-``psdrx.hw.tone.tone_delay`` predicts it and ``psdrx run`` dates each tone set at its window
+``psdrx.design.tone_delay`` predicts it and ``psdrx run`` dates each tone set at its window
 end minus it (otherwise a moving agent's position lags by ~0.23 ms)."""
 
 import numpy as np
 import pytest
 
 from psdrx.hw import tone
+from psdrx import design, plan
 
 FM = 50.0           # envelope modulation [Hz]
 
 
-def _measured_delay(p, coefs, band, f0, n=800_000, fs=tone.FS_ADC):
+def _measured_delay(p, coefs, band, f0, n=800_000, fs=plan.FS_HZ):
     t = np.arange(n) / fs
     a = 600.0 * (1.0 + 0.5 * np.sin(2 * np.pi * FM * t))
     x = np.round(a * np.sin(2 * np.pi * f0 * t + 0.4)).astype(np.int16)
@@ -41,9 +42,9 @@ def _measured_delay(p, coefs, band, f0, n=800_000, fs=tone.FS_ADC):
 @pytest.mark.parametrize("band", [0, 1, 3])
 def test_tone_delay_matches_the_bit_exact_path(band):
     p = tone.ToneHwParams()
-    coefs = tone.bank_coefs(p)
-    f0 = tone.DEFAULT_TONES_HZ[band]
-    d = tone.tone_delay(p, coefs, tone.DEFAULT_TONES_HZ)
+    coefs = design.bank_coefs(p)
+    f0 = plan.TONES_HZ[band]
+    d = design.tone_delay(p, coefs, plan.TONES_HZ)
     got = _measured_delay(p, coefs, band, f0)
     # 1.5 us (the group delay at +-FM is 6 samples above the centre's)
     assert abs(got - d[band]) < 15.0, (band, got, d[band])
@@ -53,4 +54,4 @@ def test_tone_delay_matches_the_bit_exact_path(band):
 def test_tone_delay_rejects_a_wrong_plan():
     p = tone.ToneHwParams()
     with pytest.raises(ValueError):
-        tone.tone_delay(p, tone.bank_coefs(p), (40e3, 50e3))
+        design.tone_delay(p, design.bank_coefs(p), (40e3, 50e3))

@@ -6,7 +6,7 @@ Usage: python sw_arm/bench/bench_app.py HOST_BUILD_DIR OUTDIR [--records N] [--v
                                         [--repeat R]
 
 Measures (one host core, `taskset -c 0` when available):
-  numpy:        psdrx.receiver.solve on the (N, 4) array (vectorised, compute only)
+  numpy:        psdrx.reference.solve on the (N, 4) array (vectorised, compute only)
   c_library:    bench_solve: psdrx_solve() in a loop over the same records (compute only)
   c_cli:        `psdrx solve --input records.jsonl --output /dev/null` (JSON parse + solve +
                 format, end to end)
@@ -34,7 +34,7 @@ import time
 
 import numpy as np
 
-from psdrx import psd, receiver
+from psdrx import psd, reference
 from psdrx.geometry import Lens, Plane
 
 TARGET_PPS = 1e6
@@ -119,11 +119,11 @@ def main():
                 break
             fo.write(line)
 
-    sc = receiver.SolveConfig(lens=lens, plane=plane.as_tuple())
+    sc = reference.SolveConfig(lens=lens, plane=plane.as_tuple())
     times_np = []
     for _ in range(a.repeat):
         t0 = time.perf_counter()
-        pos_np = receiver.solve(v, sc)
+        pos_np = reference.solve(v, sc)
         times_np.append(time.perf_counter() - t0)
     t_np = min(times_np)
 

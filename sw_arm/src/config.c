@@ -243,7 +243,7 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
         r->noise_k[b] = yyjson_get_num(v);
     }
     /* run.tone_delay: ADC samples from the pins to each band's sum of squares (CIC + band-pass
-     * group delay, tools/tone_coefs.py); a tone set is dated at its window end minus it */
+     * group delay, python -m psdrx.design); a tone set is dated at its window end minus it */
     for (int b = 0; b < PSDRX_MAX_BANDS; b++)
         r->tone_delay[b] = 0;
     if (get_band_array(c, run, "tone_delay", "integers", &td, &n))

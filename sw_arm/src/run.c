@@ -101,7 +101,7 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
     if (tone && r->n_coef_bands < need) {
         snprintf(err, errlen,
                  "run.tone_coefs: %u bands of band-pass coefficients, the tone agents%s need "
-                 "%u (a PL reset clears them): generate them with sw_arm/tools/tone_coefs.py "
+                 "%u (a PL reset clears them): generate them with python -m psdrx.design "
                  "(docs/app.md)",
                  r->n_coef_bands, r->noise_band && c->noise_band ? " and the noise reference" : "",
                  need);

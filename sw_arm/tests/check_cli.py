@@ -457,7 +457,7 @@ def check_run(exe, fake_pl, tmp, native):
     """psdrx run against the fake PL (sock:), --record / replay:, --raw | solve, --udp."""
     import socket
     import numpy as np
-    from psdrx import receiver
+    from psdrx import reference
     from psdrx.geometry import Lens, Plane
     import time
     nsets = 25
@@ -500,9 +500,9 @@ def check_run(exe, fake_pl, tmp, native):
     ss = np.array([s["sumsq"] for s in sets], float).reshape(nsets, 5, 4)
     k = np.array(cfg["run"]["noise_k"])[None, :, None]
     v = np.sqrt(np.maximum(ss[:, :4, :] - k * ss[:, 4:5, :], 0))
-    sc = receiver.SolveConfig(lens=Lens(16.0, 0.05, -0.02, -0.01, 0.001),
+    sc = reference.SolveConfig(lens=Lens(16.0, 0.05, -0.02, -0.01, 0.001),
                               plane=tuple(cfg["plane"]))
-    ref = receiver.solve_full(v, sc)
+    ref = reference.solve_full(v, sc)
     for i, ln in enumerate(lines):
         k, b = divmod(i, 4)
         # t = end of the set's window: (SEQ + K - 1) hops of 1 ms, K = 10 hops per window
@@ -575,21 +575,21 @@ def check_run(exe, fake_pl, tmp, native):
     if rc != 7 or "opt-in" not in err:
         raise Fail(f"run devmem without --allow-devmem: exit {rc}: {err}")
     # coefficient words from the bit-exact tone model load as run.tone_coefs
-    tc = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools", "tone_coefs.py")
+    tc = ["-m", "psdrx.design"]
     pcoef = os.path.join(tmp, "coef.cfg.json")
-    subprocess.run([sys.executable, tc, pc, "-o", pcoef], check=True, capture_output=True)
+    subprocess.run([sys.executable, *tc, pc, "-o", pcoef], check=True, capture_output=True)
     cc = json.load(open(pcoef))["run"]
     if len(cc["tone_coefs"]) != 5 or len(cc["noise_k"]) != 4 or \
             not all(0.5 < k < 2.0 for k in cc["noise_k"]):
-        raise Fail(f"tone_coefs.py: expected 5 bands and 4 noise_k near 1, got {cc['noise_k']}")
+        raise Fail(f"psdrx.design: expected 5 bands and 4 noise_k near 1, got {cc['noise_k']}")
     rc, _, err = run(exe + ["solve", "--config", pcoef], "")
     if rc != 0:
         raise Fail(f"config with tone_coefs does not load: {err}")
-    # tone_coefs.py writes to stdout by default and leaves its input alone
+    # psdrx.design writes to stdout by default and leaves its input alone
     before = open(pc).read()
-    p = subprocess.run([sys.executable, tc, pc], check=True, capture_output=True, text=True)
+    p = subprocess.run([sys.executable, *tc, pc], check=True, capture_output=True, text=True)
     if open(pc).read() != before or json.loads(p.stdout)["run"]["tone_coefs"] != cc["tone_coefs"]:
-        raise Fail("tone_coefs.py without -o: expected the config on stdout, input unchanged")
+        raise Fail("psdrx.design without -o: expected the config on stdout, input unchanged")
     rc, _, err = run(exe + ["run", "--device", "replay:" + trace, "--config", good_cfg(tmp)])
     if rc != 3 or '"run"' not in err:
         raise Fail(f"run without a run section: exit {rc}: {err}")
@@ -599,7 +599,7 @@ def check_run(exe, fake_pl, tmp, native):
     del c2["run"]["tone_coefs"]
     json.dump(c2, open(nocoef, "w"))
     rc, out4, err = run(exe + ["run", "--device", "replay:" + trace, "--config", nocoef])
-    if rc != 3 or "run.tone_coefs" not in err or "tone_coefs.py" not in err or out4:
+    if rc != 3 or "run.tone_coefs" not in err or "psdrx.design" not in err or out4:
         raise Fail(f"run with tone agents and no run.tone_coefs: exit {rc}: {err}")
 
 

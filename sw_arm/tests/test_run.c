@@ -437,7 +437,7 @@ static void test_run_missing_coefs(void **state)
         if (rc != cases[i].rc)
             fail_msg("case %u: rc %d (%s)", i, rc, err);
         if (cases[i].msg) {
-            if (!strstr(err, cases[i].msg) || !strstr(err, "tone_coefs.py"))
+            if (!strstr(err, cases[i].msg) || !strstr(err, "psdrx.design"))
                 fail_msg("case %u: message %s", i, err);
             /* refused before the PL was touched */
             assert_int_equal(srv.regs[PSDRX_CTRL_OFFSET / 4], PSDRX_CTRL_GOLD_EN_MASK);

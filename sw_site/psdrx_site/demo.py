@@ -62,7 +62,7 @@ def measure(site, out, server, psdrx, duration, seed, rtl_receiver="r1", reuse=F
     """Phase 1: positions.jsonl per receiver (r1 through the RTL, others the model chain)."""
     from psdrx import scenario as sc
     from psdrx.geometry import Plane
-    from psdrx.demo import cosim, modelchain, scenarios
+    from psdrx.demo import rtlchain, modelchain, scenarios
     agents = world_agents(duration)
     res = {}
     for k, (rid, r) in enumerate(site.receivers.items()):
@@ -92,9 +92,9 @@ def measure(site, out, server, psdrx, duration, seed, rtl_receiver="r1", reuse=F
             {"id": aid, "band": BAND[aid]} if kind == "tone" else
             {"id": aid, "gold_slot": 0, "gold_code": 7} for aid, _, kind, _, _ in agents))
         preset = scenarios.Preset(rid, f"site receiver {rid}", s, duration, run)
-        cosim.write_inputs(preset, d, seed + k)
+        rtlchain.write_inputs(preset, d, seed + k)
         if rid == rtl_receiver:
-            cosim.run_chain(d, server, "host", raw=False)
+            rtlchain.run_chain(d, server, "host", raw=False)
             chain = "RTL co-simulation (Verilator psdrx_top + psdrx run)"
         else:
             cfg = json.loads((d / "config.json").read_text())
@@ -106,7 +106,7 @@ def measure(site, out, server, psdrx, duration, seed, rtl_receiver="r1", reuse=F
             rows.sort(key=lambda x: x[0])
             raw = "".join(json.dumps({"t": t, "agent": a, "v": [float(x) for x in v]}) + "\n"
                           for t, a, v in rows)
-            lines = cosim.solve_lines(raw, d / "config.json")
+            lines = rtlchain.solve_lines(raw, d / "config.json")
             with open(d / "positions.jsonl", "w") as f:
                 for ln in lines:
                     f.write(json.dumps(ln) + "\n")

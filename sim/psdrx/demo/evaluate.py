@@ -16,9 +16,8 @@ import numpy as np
 
 from .. import crlb
 from ..geometry import Plane
+from ..plan import FS_HZ as FS, SAMPLES_PER_CHIP
 from . import modelchain
-
-FS = 10e6
 
 
 class EvalError(RuntimeError):
@@ -82,7 +81,7 @@ def evaluate(out_dir, preset):
         gold = "gold_slot" in a
         if gold:
             n = run["gold_n"]
-            W = ((1 << n) - 1) * 200
+            W = ((1 << n) - 1) * SAMPLES_PER_CHIP
         else:
             W = int(round(run["window_ms"] * 1e-3 * FS))
         end = k0 + int(round(p["t"] * FS))

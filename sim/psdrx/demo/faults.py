@@ -26,9 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from .. import crlb
+from ..plan import FS_HZ as FS, SAMPLES_PER_CHIP
 from . import evaluate, modelchain
-
-FS = 10e6
 RAIL_LO, RAIL_HI = -2048, 2047
 
 
@@ -112,7 +111,7 @@ def classify(out_dir, preset, guard_s=1e-3):
         ai = agent_index[aid]
         a = run["agents"][ai]
         gold = "gold_slot" in a
-        W = ((1 << run["gold_n"]) - 1) * 200 if gold else int(round(run["window_ms"] * 1e-3 * FS))
+        W = ((1 << run["gold_n"]) - 1) * SAMPLES_PER_CHIP if gold else int(round(run["window_ms"] * 1e-3 * FS))
         T = W if gold else int(round(run["hop_ms"] * 1e-3 * FS))
         e = int(round((r["t"] - epoch) * FS))          # window end, beats since the enable
         b1 = segs[seg]["beat0"] + e

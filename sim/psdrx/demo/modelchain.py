@@ -19,8 +19,7 @@ import numpy as np
 
 from ..hw import gold as hw_gold
 from ..hw import tone as hw_tone
-
-FS = 10e6
+from ..plan import FS_HZ as FS, SAMPLES_PER_CHIP
 
 
 def read_beats(path):
@@ -100,7 +99,7 @@ def gold_raw(beats, cfg, p=hw_gold.Params()):
     out = []
     for r in periods:
         seq = r.seq + 1
-        t = seq * N * 200 / FS
+        t = seq * N * SAMPLES_PER_CHIP / FS
         for a in agents:
             sl = r.slots[a["gold_slot"]]
             out.append((t, a["id"], [float(m) for m in sl.mag], sl.detect))

@@ -25,7 +25,8 @@ import numpy as np
 from .. import crlb
 from .. import scenario as sc
 from ..geometry import Plane
-from . import cosim, evaluate, faults, modelchain, scenarios
+from ..plan import FS_HZ, SAMPLES_PER_CHIP
+from . import evaluate, faults, modelchain, rtlchain, scenarios
 
 DEFAULT = ("triangle", "spiral_tone", "spiral_gold", "circle", "grid_tone", "grid_gold")
 SEED = {
@@ -51,19 +52,19 @@ def run_scenario(name, out_root, server, client, seed, reuse=False):
         wall, n_clipped = prev["wall_s"], prev["n_clipped"]
     else:
         log(f"{name}: simulating {preset.duration_s * 1e3:g} ms of the scenario")
-        with cosim.heartbeat(lambda m: log(f"{name}: {m}"),
+        with rtlchain.heartbeat(lambda m: log(f"{name}: {m}"),
                              lambda el: f"scenario simulator, {el:.0f} s"):
-            rec = cosim.write_inputs(preset, out, seed)
+            rec = rtlchain.write_inputs(preset, out, seed)
         n_clipped = int(np.sum(rec.n_clipped))
         if n_clipped:
             log(f"{name}: warning: {n_clipped} ADC samples clipped (FLAGS.ADC_SAT)")
         log(f"{name}: RTL chain started")
-        wall = cosim.run_chain(out, server, client, **cosim.chain_args(preset),
+        wall = rtlchain.run_chain(out, server, client, **rtlchain.chain_args(preset),
                                progress=lambda m: log(f"{name}: {m}"))
         done.write_text(json.dumps({"wall_s": wall, "n_clipped": n_clipped, "client": client,
                                     "seed": seed}) + "\n")
     log(f"{name}: bit-exact model chain and evaluation")
-    with cosim.heartbeat(lambda m: log(f"{name}: {m}"),
+    with rtlchain.heartbeat(lambda m: log(f"{name}: {m}"),
                          lambda el: f"bit-exact model chain and evaluation, {el:.0f} s"):
         agree = modelchain.compare(out)
         ev = evaluate.evaluate(out, preset)
@@ -91,8 +92,8 @@ def run_fault(name, out_root, server, client, seed, reuse=False):
     if reuse and done.is_file():
         wall = json.loads(done.read_text())["wall_s"]
     else:
-        cosim.write_inputs(preset, out, seed)
-        wall = cosim.run_chain(out, server, client, **cosim.chain_args(preset),
+        rtlchain.write_inputs(preset, out, seed)
+        wall = rtlchain.run_chain(out, server, client, **rtlchain.chain_args(preset),
                                progress=lambda m: log(f"{name}: {m}"))
         done.write_text(json.dumps({"wall_s": wall, "client": client, "seed": seed}) + "\n")
     rows = faults.classify(out, preset)
@@ -216,7 +217,7 @@ def _rate(preset, ok):
     r = preset.run
     n_agents = max(1, len(r.agents))
     gold = any("gold_slot" in a for a in r.agents)
-    first = ((1 << r.gold_n) - 1) * 200 / evaluate.FS if gold else r.window_ms * 1e-3
+    first = ((1 << r.gold_n) - 1) * SAMPLES_PER_CHIP / FS_HZ if gold else r.window_ms * 1e-3
     span = preset.duration_s - first
     return len(ok) / n_agents / span if span > 0 else 0.0
 
@@ -259,20 +260,20 @@ def snr_sweep(out_dir, trials=4, snrs=(0, 10, 20, 30, 40)):
                                 ambient=scenarios.AMBIENT, noise=sc.Noise(snr_db=snr))
                 preset = scenarios.Preset(f"sweep_{kind}", "", s, dur, run)
                 d = Path(out_dir) / "sweep" / f"{kind}_{snr}_{k}"
-                rec = cosim.write_inputs(preset, d, seed=1000 + 17 * k + snr)
+                rec = rtlchain.write_inputs(preset, d, seed=1000 + 17 * k + snr)
                 cfg = json.loads((d / "config.json").read_text())
                 beats = rec.adc.astype(np.int16)
                 if kind == "tone":
                     lines = modelchain.tone_raw(beats, cfg)
-                    W = int(round(run.window_ms * 1e-3 * evaluate.FS))
+                    W = int(round(run.window_ms * 1e-3 * FS_HZ))
                 else:
                     lines = [x[:3] for x in modelchain.gold_raw(beats, cfg)[0]]
-                    W = 511 * 200
+                    W = 511 * SAMPLES_PER_CHIP
                 truth = rec.truth[0]
                 amp = truth.amp_lsb.mean(axis=0)
                 pos = truth.pos_mm.mean(axis=0)
                 raw = "".join(json.dumps({"t": t, "agent": a, "v": v}) + "\n" for t, a, v in lines)
-                res = cosim.solve_lines(raw, d / "config.json")
+                res = rtlchain.solve_lines(raw, d / "config.json")
                 for p in res:
                     if p["status"] == "ok":
                         errs.append(float(np.linalg.norm(np.array([p["x"], p["y"], p["z"]]) - pos)))
@@ -465,8 +466,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description="the seed's experiments end to end through the RTL")
     ap.add_argument("--scenarios", default=",".join(DEFAULT))
     ap.add_argument("--client", default="host", choices=["host", "arm"])
-    ap.add_argument("--server", default=str(cosim.TOP / "build" / "cosim" / "psdrx_cosim"))
-    ap.add_argument("--out", default=str(cosim.TOP / "build" / "demo"))
+    ap.add_argument("--server", default=str(rtlchain.TOP / "build" / "cosim" / "psdrx_cosim"))
+    ap.add_argument("--out", default=str(rtlchain.TOP / "build" / "demo"))
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--sweep-trials", type=int, default=3, help="0: no SNR sweep")
@@ -519,7 +520,7 @@ def main(argv=None):
     results = {n: results[n] for n in names}
     fres = {n: fres[n] for n in fnames}
     summ = {n: summarise(n, results[n]) for n in names}
-    with cosim.heartbeat(log, lambda el: f"SNR sweep, {el:.0f} s"):
+    with rtlchain.heartbeat(log, lambda el: f"SNR sweep, {el:.0f} s"):
         sweep = snr_sweep(out, trials=a.sweep_trials) if a.sweep_trials > 0 else []
     files = plots(out, results, sweep)
     wall_total = time.monotonic() - t0

@@ -38,6 +38,7 @@ import numpy as np
 from .. import scenario as sc
 from ..geometry import Lens, Plane
 from ..hw import gold as hw_gold
+from ..plan import FS_HZ, NOISE_HZ, SAMPLES_PER_CHIP, TONES_HZ
 
 # samples after a Gold period until the PL publishes it (psdrx.hw.gold.tail_samples)
 GOLD_TAIL_SAMPLES = hw_gold.tail_samples(hw_gold.Params())
@@ -62,8 +63,8 @@ class RunSettings:
 
     tones: frequency per tone band (Hz); gold_n: code degree (9 or 10); agents: list of
     dicts for the config's run.agents (id + band or gold_slot/gold_code); window/hop in ms."""
-    tones: Tuple[float, ...] = (40e3, 50e3, 60e3, 80e3)
-    noise_hz: float = 70e3
+    tones: Tuple[float, ...] = TONES_HZ
+    noise_hz: float = NOISE_HZ
     window_ms: float = 10.0
     hop_ms: float = 1.0
     gold_n: int = 10
@@ -258,7 +259,7 @@ def fault_occlusion_gold(t0_s=0.022, t1_s=0.055, periods=8):
     run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},))
     return Preset("fault_occlusion_gold", f"Fault: a 511-chip Gold agent occluded from "
                   f"{t0_s * 1e3:g} to {t1_s * 1e3:g} ms", _fault_scenario((ag,)),
-                  (periods * 511 * 200 + GOLD_TAIL_SAMPLES) / 10e6, run, "fault",
+                  (periods * 511 * SAMPLES_PER_CHIP + GOLD_TAIL_SAMPLES) / FS_HZ, run, "fault",
                   extra={"fault": "occlusion", "absent_s": ((t0_s, t1_s),)})
 
 
@@ -279,7 +280,7 @@ def fault_saturation_gold(t0_s=0.034, t1_s=0.037, periods=8):
     run = RunSettings(gold_n=9, agents=({"id": 1, "gold_slot": 0, "gold_code": 7},))
     return Preset("fault_saturation_gold", f"Fault: a {1e3 * (t1_s - t0_s):g} ms flash saturates "
                   "the ADC during a Gold period", _fault_scenario((ag,), (sc.Flash(t0_s, t1_s),)),
-                  (periods * 511 * 200 + GOLD_TAIL_SAMPLES) / 10e6, run, "fault",
+                  (periods * 511 * SAMPLES_PER_CHIP + GOLD_TAIL_SAMPLES) / FS_HZ, run, "fault",
                   extra={"fault": "saturation"})
 
 

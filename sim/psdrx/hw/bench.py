@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from psdrx import scenario as sc
-from psdrx.demo import cosim, modelchain, scenarios
+from psdrx.demo import rtlchain, modelchain, scenarios
 
 PRESETS = (("spiral_tone", 0.1), ("spiral_gold", 0.1))
 
@@ -41,7 +41,7 @@ def bench(presets=PRESETS, seed=1):
         rec, cpu_sc, wall_sc = _timed(lambda: sc.simulate(preset.scenario, duration_s=dur,
                                                           seed=seed))
         with tempfile.TemporaryDirectory() as d:     # config.json as the demo writes it
-            cosim.write_inputs(preset, Path(d), seed)
+            rtlchain.write_inputs(preset, Path(d), seed)
             cfg = json.loads((Path(d) / "config.json").read_text())
         adc = rec.adc
         tone_out, cpu_t, wall_t = _timed(lambda: modelchain.tone_raw(adc, cfg))

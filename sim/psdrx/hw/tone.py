@@ -1,4 +1,5 @@
-"""Bit-exact integer model of ``hdl/tone/psdrx_tone_path.v`` and its coefficient designer.
+"""Bit-exact integer model of ``hdl/tone/psdrx_tone_path.v`` (the coefficient words it takes
+come from the designer psdrx.design).
 
 Data flow (one call per stage, time on axis 0, channels on the last axis):
 
@@ -10,7 +11,7 @@ Data flow (one call per stage, time on axis 0, channels on the last axis):
     sumsq_windows sum of y**2 per hop, window = last K hops, one result set per hop once K hops
                   have been seen
 
-Units: samples are integers in LSB; frequencies in Hz; fs is the ADC rate (10 MS/s by default),
+Units: samples are integers in LSB; frequencies in Hz; fs is the ADC rate (psdrx.plan.FS_HZ by default),
 fs_dec = fs / decim the filter rate. Coefficient words are signed integers
 [alpha, beta, g1, g2] * 2**CFRAC per section (poles r e^(+-j theta), alpha = r cos theta,
 beta = r sin theta).
@@ -21,11 +22,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-FS_ADC = 10e6
-#: default tone bands (Hz) and the noise-reference band, as in psdrx.receiver.ToneConfig
-DEFAULT_TONES_HZ = (40e3, 50e3, 60e3, 80e3)
-DEFAULT_NOISE_HZ = 70e3
-DEFAULT_BW_HZ = 2000.0
+from ..plan import FS_HZ
 
 
 def _clog2(n: int) -> int:
@@ -115,7 +112,7 @@ class ToneHwParams:
         the lanes are processed in lane_ser groups of nch / lane_ser lanes."""
         return 4 if self.nch % 4 == 0 else 2 if self.nch % 2 == 0 else 1
 
-    def fs_dec(self, fs: float = FS_ADC) -> float:
+    def fs_dec(self, fs: float = FS_HZ) -> float:
         return fs / self.decim
 
     def verilog_params(self) -> dict:
@@ -126,134 +123,7 @@ class ToneHwParams:
                 "KW": self.kw}
 
 
-# --------------------------------------------------------------------------- coefficients
-def _section_sos(alpha, beta, g1, g2):
-    """Transfer function of one normal-form section (output = old s1) as sos rows (.., 6)."""
-    alpha, beta, g1, g2 = (np.asarray(v, dtype=np.float64) for v in (alpha, beta, g1, g2))
-    z = np.zeros_like(alpha)
-    return np.stack([z, g1, -(alpha * g1 + beta * g2), z + 1.0, -2 * alpha,
-                     alpha ** 2 + beta ** 2], axis=-1)
-
-
-def _state2_sos(alpha, beta, g1, g2):
-    """Transfer function from the section input to its second state s2 (for headroom)."""
-    alpha, beta, g1, g2 = (np.asarray(v, dtype=np.float64) for v in (alpha, beta, g1, g2))
-    z = np.zeros_like(alpha)
-    return np.stack([z, g2, beta * g1 - alpha * g2, z + 1.0, -2 * alpha,
-                     alpha ** 2 + beta ** 2], axis=-1)
-
-
-def design_bandpass_float(f0_hz: float, bw_hz: float, fs_dec_hz: float, order: int = 4):
-    """Band-pass with the Butterworth poles of `order`, as normal-form sections.
-
-    Returns float array (order/2, 4) = [alpha, beta, g1, g2] per section: poles
-    r*exp(+-j theta) of scipy's Butterworth band-pass (alpha = r cos theta, beta = r sin theta),
-    one zero per section alternately at z = +1 and z = -1 (the output is the old state, so each
-    section is strictly proper: numerator g1 (z^-1 -+ z^-2)). Section gains: every section but
-    the last has a peak gain of 1, the last one makes the cascade's peak gain 1.
-    """
-    from scipy import signal
-
-    if order < 2 or order % 2:
-        raise ValueError("order must be even and >= 2")
-    lo, hi = f0_hz - bw_hz / 2, f0_hz + bw_hz / 2
-    if not (0 < lo < hi < fs_dec_hz / 2):
-        raise ValueError(f"band {lo:.1f}..{hi:.1f} Hz outside (0, fs_dec/2 = {fs_dec_hz / 2:.1f})")
-    _, p, _ = signal.butter(order // 2, [lo, hi], btype="bandpass", fs=fs_dec_hz, output="zpk")
-    upper = p[np.imag(p) > 0]
-    if len(upper) != order // 2:
-        raise ValueError("band-pass design did not give complex-conjugate pole pairs")
-    upper = upper[np.argsort(np.angle(upper))]
-    nsec = len(upper)
-    alpha, beta = upper.real.copy(), upper.imag.copy()
-    sign = np.where(np.arange(nsec) % 2 == 0, 1.0, -1.0)     # zero at +1, -1, +1, ...
-    g1 = np.ones(nsec)
-    g2 = sign * (1 - sign * alpha) / beta
-    w = np.linspace(0, np.pi, 16385)
-    for s in range(nsec - 1):
-        _, h = signal.sosfreqz(_section_sos(alpha[s], beta[s], g1[s], g2[s])[None], worN=w)
-        k = 1.0 / np.max(np.abs(h))
-        g1[s] *= k
-        g2[s] *= k
-    _, h = signal.sosfreqz(_section_sos(alpha, beta, g1, g2), worN=w)
-    k = 1.0 / np.max(np.abs(h))
-    g1[-1] *= k
-    g2[-1] *= k
-    return np.column_stack([alpha, beta, g1, g2])
-
-
-def quantise_coefs(coefs: np.ndarray, cw: int = 18, cfrac: int = 16) -> np.ndarray:
-    """Round float coefficients (nsec, 4) to integer words (nsec, 4) = round(c * 2**cfrac).
-
-    Raises ValueError if a coefficient does not fit in cw signed bits.
-    """
-    words = np.rint(np.asarray(coefs, dtype=np.float64) * (1 << cfrac)).astype(np.int64)
-    lo, hi = -(1 << (cw - 1)), (1 << (cw - 1)) - 1
-    if words.min() < lo or words.max() > hi:
-        raise ValueError(f"coefficient outside {cw}-bit range (Q{cw - cfrac}.{cfrac})")
-    return words
-
-
-def design_bandpass(f0_hz: float, bw_hz: float, order: int, fs_dec_hz: float,
-                    cw: int = 18, cfrac: int = 16, lct_w: int = 12) -> np.ndarray:
-    """Integer coefficient words (order/2, 4) = [alpha, beta, g1, g2] for one band.
-
-    (f0, bw, order, fs_dec) -> words for cfg_coef_data; see design_bandpass_float.
-    Raises ValueError if a quantised pole radius r does not satisfy the limit-cycle-free
-    condition sqrt(2) / (1 - r) <= 2**lct_w of psdrx_iir_bank (band too narrow for LCT_W).
-    """
-    words = quantise_coefs(design_bandpass_float(f0_hz, bw_hz, fs_dec_hz, order), cw, cfrac)
-    check_limit_cycle_free(words, cfrac, lct_w)
-    return words
-
-
-def check_limit_cycle_free(words: np.ndarray, cfrac: int = 16, lct_w: int = 12) -> float:
-    """Largest sqrt(2)/(1 - r) over the sections of `words`; ValueError if above 2**lct_w."""
-    w = np.asarray(words, dtype=np.float64).reshape(-1, 4) / (1 << cfrac)
-    r = np.hypot(w[:, 0], w[:, 1])
-    if np.any(r >= 1):
-        raise ValueError(f"unstable section: pole radius {r.max():.6f} >= 1")
-    bound = float(np.max(np.sqrt(2) / (1 - r)))
-    if bound > (1 << lct_w):
-        raise ValueError(f"band too narrow for LCT_W={lct_w}: sqrt(2)/(1-r) = {bound:.0f} > "
-                         f"{1 << lct_w}")
-    return bound
-
-
-def words_to_sos(words: np.ndarray, cfrac: int = 16) -> np.ndarray:
-    """Integer words (nsec, 4) to the float sos (nsec, 6) they realise (frequency checks)."""
-    w = np.asarray(words, dtype=np.float64) / (1 << cfrac)
-    return _section_sos(w[:, 0], w[:, 1], w[:, 2], w[:, 3])
-
-
-def state_headroom(words: np.ndarray, cfrac: int = 16) -> float:
-    """Largest peak gain from the band input to any state word (s1 or s2) of any section."""
-    from scipy import signal
-
-    w = np.asarray(words, dtype=np.float64) / (1 << cfrac)
-    worst, prev = 0.0, None
-    for s in range(len(w)):
-        for f in (_section_sos, _state2_sos):
-            sos = f(*w[s])[None]
-            if prev is not None:
-                sos = np.concatenate([prev, sos])
-            _, h = signal.sosfreqz(sos, worN=8192)
-            worst = max(worst, float(np.max(np.abs(h))))
-        prev = words_to_sos(words[:s + 1], cfrac)
-    return worst
-
-
-def bank_coefs(p: ToneHwParams, tones_hz: Sequence[float] = DEFAULT_TONES_HZ,
-               noise_hz: float = DEFAULT_NOISE_HZ, bw_hz: float = DEFAULT_BW_HZ,
-               fs: float = FS_ADC) -> np.ndarray:
-    """Coefficient words (nbt, nsec, 4) for p.nbands tones plus the noise band (last)."""
-    if len(tones_hz) != p.nbands:
-        raise ValueError(f"need {p.nbands} tone frequencies, got {len(tones_hz)}")
-    freqs = list(tones_hz) + [noise_hz]
-    return np.stack([design_bandpass(f, bw_hz, 2 * p.nsec, p.fs_dec(fs), p.cw, p.cfrac, p.lct_w)
-                     for f in freqs])
-
-
+# --------------------------------------------------------------------------- coefficient words
 def coef_writes(p: ToneHwParams, coefs: np.ndarray) -> List[Tuple[int, int]]:
     """(address, unsigned CW-bit word) pairs for cfg_coef_addr / cfg_coef_data.
 
@@ -468,100 +338,3 @@ def run_tone_path(samples: np.ndarray, p: ToneHwParams, coefs, hop: int, k: int,
     res, m_end = sumsq_windows(y, hop_c, k_c)
     return {"clip": clip, "xd": xd, "dec_sat": dec_sat, "y": y, "iir_ovf": ovf, "res": res,
             "m_end": m_end, "hop": hop_c, "k": k_c, "cfg_err": cfg_err}
-
-
-# --------------------------------------------------------------------------- float checks
-def response_error_db(words: np.ndarray, f0_hz: float, bw_hz: float, fs_dec_hz: float,
-                      order: int = 4, cfrac: int = 16, n: int = 4096) -> dict:
-    """Quantised versus designed float response of one band.
-
-    Returns max |dB difference| inside the pass band (f0 +- bw/2), and over the whole band
-    0..fs/2 where the designed response is above -80 dB.
-    """
-    from scipy import signal
-
-    cf = design_bandpass_float(f0_hz, bw_hz, fs_dec_hz, order)
-    sos_f = _section_sos(cf[:, 0], cf[:, 1], cf[:, 2], cf[:, 3])
-    sos_q = words_to_sos(words, cfrac)
-    f = np.linspace(1.0, fs_dec_hz / 2 - 1.0, n)
-    _, hf = signal.sosfreqz(sos_f, worN=f, fs=fs_dec_hz)
-    _, hq = signal.sosfreqz(sos_q, worN=f, fs=fs_dec_hz)
-    df = 20 * np.log10(np.abs(hf))
-    dq = 20 * np.log10(np.abs(hq))
-    pb = np.abs(f - f0_hz) <= bw_hz / 2
-    sb = df > -80
-    return {"passband_db": float(np.max(np.abs(dq - df)[pb])),
-            "above_m80_db": float(np.max(np.abs(dq - df)[sb])),
-            "peak_db": float(dq.max())}
-
-
-def noise_gain(words: np.ndarray, cfrac: int = 16, n: int = 20000) -> float:
-    """Sum of the squared impulse response of the quantised band (white-noise power gain)."""
-    from scipy import signal
-
-    imp = np.zeros(n)
-    imp[0] = 1.0
-    h = signal.sosfilt(words_to_sos(words, cfrac), imp)
-    return float(np.sum(h * h))
-
-
-def noise_k(p: "ToneHwParams", coefs: np.ndarray, fs: float = FS_ADC, n: int = 1 << 14) -> np.ndarray:
-    """Noise power of each tone band relative to the noise-reference band (index nbands) for
-    white ADC noise, (nbands,): the CIC's aliased noise spectrum (order cic_order; its droop
-    differs between, e.g., 40 and 70 kHz by 1.2x in power) weighted by each quantised
-    band-pass.  The factor `psdrx run` applies to the reference band's sum of squares before
-    subtracting it (CONFIG.json run.noise_k, written by sw_arm/tools/tone_coefs.py)."""
-    from scipy import signal
-
-    from ..calib import band_noise_ratios, decimated_noise_psd
-
-    fd = fs / p.decim
-    f = (np.arange(n) + 0.5) * (fd / 2) / n
-    psd = decimated_noise_psd(f, fs, p.decim, order=p.cic_order)
-    resp = [signal.sosfreqz(words_to_sos(coefs[b], p.cfrac), worN=f, fs=fd)[1]
-            for b in range(p.nbt)]
-    return band_noise_ratios(resp, f, psd)
-
-
-def tone_delay(p: "ToneHwParams", coefs: np.ndarray, tones_hz: Sequence[float],
-               fs: float = FS_ADC) -> np.ndarray:
-    """Delay from the ADC pins to each tone band's sum of squares [ADC samples], int (nbands,):
-    the CIC's group delay cic_order (decim - 1) / 2 plus the quantised band-pass's group delay
-    at the band's tone (decimated samples x decim), rounded.  The envelope of a tone reaches
-    the window sums this much later, so `psdrx run` dates a tone set at its window end minus
-    this delay (CONFIG.json run.tone_delay, written by sw_arm/tools/tone_coefs.py); 2311 ..
-    2312 samples = 231 us for the default plan (2 kHz bands; sim/tests/test_tone_delay.py)."""
-    from scipy import signal
-
-    if len(tones_hz) != p.nbands:
-        raise ValueError(f"need {p.nbands} tone frequencies, got {len(tones_hz)}")
-    fd = fs / p.decim
-    out = []
-    for b, f0 in enumerate(tones_hz):
-        gd = sum(float(signal.group_delay((row[:3], row[3:]), w=[f0], fs=fd)[1][0])
-                 for row in words_to_sos(coefs[b], p.cfrac))
-        out.append(int(round(p.cic_order * (p.decim - 1) / 2 + gd * p.decim)))
-    return np.asarray(out, dtype=np.int64)
-
-
-def report(p: ToneHwParams = ToneHwParams(), fs: float = FS_ADC) -> str:
-    """Markdown table of the default bank: words, quantisation error, noise gain, LC bound."""
-    coefs = bank_coefs(p, fs=fs)
-    freqs = list(DEFAULT_TONES_HZ) + [DEFAULT_NOISE_HZ]
-    lines = [f"fs_dec = {p.fs_dec(fs):.0f} Hz, bw = {DEFAULT_BW_HZ:.0f} Hz, order {2 * p.nsec}, "
-             f"coefficients Q{p.cw - p.cfrac}.{p.cfrac} in {p.cw} bits, state {p.sw} bits",
-             "",
-             "| band Hz | section words [alpha, beta, g1, g2] | pass-band dB err | >-80 dB err "
-             "| peak dB | noise gain | sqrt(2)/(1-r) |",
-             "|---:|---|---:|---:|---:|---:|---:|"]
-    for b, f in enumerate(freqs):
-        e = response_error_db(coefs[b], f, DEFAULT_BW_HZ, p.fs_dec(fs), 2 * p.nsec, p.cfrac)
-        words = "; ".join(str(list(map(int, w))) for w in coefs[b])
-        lines.append(f"| {f:.0f} | {words} | {e['passband_db']:.2e} | {e['above_m80_db']:.2e} | "
-                     f"{e['peak_db']:+.4f} | {noise_gain(coefs[b], p.cfrac):.6f} | "
-                     f"{check_limit_cycle_free(coefs[b], p.cfrac, p.lct_w):.0f} |")
-    return "\n".join(lines)
-
-
-if __name__ == "__main__":
-    print(report())

@@ -22,6 +22,7 @@ from cocotb.clock import Clock
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from psdrx.hw import tone
+from psdrx import design
 from psdrx.pcpa import array, estimators, scene
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -155,7 +156,7 @@ async def run_pcpa_scene(dut):
     hop, k = cfg["hop"], cfg["k"]
     assert p.nch == 16
     await tb.reset()
-    coefs = tone.bank_coefs(p, tones_hz=cfg["tones"], noise_hz=cfg["noise_hz"], bw_hz=cfg["bw_hz"],
+    coefs = design.bank_coefs(p, tones_hz=cfg["tones"], noise_hz=cfg["noise_hz"], bw_hz=cfg["bw_hz"],
                             fs=cfg["fs"])
     await tb.write_coefs(coefs)
     await tb.start(hop, k)

@@ -20,6 +20,7 @@ from psdrx import regs as R  # noqa: E402
 from psdrx import scenario  # noqa: E402
 from psdrx.hw import gold as G  # noqa: E402
 from psdrx.hw import tone  # noqa: E402
+from psdrx import design  # noqa: E402
 
 # Gold path in its fast test configuration (n = 5, 8 samples per half chip)
 GOLD_FAST = dict(NSLOTS=4, NMAX=5, SPH=8, DC_LOG2=6, FE_SHIFT=4)
@@ -134,7 +135,7 @@ async def test_tone_scenario(dut):
                                          freqs=(40e3, 50e3, 60e3, 80e3),
                                          impact_mm=((1.0, -0.5), (-2.0, 1.0), (0.5, 2.5), (-1.5, -1.5))),
                    dtype=np.int64)
-    coefs = tone.bank_coefs(p)
+    coefs = design.bank_coefs(p)
     model = tone.run_tone_path(x, p, coefs, hop, k)
     exp = model["res"]
     assert exp.shape[0] == 4

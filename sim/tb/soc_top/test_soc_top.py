@@ -19,6 +19,7 @@ from axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok  # n
 from psdrx import regs as R  # noqa: E402
 from psdrx import scenario  # noqa: E402
 from psdrx.hw import tone  # noqa: E402
+from psdrx import design  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[3]
 HOP, K = 40, 2               # 1000 ADC samples per hop, window of 2 hops
@@ -76,7 +77,7 @@ class TB:
 
     async def configure_tone(self):
         """As psdrx run: coefficients, commit, hop, window, interrupt enable."""
-        coefs = tone.bank_coefs(self.p)
+        coefs = design.bank_coefs(self.p)
         for addr, word in tone.coef_writes(self.p, coefs):
             await self.wr(R.TONE_COEF_ADDR, addr)
             await self.wr(R.TONE_COEF_DATA, word)

@@ -13,39 +13,40 @@ from hypothesis import given, settings, strategies as st
 from scipy import signal
 
 from psdrx.hw import tone
+from psdrx import design, plan
 
 P = tone.ToneHwParams()
 FS_DEC = P.fs_dec()
-BANDS = list(tone.DEFAULT_TONES_HZ) + [tone.DEFAULT_NOISE_HZ]
+BANDS = list(plan.TONES_HZ) + [plan.NOISE_HZ]
 
 
 @pytest.mark.parametrize("f0", BANDS)
 def test_quantised_response_matches_design(f0):
-    w = tone.design_bandpass(f0, 2000.0, 4, FS_DEC, P.cw, P.cfrac, P.lct_w)
-    e = tone.response_error_db(w, f0, 2000.0, FS_DEC, 4, P.cfrac)
+    w = design.design_bandpass(f0, 2000.0, 4, FS_DEC, P.cw, P.cfrac, P.lct_w)
+    e = design.response_error_db(w, f0, 2000.0, FS_DEC, 4, P.cfrac)
     assert e["passband_db"] < 0.01, e
     assert e["above_m80_db"] < 0.05, e
     assert abs(e["peak_db"]) < 0.01, e
-    assert tone.state_headroom(w, P.cfrac) < 1.05   # states never exceed the output peak
+    assert design.state_headroom(w, P.cfrac) < 1.05   # states never exceed the output peak
 
 
 @pytest.mark.parametrize("f0", BANDS)
 def test_design_close_to_butterworth(f0):
-    w = tone.design_bandpass(f0, 2000.0, 4, FS_DEC, P.cw, P.cfrac, P.lct_w)
+    w = design.design_bandpass(f0, 2000.0, 4, FS_DEC, P.cw, P.cfrac, P.lct_w)
     sos_b = signal.butter(2, [f0 - 1000, f0 + 1000], btype="bandpass", fs=FS_DEC, output="sos")
     f = np.linspace(f0 - 2000, f0 + 2000, 201)
     _, hb = signal.sosfreqz(sos_b, worN=f, fs=FS_DEC)
-    _, hq = signal.sosfreqz(tone.words_to_sos(w, P.cfrac), worN=f, fs=FS_DEC)
+    _, hq = signal.sosfreqz(design.words_to_sos(w, P.cfrac), worN=f, fs=FS_DEC)
     assert np.max(np.abs(20 * np.log10(np.abs(hq) / np.abs(hb)))) < 0.5
 
 
 def test_design_rejects_bad_bands():
     with pytest.raises(ValueError):
-        tone.design_bandpass(199e3, 4000.0, 4, FS_DEC)          # above fs/2
+        design.design_bandpass(199e3, 4000.0, 4, FS_DEC)          # above fs/2
     with pytest.raises(ValueError):
-        tone.design_bandpass(50e3, 2000.0, 3, FS_DEC)           # odd order
+        design.design_bandpass(50e3, 2000.0, 3, FS_DEC)           # odd order
     with pytest.raises(ValueError):
-        tone.design_bandpass(50e3, 5.0, 4, FS_DEC, lct_w=12)    # too narrow for LCT_W
+        design.design_bandpass(50e3, 5.0, 4, FS_DEC, lct_w=12)    # too narrow for LCT_W
     with pytest.raises(ValueError):
         tone.coef_writes(P, np.zeros((P.nbt, P.nsec, 4), dtype=np.int64) + (1 << 20))
 
@@ -93,7 +94,7 @@ def test_zero_input_decays_to_exactly_zero(seed, bw, f0, nsec):
     """Property: any state (up to full scale) with zero input reaches exactly 0."""
     p = tone.ToneHwParams(nbands=1, nch=2, nsec=nsec)
     rng = np.random.default_rng(seed)
-    c = np.stack([tone.design_bandpass(f, bw, 2 * nsec, FS_DEC, p.cw, p.cfrac, p.lct_w)
+    c = np.stack([design.design_bandpass(f, bw, 2 * nsec, FS_DEC, p.cw, p.cfrac, p.lct_w)
                   for f in (f0, f0 * 1.1)])
     lim = 1 << (p.sw - 2)
     st_ = tone.IirState([rng.integers(-lim, lim, size=(2, 2)) for _ in range(nsec)],
@@ -107,15 +108,15 @@ def test_zero_input_decays_to_exactly_zero(seed, bw, f0, nsec):
 def test_chain_matches_float_receiver():
     """Integer chain amplitudes vs the float reference (boxcar + scipy Butterworth): the
     ratio between channels agrees to 0.05 % (common gains cancel in the impact point)."""
-    from psdrx import receiver, scenario
+    from psdrx import reference, scenario
 
     x = scenario.quick_record("tone", n_samples=110_000, snr_db=None, seed=1, freqs=(50e3,),
                               impact_mm=((2.0, -1.0),))
-    coefs = tone.bank_coefs(P)
+    coefs = design.bank_coefs(P)
     out = tone.run_tone_path(np.asarray(x, dtype=np.int64), P, coefs, 400, 10)
     ms = out["res"][1, 1].astype(float)                     # band 50 kHz, second window
-    cfg = receiver.ToneConfig(window=100_000, hop=10_000)
-    ref = receiver.tone_amplitudes(x, cfg)["amp_raw"][1, 1]
+    cfg = reference.ToneConfig(window=100_000, hop=10_000)
+    ref = reference.tone_amplitudes(x, cfg)["amp_raw"][1, 1]
     a = np.sqrt(ms)
     assert np.max(np.abs((a / a.sum()) / (ref / ref.sum()) - 1)) < 5e-4
 
@@ -134,20 +135,20 @@ def test_native_iir_bank_equals_numpy_reference(case):
     p, commit = P, None
     if case == "default":
         xd = rng.integers(-(1 << 17), 1 << 17, size=(1200, p.nch))
-        c = tone.bank_coefs(p)
+        c = design.bank_coefs(p)
     elif case == "saturating":
         p = tone.ToneHwParams(sw=20, dw=16)
         xd = rng.integers(-(1 << 19), 1 << 19, size=(1200, p.nch))
-        c = tone.bank_coefs(p) * 2
+        c = design.bank_coefs(p) * 2
     elif case == "lanes_2d":
         p = tone.ToneHwParams(nch=3)
         xd = rng.integers(-(1 << 16), 1 << 16, size=(800, 2, p.nch))
-        c = tone.bank_coefs(p)
+        c = design.bank_coefs(p)
     else:
         p = tone.ToneHwParams(nsec=3, nbands=2)
         xd = rng.integers(-(1 << 16), 1 << 16, size=(1000, p.nch))
-        c0 = tone.bank_coefs(p, tones_hz=(40e3, 50e3))
-        c1 = tone.bank_coefs(p, tones_hz=(45e3, 60e3))
+        c0 = design.bank_coefs(p, tones_hz=(40e3, 50e3))
+        c1 = design.bank_coefs(p, tones_hz=(45e3, 60e3))
         c, commit = [c0, c1], [0, 567]
     ref = tone.iir_bank(xd, p, c, commit, native=False)
     got = tone.iir_bank(xd, p, c, commit, native=True)

@@ -18,6 +18,7 @@ from cocotb.clock import Clock
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from psdrx.hw import tone
+from psdrx import design, plan
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from tone_tb import assert_equal, send_samples  # noqa: E402
@@ -212,7 +213,7 @@ class TB:
 
 def tone_mix(n, p, rng, amp=600.0, noise=20.0, freqs=(40e3, 50e3, 60e3, 80e3)):
     """Four tones with channel-dependent amplitudes plus white noise, int (n, nch)."""
-    t = np.arange(n) / tone.FS_ADC
+    t = np.arange(n) / plan.FS_HZ
     g = rng.uniform(0.2, 1.0, size=(len(freqs), p.nch))
     x = sum(np.sin(2 * np.pi * f * t + rng.uniform(0, 6.28))[:, None] * g[i]
             for i, f in enumerate(freqs)) * amp / len(freqs) * 2
@@ -221,7 +222,7 @@ def tone_mix(n, p, rng, amp=600.0, noise=20.0, freqs=(40e3, 50e3, 60e3, 80e3)):
 
 
 def default_coefs(p):
-    return tone.bank_coefs(p, tones_hz=list(tone.DEFAULT_TONES_HZ)[:p.nbands])
+    return design.bank_coefs(p, tones_hz=list(plan.TONES_HZ)[:p.nbands])
 
 
 # --------------------------------------------------------------------------- cocotb tests
@@ -258,7 +259,7 @@ async def run_scenario(dut):
     await tb.write_coefs(coefs)
     hop, k = 8, 4
     await tb.start(hop, k)
-    freqs = list(tone.DEFAULT_TONES_HZ)[:p.nbands]
+    freqs = list(plan.TONES_HZ)[:p.nbands]
     x = scenario.quick_record("tone", n_samples=72 * p.decim, snr_db=20.0, seed=3, freqs=freqs,
                               impact_mm=((1.0, -0.5), (-2.0, 1.5), (3.0, 3.0), (-3.5, -1.0))[:len(freqs)])
     x = np.asarray(x, dtype=np.int64)[:, :p.nch]
@@ -312,7 +313,7 @@ async def run_commit_mid_window(dut):
     rng = np.random.default_rng(5)
     await tb.reset()
     c0 = default_coefs(p)
-    c1 = tone.bank_coefs(p, tones_hz=[45e3, 55e3, 65e3, 75e3][:p.nbands], noise_hz=90e3,
+    c1 = design.bank_coefs(p, tones_hz=[45e3, 55e3, 65e3, 75e3][:p.nbands], noise_hz=90e3,
                          bw_hz=4000.0)
     await tb.write_coefs(c0)
     hop, k = 5, 4
@@ -348,7 +349,7 @@ async def run_commit_streaming(dut):
     rng = np.random.default_rng(6)
     await tb.reset()
     c0 = default_coefs(p)
-    c1 = tone.bank_coefs(p, tones_hz=[42e3, 52e3, 62e3, 82e3][:p.nbands], noise_hz=95e3,
+    c1 = design.bank_coefs(p, tones_hz=[42e3, 52e3, 62e3, 82e3][:p.nbands], noise_hz=95e3,
                          bw_hz=3000.0)
     await tb.write_coefs(c0)
     hop, k = 6, 3
@@ -526,7 +527,7 @@ async def run_full_default_window(dut):
     await tb.start(hop, k)
     n = (hop * (k + 1)) * p.decim
     x = np.asarray(scenario.quick_record("tone", n_samples=n, snr_db=30.0, seed=4,
-                                         freqs=tone.DEFAULT_TONES_HZ[:p.nbands]), dtype=np.int64)
+                                         freqs=plan.TONES_HZ[:p.nbands]), dtype=np.int64)
     await tb.send(x[:, :p.nch])
     await tb.drain()
     m = tone.run_tone_path(x[:, :p.nch], p, coefs, hop, k)

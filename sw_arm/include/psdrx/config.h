@@ -37,7 +37,7 @@ typedef struct {
                                          band (default 1): V^2 = SUMSQ_b - noise_k[b] SUMSQ_ref */
     unsigned tone_delay[PSDRX_MAX_BANDS]; /* ADC samples from the pins to band b's sum of
                                          squares (default 0): a tone set is dated at its window
-                                         end minus it (tools/tone_coefs.py writes it) */
+                                         end minus it (python -m psdrx.design writes it) */
     double min_snr_db;                /* tone band power over its noise floor below which a set
                                          is "no_signal" [dB], default 10 (sw_arm/src/run.c) */
     int gold_n;                       /* 9 or 10 */

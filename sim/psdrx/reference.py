@@ -25,6 +25,7 @@ from . import gold_codes
 from . import psd
 from .calib import band_noise_ratios, decimated_noise_psd, electrical, remove_noise_floor
 from .geometry import Lens, Plane, aoa, intersect_plane, undistort
+from .plan import BW_HZ, CARRIER_HZ, FS_HZ, NOISE_HZ, SAMPLES_PER_CHIP, TONES_HZ
 
 
 # --------------------------------------------------------------------------- tone path
@@ -34,15 +35,15 @@ class ToneConfig:
     order band-pass order (even: order/2 biquads); window, hop, skip in ADC samples (multiples
     of decim; hop None = window; skip = samples ignored before the first window, the filters
     still run over them); noise_hz reference band centre (None: no floor removal)."""
-    fs_hz: float = 10e6
+    fs_hz: float = FS_HZ
     decim: int = 25
-    freqs_hz: Tuple[float, ...] = (40e3, 50e3, 60e3, 80e3)
-    bw_hz: float = 2000.0
+    freqs_hz: Tuple[float, ...] = TONES_HZ
+    bw_hz: float = BW_HZ
     order: int = 4
     window: int = 100_000
     hop: Optional[int] = None
     skip: int = 0
-    noise_hz: Optional[float] = 70e3
+    noise_hz: Optional[float] = NOISE_HZ
 
     def __post_init__(self):
         if self.decim < 1 or int(self.decim) != self.decim:
@@ -174,10 +175,10 @@ class GoldConfig:
     periods: code periods integrated (non-coherently); skip: ADC samples ignored at the
     start; min_peak_to_second: detection threshold on peak / second peak (outside +-1 chip);
     dc_removal: subtract each channel's mean per code period before mixing."""
-    fs_hz: float = 10e6
-    carrier_hz: float = 50e3
+    fs_hz: float = FS_HZ
+    carrier_hz: float = CARRIER_HZ
     codes: Tuple[Tuple[int, int], ...] = ((10, 3),)
-    samples_per_chip: int = 200
+    samples_per_chip: int = SAMPLES_PER_CHIP
     periods: int = 1
     skip: int = 0
     min_peak_to_second: float = 2.0

@@ -2,7 +2,7 @@
 model of psdrx_top (sim/cosim/psdrx_cosim) <- sock: <- the psdrx application (host build or the
 ARM build under qemu-arm) -> raw amplitudes and positions.
 
-    python -m psdrx.demo.cosim --scenario short_tone --client host --server build/cosim/psdrx_cosim \
+    python -m psdrx.demo.rtlchain --scenario short_tone --client host --server build/cosim/psdrx_cosim \
         --out build/cosim/short_tone
 
 Writes into --out: samples.bin (int16 [X1,X2,Y1,Y2] quadruples), truth.npz, config.json (the
@@ -13,7 +13,6 @@ raw.jsonl (`psdrx run --raw`: per agent and result set the four amplitudes), pos
 
 import argparse
 import json
-import os
 import shutil
 import socket
 import subprocess
@@ -25,13 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import scenario as sc
+from .. import design, scenario as sc
 from . import scenarios
 
 TOP = Path(__file__).resolve().parents[3]
 HOST_BIN = TOP / "build" / "host" / "psdrx"
 ARM_BIN = TOP / "build" / "arm" / "psdrx"
-TONE_COEFS = TOP / "sw_arm" / "tools" / "tone_coefs.py"
 QEMU = ["qemu-arm", "-cpu", "cortex-a9"]
 
 
@@ -42,7 +40,7 @@ class CosimError(RuntimeError):
 def app_config(preset):
     """The application's CONFIG.json for a preset: intrinsics and electrical calibration of
     the simulated receiver (as after the calibrations of docs/app.md), the plane, and the run
-    section with the tone-band coefficients designed by the bit-exact tone model."""
+    section without the tone-band words (write_inputs adds them from psdrx.design)."""
     rx = preset.scenario.receiver
     lens = rx.lens
     gains = rx.gains()
@@ -73,16 +71,12 @@ def write_inputs(preset, out, seed):
                   "visible"):
             truth[f"a{k}_{f}"] = getattr(t, f)
     np.savez(out / "truth.npz", sigma_lsb=rec.sigma_lsb, n_clipped=rec.n_clipped, **truth)
-    cfg_path = out / "config.json"
-    cfg_path.write_text(json.dumps(app_config(preset), indent=2) + "\n")
+    cfg = app_config(preset)
     r = preset.run
     if any("gold_slot" in a for a in r.agents):
-        cfg = json.loads(cfg_path.read_text())
         cfg["run"]["gold_acq_shift"] = acq_shift_for(rec.adc)
-        cfg_path.write_text(json.dumps(cfg, indent=2) + "\n")
-    subprocess.run([sys.executable, str(TONE_COEFS), str(cfg_path), "--in-place", "--tones",
-                    *[str(f) for f in r.tones], "--noise", str(r.noise_hz)],
-                   check=True, env=_env(), stderr=subprocess.DEVNULL)
+    cfg["run"].update(design.run_coefs(r.tones, r.noise_hz))
+    (out / "config.json").write_text(json.dumps(cfg, indent=2) + "\n")
     return rec
 
 
@@ -108,12 +102,6 @@ def solve_lines(raw_text, config_path):
     if p.returncode not in (0,):
         raise CosimError(f"psdrx solve exited {p.returncode}: {p.stderr[-1000:]}")
     return [json.loads(l) for l in p.stdout.splitlines() if l.strip()]
-
-
-def _env():
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(TOP / "sim") + (":" + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    return env
 
 
 def client_cmd(client):
