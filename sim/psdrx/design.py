@@ -9,7 +9,7 @@ three run keys of a config), report (Markdown table of the default bank).
 
 ``python -m psdrx.design CONFIG.json [-o OUT.json | --in-place] [--tones HZ ...] [--noise HZ]
 [--bw HZ] [--nsec N] [--decim R]`` completes a config (main; the config goes to stdout
-without -o or --in-place).  Band b of the PL gets tones[b]; the last band is the noise
+without -o or --in-place); ``python -m psdrx.design --report`` prints the default bank.  Band b of the PL gets tones[b]; the last band is the noise
 reference (CAPS2.NOISE_BAND).  The words of run.tone_coefs are in TONE_COEF_ADDR order
 b * COEFS_PER_BAND + (s * 4 + k), k = alpha, beta, g1, g2 (docs/tone_path.md), as unsigned
 CW-bit integers.  `psdrx run` refuses a config whose tone bands in use have no coefficient
@@ -272,7 +272,11 @@ def main(argv=None):
                     "+ the noise-reference band), run.noise_k and run.tone_delay into a psdrx "
                     "CONFIG.json.",
         epilog="Band b of the PL gets tones[b]; the last band is the noise reference.")
-    ap.add_argument("config", help="the psdrx CONFIG.json to complete (read; see -o, --in-place)")
+    ap.add_argument("config", nargs="?",
+                    help="the psdrx CONFIG.json to complete (read; see -o, --in-place)")
+    ap.add_argument("--report", action="store_true",
+                    help="print the default bank as a Markdown table (words, quantisation error, "
+                         "noise gain, limit-cycle bound) instead")
     ap.add_argument("--tones", type=float, nargs="+", default=list(TONES_HZ), metavar="HZ",
                     help="tone of each PL band in band order (default %(default)s)")
     ap.add_argument("--noise", type=float, default=NOISE_HZ, metavar="HZ",
@@ -289,6 +293,11 @@ def main(argv=None):
                      help="write the completed config to OUT.json (default: stdout)")
     out.add_argument("--in-place", action="store_true", help="rewrite CONFIG.json")
     a = ap.parse_args(argv)
+    if a.report:
+        print(report())
+        return 0
+    if a.config is None:
+        ap.error("CONFIG.json is required (or --report)")
     try:
         with open(a.config) as f:
             cfg = json.load(f)
