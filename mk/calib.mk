@@ -1,9 +1,9 @@
 # Geometric calibration of PSD + lens: psdrx calibrate-intrinsics, the bench error sources
-# (sim/psdrx/bench.py, psd.Sheet) and the seed's Table 3 workbench in two columns.
+# (sim/psdrx/workbench.py, psd.Sheet) and the seed's Table 3 workbench in two columns.
 .PHONY: bench-calib test-calib
 bench-calib: $(SETUP) sw-host ## calibrate-intrinsics on bench data + seed Table 3 AoA workbench (seed vs psdrx calibrated) -> build/bench/calib.json
 	@mkdir -p $(BUILD)/bench
-	@$(PY) $(TOP)/scripts/bench_calib.py --psdrx $(BUILD)/host/psdrx --out $(BUILD)/bench/calib.json
+	@$(PY) -m psdrx.bench.calib --psdrx $(BUILD)/host/psdrx --out $(BUILD)/bench/calib.json
 BENCH_TARGETS += bench-calib
 
 test-calib: $(SETUP) ## intrinsics calibration and bench error sources (numpy side, OpenCV oracle)

@@ -8,5 +8,5 @@ hw-native: $(SETUP) ## compile the bit-exact models' C kernels (sim/psdrx/hw/*.c
 .PHONY: bench-models
 bench-models: $(SETUP) hw-native ## CPU s per s of signal: scenario simulator, tone and Gold models -> build/bench/models.json
 	@mkdir -p $(BUILD)/bench
-	$(PY) -m psdrx.hw.bench --out $(BUILD)/bench/models.json
+	$(PY) -m psdrx.bench.models --out $(BUILD)/bench/models.json
 BENCH_TARGETS += bench-models

@@ -36,7 +36,7 @@ sw-host-asan: $(SW_DEPS) ## build/sw/host-asan: native build with ASan + UBSan
 	@cmake --build $(SW_BUILD)/host-asan
 
 sw-golden: $(SETUP) ## golden vectors from the numpy reference -> build/sw/golden
-	@$(PY) $(SW_SRC)/tests/gen_vectors.py $(SW_GOLDEN)
+	@$(PY) -m psdrx.golden $(SW_GOLDEN)
 
 test-sw-host: sw-host-asan sw-golden ## C unit + golden + CLI tests, native with ASan/UBSan
 	@cd $(SW_BUILD)/host-asan && ctest --output-on-failure
@@ -53,7 +53,7 @@ TEST_TARGETS += test-sw
 
 .PHONY: bench-app
 bench-app: sw-host ## psdrx solve vs numpy on 1e6 records + valgrind instructions/line -> build/bench/app/app.json; fails below 1e6 lines/s or above 2000 instructions/line
-	@$(PY) $(SW_SRC)/bench/bench_app.py $(BUILD)/host $(BUILD)/bench/app
+	@$(PY) -m psdrx.bench.app $(BUILD)/host $(BUILD)/bench/app
 BENCH_TARGETS += bench-app
 
 # Bounded libFuzzer runs, one per input surface: records (JSON line parser + solve +

@@ -25,5 +25,5 @@ test-tone: $(SETUP) ## cocotb tests of the tone path, ADC capture and test sourc
 
 bench-tone: $(SETUP) ## tone-path impact-point RMSE vs CRLB (bit-exact model) -> build/bench/tone.json
 	@mkdir -p $(BUILD)/bench
-	$(PY) scripts/bench_tone.py --out $(BUILD)/bench/tone.json
+	$(PY) -m psdrx.bench.tone --out $(BUILD)/bench/tone.json
 BENCH_TARGETS += bench-tone

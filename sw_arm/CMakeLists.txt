@@ -150,9 +150,9 @@ if(PSDRX_TESTS)
   add_test(NAME config COMMAND test_config)
   add_test(NAME records COMMAND test_records)
   add_test(NAME numconv COMMAND test_numconv)
-  # golden vectors from the numpy reference (sw_arm/tests/gen_vectors.py); directory given
+  # golden vectors from the numpy reference (python -m psdrx.golden); directory given
   # at configure time, written into build/ by make
-  set(PSDRX_GOLDEN_DIR "" CACHE PATH "directory of golden vectors from gen_vectors.py")
+  set(PSDRX_GOLDEN_DIR "" CACHE PATH "directory of golden vectors from python -m psdrx.golden")
   if(PSDRX_GOLDEN_DIR)
     add_test(NAME golden COMMAND test_golden ${PSDRX_GOLDEN_DIR})
   endif()

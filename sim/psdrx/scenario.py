@@ -169,7 +169,7 @@ class Receiver:
 
     Bench error sources (docs/model.md, "Bench error sources"; all off by default):
     lens carries the true intrinsics (focal length error, principal point, k1, k2, p1, p2;
-    psdrx.bench.draw_lens draws a device); sheet: psd.Sheet, the PSD's position nonlinearity
+    psdrx.workbench.draw_lens draws a device); sheet: psd.Sheet, the PSD's position nonlinearity
     (None: the ideal bilinear split); spot_radius_mm: radius of the defocus blur disc of the
     spot on the sensor (psd.defocus_blur_radius_mm; it shifts the response only on a
     nonlinear sheet)."""
@@ -579,9 +579,9 @@ def point_for_impact(x_mm, y_mm, plane, lens):
     return np.stack([d @ e1, d @ e2], -1)
 
 
-def quick_record(kind="tone", n_samples=100_000, snr_db=30.0, seed=0, freqs=(50e3,),
-                 codes=((10, 3),), impact_mm=((1.0, -0.5),), clock_ppm=0.0):
-    """ADC samples int16 (n_samples, 4) of static agents for the HDL testbenches.
+def quick_scenario(kind="tone", snr_db=30.0, freqs=(50e3,), codes=((10, 3),),
+                   impact_mm=((1.0, -0.5),), clock_ppm=0.0):
+    """The scene of quick_record (and of the tone and Gold benchmarks) as a Scenario.
 
     kind "tone": one agent per entry of freqs [Hz]; "gold": one per (n, index) of codes.
     impact_mm: measured impact point per agent (one entry is reused for all agents).
@@ -616,7 +616,14 @@ def quick_record(kind="tone", n_samples=100_000, snr_db=30.0, seed=0, freqs=(50e
         pw = 800.0 / na / (cosr * cosr * (1000.0 / d) ** 2)
         agents.append(Agent(emission=em, trajectory=Static(tuple(uv)), power_lsb=pw,
                             clock_ppm=float(ppm[i]), name=f"a{i}"))
-    sc = Scenario(receiver=Receiver(lens=lens), plane=plane, agents=tuple(agents),
-                  ambient=Ambient(dc_lsb=(30.0,) * 4, flicker_lsb=(10.0,) * 4),
-                  noise=Noise(snr_db=snr_db))
+    return Scenario(receiver=Receiver(lens=lens), plane=plane, agents=tuple(agents),
+                    ambient=Ambient(dc_lsb=(30.0,) * 4, flicker_lsb=(10.0,) * 4),
+                    noise=Noise(snr_db=snr_db))
+
+
+def quick_record(kind="tone", n_samples=100_000, snr_db=30.0, seed=0, freqs=(50e3,),
+                 codes=((10, 3),), impact_mm=((1.0, -0.5),), clock_ppm=0.0):
+    """ADC samples int16 (n_samples, 4) of static agents for the HDL testbenches: the scene
+    of quick_scenario (same arguments) simulated for n_samples with seed."""
+    sc = quick_scenario(kind, snr_db, freqs, codes, impact_mm, clock_ppm)
     return simulate(sc, n_samples=n_samples, seed=seed).adc

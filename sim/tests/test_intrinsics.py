@@ -5,7 +5,7 @@ OpenCV calibrateCamera oracle, bad input."""
 import numpy as np
 import pytest
 
-from psdrx import bench, calib, psd
+from psdrx import calib, psd, workbench
 from psdrx.geometry import Lens, distort, undistort
 from psdrx.scenario import Agent, Noise, Receiver, Scenario, Static, _optics
 from psdrx.geometry import Plane
@@ -80,16 +80,16 @@ def test_tangential_lens_roundtrip_and_radial_path():
         undistort(np.array([4.5]), np.array([4.5]), Lens(16, 0, 0, -2.0, 0, 1e-3))
 
 
-def _views(lens, seed, poses=bench.CAL_POSES[:6], T=None, noise=bench.SPOT_NOISE_MM):
+def _views(lens, seed, poses=workbench.CAL_POSES[:6], T=None, noise=workbench.SPOT_NOISE_MM):
     rng = np.random.default_rng(seed)
-    T = bench.grid_template(6, 6, 80.0) if T is None else T
-    dev = bench.Device(lens=lens)
-    return T, bench.calibration_views(dev, T, rng, poses=poses, placement_mm=0.0,
+    T = workbench.grid_template(6, 6, 80.0) if T is None else T
+    dev = workbench.Device(lens=lens)
+    return T, workbench.calibration_views(dev, T, rng, poses=poses, placement_mm=0.0,
                                       noise_mm=noise, n_avg=1)
 
 
 def _random_lens(rng):
-    """Held-out intrinsics: drawn here, never the defaults of psdrx.bench."""
+    """Held-out intrinsics: drawn here, never the defaults of psdrx.workbench."""
     return Lens(f_mm=rng.uniform(14.0, 18.0), cx_mm=rng.uniform(-0.4, 0.4),
                 cy_mm=rng.uniform(-0.4, 0.4), k1=rng.uniform(-0.15, 0.15),
                 k2=rng.uniform(-0.1, 0.1), p1=rng.uniform(-1e-3, 1e-3),
@@ -136,10 +136,10 @@ def test_opencv_oracle():
 
 
 def test_nonlinearity_fit_reduces_residuals():
-    dev = bench.draw_device(1234, sheet=True, blur=True)
+    dev = workbench.draw_device(1234, sheet=True, blur=True)
     rng = np.random.default_rng(5)
-    T = bench.grid_template(7, 7, 70.0)
-    V = bench.calibration_views(dev, T, rng, placement_mm=0.0)
+    T = workbench.grid_template(7, 7, 70.0)
+    V = workbench.calibration_views(dev, T, rng, placement_mm=0.0)
     lin = calib.calibrate_intrinsics(T, V, nonlin=False)
     nl = calib.calibrate_intrinsics(T, V, nonlin=True)
     assert nl["rms_um"] < 0.5 * lin["rms_um"]
@@ -148,7 +148,7 @@ def test_nonlinearity_fit_reduces_residuals():
 
 def test_bad_input():
     lens = Lens(16.2, 0.1, 0.1, 0.02, 0.0)
-    T, V = _views(lens, 3, poses=bench.CAL_POSES[:3])
+    T, V = _views(lens, 3, poses=workbench.CAL_POSES[:3])
     with pytest.raises(ValueError, match="at least 3 views"):
         calib.calibrate_intrinsics(T, V[:2])
     with pytest.raises(ValueError, match="parallel"):

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""End-to-end CLI test of `psdrx` against the numpy golden vectors (gen_vectors.py).
+"""End-to-end CLI test of `psdrx` against the numpy golden vectors (python -m psdrx.golden).
 
 Usage: python sw_arm/tests/check_cli.py PSDRX_BINARY GOLDEN_DIR [--emulator "qemu-arm -cpu
 cortex-a9 -L /usr/arm-linux-gnueabihf"]

@@ -1,5 +1,5 @@
 /* Golden-vector test: every output of the C library against the numpy reference
- * (vectors written by tests/gen_vectors.py into the directory given as argv[1]).
+ * (vectors written by python -m psdrx.golden into the directory given as argv[1]).
  * Tolerance: |c - ref| <= 1e-9 |ref| + ABS_FLOOR; the first differing index is printed. */
 #include <yyjson.h>
 #include <math.h>
@@ -202,7 +202,7 @@ static void test_electrical(void **state)
 int main(int argc, char **argv)
 {
     if (argc != 2) {
-        fprintf(stderr, "usage: test_golden DIR (vectors from sw_arm/tests/gen_vectors.py)\n");
+        fprintf(stderr, "usage: test_golden DIR (vectors from python -m psdrx.golden)\n");
         return 2;
     }
     g_dir = argv[1];

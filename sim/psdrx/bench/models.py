@@ -1,4 +1,5 @@
-"""CPU time of the Python side of a co-simulation run (`make bench-models`): the scenario
+"""CPU time of the Python side of a co-simulation run (`make bench-models`, python -m
+psdrx.bench.models): the scenario
 simulator and the bit-exact model chain (tone path, Gold path) on fixed presets, in CPU
 seconds (user + system of this process and its children) per second of simulated signal.
 
@@ -16,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from psdrx import scenario as sc
-from psdrx.demo import rtlchain, modelchain, scenarios
+from .. import scenario as sc
+from ..demo import modelchain, rtlchain, scenarios
 
 PRESETS = (("spiral_tone", 0.1), ("spiral_gold", 0.1))
 
@@ -69,7 +70,8 @@ def table(rows):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m psdrx.bench.models",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="JSON output; the table goes next to it (.md)")
     a = ap.parse_args(argv)
     rows = bench()

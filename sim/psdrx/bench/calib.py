@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Calibration benchmark: psdrx calibrate-intrinsics on synthetic bench data and the seed's
-Table 3 AoA workbench with the bench error sources on (psdrx.bench), in two columns.
+Table 3 AoA workbench with the bench error sources on (psdrx.workbench), in two columns.
 
-Usage: python scripts/bench_calib.py --psdrx build/host/psdrx --out build/bench/calib.json
+Usage: python -m psdrx.bench.calib --psdrx build/host/psdrx --out build/bench/calib.json
 
 Writes calib.json {"results": [{"case", "param", "true", "est", "std", "abs_err"}],
 "reproj_rms_um", "aoa_err_deg": {"seed_calibrated": {"max", "avg", "std"},
@@ -14,7 +14,7 @@ Cases (every fit by the C application, the numpy reference agrees to ~1e-8 of a 
 deviation, sw_arm/tests/check_cli.py):
   pinhole_random   a lens drawn at random, ideal PSD, 2 um spot noise, exact template: every
                    parameter against its true value;
-  bench_device     psdrx.bench.draw_device: lens of the seed's tolerance class, the
+  bench_device     psdrx.workbench.draw_device: lens of the seed's tolerance class, the
                    S5991-01 sheet nonlinearity with device variation, defocus blur, template
                    placement error 0.2 mm, 100-measurement averages; the fitted lens
                    parameters are effective ones (the sheet's linear and radial parts go into
@@ -35,14 +35,12 @@ import argparse
 import json
 import os
 import subprocess
-import sys
 import tempfile
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "sim"))
-from psdrx import bench, calib  # noqa: E402
-from psdrx.geometry import Lens, undistort  # noqa: E402
+from .. import calib, sensitivity as sz, workbench
+from ..geometry import Lens, undistort
 
 CFG = {"psd": {"lx_mm": 9.0, "ly_mm": 9.0},
        "lens": {"f_mm": 16.0, "cx_mm": 0.0, "cy_mm": 0.0, "k1": 0.0, "k2": 0.0},
@@ -92,12 +90,12 @@ def workbench(dev, rng, cals, n_meas=100, dist=1000.0):
     pts = np.c_[gx.ravel(), gy.ravel(), np.full(9, dist)]
     err = {k: np.zeros((9, 2, n_meas)) for k in cals}
     for i, P in enumerate(pts):
-        m0 = dev.measure(np.tile(P, (n_meas, 1)), rng, bench.SPOT_NOISE_MM)
+        m0 = dev.measure(np.tile(P, (n_meas, 1)), rng, workbench.SPOT_NOISE_MM)
         for j, cmd in enumerate((5.0, 10.0)):
-            true = cmd + rng.uniform(-bench.ENCODER_DEG / 2, bench.ENCODER_DEG / 2)
+            true = cmd + rng.uniform(-workbench.ENCODER_DEG / 2, workbench.ENCODER_DEG / 2)
             reported = cmd        # the stage reports its encoder reading, to 0.025 deg
-            R = bench.rot(0.0, -true)           # receiver turned by +true about Y
-            m1 = dev.measure(np.tile(R @ P, (n_meas, 1)), rng, bench.SPOT_NOISE_MM)
+            R = workbench.rot(0.0, -true)           # receiver turned by +true about Y
+            m1 = dev.measure(np.tile(R @ P, (n_meas, 1)), rng, workbench.SPOT_NOISE_MM)
             for k, (lens, nl) in cals.items():
                 d = theta_x(m0, lens, nl) - theta_x(m1, lens, nl)
                 err[k][i, j] = np.abs(d - reported)
@@ -109,7 +107,8 @@ def stats(e):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m psdrx.bench.calib",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--psdrx", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--seed", type=int, default=14)
@@ -122,28 +121,27 @@ def main(argv=None):
                     cy_mm=rng.uniform(-0.3, 0.3), k1=rng.uniform(-0.1, 0.1),
                     k2=rng.uniform(-0.1, 0.1), p1=rng.uniform(-8e-4, 8e-4),
                     p2=rng.uniform(-8e-4, 8e-4))
-        T = bench.grid_template(7, 7, 70.0)
-        V = bench.calibration_views(bench.Device(lens=lens), T, rng, placement_mm=0.0,
+        T = workbench.grid_template(7, 7, 70.0)
+        V = workbench.calibration_views(workbench.Device(lens=lens), T, rng, placement_mm=0.0,
                                     n_avg=1)
         fit0 = c_fit(a.psdrx, T, V, False, tmp)
         results += rows("pinhole_random", fit0, lens)
         # 2. a bench device; its calibration data, then independent test data
-        dev = bench.draw_device(int(rng.integers(1 << 30)))
+        dev = workbench.draw_device(int(rng.integers(1 << 30)))
         cal_rng = np.random.default_rng(a.seed + 1000)
-        Vb = bench.calibration_views(dev, T, cal_rng)
+        Vb = workbench.calibration_views(dev, T, cal_rng)
         fit = c_fit(a.psdrx, T, Vb, True, tmp)
         results += rows("bench_device", fit, dev.lens)
     cals = {"seed_calibrated": (Lens(), None), "psdrx_calibrated": lens_of(fit)}
     test_rng = np.random.default_rng(a.seed + 2000)
     err = workbench(dev, test_rng, cals)
     # CRLB of the increment from the spot noise: two measurements, sigma_theta ~ sigma / f
-    s = np.degrees(np.sqrt(2) * bench.SPOT_NOISE_MM / bench.F_NOMINAL_MM)
+    s = np.degrees(np.sqrt(2) * workbench.SPOT_NOISE_MM / workbench.F_NOMINAL_MM)
     crlb = dict(std=float(s), avg=float(s * np.sqrt(2 / np.pi)))
     aoa = {k: stats(v) for k, v in err.items()}
     aoa["crlb"] = crlb
     table3 = {k: [[stats(v[i, j]) for j in range(2)] for i in range(9)] for k, v in err.items()}
     # seed section 4 (Figures 4-6) from the application's equations
-    from psdrx import sensitivity as sz
     th_deg = np.linspace(-15, 15, 7)
     th = np.radians(th_deg)
     zs = dict(theta_deg=th_deg.tolist())
@@ -181,7 +179,7 @@ def main(argv=None):
     lines.append(f"all        {A['max']:>10.4f}{A['avg']:>10.4f}{A['std']:>10.4f}    "
                  f"{B['max']:>10.4f}{B['avg']:>10.4f}{B['std']:>10.4f}")
     lines.append(f"CRLB (spot noise only): std {crlb['std']:.4f} deg, mean |error| "
-                 f"{crlb['avg']:.4f} deg; encoder resolution {bench.ENCODER_DEG} deg")
+                 f"{crlb['avg']:.4f} deg; encoder resolution {workbench.ENCODER_DEG} deg")
     lines.append(f"improvement (avg): {A['avg'] / B['avg']:.1f}x, (max): "
                  f"{A['max'] / B['max']:.1f}x")
     lines.append("")

@@ -1,9 +1,9 @@
-#!/usr/bin/env python3
-"""make bench-app: throughput of `psdrx solve` versus the numpy reference on the same records,
-and instructions per position under valgrind (Cortex-A9 cost proxy).
+"""make bench-app (python -m psdrx.bench.app): throughput of `psdrx solve` versus the numpy
+reference on the same records, and instructions per position under valgrind (Cortex-A9
+cost proxy).
 
-Usage: python sw_arm/bench/bench_app.py HOST_BUILD_DIR OUTDIR [--records N] [--vg-records M]
-                                        [--repeat R]
+Usage: python -m psdrx.bench.app HOST_BUILD_DIR OUTDIR [--records N] [--vg-records M]
+                                  [--repeat R]
 
 Measures (one host core, `taskset -c 0` when available):
   numpy:        psdrx.reference.solve on the (N, 4) array (vectorised, compute only)
@@ -34,8 +34,8 @@ import time
 
 import numpy as np
 
-from psdrx import psd, reference
-from psdrx.geometry import Lens, Plane
+from .. import psd, reference
+from ..geometry import Lens, Plane
 
 TARGET_PPS = 1e6
 TARGET_INSTR = 2000
@@ -84,14 +84,14 @@ def callgrind_ir(cmd, outfile=None):
     return total, stages
 
 
-def main():
-    ap = argparse.ArgumentParser()
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m psdrx.bench.app")
     ap.add_argument("build")
     ap.add_argument("outdir")
     ap.add_argument("--records", type=int, default=1_000_000)
     ap.add_argument("--vg-records", type=int, default=20_000)
     ap.add_argument("--repeat", type=int, default=3)
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     os.makedirs(a.outdir, exist_ok=True)
     exe = os.path.join(a.build, "psdrx")
     bench = os.path.join(a.build, "bench_solve")

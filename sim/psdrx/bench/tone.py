@@ -1,12 +1,12 @@
-#!/usr/bin/env python3
-"""make bench-tone: impact-point RMSE of the bit-exact tone path versus the CRLB.
+"""make bench-tone (python -m psdrx.bench.tone): impact-point RMSE of the bit-exact tone path
+versus the CRLB.
 
 For SNR 0, 10, 20, 30, 40 dB (docs/model.md definition) and two spots on the sensor (centre and
 periphery) it simulates static 50 kHz agents with psdrx.scenario (same set-up as quick_record:
 sum-of-four AC amplitude 800 LSB, ambient DC + 100 Hz flicker, ideal lens and TIA), runs the
 integer model of psdrx_tone_path (psdrx.hw.tone, bit-exact with the RTL: CIC R=25 order 3,
-4 tone bands + the noise band (DEFAULT_NOISE_HZ, 70 kHz), 4th-order normal-form band-pass, window 10 ms = K 10 x hop
-1 ms) and then the float math: mean square per window, noise floor removed with the reference
+4 tone bands + the noise band (psdrx.plan.NOISE_HZ, 70 kHz), 4th-order normal-form band-pass,
+window 10 ms = K 10 x hop 1 ms) and then the float math: mean square per window, noise floor removed with the reference
 band (scaled by the quantised bands' noise gains), amplitude = sqrt(2 ms) / gain, impact point
 by seed eq 1-2 (psdrx.psd.impact_point). The second published window (1 ms after the first) of
 every record is used, so the filters' start-up transient is outside it.
@@ -24,14 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "sim"))
-
-from psdrx import crlb, psd, scenario  # noqa: E402
-from psdrx.calib import remove_noise_floor  # noqa: E402
-from psdrx.geometry import Lens, Plane  # noqa: E402
-from psdrx.hw import tone  # noqa: E402
-from psdrx import design, plan  # noqa: E402
+from .. import crlb, design, plan, psd, scenario
+from ..calib import remove_noise_floor
+from ..hw import tone
+from . import BENCH_DIR
 
 SPOTS = {"centre": (0.0, 0.0), "periphery": (3.6, -3.6)}
 SNRS = (0, 10, 20, 30, 40)
@@ -40,18 +36,7 @@ F_AGENT = 50e3
 
 def make_scenario(x_mm, y_mm, snr_db):
     """Static 50 kHz agent whose measured impact point is (x_mm, y_mm), as in quick_record."""
-    lens = Lens()
-    plane = Plane.tilted(2500.0)
-    uv = scenario.point_for_impact(x_mm, y_mm, plane, lens)
-    P = plane.to_frame(uv)
-    d = np.linalg.norm(P)
-    cosr = P[2] / d
-    pw = 800.0 / (cosr * cosr * (1000.0 / d) ** 2)
-    agent = scenario.Agent(emission=scenario.Tone(F_AGENT), trajectory=scenario.Static(tuple(uv)),
-                           power_lsb=pw, name="a0")
-    return scenario.Scenario(receiver=scenario.Receiver(lens=lens), plane=plane, agents=(agent,),
-                             ambient=scenario.Ambient(dc_lsb=(30.0,) * 4, flicker_lsb=(10.0,) * 4),
-                             noise=scenario.Noise(snr_db=snr_db))
+    return scenario.quick_scenario("tone", snr_db, freqs=(F_AGENT,), impact_mm=((x_mm, y_mm),))
 
 
 def band_gains(p, coefs, fs):
@@ -123,8 +108,9 @@ def run_point(p, coefs, snr_db, spot, trials, hop, k, seed0):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "tone.json"))
+    ap = argparse.ArgumentParser(prog="python -m psdrx.bench.tone",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(BENCH_DIR / "tone.json"))
     ap.add_argument("--trials", type=int, default=100, help="records per (SNR, spot)")
     ap.add_argument("--seed", type=int, default=1000)
     args = ap.parse_args(argv)

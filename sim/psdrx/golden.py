@@ -1,7 +1,6 @@
-#!/usr/bin/env python3
 """Golden vectors for the C application, computed by the numpy reference (sim/psdrx).
 
-Usage: python sw_arm/tests/gen_vectors.py OUTDIR [--records N] [--seed S]
+Usage: python -m psdrx.golden OUTDIR [--records N] [--seed S]
 
 Writes into OUTDIR (never committed; `make test-sw` puts it under build/sw/golden):
   solve.json       {"cases": [{"name", "config": CONFIG.json object, "records": [
@@ -17,7 +16,7 @@ Writes into OUTDIR (never committed; `make test-sw` puts it under build/sw/golde
                      "noise_var": [4]}]}
   intrinsics.json  {"cases": [{"name", "input": calibrate-intrinsics VIEWS object,
                      "names": [..], "values": [..], "std": [..], "rms_um", "view_rms_um"}]}
-                   (psdrx.calib.calibrate_intrinsics on synthetic views of psdrx.bench devices)
+                   (psdrx.calib.calibrate_intrinsics on synthetic views of psdrx.workbench devices)
 
 Conventions (docs/architecture.md): channel order [X1, X2, Y1, Y2]; mm; rad.
 Electrical calibration: V = gain (V_raw - offset) in the model (psdrx.calib.electrical) and in
@@ -31,8 +30,8 @@ import sys
 
 import numpy as np
 
-from psdrx import calib, geometry, psd
-from psdrx.geometry import Lens, Plane
+from . import calib, geometry, psd
+from .geometry import Lens, Plane
 
 
 def status_of(v, cfg_m, lens, plane):
@@ -175,14 +174,14 @@ def electrical_cases(rng):
 
 def intrinsics_cases(rng):
     """calibrate-intrinsics inputs and the reference's fit: a device without and one with the
-    PSD nonlinearity (psdrx.bench), template placement error and spot noise on."""
-    from psdrx import bench
+    PSD nonlinearity (psdrx.workbench), template placement error and spot noise on."""
+    from . import workbench
     cases = []
-    specs = [("pinhole_distortion", False, False, bench.grid_template(6, 6, 80.0), 5),
-             ("sheet_nonlin", True, True, bench.grid_template(7, 7, 70.0), 6)]
+    specs = [("pinhole_distortion", False, False, workbench.grid_template(6, 6, 80.0), 5),
+             ("sheet_nonlin", True, True, workbench.grid_template(7, 7, 70.0), 6)]
     for name, sheet, nonlin, T, nv in specs:
-        dev = bench.draw_device(int(rng.integers(1 << 30)), sheet=sheet, blur=sheet)
-        V = bench.calibration_views(dev, T, rng, poses=bench.CAL_POSES[:nv])
+        dev = workbench.draw_device(int(rng.integers(1 << 30)), sheet=sheet, blur=sheet)
+        V = workbench.calibration_views(dev, T, rng, poses=workbench.CAL_POSES[:nv])
         r = calib.calibrate_intrinsics(T, V, nonlin=nonlin)
         cases.append(dict(name=name,
                           input={"template": T.tolist(),
@@ -194,7 +193,8 @@ def intrinsics_cases(rng):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m psdrx.golden",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("outdir")
     ap.add_argument("--records", type=int, default=400)
     ap.add_argument("--seed", type=int, default=20260612)
@@ -225,7 +225,7 @@ def main(argv=None):
     for c in sc:
         for r in c["records"]:
             counts[r["status"]] = counts.get(r["status"], 0) + 1
-    print(f"gen_vectors: {sum(counts.values())} solve records {counts} -> {a.outdir}",
+    print(f"psdrx.golden: {sum(counts.values())} solve records {counts} -> {a.outdir}",
           file=sys.stderr)
 
 

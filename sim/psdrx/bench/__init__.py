@@ -1,0 +1,15 @@
+"""Benchmarks (make bench-*): each module runs as ``python -m psdrx.bench.NAME`` and writes
+JSON plus a readable table into build/bench/.
+
+tone    bench-tone: impact-point RMSE of the bit-exact tone path versus the CRLB
+gold    bench-gold: the seed's Table 9 analogue through the bit-exact Gold path + RTL latency
+calib   bench-calib: psdrx calibrate-intrinsics on bench data and the seed's Table 3 workbench
+app     bench-app: throughput and instructions per position of `psdrx solve` versus numpy
+models  bench-models: CPU time of the Python side of a co-simulation run
+"""
+
+from pathlib import Path
+
+#: repository root (the default output directory is TOP/build/bench)
+TOP = Path(__file__).resolve().parents[3]
+BENCH_DIR = TOP / "build" / "bench"
