@@ -240,16 +240,19 @@ def _pose_jac(q, T, U, lens):
     return J
 
 
-def _refine_pose(T, U, lens, R, t, max_iter=100):
-    """Levenberg-Marquardt refinement of (R, t) over the sensor reprojection error (as
-    OpenCV's solvePnP refinement), then Gauss-Newton polish; returns R, t and the unscaled
-    covariance (J^T J)^-1 of (Rodrigues vector, t) [rad, mm per mm of residual]."""
-    q = np.r_[rodrigues_inv(R), t]
-    r = _pose_res(q, T, U, lens)
+def levenberg_marquardt(res, jac, x, max_iter, polish=3):
+    """Least squares min |res(x)|^2 from x: Levenberg-Marquardt with the damping lam diag(J^T J)
+    (lam from 1e-3, /10 after an accepted step, x10 after a rejected one, stop when no step
+    below lam = 1e16 lowers the cost or the step is negligible), then `polish` Gauss-Newton
+    steps to the stationary point J^T r = 0 (the cost comparison resolves the optimum only to
+    ~sqrt(eps) of its width; these reach the same point as the C application to ~1e-12).
+    res(x) -> residual vector, jac(x) -> its Jacobian.  Returns (x, r, r @ r, iterations)."""
+    r = res(x)
     cost = r @ r
     lam = 1e-3
-    for _ in range(max_iter):
-        J = _pose_jac(q, T, U, lens)
+    it = 0
+    for it in range(1, max_iter + 1):
+        J = jac(x)
         A = J.T @ J
         g = J.T @ r
         improved = False
@@ -259,8 +262,8 @@ def _refine_pose(T, U, lens, R, t, max_iter=100):
             except np.linalg.LinAlgError:
                 lam *= 10
                 continue
-            qn = q + d
-            rn = _pose_res(qn, T, U, lens)
+            xn = x + d
+            rn = res(xn)
             cn = rn @ rn
             if cn <= cost:
                 improved = True
@@ -270,16 +273,28 @@ def _refine_pose(T, U, lens, R, t, max_iter=100):
         if not improved:
             break
         dec = cost - cn
-        q, r, cost = qn, rn, cn
-        if dec <= 1e-18 * cost or np.all(np.abs(d) <= 1e-14 * (1 + np.abs(q))):
+        x, r, cost = xn, rn, cn
+        if dec <= 1e-18 * cost or np.all(np.abs(d) <= 1e-14 * (1 + np.abs(x))):
             break
-    for _ in range(3):
-        J = _pose_jac(q, T, U, lens)
+    for _ in range(polish):
+        J = jac(x)
         try:
-            q = q - np.linalg.solve(J.T @ J, J.T @ r)
+            d = -np.linalg.solve(J.T @ J, J.T @ r)
         except np.linalg.LinAlgError:
             break
-        r = _pose_res(q, T, U, lens)
+        x = x + d
+        r = res(x)
+        cost = r @ r
+    return x, r, cost, it
+
+
+def _refine_pose(T, U, lens, R, t, max_iter=100):
+    """Levenberg-Marquardt refinement of (R, t) over the sensor reprojection error (as
+    OpenCV's solvePnP refinement), then Gauss-Newton polish; returns R, t and the unscaled
+    covariance (J^T J)^-1 of (Rodrigues vector, t) [rad, mm per mm of residual]."""
+    q0 = np.r_[rodrigues_inv(R), t]
+    q, r, _, _ = levenberg_marquardt(lambda q: _pose_res(q, T, U, lens),
+                                     lambda q: _pose_jac(q, T, U, lens), q0, max_iter)
     J = _pose_jac(q, T, U, lens)
     cov = np.linalg.inv(J.T @ J)
     n2 = r.size
@@ -600,48 +615,8 @@ def calibrate_intrinsics(template_xy_mm, views_xy_mm, lx=9.0, ly=9.0, nonlin=Tru
     p = np.array(p, dtype=float)
     bx, by = nonlin_fields(M[..., 0], M[..., 1], lx, ly)
     args = (T, M, nonlin, lx, ly, bx, by)
-    r = _residuals(p, *args).ravel()
-    cost = r @ r
-    lam = 1e-3
-    it = 0
-    for it in range(1, max_iter + 1):
-        J = _jacobian(p, args)
-        A = J.T @ J
-        g = J.T @ r
-        improved = False
-        while lam < 1e16:
-            Ad = A + lam * np.diag(np.diag(A))
-            try:
-                d = -np.linalg.solve(Ad, g)
-            except np.linalg.LinAlgError:
-                lam *= 10
-                continue
-            pn = p + d
-            rn = _residuals(pn, *args).ravel()
-            cn = rn @ rn
-            if cn <= cost:
-                improved = True
-                lam = max(lam / 10, 1e-12)
-                break
-            lam *= 10
-        if not improved:
-            break
-        dec = cost - cn
-        p, r, cost = pn, rn, cn
-        if dec <= 1e-18 * cost or np.all(np.abs(d) <= 1e-14 * (1 + np.abs(p))):
-            break
-    # polish: Gauss-Newton steps to the stationary point J^T r = 0 (the cost comparison above
-    # resolves the optimum only to ~sqrt(eps) of its width; these reach the same point as
-    # the C application to ~1e-12)
-    for _ in range(3):
-        J = _jacobian(p, args)
-        try:
-            d = -np.linalg.solve(J.T @ J, J.T @ r)
-        except np.linalg.LinAlgError:
-            break
-        p = p + d
-        r = _residuals(p, *args).ravel()
-        cost = r @ r
+    p, r, cost, it = levenberg_marquardt(lambda p: _residuals(p, *args).ravel(),
+                                         lambda p: _jacobian(p, args), p, max_iter)
     J = _jacobian(p, args)
     A = J.T @ J
     dsc = np.sqrt(np.diag(A))
