@@ -249,7 +249,8 @@ def report(p: ToneHwParams = ToneHwParams(), fs: float = FS_HZ) -> str:
 
 
 def run_coefs(tones_hz: Sequence[float] = TONES_HZ, noise_hz: float = NOISE_HZ,
-              bw_hz: float = BW_HZ, nsec: int = 2, decim: int = 25) -> dict:
+              bw_hz: float = BW_HZ, nsec: int = ToneHwParams.nsec,
+              decim: int = ToneHwParams.decim) -> dict:
     """The three keys of a config's run section for a band plan: tone_coefs (per band its
     nsec * 4 unsigned CW-bit words), noise_k (each tone band's noise-power gain relative to
     the noise-reference band for white ADC noise, CIC droop and band-pass shape included: the
@@ -284,9 +285,9 @@ def main(argv=None):
                          "60 and 80 kHz tones, as far as the tone bands are from each other)")
     ap.add_argument("--bw", type=float, default=BW_HZ, metavar="HZ",
                     help="-3 dB bandwidth of every band-pass (default %(default)g)")
-    ap.add_argument("--nsec", type=int, default=2,
+    ap.add_argument("--nsec", type=int, default=ToneHwParams.nsec,
                     help="biquad sections per band, as built into the PL (default %(default)s)")
-    ap.add_argument("--decim", type=int, default=25,
+    ap.add_argument("--decim", type=int, default=ToneHwParams.decim,
                     help="CIC decimation, CAPS2.DECIM of the PL (default %(default)s)")
     out = ap.add_mutually_exclusive_group()
     out.add_argument("-o", "--output", default=None, metavar="OUT.json",

@@ -25,7 +25,7 @@ from . import gold_codes
 from . import psd
 from .calib import band_noise_ratios, decimated_noise_psd, electrical, remove_noise_floor
 from .geometry import Lens, Plane, aoa, intersect_plane, undistort
-from .plan import BW_HZ, CARRIER_HZ, FS_HZ, NOISE_HZ, SAMPLES_PER_CHIP, TONES_HZ
+from .plan import BW_HZ, CARRIER_HZ, DECIM, FS_HZ, NOISE_HZ, SAMPLES_PER_CHIP, TONES_HZ
 
 
 # --------------------------------------------------------------------------- tone path
@@ -36,7 +36,7 @@ class ToneConfig:
     of decim; hop None = window; skip = samples ignored before the first window, the filters
     still run over them); noise_hz reference band centre (None: no floor removal)."""
     fs_hz: float = FS_HZ
-    decim: int = 25
+    decim: int = DECIM
     freqs_hz: Tuple[float, ...] = TONES_HZ
     bw_hz: float = BW_HZ
     order: int = 4

@@ -22,7 +22,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..plan import FS_HZ
+from ..plan import DECIM, FS_HZ
 
 
 def _clog2(n: int) -> int:
@@ -36,7 +36,7 @@ class ToneHwParams:
     nch: int = 4
     nbands: int = 4
     nsec: int = 2
-    decim: int = 25
+    decim: int = DECIM
     cic_order: int = 3
     adc_w: int = 12
     dw: int = 18
