@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import crlb, psd
+from . import crlb, plots, psd
 from . import reference as rcv
 from . import scenario as sc_mod
 from .calib import calibrate_plane
@@ -199,9 +199,7 @@ SEED_T9 = {-20.0: (24.763, 8.250, 3.436), -10.0: (8.336, 2.471, 1.526),
 
 
 def _plots(out, t6, circ, g9):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots.pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     for H in sorted({r["height_mm"] for r in t6}):
         rr = [r for r in t6 if r["height_mm"] == H]
@@ -211,14 +209,9 @@ def _plots(out, t6, circ, g9):
                     label=f"CRLB, H = {H / 1e3} m")
         ax.semilogy(s, [SEED_T6[(H, x)][1] for x in s], ":", marker="x", color=l.get_color(),
                     label=f"seed avg, H = {H / 1e3} m")
-    ax.set_xlabel("SNR [dB] (per channel, per sample, docs/model.md)")
-    ax.set_ylabel("3-D position error [mm]")
-    ax.set_title("Table 6 analogue: tone 50 kHz, impact (4.5, 4.5) mm")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(out / "table6.png", dpi=120)
-    plt.close(fig)
+    plots.finish(fig, ax, out / "table6.png", "SNR [dB] (per channel, per sample, docs/model.md)",
+                 "3-D position error [mm]", "Table 6 analogue: tone 50 kHz, impact (4.5, 4.5) mm",
+                 6, 120)
 
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.5))
     ut = np.array(circ["uv_true"])
@@ -253,14 +246,8 @@ def _plots(out, t6, circ, g9):
     ax.semilogy(s, [r["max"] for r in g9], "s-", label="model max")
     ax.semilogy(s, [r["crlb_rms_mm"] for r in g9], "--", label="CRLB (rms)")
     ax.semilogy(s, [SEED_T9[x][1] for x in s], "x:", label="seed avg (Table 9)")
-    ax.set_xlabel("SNR [dB] (per channel, per sample)")
-    ax.set_ylabel("3-D position error [mm]")
-    ax.set_title("Table 9 analogue: Gold n = 9, 81 points at 1 m")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "gold_snr.png", dpi=120)
-    plt.close(fig)
+    plots.finish(fig, ax, out / "gold_snr.png", "SNR [dB] (per channel, per sample)",
+                 "3-D position error [mm]", "Table 9 analogue: Gold n = 9, 81 points at 1 m", 7, 120)
 
 
 def _t6_table(L, rows, seed_cols=True):

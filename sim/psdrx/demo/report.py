@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import crlb
+from .. import crlb, plots
 from .. import scenario as sc
 from ..geometry import Plane
 from ..plan import FS_HZ, SAMPLES_PER_CHIP
@@ -298,9 +298,7 @@ def cdf_series(results):
 
 
 def plots(out, results, sweep):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots.pyplot()
 
     files = {}
     # trajectories against the ground truth (in-plane coordinates)
@@ -332,15 +330,10 @@ def plots(out, results, sweep):
             ax.plot(e, np.arange(1, e.size + 1) / e.size,
                     label=f"{name} ({e.size} windows{', on one point' if static else ''})")
     ax.set_xscale("log")
-    ax.set_xlabel("3-D position error per window [mm]")
-    ax.set_ylabel("fraction of windows")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Error CDF, RTL chain, the windows of the summary table", fontsize=10)
-    fig.tight_layout()
     files["cdf"] = "error_cdf.png"
-    fig.savefig(out / files["cdf"], dpi=110)
-    plt.close(fig)
+    plots.finish(fig, ax, out / files["cdf"], "3-D position error per window [mm]",
+                 "fraction of windows", "Error CDF, RTL chain, the windows of the summary table",
+                 8, 110, title_fontsize=10)
     # error against SNR beside the CRLB
     if sweep:
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
