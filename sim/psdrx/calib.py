@@ -2,7 +2,7 @@
 
 Electrical model: a raw per-channel value v_raw = v_true / gain_c + offset_c, i.e. gain_c is
 the per-channel correction factor, and ``electrical`` returns gain * (v_raw - offset): the same
-convention as issue 6 and the application's CONFIG.json (``electrical.gain``, docs/app.md), so
+convention as the application's CONFIG.json (``electrical.gain``, docs/app.md), so
 the numbers carry over unchanged.  For tone amplitudes (band-pass output) the ADC offset does
 not pass the filter; use offset = 0 there (the default in reference.solve).
 
@@ -28,7 +28,7 @@ def _vec4(a, name):
 
 
 def electrical(v_raw, gain, offset):
-    """Electrically calibrated values gain * (v_raw - offset) (issue 6, docs/app.md).
+    """Electrically calibrated values gain * (v_raw - offset) (docs/app.md).
 
     v_raw (..., 4) raw values; gain (4,) or scalar, dimensionless correction factors; offset
     (4,) or scalar, same unit as v_raw.  Raises ValueError for non-finite input or a

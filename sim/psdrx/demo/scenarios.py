@@ -194,7 +194,7 @@ def short_gold(duration_s=0.042, snr_db=30.0):
 
 
 def multi_gold(duration_s=0.0615, snr_db=30.0):
-    """Multi-access: three n = 9 codes at once, the third 10 dB weaker (issue: each found at
+    """Multi-access: three n = 9 codes at once, the third 10 dB weaker (requirement: each found at
     the right phase and measured). Accuracy is limited by the codes' cross-correlation."""
     plane = Plane.tilted(2500.0, 4.0, 0.0)
     agents = (_gold_agent(9, 7, sc.Static((-150.0, 60.0)), 8000.0, "gold7", ppm=-30.0),
