@@ -84,7 +84,7 @@ def theta_x(m, lens, nonlin):
     return np.degrees(np.arctan((xu - lens.cx_mm) / lens.fx))
 
 
-def workbench(dev, rng, cals, n_meas=100, dist=1000.0):
+def seed_table3(dev, rng, cals, n_meas=100, dist=1000.0):
     """Seed Table 3: errors (deg) per calibration, point and rotation (9, 2, n_meas)."""
     gx, gy = np.meshgrid([0.0, 80.0, 160.0], [-80.0, 0.0, 80.0])
     pts = np.c_[gx.ravel(), gy.ravel(), np.full(9, dist)]
@@ -134,7 +134,7 @@ def main(argv=None):
         results += rows("bench_device", fit, dev.lens)
     cals = {"seed_calibrated": (Lens(), None), "psdrx_calibrated": lens_of(fit)}
     test_rng = np.random.default_rng(a.seed + 2000)
-    err = workbench(dev, test_rng, cals)
+    err = seed_table3(dev, test_rng, cals)
     # CRLB of the increment from the spot noise: two measurements, sigma_theta ~ sigma / f
     s = np.degrees(np.sqrt(2) * workbench.SPOT_NOISE_MM / workbench.F_NOMINAL_MM)
     crlb = dict(std=float(s), avg=float(s * np.sqrt(2 / np.pi)))
