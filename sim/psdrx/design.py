@@ -9,8 +9,8 @@ three run keys of a config), report (Markdown table of the default bank).
 
 ``python -m psdrx.design CONFIG.json [-o OUT.json | --in-place] [--tones HZ ...] [--noise HZ]
 [--bw HZ] [--nsec N] [--decim R]`` completes a config (main; the config goes to stdout
-without -o or --in-place); ``python -m psdrx.design --report`` prints the default bank.  Band b of the PL gets tones[b]; the last band is the noise
-reference (CAPS2.NOISE_BAND).  The words of run.tone_coefs are in TONE_COEF_ADDR order
+without -o or --in-place); ``python -m psdrx.design --report`` prints the default bank.
+Band b of the PL gets tones[b]; the last band is the noise reference (CAPS2.NOISE_BAND).  The words of run.tone_coefs are in TONE_COEF_ADDR order
 b * COEFS_PER_BAND + (s * 4 + k), k = alpha, beta, g1, g2 (docs/tone_path.md), as unsigned
 CW-bit integers.  `psdrx run` refuses a config whose tone bands in use have no coefficient
 words (a PL reset clears them).
@@ -190,7 +190,8 @@ def noise_gain(words: np.ndarray, cfrac: int = 16, n: int = 20000) -> float:
     return float(np.sum(h * h))
 
 
-def noise_k(p: "ToneHwParams", coefs: np.ndarray, fs: float = FS_HZ, n: int = 1 << 14) -> np.ndarray:
+def noise_k(p: ToneHwParams, coefs: np.ndarray, fs: float = FS_HZ,
+            n: int = 1 << 14) -> np.ndarray:
     """Noise power of each tone band relative to the noise-reference band (index nbands) for
     white ADC noise, (nbands,): the CIC's aliased noise spectrum (order cic_order; its droop
     differs between, e.g., 40 and 70 kHz by 1.2x in power) weighted by each quantised
@@ -208,7 +209,7 @@ def noise_k(p: "ToneHwParams", coefs: np.ndarray, fs: float = FS_HZ, n: int = 1 
     return band_noise_ratios(resp, f, psd)
 
 
-def tone_delay(p: "ToneHwParams", coefs: np.ndarray, tones_hz: Sequence[float],
+def tone_delay(p: ToneHwParams, coefs: np.ndarray, tones_hz: Sequence[float],
                fs: float = FS_HZ) -> np.ndarray:
     """Delay from the ADC pins to each tone band's sum of squares [ADC samples], int (nbands,):
     the CIC's group delay cic_order (decim - 1) / 2 plus the quantised band-pass's group delay

@@ -247,7 +247,8 @@ def _plots(out, t6, circ, g9):
     ax.semilogy(s, [r["crlb_rms_mm"] for r in g9], "--", label="CRLB (rms)")
     ax.semilogy(s, [SEED_T9[x][1] for x in s], "x:", label="seed avg (Table 9)")
     plots.finish(fig, ax, out / "gold_snr.png", "SNR [dB] (per channel, per sample)",
-                 "3-D position error [mm]", "Table 9 analogue: Gold n = 9, 81 points at 1 m", 7, 120)
+                 "3-D position error [mm]", "Table 9 analogue: Gold n = 9, 81 points at 1 m",
+                 7, 120)
 
 
 def _t6_table(L, rows, seed_cols=True):

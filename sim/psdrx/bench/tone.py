@@ -6,9 +6,9 @@ periphery) it simulates static 50 kHz agents with psdrx.scenario (same set-up as
 sum-of-four AC amplitude 800 LSB, ambient DC + 100 Hz flicker, ideal lens and TIA), runs the
 integer model of psdrx_tone_path (psdrx.hw.tone, bit-exact with the RTL: CIC R=25 order 3,
 4 tone bands + the noise band (psdrx.plan.NOISE_HZ, 70 kHz), 4th-order normal-form band-pass,
-window 10 ms = K 10 x hop 1 ms) and then the float math: mean square per window, noise floor removed with the reference
-band (scaled by the quantised bands' noise gains), amplitude = sqrt(2 ms) / gain, impact point
-by seed eq 1-2 (psdrx.psd.impact_point). The second published window (1 ms after the first) of
+window 10 ms = K 10 x hop 1 ms) and then the float math: mean square per window, noise floor
+removed with the reference band (scaled by the quantised bands' noise gains), amplitude =
+sqrt(2 ms) / gain, impact point by seed eq 1-2 (psdrx.psd.impact_point). The second published window (1 ms after the first) of
 every record is used, so the filters' start-up transient is outside it.
 
 Output: build/bench/tone.json {"results": [{"snr_db", "spot", "rmse_um", "crlb_um", "bias_um",

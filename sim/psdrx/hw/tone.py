@@ -11,8 +11,8 @@ Data flow (one call per stage, time on axis 0, channels on the last axis):
     sumsq_windows sum of y**2 per hop, window = last K hops, one result set per hop once K hops
                   have been seen
 
-Units: samples are integers in LSB; frequencies in Hz; fs is the ADC rate (psdrx.plan.FS_HZ by default),
-fs_dec = fs / decim the filter rate. Coefficient words are signed integers
+Units: samples are integers in LSB; frequencies in Hz; fs is the ADC rate (psdrx.plan.FS_HZ
+by default), fs_dec = fs / decim the filter rate. Coefficient words are signed integers
 [alpha, beta, g1, g2] * 2**CFRAC per section (poles r e^(+-j theta), alpha = r cos theta,
 beta = r sin theta).
 """
