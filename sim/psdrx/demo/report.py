@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import crlb, plots
+from .. import crlb
+from ..plots import finish as finish_plot, pyplot
 from .. import scenario as sc
 from ..geometry import Plane
 from ..plan import FS_HZ, SAMPLES_PER_CHIP
@@ -298,7 +299,7 @@ def cdf_series(results):
 
 
 def plots(out, results, sweep):
-    plt = plots.pyplot()
+    plt = pyplot()
 
     files = {}
     # trajectories against the ground truth (in-plane coordinates)
@@ -331,7 +332,7 @@ def plots(out, results, sweep):
                     label=f"{name} ({e.size} windows{', on one point' if static else ''})")
     ax.set_xscale("log")
     files["cdf"] = "error_cdf.png"
-    plots.finish(fig, ax, out / files["cdf"], "3-D position error per window [mm]",
+    finish_plot(fig, ax, out / files["cdf"], "3-D position error per window [mm]",
                  "fraction of windows", "Error CDF, RTL chain, the windows of the summary table",
                  8, 110, title_fontsize=10)
     # error against SNR beside the CRLB
