@@ -20,6 +20,7 @@ from cocotb.clock import Clock
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from psdrx.hw import tone
+from psdrx import design
 from psdrx.pcpa import array, estimators, scene
 from tb.common.tone_tb import assert_equal, send_samples
 from tb.runner import SIMULATORS, run
@@ -151,7 +152,7 @@ async def run_pcpa_scene(dut):
     hop, k = cfg["hop"], cfg["k"]
     assert p.nch == 16
     await tb.reset()
-    coefs = tone.bank_coefs(p, tones_hz=cfg["tones"], noise_hz=cfg["noise_hz"], bw_hz=cfg["bw_hz"],
+    coefs = design.bank_coefs(p, tones_hz=cfg["tones"], noise_hz=cfg["noise_hz"], bw_hz=cfg["bw_hz"],
                             fs=cfg["fs"])
     await tb.write_coefs(coefs)
     await tb.start(hop, k)

@@ -15,6 +15,7 @@ from psdrx import regs as R
 from psdrx import scenario
 from psdrx.hw import gold as G
 from psdrx.hw import tone
+from psdrx import design
 from tb.common.axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok
 from tb.runner import PL, SIMULATORS, rtl, run
 
@@ -131,7 +132,7 @@ async def test_tone_scenario(dut):
                                          freqs=(40e3, 50e3, 60e3, 80e3),
                                          impact_mm=((1.0, -0.5), (-2.0, 1.0), (0.5, 2.5), (-1.5, -1.5))),
                    dtype=np.int64)
-    coefs = tone.bank_coefs(p)
+    coefs = design.bank_coefs(p)
     model = tone.run_tone_path(x, p, coefs, hop, k)
     exp = model["res"]
     assert exp.shape[0] == 4

@@ -13,6 +13,7 @@ from cocotb.triggers import ClockCycles, RisingEdge, with_timeout
 
 from psdrx import regs as R
 from psdrx import scenario
+from psdrx import design
 from psdrx.hw import tone
 from tb.common.axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok
 from tb.runner import PL, SIMULATORS, rtl, run
@@ -72,7 +73,7 @@ class TB:
 
     async def configure_tone(self):
         """As psdrx run: coefficients, commit, hop, window, interrupt enable."""
-        coefs = tone.bank_coefs(self.p)
+        coefs = design.bank_coefs(self.p)
         for addr, word in tone.coef_writes(self.p, coefs):
             await self.wr(R.TONE_COEF_ADDR, addr)
             await self.wr(R.TONE_COEF_DATA, word)

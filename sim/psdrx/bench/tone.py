@@ -1,14 +1,14 @@
-#!/usr/bin/env python3
-"""make bench-tone: impact-point RMSE of the bit-exact tone path versus the CRLB.
+"""make bench-tone (python -m psdrx.bench.tone): impact-point RMSE of the bit-exact tone path
+versus the CRLB.
 
 For SNR 0, 10, 20, 30, 40 dB (docs/model.md definition) and two spots on the sensor (centre and
 periphery) it simulates static 50 kHz agents with psdrx.scenario (same set-up as quick_record:
 sum-of-four AC amplitude 800 LSB, ambient DC + 100 Hz flicker, ideal lens and TIA), runs the
 integer model of psdrx_tone_path (psdrx.hw.tone, bit-exact with the RTL: CIC R=25 order 3,
-4 tone bands + the noise band (DEFAULT_NOISE_HZ, 70 kHz), 4th-order normal-form band-pass, window 10 ms = K 10 x hop
-1 ms) and then the float math: mean square per window, noise floor removed with the reference
-band (scaled by the quantised bands' noise gains), amplitude = sqrt(2 ms) / gain, impact point
-by seed eq 1-2 (psdrx.psd.impact_point). The second published window (1 ms after the first) of
+4 tone bands + the noise band (psdrx.plan.NOISE_HZ, 70 kHz), 4th-order normal-form band-pass,
+window 10 ms = K 10 x hop 1 ms) and then the float math: mean square per window, noise floor
+removed with the reference band (scaled by the quantised bands' noise gains), amplitude =
+sqrt(2 ms) / gain, impact point by seed eq 1-2 (psdrx.psd.impact_point). The second published window (1 ms after the first) of
 every record is used, so the filters' start-up transient is outside it.
 
 Output: build/bench/tone.json {"results": [{"snr_db", "spot", "rmse_um", "crlb_um", "bias_um",
@@ -24,13 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "sim"))
-
-from psdrx import crlb, psd, scenario  # noqa: E402
-from psdrx.calib import remove_noise_floor  # noqa: E402
-from psdrx.geometry import Lens, Plane  # noqa: E402
-from psdrx.hw import tone  # noqa: E402
+from .. import crlb, design, plan, psd, scenario
+from ..calib import remove_noise_floor
+from ..hw import tone
+from . import BENCH_DIR
 
 SPOTS = {"centre": (0.0, 0.0), "periphery": (3.6, -3.6)}
 SNRS = (0, 10, 20, 30, 40)
@@ -39,30 +36,19 @@ F_AGENT = 50e3
 
 def make_scenario(x_mm, y_mm, snr_db):
     """Static 50 kHz agent whose measured impact point is (x_mm, y_mm), as in quick_record."""
-    lens = Lens()
-    plane = Plane.tilted(2500.0)
-    uv = scenario.point_for_impact(x_mm, y_mm, plane, lens)
-    P = plane.to_frame(uv)
-    d = np.linalg.norm(P)
-    cosr = P[2] / d
-    pw = 800.0 / (cosr * cosr * (1000.0 / d) ** 2)
-    agent = scenario.Agent(emission=scenario.Tone(F_AGENT), trajectory=scenario.Static(tuple(uv)),
-                           power_lsb=pw, name="a0")
-    return scenario.Scenario(receiver=scenario.Receiver(lens=lens), plane=plane, agents=(agent,),
-                             ambient=scenario.Ambient(dc_lsb=(30.0,) * 4, flicker_lsb=(10.0,) * 4),
-                             noise=scenario.Noise(snr_db=snr_db))
+    return scenario.quick_scenario("tone", snr_db, freqs=(F_AGENT,), impact_mm=((x_mm, y_mm),))
 
 
 def band_gains(p, coefs, fs):
     """|H| of CIC (with its 2**-shift scaling) times |H| of each band at its own centre."""
     from scipy import signal
 
-    freqs = list(tone.DEFAULT_TONES_HZ) + [tone.DEFAULT_NOISE_HZ]
+    freqs = list(plan.TONES_HZ) + [plan.NOISE_HZ]
     x = np.pi * np.asarray(freqs) / fs
     cic = (np.sin(p.decim * x) / np.sin(x)) ** p.cic_order / 2 ** p.cic_shift
     g = []
     for b, f in enumerate(freqs):
-        _, h = signal.sosfreqz(tone.words_to_sos(coefs[b], p.cfrac), worN=[f], fs=fs / p.decim)
+        _, h = signal.sosfreqz(design.words_to_sos(coefs[b], p.cfrac), worN=[f], fs=fs / p.decim)
         g.append(abs(h[0]))
     return np.abs(cic) * np.array(g)
 
@@ -72,10 +58,10 @@ def estimate(p, coefs, adc, hop, k):
     out = tone.run_tone_path(adc, p, coefs, hop, k)
     res = out["res"][1].astype(np.float64)                               # (nbt, trials, 4)
     ms = res / (hop * k)
-    band = list(tone.DEFAULT_TONES_HZ).index(F_AGENT)
-    floor = ms[-1] * tone.noise_k(p, coefs)[band]
+    band = list(plan.TONES_HZ).index(F_AGENT)
+    floor = ms[-1] * design.noise_k(p, coefs)[band]
     ms_net = remove_noise_floor(ms[band], floor)
-    gain = band_gains(p, coefs, tone.FS_ADC)[band]
+    gain = band_gains(p, coefs, plan.FS_HZ)[band]
     return np.sqrt(2 * ms_net) / gain, out
 
 
@@ -122,15 +108,16 @@ def run_point(p, coefs, snr_db, spot, trials, hop, k, seed0):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "tone.json"))
+    ap = argparse.ArgumentParser(prog="python -m psdrx.bench.tone",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(BENCH_DIR / "tone.json"))
     ap.add_argument("--trials", type=int, default=100, help="records per (SNR, spot)")
     ap.add_argument("--seed", type=int, default=1000)
     args = ap.parse_args(argv)
     if args.trials < 2:
         ap.error("--trials must be >= 2")
     p = tone.ToneHwParams()
-    coefs = tone.bank_coefs(p)
+    coefs = design.bank_coefs(p)
     hop, k = 400, 10      # 1 ms hop, 10 ms window at 400 kS/s
     t0 = time.time()
     results = []
@@ -148,7 +135,7 @@ def main(argv=None):
                            "checked equal to the RTL by sim/tb/tone_path run_latency",
            "cycles_per_decimated_sample": p.cycles_per_dec_sample,
            "config": {"decim": p.decim, "cic_order": p.cic_order, "nbands": p.nbands, "nsec": p.nsec,
-                      "bw_hz": tone.DEFAULT_BW_HZ, "noise_hz": tone.DEFAULT_NOISE_HZ, "hop_dec": hop,
+                      "bw_hz": plan.BW_HZ, "noise_hz": plan.NOISE_HZ, "hop_dec": hop,
                       "win_hops": k, "window_adc_samples": hop * k * p.decim, "agent_hz": F_AGENT,
                       "trials": args.trials, "seed": args.seed},
            "targets": {"ratio_max": 2.0, "ratio_aim": 1.2, "bias_sigma_max": 0.1, "latency_max": 100},

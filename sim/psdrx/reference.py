@@ -21,10 +21,11 @@ from typing import Optional, Tuple
 import numpy as np
 from scipy import signal
 
-from . import gold as gold_mod
+from . import gold_codes
 from . import psd
 from .calib import band_noise_ratios, decimated_noise_psd, electrical, remove_noise_floor
 from .geometry import Lens, Plane, aoa, intersect_plane, undistort
+from .plan import BW_HZ, CARRIER_HZ, DECIM, FS_HZ, NOISE_HZ, SAMPLES_PER_CHIP, TONES_HZ
 
 
 # --------------------------------------------------------------------------- tone path
@@ -34,15 +35,15 @@ class ToneConfig:
     order band-pass order (even: order/2 biquads); window, hop, skip in ADC samples (multiples
     of decim; hop None = window; skip = samples ignored before the first window, the filters
     still run over them); noise_hz reference band centre (None: no floor removal)."""
-    fs_hz: float = 10e6
-    decim: int = 25
-    freqs_hz: Tuple[float, ...] = (40e3, 50e3, 60e3, 80e3)
-    bw_hz: float = 2000.0
+    fs_hz: float = FS_HZ
+    decim: int = DECIM
+    freqs_hz: Tuple[float, ...] = TONES_HZ
+    bw_hz: float = BW_HZ
     order: int = 4
     window: int = 100_000
     hop: Optional[int] = None
     skip: int = 0
-    noise_hz: Optional[float] = 70e3
+    noise_hz: Optional[float] = NOISE_HZ
 
     def __post_init__(self):
         if self.decim < 1 or int(self.decim) != self.decim:
@@ -174,10 +175,10 @@ class GoldConfig:
     periods: code periods integrated (non-coherently); skip: ADC samples ignored at the
     start; min_peak_to_second: detection threshold on peak / second peak (outside +-1 chip);
     dc_removal: subtract each channel's mean per code period before mixing."""
-    fs_hz: float = 10e6
-    carrier_hz: float = 50e3
+    fs_hz: float = FS_HZ
+    carrier_hz: float = CARRIER_HZ
     codes: Tuple[Tuple[int, int], ...] = ((10, 3),)
-    samples_per_chip: int = 200
+    samples_per_chip: int = SAMPLES_PER_CHIP
     periods: int = 1
     skip: int = 0
     min_peak_to_second: float = 2.0
@@ -191,7 +192,7 @@ class GoldConfig:
         if not self.codes:
             raise ValueError("GoldConfig: no code")
         for n, i in self.codes:
-            gold_mod.code(n, i)
+            gold_codes.code(n, i)
 
 
 def _circ_dist(a, b, m):
@@ -221,7 +222,7 @@ def gold_correlate(adc, cfg=GoldConfig()):
     res = {k: [] for k in ("corr", "lag_half", "code_phase_chips", "peak", "floor", "amp",
                            "peak_to_second", "peak_to_mean", "detected")}
     for n, idx in cfg.codes:
-        N = gold_mod.length(n)
+        N = gold_codes.length(n)
         per = N * spc
         need = cfg.skip + cfg.periods * per
         if adc.shape[0] < need:
@@ -234,7 +235,7 @@ def gold_correlate(adc, cfg=GoldConfig()):
         k = cfg.skip + np.arange(cfg.periods * per).reshape(cfg.periods, per)
         lo = np.exp(-2j * np.pi * cfg.carrier_hz / cfg.fs_hz * k)
         z = (x * lo[..., None]).reshape(cfg.periods, 2 * N, half, 4).sum(axis=2)
-        rep = np.repeat(gold_mod.symbols(n, idx), 2)
+        rep = np.repeat(gold_codes.symbols(n, idx), 2)
         Fr = np.conj(np.fft.fft(rep))
         C = np.fft.ifft(np.fft.fft(z, axis=1) * Fr[None, :, None], axis=1)  # (p, 2N, 4)
         Cs = np.fft.ifft(np.fft.fft(z.sum(axis=2), axis=1) * Fr[None, :], axis=1)
