@@ -4,7 +4,7 @@
 
 COSIM_DIR  := $(BUILD)/cosim
 COSIM_BIN  := $(COSIM_DIR)/psdrx_cosim
-COSIM_RTL  := $(sort $(wildcard hdl/common/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/soc/*.v))
+COSIM_RTL  := $(sort $(wildcard hdl/common/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/soc/*.v hdl/soc/gen/*.v))
 COSIM_SRCS := sim/cosim/psdrx_cosim.cpp sim/cosim/cosim_pins.h sim/cosim/psdrx_cosim.vlt sw_arm/include/psdrx/sock_proto.h
 SCENARIO   ?= short_tone
 CLIENT     ?= host

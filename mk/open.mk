@@ -11,7 +11,7 @@ OPEN_CACHE ?= $(shell d=/var/cache/psdrx-open; mkdir -p $$d 2>/dev/null && test 
 OPEN_BIN  := $(OPEN_CACHE)/bin
 OPEN_DB   := $(OPEN_CACHE)/prjxray-db
 OPEN_STAMP := $(OPEN_CACHE)/.installed
-OPEN_SRCS := $(sort $(wildcard hdl/common/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/soc/*.v)) \
+OPEN_SRCS := $(sort $(wildcard hdl/common/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/soc/*.v hdl/soc/gen/*.v)) \
              hdl/openflow/psdrx_axi3_lite.v hdl/openflow/psdrx_open_top.v
 OPEN_PY   := scripts/openflow
 # the static (electrostatic) placer: HeAP legalisation of psdrx_top takes minutes per iteration

@@ -1,9 +1,11 @@
 # SoC integration: register map (regs/psdrx.rdl -> Verilog/C/Python/Markdown), AXI4-Lite
 # register block, psdrx_top, device-tree overlay, Vivado bitstream for the MicroZed.
 
-SOC_CTRL_SRCS := hdl/soc/psdrx_ctrl.v hdl/soc/psdrx_regs.v hdl/soc/psdrx_axil_slave.v \
+# hdl/soc/gen/ holds the RTL that scripts/regmap/gen.py generates (`make regs`)
+SOC_GEN_DIR   := hdl/soc/gen
+SOC_CTRL_SRCS := $(SOC_GEN_DIR)/psdrx_ctrl.v $(SOC_GEN_DIR)/psdrx_regs.v hdl/soc/psdrx_axil_slave.v \
                  hdl/soc/psdrx_snap_ram.v
-REGMAP_OUT    := hdl/soc/psdrx_regs.v hdl/soc/psdrx_ctrl.v sw_arm/include/psdrx_regs.h \
+REGMAP_OUT    := $(SOC_GEN_DIR)/psdrx_regs.v $(SOC_GEN_DIR)/psdrx_ctrl.v sw_arm/include/psdrx_regs.h \
                  sim/psdrx/regs.py docs/regmap.md
 
 .PHONY: regs regs-check dtbo bitstream
@@ -36,13 +38,13 @@ bitstream: ## Vivado: block design + synth + impl + timing check -> bitstream, .
 	  -source $(TOP)/scripts/vivado/build.tcl -tclargs $(TOP) $(MICROZED) $(VIVADO_OUT)
 
 # The whole PL top (ADC frontend + core: register block, tone path, Gold path).
-SOC_TOP_SRCS := $(sort $(wildcard hdl/soc/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/common/*.v))
+SOC_TOP_SRCS := $(sort $(wildcard hdl/soc/*.v $(SOC_GEN_DIR)/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/common/*.v))
 $(eval $(call hdl_block,soc_top,psdrx_top,$(SOC_TOP_SRCS),,))
 
 # The whole PL except the Gold path: psdrx_top with psdrx_gold_path read as a black box
 # (its result vectors are free inputs), i.e. what the register block, tone path, ADC
 # frontend and glue cost on their own. Key soc_top_nogold in build/synth/utilization.json.
-SOC_NOGOLD_SRCS := $(sort $(wildcard hdl/soc/*.v hdl/adc/*.v hdl/tone/*.v hdl/common/*.v))
+SOC_NOGOLD_SRCS := $(sort $(wildcard hdl/soc/*.v $(SOC_GEN_DIR)/*.v hdl/adc/*.v hdl/tone/*.v hdl/common/*.v))
 .PHONY: synth-soc_top_nogold
 synth-soc_top_nogold: $(SETUP) ## yosys: psdrx_top with the Gold path as a black box -> build/synth/soc_top_nogold.stat.json
 	@mkdir -p $(BUILD)/synth

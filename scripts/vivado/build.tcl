@@ -33,7 +33,7 @@ puts "psdrx: MicroZed $variant, part $part, output $out"
 # Every RTL file of the PL (one module per file); psdrx_top is the module reference.
 proc psdrx_rtl_sources {repo} {
     set files {}
-    foreach dir {hdl/common hdl/adc hdl/tone hdl/gold hdl/soc} {
+    foreach dir {hdl/common hdl/adc hdl/tone hdl/gold hdl/soc hdl/soc/gen} {
         foreach f [lsort [glob -nocomplain -directory [file join $repo $dir] *.v]] {
             lappend files $f
         }

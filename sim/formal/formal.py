@@ -33,7 +33,7 @@ HERE = ROOT / "sim" / "formal"
 SOLVER = "z3"
 
 AXIL = ["hdl/soc/psdrx_axil_slave.v", "sim/formal/psdrx_axil_slave_formal.v"]
-AXIL_REGS = AXIL + ["hdl/soc/psdrx_regs.v"]
+AXIL_REGS = AXIL + ["hdl/soc/gen/psdrx_regs.v"]
 SNAP = ["hdl/soc/psdrx_snap_ram.v", "sim/formal/psdrx_snap_ram_formal.v"]
 FIFO = ["hdl/common/psdrx_sync_bit.v", "hdl/common/psdrx_async_fifo.v",
         "sim/formal/psdrx_async_fifo_formal.v"]

@@ -291,8 +291,8 @@ async def test_gold_multi_access(dut):
     assert (await tb.rd(R.STATUS)) & R.STATUS_GOLD_VALID_MASK
 
 
-SOURCES = (["hdl/soc/psdrx_core.v", "hdl/soc/psdrx_tone_mirror.v", "hdl/soc/psdrx_ctrl.v",
-            "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v", "hdl/soc/psdrx_snap_ram.v"]
+SOURCES = (["hdl/soc/psdrx_core.v", "hdl/soc/psdrx_tone_mirror.v", "hdl/soc/gen/psdrx_ctrl.v",
+            "hdl/soc/gen/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v", "hdl/soc/psdrx_snap_ram.v"]
            + sorted(str(p.relative_to(Path(__file__).resolve().parents[3]))
                     for d in ("hdl/tone", "hdl/gold", "hdl/common")
                     for p in (Path(__file__).resolve().parents[3] / d).glob("*.v")))

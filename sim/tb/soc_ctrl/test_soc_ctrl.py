@@ -540,7 +540,7 @@ async def test_pulses(dut):
     assert tb.pulse_count["tone_commit_commit"] == 3
 
 
-SOURCES = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
+SOURCES = ["hdl/soc/gen/psdrx_ctrl.v", "hdl/soc/gen/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
            "hdl/soc/psdrx_snap_ram.v"]
 
 

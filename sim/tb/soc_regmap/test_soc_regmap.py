@@ -15,7 +15,7 @@ import gen  # noqa: E402
 
 from psdrx import regs as R  # noqa: E402
 
-SOC_V = ["hdl/soc/psdrx_ctrl.v", "hdl/soc/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
+SOC_V = ["hdl/soc/gen/psdrx_ctrl.v", "hdl/soc/gen/psdrx_regs.v", "hdl/soc/psdrx_axil_slave.v",
          "hdl/soc/psdrx_snap_ram.v"]
 
 
@@ -96,7 +96,7 @@ def test_c_header_compiles(cc, tmp_path):
 @pytest.mark.skipif(shutil.which("iverilog") is None, reason="iverilog missing")
 def test_whole_top_icarus_2005(tmp_path):
     """The whole PL (psdrx_top and every block under it) is plain Verilog-2005 for Icarus."""
-    srcs = sorted(str(p) for d in ("hdl/soc", "hdl/adc", "hdl/tone", "hdl/gold", "hdl/common")
+    srcs = sorted(str(p) for d in ("hdl/soc", "hdl/soc/gen", "hdl/adc", "hdl/tone", "hdl/gold", "hdl/common")
                   for p in (ROOT / d).glob("*.v"))
     subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "top.vvp"), "-s", "psdrx_top"] + srcs,
                    check=True)

@@ -189,7 +189,7 @@ async def test_adc_pins_scenario(dut):
     assert st & R.STATUS_SRC_ACTIVE_MASK
 
 
-SOURCES = sorted(str(p.relative_to(ROOT)) for d in ("hdl/soc", "hdl/adc", "hdl/tone", "hdl/gold", "hdl/common")
+SOURCES = sorted(str(p.relative_to(ROOT)) for d in ("hdl/soc", "hdl/soc/gen", "hdl/adc", "hdl/tone", "hdl/gold", "hdl/common")
                  for p in (ROOT / d).glob("*.v"))
 
 
