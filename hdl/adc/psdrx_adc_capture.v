@@ -49,15 +49,15 @@ localparam FW = NCH*(ADC_W+1);
 
 initial begin
     if (NCH < 1) begin
-        $error("psdrx_adc_capture: NCH must be >= 1");
+        $error("%m: NCH must be >= 1");
         $finish;
     end
     if (ADC_W < 2 || ADC_W > 16) begin
-        $error("psdrx_adc_capture: ADC_W must be in 2..16");
+        $error("%m: ADC_W must be in 2..16");
         $finish;
     end
     if (OFFSET_BINARY != 0 && OFFSET_BINARY != 1) begin
-        $error("psdrx_adc_capture: OFFSET_BINARY must be 0 or 1");
+        $error("%m: OFFSET_BINARY must be 0 or 1");
         $finish;
     end
 end

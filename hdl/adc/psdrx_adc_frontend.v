@@ -60,7 +60,7 @@ module psdrx_adc_frontend #
 
 initial begin
     if (NCH < 1) begin
-        $error("psdrx_adc_frontend: NCH must be >= 1");
+        $error("%m: NCH must be >= 1");
         $finish;
     end
 end

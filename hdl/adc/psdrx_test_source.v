@@ -46,7 +46,7 @@ localparam DEPTH = 1 << REC_AW;
 
 initial begin
     if (NCH < 1 || REC_AW < 1 || REC_AW > 16) begin
-        $error("psdrx_test_source: NCH must be >= 1 and REC_AW in 1..16");
+        $error("%m: NCH must be >= 1 and REC_AW in 1..16");
         $finish;
     end
 end

@@ -37,11 +37,11 @@ module psdrx_async_fifo #
 
 initial begin
     if (ADDR_W < 2) begin
-        $error("psdrx_async_fifo: ADDR_W must be >= 2");
+        $error("%m: ADDR_W must be >= 2");
         $finish;
     end
     if (WIDTH < 1) begin
-        $error("psdrx_async_fifo: WIDTH must be >= 1");
+        $error("%m: WIDTH must be >= 1");
         $finish;
     end
 end

@@ -45,19 +45,19 @@ localparam HW = EW - SHIFT - OUT_W;
 
 initial begin
     if (IN_W < 2 || OUT_W < 2) begin
-        $error("psdrx_sat_shift: IN_W and OUT_W must be >= 2");
+        $error("%m: IN_W and OUT_W must be >= 2");
         $finish;
     end
     if (SHIFT < 0 || SHIFT >= IN_W) begin
-        $error("psdrx_sat_shift: SHIFT must be in [0, IN_W)");
+        $error("%m: SHIFT must be in [0, IN_W)");
         $finish;
     end
     if (ROUND < 0 || ROUND > 3) begin
-        $error("psdrx_sat_shift: ROUND must be 0, 1, 2 or 3");
+        $error("%m: ROUND must be 0, 1, 2 or 3");
         $finish;
     end
     if (TZ_BELOW < 0 || SHIFT + TZ_BELOW >= IN_W) begin
-        $error("psdrx_sat_shift: TZ_BELOW must be >= 0 and SHIFT+TZ_BELOW < IN_W");
+        $error("%m: TZ_BELOW must be >= 0 and SHIFT+TZ_BELOW < IN_W");
         $finish;
     end
 end

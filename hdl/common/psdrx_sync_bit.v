@@ -26,11 +26,11 @@ module psdrx_sync_bit #
 
 initial begin
     if (WIDTH < 1) begin
-        $error("psdrx_sync_bit: WIDTH must be >= 1");
+        $error("%m: WIDTH must be >= 1");
         $finish;
     end
     if (STAGES < 2) begin
-        $error("psdrx_sync_bit: STAGES must be >= 2");
+        $error("%m: STAGES must be >= 2");
         $finish;
     end
 end

@@ -34,7 +34,7 @@ localparam HW = (NW - QW > DW) ? NW - QW : DW;     // compare width of num >> QW
 
 initial begin
     if (DW < 1 || QW < 2 || NW <= QW) begin
-        $error("psdrx_gold_div: need DW >= 1, QW >= 2, NW > QW");
+        $error("%m: need DW >= 1, QW >= 2, NW > QW");
         $finish;
     end
 end

@@ -74,23 +74,23 @@ localparam [CW-1:0] CH_LAST = CHL[CW-1:0];
 
 initial begin
     if (NCH < 1 || NCH > 8) begin
-        $error("psdrx_gold_frontend: NCH must be in [1, 8]");
+        $error("%m: NCH must be in [1, 8]");
         $finish;
     end
     if (SPH < 4 || (SPH % 2) != 0) begin
-        $error("psdrx_gold_frontend: SPH must be even and >= 4");
+        $error("%m: SPH must be even and >= 4");
         $finish;
     end
     if (DC_LOG2 < 1 || DC_LOG2 > 20) begin
-        $error("psdrx_gold_frontend: DC_LOG2 must be in [1, 20]");
+        $error("%m: DC_LOG2 must be in [1, 20]");
         $finish;
     end
     if (FE_SHIFT < 0 || FE_SHIFT >= AW) begin
-        $error("psdrx_gold_frontend: FE_SHIFT out of range");
+        $error("%m: FE_SHIFT out of range");
         $finish;
     end
     if (HW < 4 || HW > 24) begin
-        $error("psdrx_gold_frontend: HW must be in [4, 24]");
+        $error("%m: HW must be in [4, 24]");
         $finish;
     end
 end

@@ -24,7 +24,7 @@ module psdrx_gold_isqrt #
 
 initial begin
     if (W < 4 || (W % 2) != 0) begin
-        $error("psdrx_gold_isqrt: W must be even and >= 4");
+        $error("%m: W must be even and >= 4");
         $finish;
     end
 end

@@ -79,15 +79,15 @@ localparam SUMW = 37 + NMAX;
 
 initial begin
     if (NCH != 2 && NCH != 4) begin
-        $error("psdrx_gold_path: NCH must be 2 or 4 (window halves, result word layout)");
+        $error("%m: NCH must be 2 or 4 (window halves, result word layout)");
         $finish;
     end
     if (NSLOTS < 1 || NSLOTS > 8) begin
-        $error("psdrx_gold_path: NSLOTS must be in [1, 8]");
+        $error("%m: NSLOTS must be in [1, 8]");
         $finish;
     end
     if (NMAX != 5 && NMAX != 6 && NMAX != 9 && NMAX != 10) begin
-        $error("psdrx_gold_path: NMAX must be 5, 6, 9 or 10");
+        $error("%m: NMAX must be 5, 6, 9 or 10");
         $finish;
     end
 end

@@ -103,11 +103,11 @@ localparam SUMW = 37 + NMAX;
 
 initial begin
     if (NMAX != 5 && NMAX != 6 && NMAX != 9 && NMAX != 10) begin
-        $error("psdrx_gold_slot: NMAX must be 5, 6, 9 or 10");
+        $error("%m: NMAX must be 5, 6, 9 or 10");
         $finish;
     end
     if ((NCH != 2 && NCH != 4) || WW < 2 || EW < WW + NMAX) begin
-        $error("psdrx_gold_slot: bad NCH/WW/EW");
+        $error("%m: bad NCH/WW/EW");
         $finish;
     end
 end

@@ -1,3 +1,8 @@
+// SPDX-License-Identifier: MIT
+`resetall
+`timescale 1ns / 1ps
+`default_nettype none
+
 /*
  * psdrx_axi3_lite: AXI3 slave (the Zynq PS7's M_AXI_GP0, 32-bit data, 12-bit IDs) ->
  * AXI4-Lite master, for the open-flow top (hdl/openflow/psdrx_open_top.v), doing what the
@@ -9,11 +14,6 @@
  * transaction's ID; RLAST marks the last beat; BRESP is the worst response of the beats.
  * The Lite address is the low LITE_AW bits of the AXI3 address (the 64 KiB window).
  */
-
-`resetall
-`timescale 1ns / 1ps
-`default_nettype none
-
 module psdrx_axi3_lite #
 (
     parameter ID_W = 12,

@@ -1,3 +1,8 @@
+// SPDX-License-Identifier: MIT
+`resetall
+`timescale 1ns / 1ps
+`default_nettype none
+
 /*
  * psdrx_open_top: the top of the open FPGA flow (yosys -> nextpnr-himbaechel-xilinx ->
  * Project X-Ray, mk/open.mk), the same PL as the Vivado block design
@@ -16,11 +21,6 @@
  *
  * The board ports are psdrx_top's ADC pins, with the pins of constraints/psdrx_microzed.xdc.
  */
-
-`resetall
-`timescale 1ns / 1ps
-`default_nettype none
-
 module psdrx_open_top #
 (
     parameter RST_HOLD = 16

@@ -1,3 +1,8 @@
+// SPDX-License-Identifier: MIT
+`resetall
+`timescale 1ns / 1ps
+`default_nettype none
+
 /*
  * psdrx_adc_clkgen: the ADC sample clock, generated from the fabric clock and forwarded to
  * the two ADCs (docs/adc.md "Clocking and capture").
@@ -8,11 +13,6 @@
  * (clean forwarded clocks, IOB timing); without it (Icarus, Verilator, yosys) the same
  * signals are plain wires, so every simulator sees the identical clock.
  */
-
-`resetall
-`timescale 1ns / 1ps
-`default_nettype none
-
 module psdrx_adc_clkgen #
 (
     // fabric clock cycles per ADC clock cycle (even, >= 4): 10 gives 10 MHz from 100 MHz
@@ -33,7 +33,7 @@ localparam CW = $clog2(DIV);
 
 initial begin
     if (DIV < 4 || DIV % 2 != 0 || DIV > 1024) begin
-        $error("Error: psdrx_adc_clkgen: DIV must be even and 4 .. 1024 (instance %m)");
+        $error("%m: DIV must be even and 4 .. 1024");
         $finish;
     end
 end

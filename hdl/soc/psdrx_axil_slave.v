@@ -1,3 +1,8 @@
+// SPDX-License-Identifier: MIT
+`resetall
+`timescale 1ns / 1ps
+`default_nettype none
+
 /*
  * psdrx_axil_slave: AXI4-Lite slave -> psdrx register bus.
  *
@@ -12,11 +17,6 @@
  * Register bus (see psdrx_regs): reg_wr_en / reg_rd_en are one-cycle requests, the
  * addresses and data stay stable until the matching reg_*_ack.
  */
-
-`resetall
-`timescale 1ns / 1ps
-`default_nettype none
-
 module psdrx_axil_slave #
 (
     // AXI address width (byte address of the register window)
@@ -71,15 +71,15 @@ module psdrx_axil_slave #
 
 initial begin
     if (DATA_WIDTH != 32) begin
-        $error("Error: psdrx_axil_slave supports DATA_WIDTH = 32 only (instance %m)");
+        $error("%m: DATA_WIDTH must be 32");
         $finish;
     end
     if (STRB_WIDTH * 8 != DATA_WIDTH) begin
-        $error("Error: STRB_WIDTH must be DATA_WIDTH / 8 (instance %m)");
+        $error("%m: STRB_WIDTH must be DATA_WIDTH / 8");
         $finish;
     end
     if (ADDR_WIDTH < 3 || ADDR_WIDTH > 32) begin
-        $error("Error: ADDR_WIDTH must be 3 .. 32 (instance %m)");
+        $error("%m: ADDR_WIDTH must be 3 .. 32");
         $finish;
     end
 end

@@ -1,3 +1,8 @@
+// SPDX-License-Identifier: MIT
+`resetall
+`timescale 1ns / 1ps
+`default_nettype none
+
 /*
  * psdrx_core: everything of the PL behind the sample-source mux.
  *
@@ -17,11 +22,6 @@
  * replay write port go out to psdrx_top; the ADC's sticky conditions come in as levels.
  * Register semantics: docs/regmap.md; block diagram: docs/pl_block_diagram.md.
  */
-
-`resetall
-`timescale 1ns / 1ps
-`default_nettype none
-
 module psdrx_core #
 (
     // number of ADC channels (the register map is laid out for 4)
@@ -134,19 +134,19 @@ localparam [7:0] COEFS_PER_BAND = NSEC * 4;
 
 initial begin
     if (NCH != MAP_NCH) begin
-        $error("Error: psdrx_core: the register map is laid out for NCH = 4 (instance %m)");
+        $error("%m: the register map is laid out for NCH = 4");
         $finish;
     end
     if (NBANDS < 1 || NBT > MAP_NBT) begin
-        $error("Error: psdrx_core: NBANDS must be 1 .. 4 (instance %m)");
+        $error("%m: NBANDS must be 1 .. 4");
         $finish;
     end
     if (NSLOTS < 1 || NSLOTS > MAP_NSLOTS) begin
-        $error("Error: psdrx_core: NSLOTS must be 1 .. 4 (instance %m)");
+        $error("%m: NSLOTS must be 1 .. 4");
         $finish;
     end
     if (RES_W > 64 || HOP_W > 12 || KW > 5) begin
-        $error("Error: psdrx_core: HOP_W <= 12 and KW <= 5 (register fields TONE_HOP, TONE_WINDOW) (instance %m)");
+        $error("%m: HOP_W <= 12 and KW <= 5 (register fields TONE_HOP, TONE_WINDOW)");
         $finish;
     end
 end

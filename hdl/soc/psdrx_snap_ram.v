@@ -1,3 +1,8 @@
+// SPDX-License-Identifier: MIT
+`resetall
+`timescale 1ns / 1ps
+`default_nettype none
+
 /*
  * psdrx_snap_ram: capture-on-read result snapshot of one register area, in RAM.
  *
@@ -19,11 +24,6 @@
  * same cycle wins for P). rd_data follows rd_en by one cycle and holds until the
  * next rd_en.
  */
-
-`resetall
-`timescale 1ns / 1ps
-`default_nettype none
-
 module psdrx_snap_ram #
 (
     // word-index width inside one bank (bank size 2^IDX_W words)
@@ -54,7 +54,7 @@ module psdrx_snap_ram #
 
 initial begin
     if (IDX_W < 1 || IDX_W > 10) begin
-        $error("Error: IDX_W must be 1 .. 10 (instance %m)");
+        $error("%m: IDX_W must be 1 .. 10");
         $finish;
     end
 end

@@ -1,3 +1,8 @@
+// SPDX-License-Identifier: MIT
+`resetall
+`timescale 1ns / 1ps
+`default_nettype none
+
 /*
  * psdrx_tone_mirror: streams each result set the tone path publishes (read port behind a
  * lock, psdrx_tone_path) into the TONE_RES snapshot RAM of the register block
@@ -13,11 +18,6 @@
  * streamed next. Words the tone path does not have (bands beyond NBT in the register
  * map) are never written and keep the RAM's cleared value 0.
  */
-
-`resetall
-`timescale 1ns / 1ps
-`default_nettype none
-
 module psdrx_tone_mirror #
 (
     // number of channels
@@ -64,23 +64,23 @@ localparam EW = (NENT > 1) ? $clog2(NENT) : 1;
 
 initial begin
     if (NCH < 1 || NBT < 1) begin
-        $error("Error: NCH and NBT must be >= 1 (instance %m)");
+        $error("%m: NCH and NBT must be >= 1");
         $finish;
     end
     if (RES_W < 33 || RES_W > 64) begin
-        $error("Error: RES_W must be 33 .. 64 (instance %m)");
+        $error("%m: RES_W must be 33 .. 64");
         $finish;
     end
     if ((1 << BW) < NBT || (1 << CHW) < NCH) begin
-        $error("Error: BW / CHW too narrow for NBT / NCH (instance %m)");
+        $error("%m: BW / CHW too narrow for NBT / NCH");
         $finish;
     end
     if (RD_LAT < 1 || RD_LAT > 8) begin
-        $error("Error: RD_LAT must be 1 .. 8 (instance %m)");
+        $error("%m: RD_LAT must be 1 .. 8");
         $finish;
     end
     if (WBASE < 1 || WBASE + 2 * NENT > (1 << WA_W)) begin
-        $error("Error: the entries must fit in words 1 .. 2^WA_W - 1 (instance %m)");
+        $error("%m: the entries must fit in words 1 .. 2^WA_W - 1");
         $finish;
     end
 end

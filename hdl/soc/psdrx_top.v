@@ -1,3 +1,8 @@
+// SPDX-License-Identifier: MIT
+`resetall
+`timescale 1ns / 1ps
+`default_nettype none
+
 /*
  * psdrx_top: the whole PL of psdrx, referenced as an RTL module in the Vivado block design.
  *
@@ -12,11 +17,6 @@
  * (frontend and core), so the fabric leaves reset after the ADC domain was reset. Pins: constraints/psdrx_microzed.xdc,
  * block diagram: docs/pl_block_diagram.md, registers: docs/regmap.md.
  */
-
-`resetall
-`timescale 1ns / 1ps
-`default_nettype none
-
 module psdrx_top #
 (
     // number of ADC channels (the register map is laid out for 4)
@@ -109,11 +109,11 @@ module psdrx_top #
 
 initial begin
     if (REC_AW < 1 || REC_AW > 16) begin
-        $error("Error: psdrx_top: REC_AW must be 1 .. 16 (instance %m)");
+        $error("%m: REC_AW must be 1 .. 16");
         $finish;
     end
     if (RST_STRETCH < 8 * ADC_CLK_DIV || RST_STRETCH > 1024) begin
-        $error("Error: psdrx_top: RST_STRETCH must be 8*ADC_CLK_DIV .. 1024 (instance %m)");
+        $error("%m: RST_STRETCH must be 8*ADC_CLK_DIV .. 1024");
         $finish;
     end
 end

@@ -62,19 +62,19 @@ localparam CNT_W = LOG_R < 1 ? 1 : LOG_R;
 
 initial begin
     if (NCH < 1) begin
-        $error("psdrx_cic_decim: NCH must be >= 1");
+        $error("%m: NCH must be >= 1");
         $finish;
     end
     if (ORDER < 1 || ORDER > 6) begin
-        $error("psdrx_cic_decim: ORDER must be in 1..6");
+        $error("%m: ORDER must be in 1..6");
         $finish;
     end
     if (DECIM < 2) begin
-        $error("psdrx_cic_decim: DECIM must be >= 2");
+        $error("%m: DECIM must be >= 2");
         $finish;
     end
     if (IN_W < 2 || OUT_W < 2) begin
-        $error("psdrx_cic_decim: IN_W and OUT_W must be >= 2");
+        $error("%m: IN_W and OUT_W must be >= 2");
         $finish;
     end
 end

@@ -62,10 +62,10 @@ module psdrx_iir_bank #
 )
 (
     input  wire                  clk,
-    // hard reset: coefficients, pending commit
+    // configuration reset: coefficients, pending commit
+    input  wire                  cfg_rst,
+    // reset of the filter state and the sequencer (the state memory is cleared after it)
     input  wire                  rst,
-    // soft reset: filter state and sequencer (the state memory is cleared after it)
-    input  wire                  srst,
 
     // coefficient shadow write port and commit
     input  wire                  cfg_coef_we,
@@ -100,27 +100,27 @@ localparam WAIT_CYC = 3;
 
 initial begin
     if (NCH < 1 || NBT < 1 || NSEC < 1) begin
-        $error("psdrx_iir_bank: NCH, NBT and NSEC must be >= 1");
+        $error("%m: NCH, NBT and NSEC must be >= 1");
         $finish;
     end
     if (SW < 4 || SW > 30 || CW < 4 || CW > 25 || DW < 2 || DW > SW) begin
-        $error("psdrx_iir_bank: SW must be in 4..30, CW in 4..25, DW in 2..SW");
+        $error("%m: SW must be in 4..30, CW in 4..25, DW in 2..SW");
         $finish;
     end
     if (LCT_W < 1 || LCT_W > SW - 2) begin
-        $error("psdrx_iir_bank: LCT_W must be in 1..SW-2");
+        $error("%m: LCT_W must be in 1..SW-2");
         $finish;
     end
     if (CFRAC < 1 || CFRAC > CW - 2) begin
-        $error("psdrx_iir_bank: CFRAC must be in 1..CW-2");
+        $error("%m: CFRAC must be in 1..CW-2");
         $finish;
     end
     if ((1 << BW) < NBT) begin
-        $error("psdrx_iir_bank: BW too small for NBT");
+        $error("%m: BW too small for NBT");
         $finish;
     end
     if ((1 << CA_W) < NCOEF) begin
-        $error("psdrx_iir_bank: CA_W too small for NBT*NSEC*4 coefficients");
+        $error("%m: CA_W too small for NBT*NSEC*4 coefficients");
         $finish;
     end
 end
@@ -162,19 +162,19 @@ reg recommit_reg;
 assign copy_last = state_reg == ST_COPY && {{(32-CA_W){1'b0}}, copy_addr_reg} == NCOEF - 1;
 
 always @(posedge clk) begin
-    if (rst) begin
+    if (cfg_rst) begin
         commit_pending_reg <= 1'b0;
         recommit_reg <= 1'b0;
         coef_addr_err_reg <= 1'b0;
         coef_clr_reg <= 1'b1;
     end else begin
-        if (!srst && state_reg == ST_CLEAR && {{(32-MA_W){1'b0}}, clr_addr_reg} == MD - 1) begin
+        if (!rst && state_reg == ST_CLEAR && {{(32-MA_W){1'b0}}, clr_addr_reg} == MD - 1) begin
             coef_clr_reg <= 1'b0;
         end
         coef_addr_err_reg <= cfg_coef_we && {{(32-CA_W){1'b0}}, cfg_coef_addr} >= NCOEF;
-        // a commit stays pending until a copy has completed after it (a soft reset
+        // a commit stays pending until a copy has completed after it (rst
         // aborts a copy, which then restarts)
-        if (copy_last && !srst) begin
+        if (copy_last && !rst) begin
             commit_pending_reg <= recommit_reg || cfg_commit;
             recommit_reg <= 1'b0;
         end else if (cfg_commit) begin
@@ -242,7 +242,7 @@ reg [MA_W-1:0] i_waddr_reg;
 reg [BW-1:0]   i_band_reg;
 
 always @(posedge clk) begin
-    if (srst) begin
+    if (rst) begin
         state_reg <= ST_CLEAR;
         clr_addr_reg <= {MA_W{1'b0}};
         copy_addr_reg <= {CA_W{1'b0}};
@@ -337,7 +337,7 @@ reg            out_valid_reg, out_last_reg;
 reg [BW-1:0]   out_band_reg;
 
 always @(posedge clk) begin
-    if (srst) begin
+    if (rst) begin
         s1_valid_reg <= 1'b0;
         s2_valid_reg <= 1'b0;
         s3_valid_reg <= 1'b0;
@@ -420,7 +420,7 @@ generate
         );
 
         always @(posedge clk) begin
-            if (srst) begin
+            if (rst) begin
                 ovf_reg <= 1'b0;
                 y_reg <= {DW{1'b0}};
             end else begin

@@ -29,8 +29,8 @@
  * cycles later. Widths: hop sums 2*DW-2+HOP_W bits, window sums RES_W =
  * 2*DW-2+HOP_W+KW bits; neither can overflow by construction.
  *
- * cfg_hop (1 .. 2**HOP_W-1) and cfg_k (1 .. 2**KW) are latched during srst;
- * illegal values are clamped into range and cfg_err is set (level, until srst).
+ * cfg_hop (1 .. 2**HOP_W-1) and cfg_k (1 .. 2**KW) are latched during rst;
+ * illegal values are clamped into range and cfg_err is set (level, until rst).
  */
 module psdrx_sumsq #
 (
@@ -51,7 +51,7 @@ module psdrx_sumsq #
 )
 (
     input  wire                      clk,
-    input  wire                      srst,
+    input  wire                      rst,
 
     input  wire [HOP_W-1:0]          cfg_hop,
     input  wire [KW:0]               cfg_k,
@@ -81,20 +81,20 @@ localparam LW = (G > 1) ? $clog2(G) : 1;
 
 initial begin
     if (NCH < 1 || NBT < 1) begin
-        $error("psdrx_sumsq: NCH and NBT must be >= 1");
+        $error("%m: NCH and NBT must be >= 1");
         $finish;
     end
     if ((1 << BW) < NBT || (1 << CHW) < NCH) begin
-        $error("psdrx_sumsq: BW or CHW too small");
+        $error("%m: BW or CHW too small");
         $finish;
     end
     if (HOP_W < 1 || KW < 1 || KW > 8) begin
-        $error("psdrx_sumsq: HOP_W must be >= 1 and KW in 1..8");
+        $error("%m: HOP_W must be >= 1 and KW in 1..8");
         $finish;
     end
 end
 
-// ---------------- configuration (latched in srst) ----------------
+// ---------------- configuration (latched in rst) ----------------
 reg [HOP_W-1:0] hop_reg;
 reg [KW:0]      k_reg;
 reg             cfg_err_reg;
@@ -138,7 +138,7 @@ wire [GW+KW+BW-1:0] ring_addr = {it_g_reg, slot_reg[KW-1:0], beat_band_reg};
 reg  [GW-1:0] a_g_reg, b_g_reg;
 
 always @(posedge clk) begin
-    if (srst) begin
+    if (rst) begin
         if (cfg_hop == {HOP_W{1'b0}}) begin
             hop_reg <= {{(HOP_W-1){1'b0}}, 1'b1};
         end else begin

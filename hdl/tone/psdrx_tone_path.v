@@ -100,25 +100,25 @@ localparam NBT = NBANDS + 1;
 
 initial begin
     if (NCH < 1 || NBANDS < 1 || NSEC < 1) begin
-        $error("psdrx_tone_path: NCH, NBANDS and NSEC must be >= 1");
+        $error("%m: NCH, NBANDS and NSEC must be >= 1");
         $finish;
     end
     if (ADC_W < 2 || ADC_W > 16) begin
-        $error("psdrx_tone_path: ADC_W must be in 2..16");
+        $error("%m: ADC_W must be in 2..16");
         $finish;
     end
     if (BW != $clog2(NBANDS+1) || CA_W != $clog2((NBANDS+1)*NSEC*4) ||
         RES_W != 2*DW - 2 + HOP_W + KW || FLAGS_W != 3*NCH + 2 ||
         CHW != ((NCH > 1) ? $clog2(NCH) : 1)) begin
-        $error("psdrx_tone_path: derived parameters BW, CHW, CA_W, RES_W, FLAGS_W must not be overridden");
+        $error("%m: derived parameters BW, CHW, CA_W, RES_W, FLAGS_W must not be overridden");
         $finish;
     end
 end
 
-// ---------------- soft reset from enable ----------------
-reg srst_reg;
+// ---------------- path reset (rst or cfg_enable = 0) ----------------
+reg path_rst_reg;
 always @(posedge clk) begin
-    srst_reg <= rst || !cfg_enable;
+    path_rst_reg <= rst || !cfg_enable;
 end
 
 // ---------------- input clamp and CIC ----------------
@@ -128,8 +128,8 @@ wire [NCH-1:0]    cic_sat;
 wire             iir_ready;
 
 wire accept_ok = !cic_period_last || (iir_ready && !cic_busy);
-assign s_axis_tready = srst_reg ? 1'b1 : accept_ok;
-wire beat = s_axis_tvalid && !srst_reg && accept_ok;
+assign s_axis_tready = path_rst_reg ? 1'b1 : accept_ok;
+wire beat = s_axis_tvalid && !path_rst_reg && accept_ok;
 
 wire [NCH*ADC_W-1:0] lane_clamped;
 wire [NCH-1:0]       lane_clip;
@@ -150,7 +150,7 @@ endgenerate
 psdrx_cic_decim #(
     .NCH(NCH), .IN_W(ADC_W), .ORDER(CIC_ORDER), .DECIM(DECIM), .OUT_W(SW)
 ) cic_inst (
-    .clk(clk), .rst(srst_reg),
+    .clk(clk), .rst(path_rst_reg),
     .in_valid(beat), .in_data(lane_clamped),
     .in_period_last(cic_period_last), .busy(cic_busy),
     .out_valid(cic_valid), .out_data(cic_data), .out_sat(cic_sat)
@@ -167,7 +167,7 @@ psdrx_iir_bank #(
     .NCH(NCH), .NBT(NBT), .NSEC(NSEC), .DW(DW), .SW(SW), .CW(CW), .CFRAC(CFRAC),
     .LCT_W(LCT_W), .BW(BW), .CA_W(CA_W)
 ) iir_inst (
-    .clk(clk), .rst(rst), .srst(srst_reg),
+    .clk(clk), .cfg_rst(rst), .rst(path_rst_reg),
     .cfg_coef_we(cfg_coef_we), .cfg_coef_addr(cfg_coef_addr), .cfg_coef_data(cfg_coef_data),
     .cfg_commit(cfg_commit), .coef_pending(coef_pending), .coef_addr_err(coef_addr_err),
     .in_valid(cic_valid), .in_data(cic_data), .in_ready(iir_ready), .in_pending(cic_busy),
@@ -186,7 +186,7 @@ wire cfg_err;
 psdrx_sumsq #(
     .NCH(NCH), .NBT(NBT), .BW(BW), .DW(DW), .HOP_W(HOP_W), .KW(KW), .CHW(CHW)
 ) sumsq_inst (
-    .clk(clk), .srst(srst_reg),
+    .clk(clk), .rst(path_rst_reg),
     .cfg_hop(cfg_hop), .cfg_k(cfg_win_hops), .cfg_err(cfg_err),
     .in_valid(iir_valid), .in_band(iir_band), .in_last(iir_last), .in_data(iir_data),
     .res_lock(res_lock), .res_rd_addr(res_rd_addr), .res_rd_data(res_rd_data),
@@ -204,7 +204,7 @@ always @(posedge clk) begin
     if (rst || flags_clear) begin
         flags_reg <= {FLAGS_W{1'b0}};
     end else begin
-        flags_reg <= flags_reg | {cfg_err && !srst_reg, coef_addr_err, iir_ovf, cic_sat, clip_now};
+        flags_reg <= flags_reg | {cfg_err && !path_rst_reg, coef_addr_err, iir_ovf, cic_sat, clip_now};
     end
 end
 

@@ -147,7 +147,7 @@ localparam AW = 16;
 
 initial begin
     if (ADDR_WIDTH != 16) begin
-        $error("Error: psdrx_ctrl is generated for ADDR_WIDTH = 16 (instance %m)");
+        $error("%m: generated for ADDR_WIDTH = 16 only");
         $finish;
     end
 end

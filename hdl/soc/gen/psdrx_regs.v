@@ -125,7 +125,7 @@ module psdrx_regs #
 
 initial begin
     if (ADDR_WIDTH != 16) begin
-        $error("Error: psdrx_regs is generated for ADDR_WIDTH = 16 (instance %m)");
+        $error("%m: generated for ADDR_WIDTH = 16 only");
         $finish;
     end
 end
