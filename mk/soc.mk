@@ -41,6 +41,16 @@ bitstream: ## Vivado: block design + synth + impl + timing check -> bitstream, .
 SOC_TOP_SRCS := $(sort $(wildcard hdl/soc/*.v $(SOC_GEN_DIR)/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/common/*.v))
 $(eval $(call hdl_block,soc_top,psdrx_top,$(SOC_TOP_SRCS),,))
 
+# The whole PL top in Icarus 11's plain Verilog-2005 mode (the cocotb runner uses -g2012);
+# a warning fails it as an error does. Without PSDRX_XILINX (the simulators' view).
+.PHONY: lint-iverilog-soc_top
+lint-iverilog-soc_top: $(SETUP) ## iverilog -g2005 -Wall elaboration of the whole PL (psdrx_top); warnings fail
+	@mkdir -p $(BUILD)/lint
+	@echo "[lint] iverilog -g2005 psdrx_top"
+	@out=$$(iverilog -g2005 -Wall -o $(BUILD)/lint/soc_top.vvp -s psdrx_top $(SOC_TOP_SRCS) 2>&1); \
+	  rc=$$?; if [ -n "$$out" ]; then echo "$$out" >&2; exit 1; fi; exit $$rc
+LINT_TARGETS += lint-iverilog-soc_top
+
 # The whole PL except the Gold path: psdrx_top with psdrx_gold_path read as a black box
 # (its result vectors are free inputs), i.e. what the register block, tone path, ADC
 # frontend and glue cost on their own. Key soc_top_nogold in build/synth/utilization.json.
