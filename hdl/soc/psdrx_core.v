@@ -44,9 +44,9 @@ module psdrx_core #
     parameter TONE_CFRAC = 16,
     // number of Gold code slots (1 .. 4)
     parameter NSLOTS = 4,
-    // largest supported Gold code degree (5, 6, 9 or 10)
+    // largest supported Gold code degree (5, 6, 9 or 10; reported in CAPS3)
     parameter NMAX = 10,
-    // ADC samples per half chip
+    // ADC samples per half chip (reported in CAPS3)
     parameter SPH = 100,
     // Gold DC-estimate block length 2^DC_LOG2 samples
     parameter DC_LOG2 = 14,
@@ -145,6 +145,10 @@ initial begin
         $error("%m: NSLOTS must be 1 .. 4");
         $finish;
     end
+    if (SPH < 1 || SPH > 65535 || NMAX > 15) begin
+        $error("%m: SPH must be 1 .. 65535 and NMAX <= 15 (register fields CAPS3.GOLD_SPH, GOLD_NMAX)");
+        $finish;
+    end
     if (RES_W > 64 || HOP_W > 12 || KW > 5) begin
         $error("%m: HOP_W <= 12 and KW <= 5 (register fields TONE_HOP, TONE_WINDOW)");
         $finish;
@@ -233,6 +237,8 @@ psdrx_ctrl ctrl_inst (
     .caps2_nsec(NSEC[3:0]),
     .caps2_coefs_per_band(COEFS_PER_BAND),
     .caps2_decim(DECIM[15:0]),
+    .caps3_gold_sph(SPH[15:0]),
+    .caps3_gold_nmax(NMAX[3:0]),
     .ctrl_tone_en(ctrl_tone_en),
     .ctrl_gold_en(ctrl_gold_en),
     .ctrl_adc_en(ctrl_adc_en),

@@ -253,6 +253,7 @@ if (USE_REGS) begin : g_regs
         .caps1_gold_mag_bits(f_rd_data[23:16]), .caps1_replay_log2(f_rd_data[31:24]),
         .caps2_noise_band(f_wr_ack), .caps2_nsec(f_ext_data[3:0]),
         .caps2_coefs_per_band(f_ext_data[15:8]), .caps2_decim(f_rd_data[15:0]),
+        .caps3_gold_sph(f_ext_data[15:0]), .caps3_gold_nmax(f_rd_data[19:16]),
         .ctrl_tone_en(), .ctrl_gold_en(), .ctrl_adc_en(), .ctrl_src_sel(), .ctrl_soft_rst(),
         .status_tone_valid(f_wr_ack), .status_gold_valid(f_wr_err),
         .status_src_active(f_rd_ack), .status_flags_any(f_rd_err),

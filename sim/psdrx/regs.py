@@ -65,6 +65,13 @@ CAPS2_COEFS_PER_BAND_MASK = 0x0000FF00
 CAPS2_DECIM_SHIFT = 16
 CAPS2_DECIM_WIDTH = 16
 CAPS2_DECIM_MASK = 0xFFFF0000
+CAPS3 = 0x0018
+CAPS3_GOLD_SPH_SHIFT = 0
+CAPS3_GOLD_SPH_WIDTH = 16
+CAPS3_GOLD_SPH_MASK = 0x0000FFFF
+CAPS3_GOLD_NMAX_SHIFT = 16
+CAPS3_GOLD_NMAX_WIDTH = 4
+CAPS3_GOLD_NMAX_MASK = 0x000F0000
 CTRL = 0x0020
 CTRL_TONE_EN_SHIFT = 0
 CTRL_TONE_EN_WIDTH = 1
@@ -307,11 +314,12 @@ GOLD_RES_SIZE = 0x200
 
 REGISTERS = {
     'MAGIC': dict(addr=0x0000, dims=[], ext=None, reset=0x50534452, fields=[dict(name='VALUE', lsb=0, width=32, kind='const', access='R', reset=1347634258, hwset=False, swmod=False)]),
-    'VERSION': dict(addr=0x0004, dims=[], ext=None, reset=0x00010002, fields=[dict(name='MINOR', lsb=0, width=16, kind='const', access='R', reset=2, hwset=False, swmod=False), dict(name='MAJOR', lsb=16, width=16, kind='const', access='R', reset=1, hwset=False, swmod=False)]),
+    'VERSION': dict(addr=0x0004, dims=[], ext=None, reset=0x00010003, fields=[dict(name='MINOR', lsb=0, width=16, kind='const', access='R', reset=3, hwset=False, swmod=False), dict(name='MAJOR', lsb=16, width=16, kind='const', access='R', reset=1, hwset=False, swmod=False)]),
     'SCRATCH': dict(addr=0x0008, dims=[], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'CAPS0': dict(addr=0x000C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='NCH', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NBANDS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NSLOTS', lsb=16, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ADC_BITS', lsb=24, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'CAPS1': dict(addr=0x0010, dims=[], ext=None, reset=0x00000000, fields=[dict(name='SUMSQ_BITS', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='COEF_BITS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_MAG_BITS', lsb=16, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='REPLAY_LOG2', lsb=24, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'CAPS2': dict(addr=0x0014, dims=[], ext=None, reset=0x00000000, fields=[dict(name='NOISE_BAND', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NSEC', lsb=4, width=4, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='COEFS_PER_BAND', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='DECIM', lsb=16, width=16, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'CAPS3': dict(addr=0x0018, dims=[], ext=None, reset=0x00000000, fields=[dict(name='GOLD_SPH', lsb=0, width=16, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_NMAX', lsb=16, width=4, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'CTRL': dict(addr=0x0020, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE_EN', lsb=0, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='GOLD_EN', lsb=1, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='ADC_EN', lsb=2, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='SRC_SEL', lsb=4, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='SOFT_RST', lsb=8, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
     'STATUS': dict(addr=0x0024, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE_VALID', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_VALID', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='SRC_ACTIVE', lsb=2, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='FLAGS_ANY', lsb=3, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='TONE_COEF_PENDING', lsb=4, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_CFG_PENDING', lsb=5, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'IRQ_EN': dict(addr=0x0028, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TONE', lsb=0, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='GOLD', lsb=1, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='FLAGS', lsb=2, width=1, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),

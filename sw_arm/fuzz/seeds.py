@@ -11,9 +11,10 @@ import os
 import struct
 import sys
 
-MAGIC, VERSION = 0x50534452, 0x00010002
+MAGIC, VERSION = 0x50534452, 0x00010003
 CAPS0 = 4 | 4 << 8 | 4 << 16 | 12 << 24
 CAPS2 = 1 | 3 << 8 | 25 << 16
+CAPS3 = 100 | 10 << 16
 SIG = 0x5053524E
 
 
@@ -22,7 +23,7 @@ def resp(*vals, status=0):
 
 
 def sock_seeds():
-    head = resp(1, MAGIC, VERSION, CAPS0, CAPS2)
+    head = resp(1, MAGIC, VERSION, CAPS0, CAPS2, CAPS3)
     cfg = resp(*[0] * 40)  # configuration writes and the FLAGS read
     loop = b""
     for seq in range(1, 6):

@@ -36,9 +36,10 @@ static unsigned field(uint32_t v, uint32_t mask)
 
 int psdrx_pl_read_caps(psdrx_dev *d, psdrx_pl_caps *c, char *err, size_t errlen)
 {
-    uint32_t c0, c2;
+    uint32_t c0, c2, c3;
     RD(PSDRX_CAPS0_OFFSET, c0);
     RD(PSDRX_CAPS2_OFFSET, c2);
+    RD(PSDRX_CAPS3_OFFSET, c3);
     c->nch = field(c0, PSDRX_CAPS0_NCH_MASK);
     c->nbands = field(c0, PSDRX_CAPS0_NBANDS_MASK);
     c->nslots = field(c0, PSDRX_CAPS0_NSLOTS_MASK);
@@ -46,6 +47,7 @@ int psdrx_pl_read_caps(psdrx_dev *d, psdrx_pl_caps *c, char *err, size_t errlen)
     c->noise_band = field(c2, PSDRX_CAPS2_NOISE_BAND_MASK);
     c->coefs_per_band = field(c2, PSDRX_CAPS2_COEFS_PER_BAND_MASK);
     c->decim = field(c2, PSDRX_CAPS2_DECIM_MASK);
+    c->gold_sph = field(c3, PSDRX_CAPS3_GOLD_SPH_MASK);
     if (c->nch != 4) {
         snprintf(err, errlen, "PL reports %u channels (CAPS0 0x%08x); the app needs 4", c->nch,
                  c0);
@@ -55,6 +57,10 @@ int psdrx_pl_read_caps(psdrx_dev *d, psdrx_pl_caps *c, char *err, size_t errlen)
         c->nslots > PSDRX_GOLD_CODE_COUNT) {
         snprintf(err, errlen, "PL capabilities (%u bands, %u slots) exceed this register map",
                  c->nbands, c->nslots);
+        return PSDRX_DEV_E_ID;
+    }
+    if (c->gold_sph == 0) {
+        snprintf(err, errlen, "PL reports 0 samples per half chip (CAPS3 0x%08x)", c3);
         return PSDRX_DEV_E_ID;
     }
     return PSDRX_DEV_OK;
@@ -381,9 +387,9 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
     return PSDRX_DEV_OK;
 }
 
-static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, void *ctx,
-                   psdrx_run_stats *st, run_state *rs, int *stop_req, char *err,
-                   size_t errlen)
+static int do_gold(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *caps,
+                   psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st, run_state *rs,
+                   int *stop_req, char *err, size_t errlen)
 {
     const psdrx_run_config *r = &cfg->run;
     uint32_t seq;
@@ -391,8 +397,9 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, psdrx_emit_fn emit, vo
     if (!seq_step(seq, &rs->have_g, &rs->last_g, st, rs, "Gold"))
         return PSDRX_DEV_OK;
     st->snapshots++;
-    double P = (double)((1u << r->gold_n) - 1u) * 200.0 / PSDRX_FS_HZ;
-    double t = (double)seq * (double)((1u << r->gold_n) - 1u) * 200.0 / PSDRX_FS_HZ;
+    double spc = 2.0 * caps->gold_sph; /* ADC samples per chip */
+    double P = (double)((1u << r->gold_n) - 1u) * spc / PSDRX_FS_HZ;
+    double t = (double)seq * (double)((1u << r->gold_n) - 1u) * spc / PSDRX_FS_HZ;
     sat_close(rs, t, P);
     if (t > rs->t_seen)
         rs->t_seen = t;
@@ -545,7 +552,8 @@ static int run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *
     /* the interrupt wait is cut into slices of four result periods of the fastest path in
      * use (at least 5 ms): a reset PL has its interrupts off, and the signature is checked
      * after every slice, so a restart is noticed within a few periods, not after timeout_ms */
-    double period_ms = gold ? (double)((1u << cfg->run.gold_n) - 1u) * 200.0 / PSDRX_FS_HZ * 1e3
+    double period_ms = gold ? (double)((1u << cfg->run.gold_n) - 1u) *
+                                  (2.0 * caps->gold_sph) / PSDRX_FS_HZ * 1e3
                             : 1e9;
     if (tone && cfg->run.hop_ms < period_ms)
         period_ms = cfg->run.hop_ms;
@@ -615,7 +623,7 @@ static int run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *
         if (rc == PSDRX_DEV_OK && !rs.restart && tone && (irq & PSDRX_IRQ_STATUS_TONE_MASK))
             rc = do_tone(d, cfg, caps, emit, ctx, st, &rs, &stop_req, err, errlen);
         if (rc == PSDRX_DEV_OK && !rs.restart && gold && (irq & PSDRX_IRQ_STATUS_GOLD_MASK))
-            rc = do_gold(d, cfg, emit, ctx, st, &rs, &stop_req, err, errlen);
+            rc = do_gold(d, cfg, caps, emit, ctx, st, &rs, &stop_req, err, errlen);
         if (rc == PSDRX_DEV_E_EOF)
             return PSDRX_DEV_OK;
         if (rc)

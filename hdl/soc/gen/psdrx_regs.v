@@ -56,6 +56,8 @@ module psdrx_regs #
     input  wire [3:0]              caps2_nsec,
     input  wire [7:0]              caps2_coefs_per_band,
     input  wire [15:0]             caps2_decim,
+    input  wire [15:0]             caps3_gold_sph,
+    input  wire [3:0]              caps3_gold_nmax,
     output wire                    ctrl_tone_en,
     output wire                    ctrl_gold_en,
     output wire                    ctrl_adc_en,
@@ -614,6 +616,7 @@ always @* begin
             8'h3: wr_hit = 1'b1;
             8'h4: wr_hit = 1'b1;
             8'h5: wr_hit = 1'b1;
+            8'h6: wr_hit = 1'b1;
             8'h8: wr_hit = 1'b1;
             8'h9: wr_hit = 1'b1;
             8'ha: wr_hit = 1'b1;
@@ -682,11 +685,12 @@ always @* begin
     if (rd_int_page) begin
     case (rd_word[7:0])
         8'h0: begin rd_hit = 1'b1; rd_mux[31:0] = 32'h50534452; end
-        8'h1: begin rd_hit = 1'b1; rd_mux[15:0] = 16'h2; rd_mux[31:16] = 16'h1; end
+        8'h1: begin rd_hit = 1'b1; rd_mux[15:0] = 16'h3; rd_mux[31:16] = 16'h1; end
         8'h2: begin rd_hit = 1'b1; rd_mux[31:0] = scratch_value_reg; end
         8'h3: begin rd_hit = 1'b1; rd_mux[7:0] = caps0_nch; rd_mux[15:8] = caps0_nbands; rd_mux[23:16] = caps0_nslots; rd_mux[31:24] = caps0_adc_bits; end
         8'h4: begin rd_hit = 1'b1; rd_mux[7:0] = caps1_sumsq_bits; rd_mux[15:8] = caps1_coef_bits; rd_mux[23:16] = caps1_gold_mag_bits; rd_mux[31:24] = caps1_replay_log2; end
         8'h5: begin rd_hit = 1'b1; rd_mux[0] = caps2_noise_band; rd_mux[7:4] = caps2_nsec; rd_mux[15:8] = caps2_coefs_per_band; rd_mux[31:16] = caps2_decim; end
+        8'h6: begin rd_hit = 1'b1; rd_mux[15:0] = caps3_gold_sph; rd_mux[19:16] = caps3_gold_nmax; end
         8'h8: begin rd_hit = 1'b1; rd_mux[0] = ctrl_tone_en_reg; rd_mux[1] = ctrl_gold_en_reg; rd_mux[2] = ctrl_adc_en_reg; rd_mux[4] = ctrl_src_sel_reg; end
         8'h9: begin rd_hit = 1'b1; rd_mux[0] = status_tone_valid; rd_mux[1] = status_gold_valid; rd_mux[2] = status_src_active; rd_mux[3] = status_flags_any; rd_mux[4] = status_tone_coef_pending; rd_mux[5] = status_gold_cfg_pending; end
         8'ha: begin rd_hit = 1'b1; rd_mux[0] = irq_en_tone_reg; rd_mux[1] = irq_en_gold_reg; rd_mux[2] = irq_en_flags_reg; end

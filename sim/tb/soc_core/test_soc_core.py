@@ -116,6 +116,14 @@ async def test_ids_and_caps(dut):
     assert (caps2 >> R.CAPS2_DECIM_SHIFT) & 0xFFFF == p.decim
     assert (caps2 >> R.CAPS2_COEFS_PER_BAND_SHIFT) & 0xFF == p.nsec * 4
     assert (caps2 >> R.CAPS2_NOISE_BAND_SHIFT) & 1 == 1
+    # the Gold timing from the Gold path's parameters (product and gold_fast builds differ)
+    sph, nmax = int(dut.gold_inst.SPH.value), int(dut.gold_inst.NMAX.value)
+    assert (sph, nmax) in ((CORE_PARAMS["SPH"], CORE_PARAMS["NMAX"]),
+                           (GOLD_FAST["SPH"], GOLD_FAST["NMAX"]))
+    caps3 = await tb.rd(R.CAPS3)
+    assert (caps3 & R.CAPS3_GOLD_SPH_MASK) >> R.CAPS3_GOLD_SPH_SHIFT == sph
+    assert (caps3 & R.CAPS3_GOLD_NMAX_MASK) >> R.CAPS3_GOLD_NMAX_SHIFT == nmax
+    assert caps3 & ~(R.CAPS3_GOLD_SPH_MASK | R.CAPS3_GOLD_NMAX_MASK) == 0
     # an unmapped read answers SLVERR
     resp = await tb.axil.read(0x0FF0, 4)
     assert int(resp.resp) == 2
@@ -309,4 +317,4 @@ def test_soc_core(simulator):
 def test_soc_core_gold(simulator):
     from simrun import run
     run(simulator, "psdrx_core", SOURCES, "test_soc_core", "soc_core_gold",
-        parameters={**CORE_PARAMS, **GOLD_FAST}, testcase="test_gold_multi_access")
+        parameters={**CORE_PARAMS, **GOLD_FAST}, testcase="test_ids_and_caps,test_gold_multi_access")

@@ -54,6 +54,7 @@ extern "C" {
 typedef struct {
     unsigned nch, nbands, nslots, adc_bits;
     unsigned coefs_per_band, decim, noise_band;
+    unsigned gold_sph; /* ADC samples per half chip (CAPS3.GOLD_SPH): a chip is 2 * gold_sph */
 } psdrx_pl_caps;
 
 typedef struct {
