@@ -39,7 +39,7 @@ SOLVER = "z3"
 PDR_TIMEOUT = 1200
 
 AXIL = ["hdl/soc/psdrx_axil_slave.v", "sim/formal/psdrx_axil_slave_formal.v"]
-REGS_V = "hdl/soc/psdrx_regs.v"
+REGS_V = "hdl/soc/gen/psdrx_regs.v"
 AXIL_REGS = AXIL + [REGS_V]
 REGS = [REGS_V, "sim/formal/psdrx_regs_formal.v"]
 SNAP = ["hdl/soc/psdrx_snap_ram.v", "sim/formal/psdrx_snap_ram_formal.v"]
