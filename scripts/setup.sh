@@ -29,6 +29,12 @@ APT_HOST=(
 # z3 SMT solver. Debian 12 has no SymbiYosys package; its boolector (1.5.118) rejects the
 # `set-option` command yosys-smtbmc starts with.
 APT_HOST+=(z3)
+# The emulated Zynq board (make board-image, board-sim, test-board; docs/deploy.md): QEMU's
+# xilinx-zynq-a9 machine, Debian's kernel source and what building it needs (bc, bison, flex,
+# libssl-dev; xz for the source tarball), debootstrap with qemu-user-static under binfmt_misc
+# for the armhf root file system, e2fsprogs for its ext4 image
+APT_HOST+=(qemu-system-arm linux-source-6.1 bc bison flex libssl-dev xz-utils
+           debootstrap qemu-user-static binfmt-support e2fsprogs)
 APT_ARMHF=(libcmocka-dev:armhf liblapacke-dev:armhf libopenblas-dev:armhf libc6-dev:armhf)
 # Site (docs/site.md): the Mosquitto broker and its clients for the site test, demo and
 # benchmark, libmosquitto for `psdrx run --mqtt` (host and ARM), Chromium for the live-view test
