@@ -20,7 +20,7 @@ cmd=${1:?usage: board.sh start|stop|status|ssh DIR}
 dir=${2:?usage: board.sh start|stop|status|ssh DIR}
 run=${BOARD_RUN:-$dir/run}
 key=$dir/ssh/id_ed25519
-ssh_opts=(-i "$key" -o BatchMode=yes -o ConnectTimeout=5 -o StrictHostKeyChecking=no
+ssh_opts=(-i "$key" -o BatchMode=yes -o ConnectTimeout=60 -o StrictHostKeyChecking=no
           -o UserKnownHostsFile=/dev/null -o LogLevel=ERROR)
 # ConnectTimeout covers the TCP connect only, which QEMU's forward accepts at once: bound the
 # whole login (the banner of a guest still booting may take long)

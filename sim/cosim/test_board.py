@@ -64,7 +64,8 @@ INSTALLED = {
     "/etc/psdrx/config.json": "644 root:root",
     "/etc/default/psdrx": "644 root:root",
 }
-SSH_OPTS = ("StrictHostKeyChecking=no", "UserKnownHostsFile=/dev/null", "LogLevel=ERROR")
+SSH_OPTS = ("StrictHostKeyChecking=no", "UserKnownHostsFile=/dev/null", "LogLevel=ERROR",
+            "ConnectTimeout=60")
 
 
 def _free_port(kind=socket.SOCK_STREAM):
@@ -84,11 +85,15 @@ class Board:
         self.run = run
         self.port = int((run / "ssh_port").read_text())
         self.key = BOARD / "ssh" / "id_ed25519"
+        # one connection for every command and deploy (a key exchange costs seconds on the
+        # emulated CPU)
+        self.opts = SSH_OPTS + ("ControlMaster=auto", f"ControlPath={run.resolve()}/ssh-%C",
+                                "ControlPersist=900")
 
     def ssh(self, script, check=True, timeout=180):
         cmd = ["ssh", "-p", str(self.port), "-i", str(self.key), "-o", "BatchMode=yes",
-               "-o", "ConnectTimeout=10"]
-        for o in SSH_OPTS:
+               "-o", "ConnectTimeout=60"]
+        for o in self.opts:
             cmd += ["-o", o]
         p = subprocess.run(cmd + ["root@127.0.0.1", script], capture_output=True, text=True,
                            timeout=timeout)
@@ -100,7 +105,7 @@ class Board:
     def make(self, target, config=None, args=()):
         """`make TARGET BOARD=root@127.0.0.1:PORT [CONFIG=...] DEPLOY_ARGS=...`, as a user
         deploys to this board."""
-        deploy_args = " ".join([f"--identity {self.key}", *[f"--ssh-opt {o}" for o in SSH_OPTS],
+        deploy_args = " ".join([f"--identity {self.key}", *[f"--ssh-opt {o}" for o in self.opts],
                                 *args])
         cmd = ["make", "-s", "-C", str(TOP), target, f"BOARD=root@127.0.0.1:{self.port}",
                f"DEPLOY_ARGS={deploy_args}"]
@@ -299,7 +304,8 @@ def test_board_boots_an_armv7_kernel_with_the_psdrx_uio_node(board):
     assert len(irq) == 1 and " 61 " in irq[0], irq  # GIC ID 61 = SPI 29 = IRQ_F2P[0]
     model = board.ssh("tr -d '\\0' < /proc/device-tree/model").stdout
     assert "xilinx-zynq-a9" in model, model
-    assert (board.run / "boot_seconds").is_file()
+    if not os.environ.get("PSDRX_BOARD_RUN"):
+        assert (board.run / "boot_seconds").is_file()
 
 
 def test_deploy_onto_a_board_without_pl(board, deployed):
@@ -415,7 +421,7 @@ def test_uninstall_leaves_nothing(deployed, board, ports):
     assert board.modes(DIRS) == before
     again = subprocess.run(["bash", str(TOP / "sw_arm" / "deploy" / "deploy.sh"),
                             f"root@127.0.0.1:{board.port}", "--uninstall", "--identity",
-                            str(board.key), *sum((["--ssh-opt", o] for o in SSH_OPTS), [])],
+                            str(board.key), *sum((["--ssh-opt", o] for o in board.opts), [])],
                            capture_output=True, text=True, timeout=120)
     assert again.returncode != 0 and "not installed" in again.stderr, again.stderr
     ports["udp"].close()

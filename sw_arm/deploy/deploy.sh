@@ -48,7 +48,7 @@ while [ $# -gt 0 ]; do
     --no-bitstream) fpga=0; shift ;;
     --uninstall) uninstall=1; shift ;;
     --config) cfg=$2; cfg_given=1; shift 2 ;;
-    --ssh-opt) ssh_opts+=(-o "$2"); shift 2 ;;
+    --ssh-opt) ssh_opts=(-o "$2" "${ssh_opts[@]}"); shift 2 ;;  # first wins in ssh: before the defaults
     -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     -*) die "unknown option $1" ;;
     *) [ -z "$board" ] || die "one BOARD only"; board=$1; shift ;;
