@@ -17,9 +17,9 @@ deployed psdrx.service runs `psdrx run --device sock:tcp:10.0.2.2:PORT --udp 10.
   2. the installed files and their modes, every directory that existed before untouched,
      the sha256 manifest, the service user;
   3. the positions that left the guest over UDP equal, word for word (all but the wall
-     clock), those of the same scenario co-simulated on the host (`psdrx run` host build over
-     `sock:tcp:127.0.0.1`), and equal the bit-exact model chain (the integer models on the
-     beats the RTL consumed, through the host's `psdrx solve`);
+     clock), those of the same scenario co-simulated on the host (the same ARM `psdrx run`
+     under qemu-arm over `sock:tcp:127.0.0.1`), and equal the bit-exact model chain (the
+     integer models on the beats the RTL consumed, through the ARM build's `psdrx solve`);
   4. `systemctl status`, `systemd-analyze security` on the board, the journal;
   5. a bounded restart on failure (no PL model listening: 5 starts, then failed);
   6. an upgrade over a running install (the service restarted onto the new files, the
@@ -230,7 +230,9 @@ def board():
 @pytest.fixture(scope="module")
 def inputs():
     """short_tone's samples and the application's config, and the same scenario co-simulated
-    on the host (the host build of `psdrx run` writing positions, over sock:tcp:)."""
+    on the host with the same ARM binary (`psdrx run` under qemu-arm writing positions, over
+    sock:tcp:): the ARM build's floating point differs from the x86 build's in the last bit of
+    some angles, so the reference for a word-for-word comparison is the ARM build."""
     if OUT.exists():
         shutil.rmtree(OUT / "short_tone", ignore_errors=True)
         shutil.rmtree(OUT / "host", ignore_errors=True)
@@ -238,7 +240,7 @@ def inputs():
     cosim.write_inputs(scenarios.get("short_tone"), out, seed=7)
     host = OUT / "host"
     shutil.copytree(out, host)
-    cosim.run_chain(host, SERVER, "host", raw=False, transport="tcp")
+    cosim.run_chain(host, SERVER, "arm", raw=False, transport="tcp")
     return out, cosim.read_jsonl(host / "positions.jsonl"), (host / "beats.bin").read_bytes()
 
 
@@ -344,7 +346,10 @@ def test_positions_out_of_the_board_equal_host_cosim_and_model_chain(inputs, cha
     model, _ = modelchain.model_raw_lines(out)
     raw = "".join(json.dumps({**{k: g[k] for k in ("seq", "set", "t", "wall", "agent")},
                               "v": model[(g["agent"], g["t"])]}) + "\n" for g in got)
-    want = cosim.solve_lines(raw, out / "config.json")
+    # through the same ARM binary's solver (qemu-arm on the host)
+    p = subprocess.run(cosim.client_cmd("arm") + ["solve", "--config", str(out / "config.json")],
+                       input=raw, capture_output=True, text=True, check=True)
+    want = [json.loads(l) for l in p.stdout.splitlines() if l.strip()]
     assert len(want) == len(got)
     for i, (g, w) in enumerate(zip(got, want)):
         assert g == w, f"position {i}: board {g}, model chain {w}"
