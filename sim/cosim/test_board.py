@@ -374,7 +374,8 @@ def test_restart_on_failure_is_bounded(chain, board):
     a device error) and is restarted after 5 s, 5 starts within 10 minutes, then failed."""
     board.ssh("systemctl reset-failed psdrx.service; systemctl start psdrx.service")
     assert board.wait_state(("failed",), 300) == "failed"
-    assert board.show("Result") == "start-limit-hit"
+    # systemd 252 keeps the last start's result (exit-code) when the start limit stops it
+    assert board.show("Result") in ("exit-code", "start-limit-hit")
     n = int(board.show("NRestarts"))
     assert n == 4, f"{n} restarts (StartLimitBurst=5: the first start and 4 restarts)"
     j = board.journal()
@@ -422,7 +423,7 @@ def test_uninstall_leaves_nothing(deployed, board, ports):
     left = board.ssh("for p in " + " ".join(INSTALLED) + " /usr/local/share/psdrx "
                      "/usr/local/lib/psdrx /etc/psdrx; do [ -e $p ] && echo $p; done; true").stdout
     assert left == "", left
-    assert "psdrx" not in board.ssh("systemctl list-unit-files --no-pager").stdout
+    assert board.show("LoadState") == "not-found"
     assert board.modes(DIRS) == before
     again = subprocess.run(["bash", str(TOP / "sw_arm" / "deploy" / "deploy.sh"),
                             f"root@127.0.0.1:{board.port}", "--uninstall", "--identity",
