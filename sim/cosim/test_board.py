@@ -39,7 +39,7 @@ from pathlib import Path
 
 import pytest
 
-from psdrx.demo import cosim, modelchain, scenarios
+from psdrx.demo import modelchain, rtlchain as cosim, scenarios
 
 TOP = Path(__file__).resolve().parents[2]
 BOARD = Path(os.environ.get("PSDRX_BOARD_DIR", TOP / "build" / "board"))
