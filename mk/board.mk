@@ -37,7 +37,8 @@ test-board: board-image $(COSIM_BIN) sw-arm sw-host ## boot the emulated board, 
 test-board-short: $(SETUP) ## the board's image inputs without building or booting it: kernel fragment resolves, device tree, board.sh errors
 	BOARD_CACHE=$(BOARD_CACHE) $(PY) -m pytest -q -p no:cacheprovider sim/cosim/test_board_image.py
 
-# make test runs the full form (image build if not cached, boot, deploy, chain) or, with
-# BOARD_TEST=short, the short one (docs/deploy.md, "Measured here", for the times)
-BOARD_TEST ?= full
+# make test runs the short form: on a fresh 2-core machine the full one (kernel and rootfs build,
+# boot, deploy, chain) does not fit the CI budget (docs/deploy.md, "Measured here");
+# `make test BOARD_TEST=full` runs the full form
+BOARD_TEST ?= short
 TEST_TARGETS += $(if $(filter short,$(BOARD_TEST)),test-board-short,test-board)
