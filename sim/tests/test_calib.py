@@ -101,7 +101,7 @@ def test_bad_inputs():
 
 def test_electrical_and_noise_floor():
     v = np.array([[10.0, 20.0, 30.0, 40.0]])
-    # V = gain * (V_raw - offset), the application's convention (issue 6)
+    # V = gain * (V_raw - offset), the application's convention
     np.testing.assert_allclose(calib.electrical(v, [1, 0.5, 0.25, 2], [0, 0, 0, 4]),
                                [[10, 10, 7.5, 72]])
     with pytest.raises(ValueError):
