@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /*
  * psdrx_async_fifo_formal: formal harness of psdrx_async_fifo (read by yosys with
  * read_verilog -formal; not part of the design). The model is built with clk2fflogic:

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /*
  * psdrx_axil_slave_formal: formal harness of psdrx_axil_slave (read by yosys with
  * read_verilog -formal; not part of the design).

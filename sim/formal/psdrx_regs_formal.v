@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /*
  * psdrx_regs_formal: formal harness of the generated register file psdrx_regs (read by
  * yosys with read_verilog -formal; not part of the design).

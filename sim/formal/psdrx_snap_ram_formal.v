@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /*
  * psdrx_snap_ram_formal: formal harness of psdrx_snap_ram (read by yosys with
  * read_verilog -formal; not part of the design). IDX_W = 1: three banks of two words.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /*
  * open_blink: the smallest design of the open flow's self-test (make test-open-blink):
  * the PS7's FCLK_CLK0 through a BUFG clocks a 26-bit counter whose top bit drives

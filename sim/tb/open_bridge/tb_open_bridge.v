@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 /*
  * tb_open_bridge: psdrx_axi3_lite with AXI4-width ports for cocotbext-axi's AxiMaster
  * (AWLEN/ARLEN 8 bits -> the AXI3 4 bits, AWSIZE/ARSIZE 3 -> 2 bits; the test keeps bursts
