@@ -25,6 +25,17 @@ SETUP := $(VENV)/.psdrx-setup
 # application's builds depend on this one only.
 SETUP_C := $(BUILD)/.psdrx-setup-c
 
+# Files that rules of several fragments name as prerequisites. A prerequisite is expanded when
+# make reads its rule, so these are defined before any fragment is included (the fragments
+# are read in name order).
+# yyjson's source, fetched by scripts/setup.sh into build/ (pinned, sha256-checked); the C
+# builds need only the C part of the setup (no Python venv).
+SW_YYJSON := $(BUILD)/third_party/yyjson
+SW_DEPS   := $(SETUP_C) $(SW_YYJSON)/src/yyjson.c
+# the Verilator co-simulation server of psdrx_top (mk/cosim.mk builds it)
+COSIM_DIR := $(BUILD)/cosim
+COSIM_BIN := $(COSIM_DIR)/psdrx_cosim
+
 # Aggregates: the area fragments append their own targets to these.
 TEST_TARGETS  :=
 LINT_TARGETS  :=

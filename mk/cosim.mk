@@ -2,8 +2,7 @@
 # (sim/cosim/psdrx_cosim.cpp), driven by the psdrx application (host build, or the ARM build
 # under qemu-arm), fed with ADC samples from the scenario simulator.
 
-COSIM_DIR  := $(BUILD)/cosim
-COSIM_BIN  := $(COSIM_DIR)/psdrx_cosim
+# COSIM_DIR, COSIM_BIN: Makefile (other fragments' rules name the server)
 COSIM_RTL  := $(sort $(wildcard hdl/common/*.v hdl/adc/*.v hdl/tone/*.v hdl/gold/*.v hdl/soc/*.v hdl/soc/gen/*.v))
 COSIM_SRCS := sim/cosim/psdrx_cosim.cpp sim/cosim/cosim_pins.h sim/cosim/psdrx_cosim.vlt sw_arm/include/psdrx/sock_proto.h
 SCENARIO   ?= short_tone

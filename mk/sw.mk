@@ -7,11 +7,8 @@ SW_CMAKE    := cmake -G Ninja -Wno-dev
 SW_ARM_TC   := $(SW_SRC)/cmake/arm-linux-gnueabihf.cmake
 SW_QEMU     := qemu-arm -cpu cortex-a9
 SW_STATIC   ?= ON
-SW_YYJSON   := $(BUILD)/third_party/yyjson
-# yyjson's source is fetched by scripts/setup.sh into build/ (pinned, sha256-checked); fetch it
-# again if build/ was removed after setup ran. The C builds need only the C part of the setup
-# (no Python venv).
-SW_DEPS     := $(SETUP_C) $(SW_YYJSON)/src/yyjson.c
+# yyjson's source (SW_YYJSON, SW_DEPS: Makefile): fetched again if build/ was removed after
+# setup ran.
 $(SW_YYJSON)/src/yyjson.c: ## fetch the pinned yyjson source (scripts/setup.sh c)
 	@bash $(TOP)/scripts/setup.sh c
 SW_SOURCES  := $(shell find $(SW_SRC) -name '*.c' -o -name '*.h' -o -name 'CMakeLists.txt' -o -name '*.cmake' 2>/dev/null)
