@@ -1,5 +1,6 @@
-/* psdrx JSON-lines records: a single-pass reader for the record schema with the yyjson reader
- * as its fallback (duplicate keys rejected there), and the JSON / CSV line formatters. */
+/* psdrx JSON-lines records: a reader for the fixed layout psdrx run writes, a single-pass
+ * reader for the record schema in any key order, the yyjson reader as their fallback
+ * (duplicate keys rejected there), and the JSON / CSV line formatters. */
 #include "psdrx/records.h"
 
 #include <math.h>
@@ -209,6 +210,55 @@ static int fast_parse(const char *p, const char *end, psdrx_record *rec)
     return 1;
 }
 
+/* the literal key text lit (n bytes) at p: the byte after it, or NULL */
+static inline const char *lit(const char *p, const char *end, const char *s, size_t n)
+{
+    return (size_t)(end - p) >= n && memcmp(p, s, n) == 0 ? p + n : NULL;
+}
+#define LIT_AT(p, end, s) ((p) ? lit((p), (end), (s), sizeof(s) - 1) : NULL)
+
+/* 1: the line is byte for byte in the layout psdrx run and the tools write
+ *   {["seq": N, "set": N, ]"t": T, ["wall": W, ]"agent": A, "v": [V, V, V, V]}
+ * (one space after ':' and ','), rec filled as fast_parse fills it; 0: anything else.
+ * Every key appears at most once by construction. */
+static int layout_parse(const char *p, const char *end, psdrx_record *rec)
+{
+    long long iv;
+    if (!(p = lit(p, end, "{\"", 2)))
+        return 0;
+    if (end - p >= 7 && memcmp(p, "seq\": ", 6) == 0) {
+        if (!(p = fast_int(p + 6, end, &iv)) || iv < 0)
+            return 0;
+        rec->seq = (unsigned long long)iv;
+        if (!(p = LIT_AT(p, end, ", \"set\": ")) || !(p = fast_int(p, end, &iv)) || iv < 0)
+            return 0;
+        rec->set = (unsigned long long)iv;
+        rec->has_seq = rec->has_set = 1;
+        if (!(p = LIT_AT(p, end, ", \"")))
+            return 0;
+    }
+    if (!(p = LIT_AT(p, end, "t\": ")) || !(p = fast_num(p, end, &rec->t)))
+        return 0;
+    if (end - p >= 10 && memcmp(p, ", \"wall\": ", 10) == 0) {
+        if (!(p = fast_num(p + 10, end, &rec->wall)))
+            return 0;
+        rec->has_wall = 1;
+    }
+    if (!(p = LIT_AT(p, end, ", \"agent\": ")) || !(p = fast_int(p, end, &rec->agent)) ||
+        !(p = LIT_AT(p, end, ", \"v\": [")))
+        return 0;
+    for (int i = 0; i < PSDRX_NCH; i++) {
+        if (!(p = fast_num(p, end, &rec->v[i])))
+            return 0;
+        if (i < PSDRX_NCH - 1 && !(p = LIT_AT(p, end, ", ")))
+            return 0;
+    }
+    if (!(p = LIT_AT(p, end, "]}")) || skip_ws(p, end) != end)
+        return 0;
+    rec->has_t = rec->has_agent = rec->has_v = 1;
+    return 1;
+}
+
 /* ---- full reader (yyjson) ---- */
 
 /* Bytes of the on-stack pool the reader allocates from: enough for lines of ~2 KiB (the
@@ -347,6 +397,9 @@ psdrx_rec_status psdrx_record_parse(const char *line, size_t len, psdrx_record *
 {
     memset(rec, 0, sizeof *rec);
     msg[0] = '\0';
+    if (layout_parse(line, line + len, rec))
+        return PSDRX_REC_OK;
+    memset(rec, 0, sizeof *rec);
     if (fast_parse(line, line + len, rec))
         return PSDRX_REC_OK;
     memset(rec, 0, sizeof *rec);

@@ -243,8 +243,9 @@ static void test_upstream(void **state)
                              "\"status\": \"adc_saturated\"}\n");
 }
 
-/* the single-pass reader against the yyjson reader on run's lines and many mutations of
- * them (bytes replaced, inserted, deleted; 100,000 lines): the same status and record every time */
+/* the single-pass readers (run's fixed layout, then any key order) against the yyjson reader
+ * on run's lines and many mutations of them (bytes replaced, inserted, deleted; 100,000
+ * lines): the same status and record every time */
 static void test_fast_equals_full(void **state)
 {
     (void)state;
@@ -255,6 +256,9 @@ static void test_fast_equals_full(void **state)
         "\"v\": [0, -0.0, 1E5, 2.5e-300], \"status\": \"adc_saturated\"}",
         " { \"v\" : [ 1 , 2 , 3 , 4 ] , \"agent\" : 0 , \"t\" : -0.5 } \t",
         "{\"set\": 9, \"t\": 2, \"status\": \"pl_restart\"}",
+        "{\"seq\": 4, \"set\": 1, \"t\": 0.5, \"wall\": 1797350000.125, \"agent\": 2, "
+        "\"v\": [0, 1.5e3, 2E-310, 9007199254740993]}",
+        "{\"t\": 0.001, \"agent\": 0, \"v\": [1, -0, 3e0, 4]}",
         "{\"t\": 5, \"agent\": 123456789012345678, \"status\": \"no_signal\"}",
     };
     static const char alphabet[] = "{}[]\",:.-+eE0123456789 \t\\tav_xs\x01\xc3";

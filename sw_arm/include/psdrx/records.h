@@ -4,8 +4,9 @@
  * plus the keys `psdrx run --raw` adds ("seq", "set", "wall", "status"), strict RFC 8259 with
  * duplicate keys rejected, and format one output line (JSON or CSV) into the caller's buffer.
  * Numbers are written as the shortest text that reads back to the same double (numconv.h).
- * The reader has a single-pass path for lines of this schema and falls back to the yyjson
- * reader (json.h) for everything else, so both give the same record and the same status for
+ * The reader matches the fixed layout psdrx run writes literal by literal, has a single-pass
+ * path for any other line of this schema and falls back to the yyjson
+ * reader (json.h) for everything else, so all three give the same record and status for
  * every line. Reentrant (no global state), no allocation for lines up to ~2 KiB.
  */
 #ifndef PSDRX_RECORDS_H
