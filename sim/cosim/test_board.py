@@ -376,8 +376,10 @@ def test_restart_on_failure_is_bounded(chain, board):
     assert board.wait_state(("failed",), 300) == "failed"
     # systemd 252 keeps the last start's result (exit-code) when the start limit stops it
     assert board.show("Result") in ("exit-code", "start-limit-hit")
+    # NRestarts counts every restart systemd scheduled, the one the start limit then refused
+    # included: StartLimitBurst=5 lets the first start and 4 restarts run, the 5th is refused
     n = int(board.show("NRestarts"))
-    assert n == 4, f"{n} restarts (StartLimitBurst=5: the first start and 4 restarts)"
+    assert n == 5, f"{n} restarts scheduled (StartLimitBurst=5: 4 run, the 5th refused)"
     j = board.journal()
     assert j.count("cannot connect to tcp:") >= 5, j[-3000:]
 
