@@ -153,27 +153,62 @@ static void check_lines(const sink_t *s)
     assert_int_equal(ngold, 3);
 }
 
+/* A fake PL for one test: the in-process sock server in a fresh temporary folder, a device
+ * opened on it (recording its register traffic to <dir>/trace.txt when `record`) and the
+ * capabilities read from it. */
+typedef struct {
+    char dir[32], sock[64], spec[80], trace[64];
+    sock_server *srv;
+    psdrx_dev *d;
+    psdrx_pl_caps caps;
+} fake_pl;
+
+static void fake_pl_open(fake_pl *f, sock_server *srv, int record)
+{
+    char err[640];
+    snprintf(f->dir, sizeof f->dir, "/tmp/psdrx-run-XXXXXX");
+    assert_non_null(mkdtemp(f->dir));
+    snprintf(f->sock, sizeof f->sock, "%s/pl.sock", f->dir);
+    snprintf(f->spec, sizeof f->spec, "sock:%s", f->sock);
+    snprintf(f->trace, sizeof f->trace, "%s/trace.txt", f->dir);
+    f->srv = srv;
+    assert_int_equal(sock_server_start(srv, f->sock), 0);
+    sock_server_set_caps(srv, 4, 1, 4, 3);
+    psdrx_dev_opts o = {.record_path = f->trace};
+    if (psdrx_dev_open(f->spec, record ? &o : NULL, &f->d, err, sizeof err))
+        fail_msg("open %s: %s", f->spec, err);
+    if (psdrx_pl_read_caps(f->d, &f->caps, err, sizeof err))
+        fail_msg("capabilities: %s", err);
+}
+
+/* closes the device and stops the server (the folder stays, for a replay of its trace) */
+static void fake_pl_stop(fake_pl *f)
+{
+    psdrx_dev_close(f->d);
+    f->d = NULL;
+    sock_server_stop(f->srv);
+}
+
+static void fake_pl_remove(fake_pl *f)
+{
+    char cmd[64];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", f->dir);
+    assert_int_equal(system(cmd), 0);
+}
+
 static void test_run_sock_and_replay(void **state)
 {
     (void)state;
-    char dir[] = "/tmp/psdrx-run-XXXXXX";
-    assert_non_null(mkdtemp(dir));
-    char sp[128], spec[160], trace[128], rspec[160], err[640];
-    snprintf(sp, sizeof sp, "%s/pl.sock", dir);
-    snprintf(spec, sizeof spec, "sock:%s", sp);
-    snprintf(trace, sizeof trace, "%s/trace.txt", dir);
-    snprintf(rspec, sizeof rspec, "replay:%s", trace);
+    char rspec[160], err[640];
     psdrx_config cfg;
     assert_int_equal(psdrx_config_parse(CFG, "cfg", &cfg, err, sizeof err), 0);
 
     static sock_server srv;
-    assert_int_equal(sock_server_start(&srv, sp), 0);
-    sock_server_set_caps(&srv, 4, 1, 4, 3);
-    psdrx_dev *d;
-    psdrx_dev_opts o = {.record_path = trace};
-    assert_int_equal(psdrx_dev_open(spec, &o, &d, err, sizeof err), 0);
-    psdrx_pl_caps caps;
-    assert_int_equal(psdrx_pl_read_caps(d, &caps, err, sizeof err), 0);
+    fake_pl f;
+    fake_pl_open(&f, &srv, 1);
+    snprintf(rspec, sizeof rspec, "replay:%s", f.trace);
+    psdrx_dev *d = f.d;
+    psdrx_pl_caps caps = f.caps;
     assert_true(caps.nbands == 4 && caps.noise_band == 1 && caps.nslots == 4);
     assert_int_equal(psdrx_pl_configure(d, &cfg, &caps, err, sizeof err), 0);
     /* configuration landed in the registers */
@@ -200,8 +235,7 @@ static void test_run_sock_and_replay(void **state)
     if (rc)
         fail_msg("run loop: %s", err);
     pthread_join(th, NULL);
-    psdrx_dev_close(d);
-    sock_server_stop(&srv);
+    fake_pl_stop(&f);
     check_lines(&live);
     assert_int_equal(st.lost_sets, 1);
     assert_true(st.missed_irqs >= 1);
@@ -224,9 +258,9 @@ static void test_run_sock_and_replay(void **state)
         assert_memory_equal(&rep.l[i].pos, &live.l[i].pos, sizeof(psdrx_position));
     }
     /* a config the PL cannot do */
-    sock_server_start(&srv, sp);
+    assert_int_equal(sock_server_start(&srv, f.sock), 0);
     sock_server_set_caps(&srv, 2, 0, 1, 3);
-    assert_int_equal(psdrx_dev_open(spec, NULL, &d, err, sizeof err), 0);
+    assert_int_equal(psdrx_dev_open(f.spec, NULL, &d, err, sizeof err), 0);
     assert_int_equal(psdrx_pl_read_caps(d, &caps, err, sizeof err), 0);
     assert_int_equal(psdrx_pl_configure(d, &cfg, &caps, err, sizeof err), PSDRX_DEV_E_ARG);
     assert_non_null(strstr(err, "band 2"));
@@ -249,11 +283,9 @@ static void test_run_sock_and_replay(void **state)
     assert_int_equal(psdrx_run_loop(d, &cfg, &caps, &ro, sink, &rep, &st, err, sizeof err),
                      PSDRX_DEV_E_TIMEOUT);
     assert_non_null(strstr(err, "within 50 ms"));
-    psdrx_dev_close(d);
-    sock_server_stop(&srv);
-    char cmd[200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    assert_int_equal(system(cmd), 0);
+    f.d = d;
+    fake_pl_stop(&f);
+    fake_pl_remove(&f);
 }
 
 /* ------------------------------------------------------------------ fault statuses */
@@ -416,18 +448,12 @@ static void test_run_missing_coefs(void **state)
         {"\"noise_band\": false, \"tone_coefs\": [[1, 2, 3], [1, 2, 3], [1, 2, 3]], ",
          PSDRX_DEV_OK, NULL},
     };
-    char dir[] = "/tmp/psdrx-runc-XXXXXX";
-    assert_non_null(mkdtemp(dir));
-    char sp[128], spec[160], text[1024], err[640];
-    snprintf(sp, sizeof sp, "%s/pl.sock", dir);
-    snprintf(spec, sizeof spec, "sock:%s", sp);
+    char text[1024], err[640];
     static sock_server srv;
-    assert_int_equal(sock_server_start(&srv, sp), 0);
-    sock_server_set_caps(&srv, 4, 1, 4, 3);
-    psdrx_dev *d;
-    assert_int_equal(psdrx_dev_open(spec, NULL, &d, err, sizeof err), 0);
-    psdrx_pl_caps caps;
-    assert_int_equal(psdrx_pl_read_caps(d, &caps, err, sizeof err), 0);
+    fake_pl f;
+    fake_pl_open(&f, &srv, 0);
+    psdrx_dev *d = f.d;
+    psdrx_pl_caps caps = f.caps;
     for (unsigned i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         snprintf(text, sizeof text, base, cases[i].keys);
         psdrx_config cfg;
@@ -450,34 +476,24 @@ static void test_run_missing_coefs(void **state)
     psdrx_config cfg;
     assert_int_equal(psdrx_config_parse(CFG_GOLD, "cfg", &cfg, err, sizeof err), 0);
     assert_int_equal(psdrx_pl_configure(d, &cfg, &caps, err, sizeof err), 0);
-    psdrx_dev_close(d);
-    sock_server_stop(&srv);
-    char cmd[200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    assert_int_equal(system(cmd), 0);
+    fake_pl_stop(&f);
+    fake_pl_remove(&f);
 }
 
 static int run_fault(const char *cfg_text, int mode, unsigned nsets, unsigned long long max_sets,
                      sink_t *out, psdrx_run_stats *st, sock_server *srv, char *err)
 {
-    char dir[] = "/tmp/psdrx-runf-XXXXXX";
-    assert_non_null(mkdtemp(dir));
-    char sp[128], spec[160];
-    snprintf(sp, sizeof sp, "%s/pl.sock", dir);
-    snprintf(spec, sizeof spec, "sock:%s", sp);
     psdrx_config cfg;
     assert_int_equal(psdrx_config_parse(cfg_text, "cfg", &cfg, err, 640), 0);
-    assert_int_equal(sock_server_start(srv, sp), 0);
-    sock_server_set_caps(srv, 4, 1, 4, 3);
+    fake_pl f;
+    fake_pl_open(&f, srv, 0);
     static fault_arg fa;
     fa.srv = srv;
     fa.nsets = nsets;
     fa.mode = mode;
     memcpy(fa.defaults, srv->regs, sizeof fa.defaults);
-    psdrx_dev *d;
-    assert_int_equal(psdrx_dev_open(spec, NULL, &d, err, 640), 0);
-    psdrx_pl_caps caps;
-    assert_int_equal(psdrx_pl_read_caps(d, &caps, err, 640), 0);
+    psdrx_dev *d = f.d;
+    psdrx_pl_caps caps = f.caps;
     assert_int_equal(psdrx_pl_configure(d, &cfg, &caps, err, 640), 0);
     assert_int_equal(srv->regs[PSDRX_SCRATCH_OFFSET / 4], PSDRX_RUN_SIGNATURE);
     pthread_t th;
@@ -488,12 +504,22 @@ static int run_fault(const char *cfg_text, int mode, unsigned nsets, unsigned lo
                          .configure = 1};
     int rc = psdrx_run_loop(d, &cfg, &caps, &ro, sink, out, st, err, 640);
     pthread_join(th, NULL);
-    psdrx_dev_close(d);
-    sock_server_stop(srv);
-    char cmd[200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    assert_int_equal(system(cmd), 0);
+    fake_pl_stop(&f);
+    fake_pl_remove(&f);
     return rc;
+}
+
+/* run_fault that must succeed: its lines and statistics; the server stays readable */
+static sock_server fault_srv;
+
+static const sink_t *run_fault_ok(const char *cfg_text, int mode, unsigned nsets,
+                                  unsigned long long max_sets, psdrx_run_stats *st)
+{
+    static sink_t out;
+    char err[640];
+    if (run_fault(cfg_text, mode, nsets, max_sets, &out, st, &fault_srv, err))
+        fail_msg("run loop: %s", err);
+    return &out;
 }
 
 static void check_pos(const line_t *l, unsigned a, unsigned k)
@@ -506,17 +532,12 @@ static void check_pos(const line_t *l, unsigned a, unsigned k)
 static void test_run_tone_faults(void **state)
 {
     (void)state;
-    static sock_server srv;
-    static sink_t out;
     psdrx_run_stats st;
-    char err[640];
     const unsigned N = 16;
-    int rc = run_fault(CFG_TONE, 0, N, N, &out, &st, &srv, err);
-    if (rc)
-        fail_msg("run loop: %s", err);
-    assert_int_equal(out.n, 2 * N);
-    for (unsigned i = 0; i < out.n; i++) {
-        const line_t *l = &out.l[i];
+    const sink_t *out = run_fault_ok(CFG_TONE, 0, N, N, &st);
+    assert_int_equal(out->n, 2 * N);
+    for (unsigned i = 0; i < out->n; i++) {
+        const line_t *l = &out->l[i];
         unsigned k = (unsigned)llround(l->t / 2e-3) - 4u; /* t = (SEQ + 4) * 2 ms */
         /* FLAGS read at set 6 saw ADC_SAT; the read before it (at set 5) came after set 4
          * (t = 16 ms) and the read itself before set 7 (t = 22 ms, + 0.1 ms margin): every
@@ -549,14 +570,10 @@ static void test_run_min_snr_db(void **state)
     /* the threshold is the config's: at 5 dB set 5 (8 dB over the floor) is measured */
     char cfg[2048], err[640];
     tone_cfg_with(cfg, sizeof cfg, "\"min_snr_db\": 5, ");
-    static sock_server srv;
-    static sink_t out;
     psdrx_run_stats st;
-    int rc = run_fault(cfg, 0, 16, 16, &out, &st, &srv, err);
-    if (rc)
-        fail_msg("run loop: %s", err);
-    for (unsigned i = 0; i < out.n; i++) {
-        const line_t *l = &out.l[i];
+    const sink_t *out = run_fault_ok(cfg, 0, 16, 16, &st);
+    for (unsigned i = 0; i < out->n; i++) {
+        const line_t *l = &out->l[i];
         unsigned k = (unsigned)llround(l->t / 2e-3) - 4u;
         if (l->agent == 11 && k == 5)
             assert_string_equal(l->status, "ok");
@@ -578,19 +595,15 @@ static void test_run_tone_delay(void **state)
      * the set (agent 12: one set more than 11) */
     char cfg[2048], err[640];
     tone_cfg_with(cfg, sizeof cfg, "\"tone_delay\": [3000, 0, 25000], ");
-    static sock_server srv;
-    static sink_t out;
     psdrx_run_stats st;
     const unsigned N = 16;
-    int rc = run_fault(cfg, 0, N, N, &out, &st, &srv, err);
-    if (rc)
-        fail_msg("run loop: %s", err);
-    assert_int_equal(out.n, 2 * N);
+    const sink_t *out = run_fault_ok(cfg, 0, N, N, &st);
+    assert_int_equal(out->n, 2 * N);
     unsigned sat11 = 0, sat12 = 0;
     struct timespec now;
     clock_gettime(CLOCK_REALTIME, &now);
-    for (unsigned i = 0; i < out.n; i++) {
-        const line_t *l = &out.l[i];
+    for (unsigned i = 0; i < out->n; i++) {
+        const line_t *l = &out->l[i];
         double d = l->agent == 11 ? 3000.0 : 25000.0;
         unsigned k = (unsigned)llround((l->t + 14000.0 / 1e7) / 2e-3) - 4u;
         double end_n = (double)(k + 4u) * 20000.0;
@@ -599,7 +612,7 @@ static void test_run_tone_delay(void **state)
         assert_int_equal(l->set, i / 2 + 1);
         assert_int_equal(l->last, i % 2);
         if (i % 2)
-            assert_true(l->t == out.l[i - 1].t && l->wall == out.l[i - 1].wall);
+            assert_true(l->t == out->l[i - 1].t && l->wall == out->l[i - 1].wall);
         assert_true(fabs(l->wall - ((double)now.tv_sec + 1e-9 * now.tv_nsec)) < 60.0);
         if (!strcmp(l->status, "adc_saturated")) {
             /* FLAGS saw the clip in (16, 22.1] ms (test_run_tone_faults): windows
@@ -628,17 +641,12 @@ static void test_run_tone_delay(void **state)
 static void test_run_gold_saturation(void **state)
 {
     (void)state;
-    static sock_server srv;
-    static sink_t out;
     psdrx_run_stats st;
-    char err[640];
-    int rc = run_fault(CFG_GOLD, 1, 8, 8, &out, &st, &srv, err);
-    if (rc)
-        fail_msg("run loop: %s", err);
-    assert_int_equal(out.n, 8);
+    const sink_t *out = run_fault_ok(CFG_GOLD, 1, 8, 8, &st);
+    assert_int_equal(out->n, 8);
     const double P = 511 * 200 / 10e6;
-    for (unsigned i = 0; i < out.n; i++) {
-        const line_t *l = &out.l[i];
+    for (unsigned i = 0; i < out->n; i++) {
+        const line_t *l = &out->l[i];
         unsigned g = (unsigned)llround(l->t / P);
         /* the read at period 4 saw ADC_SAT, the read before came after period 2 (20.44 ms),
          * the read itself before period 5 (51.1 ms + 0.1 ms): periods 4, 5 and 6 */
@@ -653,28 +661,23 @@ static void test_run_gold_saturation(void **state)
 static void test_run_pl_restart(void **state)
 {
     (void)state;
-    static sock_server srv;
-    static sink_t out;
     psdrx_run_stats st;
-    char err[640];
-    int rc = run_fault(CFG_TONE, 2, 6, 12, &out, &st, &srv, err);
-    if (rc)
-        fail_msg("run loop: %s", err);
+    const sink_t *out = run_fault_ok(CFG_TONE, 2, 6, 12, &st);
     assert_int_equal(st.restarts, 1);
     /* with a 60 s timeout the reset PL (no interrupts) was noticed within a wait slice:
      * four 2 ms hops, never a wait of the whole timeout */
-    assert_true(srv.max_wait_ms <= 8);
-    assert_int_equal(out.n, 2 * 12 + 1);
+    assert_true(fault_srv.max_wait_ms <= 8);
+    assert_int_equal(out->n, 2 * 12 + 1);
     /* 6 sets, the restart line at the end of the last window read (t = (6 + 4) * 2 ms), then
      * the sets of the new enable on the new epoch */
-    const line_t *r = &out.l[12];
+    const line_t *r = &out->l[12];
     assert_string_equal(r->status, "pl_restart");
     assert_int_equal(r->agent, PSDRX_RUN_NO_AGENT);
     assert_true(fabs(r->t - 0.020) < 1e-12);
-    for (unsigned i = 0; i < out.n; i++) {
+    for (unsigned i = 0; i < out->n; i++) {
         if (i == 12)
             continue;
-        const line_t *l = &out.l[i];
+        const line_t *l = &out->l[i];
         unsigned seq = i < 12 ? i / 2 + 1 : (i - 13) / 2 + 1;
         double t = (i < 12 ? 0.0 : 0.020) + (seq + 4) * 2e-3;
         assert_true(fabs(l->t - t) < 1e-12);
@@ -683,9 +686,9 @@ static void test_run_pl_restart(void **state)
     }
     assert_int_equal(st.lost_sets, 0);
     /* the configuration is back in the registers */
-    assert_int_equal(srv.regs[PSDRX_TONE_WINDOW_OFFSET / 4], 5);
-    assert_int_equal(srv.regs[PSDRX_IRQ_EN_OFFSET / 4], PSDRX_IRQ_EN_TONE_MASK);
-    assert_int_equal(srv.regs[PSDRX_CTRL_OFFSET / 4],
+    assert_int_equal(fault_srv.regs[PSDRX_TONE_WINDOW_OFFSET / 4], 5);
+    assert_int_equal(fault_srv.regs[PSDRX_IRQ_EN_OFFSET / 4], PSDRX_IRQ_EN_TONE_MASK);
+    assert_int_equal(fault_srv.regs[PSDRX_CTRL_OFFSET / 4],
                      PSDRX_CTRL_TONE_EN_MASK | PSDRX_CTRL_ADC_EN_MASK);
 }
 
@@ -715,32 +718,21 @@ static void test_run_livelocks(void **state)
     static sock_server srv;
     static sink_t out;
     for (int mode = 0; mode < 2; mode++) {
-        char dir[] = "/tmp/psdrx-runl-XXXXXX", err[640];
-        assert_non_null(mkdtemp(dir));
-        char sp[128], spec[160];
-        snprintf(sp, sizeof sp, "%s/pl.sock", dir);
-        snprintf(spec, sizeof spec, "sock:%s", sp);
+        char err[640];
         psdrx_config cfg;
         assert_int_equal(psdrx_config_parse(CFG_TONE, "cfg", &cfg, err, sizeof err), 0);
-        assert_int_equal(sock_server_start(&srv, sp), 0);
-        sock_server_set_caps(&srv, 4, 1, 4, 3);
-        psdrx_dev *d;
-        assert_int_equal(psdrx_dev_open(spec, NULL, &d, err, sizeof err), 0);
-        psdrx_pl_caps caps;
-        assert_int_equal(psdrx_pl_read_caps(d, &caps, err, sizeof err), 0);
-        assert_int_equal(psdrx_pl_configure(d, &cfg, &caps, err, sizeof err), 0);
+        fake_pl f;
+        fake_pl_open(&f, &srv, 0);
+        assert_int_equal(psdrx_pl_configure(f.d, &cfg, &f.caps, err, sizeof err), 0);
         pthread_mutex_lock(&srv.mu);
         srv.hostile = mode ? SOCK_HOSTILE_SCRATCH0 : SOCK_HOSTILE_EMPTY_IRQ;
         pthread_mutex_unlock(&srv.mu);
         memset(&out, 0, sizeof out);
         psdrx_run_opts ro = {.max_snapshots = 1, .timeout_ms = 300, .configure = 1};
         psdrx_run_stats st;
-        int rc = psdrx_run_loop(d, &cfg, &caps, &ro, sink, &out, &st, err, sizeof err);
-        psdrx_dev_close(d);
-        sock_server_stop(&srv);
-        char cmd[200];
-        snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-        assert_int_equal(system(cmd), 0);
+        int rc = psdrx_run_loop(f.d, &cfg, &f.caps, &ro, sink, &out, &st, err, sizeof err);
+        fake_pl_stop(&f);
+        fake_pl_remove(&f);
         assert_int_equal(rc, PSDRX_DEV_E_STUCK);
         assert_int_equal(st.snapshots, 0);
         if (mode == 0) {
