@@ -6,7 +6,9 @@ WARNING; set_pauses(axil, rng, p) gives every channel an independent random paus
 and assert an OKAY response; write_strb does one write with any byte-strobe pattern
 (non-contiguous ones included, which AxiLiteMaster.write cannot express); read_tone_set
 reads a tone result set as `psdrx run` does. AxilStabilityMonitor checks, every cycle, that
-B and R stay valid and unchanged while VALID is high and READY low.
+B and R stay valid and unchanged while VALID is high and READY low. AxilBench is the common
+part of a testbench that drives a register block through s_axil_*: clock, master, seeded
+pauses, reset, checked reads and writes.
 """
 import logging
 import random
@@ -14,7 +16,8 @@ import random
 import cocotb
 
 import numpy as np
-from cocotb.triggers import FallingEdge, ReadOnly
+from cocotb.clock import Clock
+from cocotb.triggers import ClockCycles, FallingEdge, ReadOnly
 from cocotbext.axi import AxiLiteBus, AxiLiteMaster
 
 from psdrx import regs as R
@@ -42,6 +45,34 @@ def quiet_master(dut, prefix="s_axil"):
 def set_pauses(axil, rng, p):
     for ch in channels(axil):
         ch.set_pause_generator(pause_gen(random.Random(rng.random()), p) if p else None)
+
+
+class AxilBench:
+    """A 100 MHz `clk`, an AXI4-Lite master on s_axil_* and a seeded random generator for its
+    pause patterns; `rst` held for `hold` cycles then released `settle` cycles before the
+    first access."""
+
+    def __init__(self, dut, seed=1, hold=5, settle=5):
+        self.dut = dut
+        self.rng = random.Random(seed)
+        self.hold, self.settle = hold, settle
+        cocotb.start_soon(Clock(dut.clk, 10, unit="ns").start())
+        self.axil = quiet_master(dut)
+
+    def set_pauses(self, p):
+        set_pauses(self.axil, self.rng, p)
+
+    async def reset(self):
+        self.dut.rst.value = 1
+        await ClockCycles(self.dut.clk, self.hold)
+        self.dut.rst.value = 0
+        await ClockCycles(self.dut.clk, self.settle)
+
+    async def wr(self, addr, value):
+        await write_ok(self.axil, addr, value)
+
+    async def rd(self, addr):
+        return await read_ok(self.axil, addr)
 
 
 async def write_ok(axil, addr, value):

@@ -1,9 +1,11 @@
 """Testbench helpers shared by the tone-path cocotb tests (sim/tb/tone_path: NCH 4, and
 sim/tb/pcpa_tone16: the same RTL with NCH 16): lane packing, the word-for-word comparison
-with the model, and the stream source with random idle cycles."""
+with the model, the stream source with random idle cycles and the coefficient loader."""
 
 import numpy as np
 from cocotb.triggers import ReadOnly, RisingEdge
+
+from psdrx.hw import tone
 
 
 def pack_lanes(vals, w: int = 16) -> int:
@@ -41,3 +43,21 @@ async def send_samples(dut, samples, pause=0.0, rng=None):
         if valid and ready:
             i += 1
     dut.s_axis_tvalid.value = 0
+
+
+async def write_coefs(dut, p, coefs, commit=True):
+    """Write the band-pass words of `coefs` (psdrx.hw.tone layout for parameters p) through
+    cfg_coef_we / addr / data, one per cycle, then pulse cfg_commit for one cycle (commit)
+    and wait one more edge."""
+    for addr, word in tone.coef_writes(p, coefs):
+        await RisingEdge(dut.clk)
+        dut.cfg_coef_we.value = 1
+        dut.cfg_coef_addr.value = addr
+        dut.cfg_coef_data.value = word
+    await RisingEdge(dut.clk)
+    dut.cfg_coef_we.value = 0
+    if commit:
+        dut.cfg_commit.value = 1
+        await RisingEdge(dut.clk)
+        dut.cfg_commit.value = 0
+    await RisingEdge(dut.clk)

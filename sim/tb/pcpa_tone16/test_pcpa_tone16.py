@@ -22,7 +22,7 @@ from cocotb.triggers import ReadOnly, RisingEdge
 from psdrx.hw import tone
 from psdrx import design
 from psdrx.pcpa import array, estimators, scene
-from tb.common.tone_tb import assert_equal, send_samples
+from tb.common.tone_tb import assert_equal, send_samples, write_coefs
 from tb.runner import SIMULATORS, run
 
 #: run configurations: synthesis parameters and the run-time setup (rate, tones, window)
@@ -119,18 +119,8 @@ class TB:
             self.results.append((seq, vals))
 
     async def write_coefs(self, coefs):
-        dut = self.dut
-        for addr, word in tone.coef_writes(self.p, coefs):
-            await RisingEdge(dut.clk)
-            dut.cfg_coef_we.value = 1
-            dut.cfg_coef_addr.value = addr
-            dut.cfg_coef_data.value = word
-        await RisingEdge(dut.clk)
-        dut.cfg_coef_we.value = 0
-        dut.cfg_commit.value = 1
-        await RisingEdge(dut.clk)
-        dut.cfg_commit.value = 0
-        await self.edges(2)
+        await write_coefs(self.dut, self.p, coefs)
+        await self.edges(1)
 
     async def start(self, hop, k):
         self.dut.cfg_hop.value = hop

@@ -3,12 +3,10 @@ scenario samples from psdrx.scenario on the sample stream, configuration and res
 AXI4-Lite exactly as the ARM application does (coefficients, window, enable, wait for the
 interrupt, read SEQ then the set, clear IRQ_STATUS). Every result word read over the bus is
 compared with the bit-exact integer model (psdrx.hw.tone)."""
-import random
 
 import cocotb
 import numpy as np
 import pytest
-from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge, with_timeout
 
 from psdrx import regs as R
@@ -16,7 +14,7 @@ from psdrx import scenario
 from psdrx.hw import gold as G
 from psdrx.hw import tone
 from psdrx import design
-from tb.common.axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok
+from tb.common.axil import AxilBench, read_tone_set
 from tb.runner import PL, SIMULATORS, rtl, run
 
 # Gold path in its fast test configuration (n = 5, 8 samples per half chip)
@@ -32,33 +30,15 @@ def tone_params():
                              cfrac=CORE_PARAMS["TONE_CFRAC"])
 
 
-class TB:
+class TB(AxilBench):
     def __init__(self, dut, seed=1):
-        self.dut = dut
-        self.rng = random.Random(seed)
-        cocotb.start_soon(Clock(dut.clk, 10, unit="ns").start())
-        self.axil = quiet_master(dut)
+        super().__init__(dut, seed)
         dut.s_axis_tvalid.value = 0
         dut.s_axis_tdata.value = 0
         dut.adc_sat.value = 0
         dut.adc_ovf.value = 0
         dut.replay_addr_err.value = 0
         self.beats = 0
-
-    def set_pauses(self, p):
-        set_pauses(self.axil, self.rng, p)
-
-    async def reset(self):
-        self.dut.rst.value = 1
-        await ClockCycles(self.dut.clk, 5)
-        self.dut.rst.value = 0
-        await ClockCycles(self.dut.clk, 5)
-
-    async def wr(self, addr, value):
-        await write_ok(self.axil, addr, value)
-
-    async def rd(self, addr):
-        return await read_ok(self.axil, addr)
 
     async def feed(self, samples, gap=0):
         """Drive the (N, 4) int16 samples on s_axis, one beat per accepted cycle (+gap)."""

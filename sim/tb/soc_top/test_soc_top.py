@@ -3,19 +3,17 @@ through the replay test source, loaded over AXI4-Lite exactly as the ARM applica
 through the ADC pins driven by an ADC model clocked by the forwarded adc_clk0_out/adc_clk1_out.
 The tone results read over AXI (IRQ, SEQ first, then the set) are compared word for word with
 the bit-exact model psdrx.hw.tone fed with the same samples."""
-import random
 
 import cocotb
 import numpy as np
 import pytest
-from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, RisingEdge, with_timeout
 
 from psdrx import regs as R
 from psdrx import scenario
 from psdrx import design
 from psdrx.hw import tone
-from tb.common.axil import quiet_master, read_ok, read_tone_set, set_pauses, write_ok
+from tb.common.axil import AxilBench, read_tone_set
 from tb.runner import PL, SIMULATORS, rtl, run
 
 HOP, K = 40, 2               # 1000 ADC samples per hop, window of 2 hops
@@ -23,32 +21,15 @@ FREQS = (40e3, 50e3, 60e3, 80e3)
 IMPACT = ((1.0, -0.5), (-2.0, 1.0), (0.5, 2.5), (-1.5, -1.5))
 
 
-class TB:
+class TB(AxilBench):
     def __init__(self, dut, seed=1):
-        self.dut = dut
-        self.rng = random.Random(seed)
-        cocotb.start_soon(Clock(dut.clk, 10, unit="ns").start())
-        self.axil = quiet_master(dut)
+        # the first access 200 cycles after reset: the stretched reset (128 cycles) has ended
+        super().__init__(dut, seed, hold=10, settle=200)
         dut.adc_data.value = 0
         dut.adc_otr.value = 0
         self.p = tone.ToneHwParams()
         self.beats = []
         cocotb.start_soon(self.watch_reads())
-
-    def set_pauses(self, p):
-        set_pauses(self.axil, self.rng, p)
-
-    async def reset(self):
-        self.dut.rst.value = 1
-        await ClockCycles(self.dut.clk, 10)
-        self.dut.rst.value = 0
-        await ClockCycles(self.dut.clk, 200)      # stretched reset (128 cycles) has ended
-
-    async def wr(self, addr, value):
-        await write_ok(self.axil, addr, value)
-
-    async def rd(self, addr):
-        return await read_ok(self.axil, addr)
 
     async def watch_reads(self):
         """Fail with the address if a read returns an unresolved word."""

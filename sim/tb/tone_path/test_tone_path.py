@@ -17,7 +17,7 @@ from cocotb.triggers import ReadOnly, RisingEdge
 
 from psdrx.hw import tone
 from psdrx import design, plan
-from tb.common.tone_tb import assert_equal, send_samples
+from tb.common.tone_tb import assert_equal, send_samples, write_coefs
 from tb.runner import SIMULATORS, run
 
 
@@ -131,19 +131,7 @@ class TB:
         await self.cycles(2)
 
     async def write_coefs(self, coefs, commit=True):
-        dut = self.dut
-        for addr, word in tone.coef_writes(self.p, coefs):
-            await RisingEdge(dut.clk)
-            dut.cfg_coef_we.value = 1
-            dut.cfg_coef_addr.value = addr
-            dut.cfg_coef_data.value = word
-        await RisingEdge(dut.clk)
-        dut.cfg_coef_we.value = 0
-        if commit:
-            dut.cfg_commit.value = 1
-            await RisingEdge(dut.clk)
-            dut.cfg_commit.value = 0
-        await RisingEdge(dut.clk)
+        await write_coefs(self.dut, self.p, coefs, commit)
 
     async def wait_commit(self, limit=10000):
         """Wait until coef_pending is low (the last commit has been copied)."""
