@@ -404,6 +404,31 @@ static void cmp_field(const char *what, size_t i, yyjson_val *got, yyjson_val *e
         check(k, i, yyjson_get_num(g), yyjson_get_num(e));
 }
 
+/* The JSON lines of the file `path` against the golden array cli.<key>: as many lines, and
+ * in each the fields of the NULL-terminated list `fields` ("@name": an angle, compared
+ * modulo 360; "=name": a JSON value, equal as a whole; else cmp_field). */
+static void check_cli_lines(const char *what, const char *path, const char *key,
+                            const char *const *fields)
+{
+    lines_t got = read_lines(path);
+    yyjson_val *exp = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), key);
+    assert_int_equal(got.n, yyjson_arr_size(exp));
+    size_t i;
+    yyjson_val *e;
+    ARR_FOREACH(exp, i, e) {
+        yyjson_val *g = line_at(&got, i);
+        for (const char *const *f = fields; *f; f++) {
+            if (**f == '=') {
+                if (!yyjson_equals(yyjson_obj_get(g, *f + 1), yyjson_obj_get(e, *f + 1)))
+                    fail_msg("%s line %zu: %s differ", what, i, *f + 1);
+            } else {
+                cmp_field(what, i, g, e, *f + (**f == '@'), **f == '@');
+            }
+        }
+    }
+    free_lines(&got);
+}
+
 static void test_cli_bearing(void **state)
 {
     (void)state;
@@ -414,20 +439,9 @@ static void test_cli_bearing(void **state)
     assert_int_equal(run_cmd(cmd_bearing, "bearing", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", NULL),
                      0);
-    lines_t got = read_lines(out);
-    yyjson_val *exp = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "bearing_expected");
-    assert_int_equal(got.n, yyjson_arr_size(exp));
-    size_t i;
-    yyjson_val *e;
-    ARR_FOREACH(exp, i, e) {
-        yyjson_val *g = line_at(&got, i);
-        cmp_field("bearing", i, g, e, "t", 0);
-        cmp_field("bearing", i, g, e, "beacon", 0);
-        cmp_field("bearing", i, g, e, "bearing_deg", 1);
-        cmp_field("bearing", i, g, e, "method", 0);
-        cmp_field("bearing", i, g, e, "status", 0);
-    }
-    free_lines(&got);
+    static const char *const fields[] = {"t", "beacon", "@bearing_deg", "method", "status",
+                                         NULL};
+    check_cli_lines("bearing", out, "bearing_expected", fields);
     /* --strict: the bad lines make it exit 5; --method fd works without calibration */
     assert_int_equal(run_cmd(cmd_bearing, "bearing", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", "--strict", NULL),
@@ -435,8 +449,10 @@ static void test_cli_bearing(void **state)
     assert_int_equal(run_cmd(cmd_bearing, "bearing", "-c", cfg, "-m", "fd", "-i", in, "-o",
                              out, "-q", NULL),
                      0);
-    got = read_lines(out);
+    lines_t got = read_lines(out);
     yyjson_val *efd = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "bearing_expected_fd");
+    size_t i;
+    yyjson_val *e;
     ARR_FOREACH(efd, i, e) {
         yyjson_val *g = line_at(&got, i);
         if (strcmp(yyjson_get_str(yyjson_obj_get(g, "method")), "fd"))
@@ -458,37 +474,15 @@ static void test_cli_locate(void **state)
     assert_int_equal(run_cmd(cmd_locate, "locate", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", NULL),
                      0);
-    lines_t got = read_lines(out);
-    yyjson_val *exp = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "locate_expected");
-    assert_int_equal(got.n, yyjson_arr_size(exp));
-    size_t i;
-    yyjson_val *e;
-    ARR_FOREACH(exp, i, e) {
-        yyjson_val *g = line_at(&got, i);
-        cmp_field("locate", i, g, e, "t", 0);
-        cmp_field("locate", i, g, e, "x", 0);
-        cmp_field("locate", i, g, e, "y", 0);
-        cmp_field("locate", i, g, e, "heading_deg", 1);
-        cmp_field("locate", i, g, e, "status", 0);
-        if (!yyjson_equals(yyjson_obj_get(g, "outliers"), yyjson_obj_get(e, "outliers")))
-            fail_msg("locate line %zu: outliers differ", i);
-    }
-    free_lines(&got);
+    static const char *const fields[] = {"t", "x", "y", "@heading_deg", "status", "=outliers",
+                                         NULL};
+    check_cli_lines("locate", out, "locate_expected", fields);
     /* plain least squares (--no-robust) */
     assert_int_equal(run_cmd(cmd_locate, "locate", "--config", cfg, "--input", in,
                              "--output", out, "--quiet", "--no-robust", NULL),
                      0);
-    got = read_lines(out);
-    exp = yyjson_obj_get(yyjson_obj_get(g_root, "cli"), "locate_expected_plain");
-    assert_int_equal(got.n, yyjson_arr_size(exp));
-    ARR_FOREACH(exp, i, e) {
-        yyjson_val *g = line_at(&got, i);
-        cmp_field("locate --no-robust", i, g, e, "x", 0);
-        cmp_field("locate --no-robust", i, g, e, "y", 0);
-        cmp_field("locate --no-robust", i, g, e, "heading_deg", 1);
-        cmp_field("locate --no-robust", i, g, e, "status", 0);
-    }
-    free_lines(&got);
+    static const char *const plain[] = {"x", "y", "@heading_deg", "status", NULL};
+    check_cli_lines("locate --no-robust", out, "locate_expected_plain", plain);
 }
 
 static void test_cli_calibrate(void **state)
