@@ -16,6 +16,7 @@ model_report ``make model-report`` (Markdown + PNG in build/report/)
 design       tone-path coefficient designer, ``python -m psdrx.design CONFIG.json``
 golden       golden vectors of the C application, ``python -m psdrx.golden OUTDIR``
 hw           bit-exact integer models of the RTL blocks
+ccompile     C sources -> a shared library for ctypes, built on first use (stdlib only)
 bench        the benchmarks, ``python -m psdrx.bench.NAME`` (make bench-NAME)
 demo         the seed's experiments through the RTL co-simulation (make demo)
 pcpa         the 16-photodiode circular array

@@ -10,20 +10,18 @@ yyjson (already the application's JSON library) and needs no new dependency beyo
 system C compiler. Messages are handed over in batches (`handle_batch`), so one foreign call
 (which releases the GIL: the MQTT network thread keeps reading meanwhile) serves many.
 
-The library is built into build/native/ (``make site-native``, or on first use); its name
-carries a hash of the sources and flags. PSDRX_SITE_FUSION=python selects the reference.
+The library is built into build/native/ by psdrx.ccompile (``make site-native``, or on first
+use); its name carries a hash of the sources and flags. PSDRX_SITE_FUSION=python selects the reference.
 """
 
 import ctypes
-import hashlib
 import itertools
 import math
 import os
-import shutil
-import subprocess
-import tempfile
 from array import array
 from pathlib import Path
+
+from psdrx import ccompile
 
 from .fusion import COUNTERS, Fusion, RxState, loads_strict, CHI2_2DOF_999
 
@@ -31,57 +29,23 @@ HERE = Path(__file__).resolve().parent
 TOP = HERE.parents[1]
 SOURCE = TOP / "sw_site" / "native" / "fusion_core.c"
 # -ffp-contract=off: no fused multiply-adds, each product and sum rounded as in Python
-CFLAGS = ("-O2", "-std=c11", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math",
-          "-Wall", "-Wextra")
+CFLAGS = ("-O2", "-std=c11", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra")
+NativeError = ccompile.CompileError
 _lib = None
 
 
-class NativeError(RuntimeError):
-    pass
-
-
-def _build_root():
-    root = os.environ.get("PSDRX_BUILD")
-    return Path(root) if root else TOP / "build"
-
-
 def yyjson_dir():
-    return _build_root() / "third_party" / "yyjson" / "src"
-
-
-def lib_path():
-    h = hashlib.sha256(SOURCE.read_bytes())
-    y = yyjson_dir() / "yyjson.c"
-    if y.exists():
-        h.update(y.read_bytes())
-    h.update(" ".join(CFLAGS).encode())
-    return _build_root() / "native" / f"libpsdrx_fusion-{h.hexdigest()[:16]}.so"
+    return ccompile.build_root(TOP) / "third_party" / "yyjson" / "src"
 
 
 def build(verbose=False):
     """Compile the library if the one for the current sources is missing; its path."""
-    out = lib_path()
-    if out.exists():
-        return out
     y = yyjson_dir()
     if not (y / "yyjson.c").exists():
         raise NativeError(f"{y}/yyjson.c missing (the pinned yyjson source: scripts/setup.sh c)")
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        raise NativeError("no C compiler (cc/gcc) on PATH to build the fusion library")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    cmd = [cc, *CFLAGS, f"-I{y}", "-o", tmp, str(SOURCE), str(y / "yyjson.c"), "-lmosquitto",
-           "-lpthread", "-lm"]
-    if verbose:
-        print(" ".join(cmd))
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        os.unlink(tmp)
-        raise NativeError(f"building {out.name} failed ({' '.join(cmd)}):\n{r.stderr}")
-    os.replace(tmp, out)
-    return out
+    return ccompile.shared_library(ccompile.build_root(TOP) / "native", "psdrx_fusion",
+                                   [SOURCE, y / "yyjson.c"], (*CFLAGS, f"-I{y}"),
+                                   link=("-lmosquitto", "-lpthread", "-lm"), verbose=verbose)
 
 
 class TrackView(ctypes.Structure):

@@ -9,68 +9,36 @@ system gcc is already a dependency (sw_arm), ctypes is in the standard library, 
 kernel is 60 lines; numba would add two large wheels (numba, llvmlite) pinned to the numpy
 version and a JIT compile in every pytest worker.
 
-The library's file name carries a hash of the C sources and the flags, so an edited source
-is never served by a stale library; it is written to a temporary name and renamed, so
-parallel test workers may build it at the same time.  PSDRX_NATIVE=0 selects the numpy
+psdrx.ccompile builds it (a file name with a hash of the sources and flags, an atomic
+rename for parallel test workers).  PSDRX_NATIVE=0 selects the numpy
 reference loops instead (the tests compare both).
 """
 
 import ctypes
-import hashlib
 import os
-import shutil
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from psdrx import ccompile
+
 HERE = Path(__file__).resolve().parent
 SOURCES = ("iir_bank.c",)
-CFLAGS = ("-O2", "-std=c11", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
+CFLAGS = ("-O2", "-std=c11", "-Wall", "-Wextra", "-Werror")
+NativeError = ccompile.CompileError
 _lib = None
-_error = None
-
-
-class NativeError(RuntimeError):
-    pass
 
 
 def build_dir() -> Path:
     """build/native of the repository (PSDRX_BUILD overrides build/)."""
-    root = os.environ.get("PSDRX_BUILD")
-    return (Path(root) if root else HERE.parents[2] / "build") / "native"
-
-
-def lib_path() -> Path:
-    h = hashlib.sha256()
-    for s in SOURCES:
-        h.update((HERE / s).read_bytes())
-    h.update(" ".join(CFLAGS).encode())
-    return build_dir() / f"libpsdrx_hw-{h.hexdigest()[:16]}.so"
+    return ccompile.build_root(HERE.parents[2]) / "native"
 
 
 def build(verbose: bool = False) -> Path:
     """Compile the kernels if the library for the current sources is missing; its path."""
-    out = lib_path()
-    if out.exists():
-        return out
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        raise NativeError("no C compiler (cc/gcc) on PATH to build the model kernels")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    cmd = [cc, *CFLAGS, "-o", tmp, *[str(HERE / s) for s in SOURCES]]
-    if verbose:
-        print(" ".join(cmd))
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        os.unlink(tmp)
-        raise NativeError(f"building {out.name} failed ({' '.join(cmd)}):\n{r.stderr}")
-    os.replace(tmp, out)
-    return out
+    return ccompile.shared_library(build_dir(), "psdrx_hw", [HERE / s for s in SOURCES], CFLAGS,
+                                   verbose=verbose)
 
 
 def lib():
