@@ -730,6 +730,35 @@ def _c_dims_macro(reg: Reg, prefix):
     return f"#define {prefix}{reg.name}_OFFSET({', '.join(args)}) ({' + '.join(terms)})"
 
 
+def _dim_consts(r: Reg):
+    """(suffix, value, hex width or None) of an array register's COUNT / STRIDE constants,
+    outermost dimension first (no digit), then COUNT1 / STRIDE1, ..."""
+    for d, (c, s) in enumerate(r.dims):
+        sfx = "" if d == 0 else str(d)
+        yield f"COUNT{sfx}", c, None
+        yield f"STRIDE{sfx}", s, ""
+
+
+def _field_consts(r: Reg):
+    """(suffix, value, hex width or None) of every field's SHIFT / WIDTH / MASK."""
+    for f in r.fields:
+        yield f"{f.name}_SHIFT", f.lsb, None
+        yield f"{f.name}_WIDTH", f.width, None
+        yield f"{f.name}_MASK", f.mask, "08"
+
+
+def _ext_consts(externals):
+    """(name, value, hex width) of every external block's BASE / SIZE."""
+    for e in externals:
+        yield f"{e.name}_BASE", e.base, "04"
+        yield f"{e.name}_SIZE", e.size, ""
+
+
+def _literal(value, hexw, suffix=""):
+    """A constant as C (suffix "u") or Python writes it: decimal, or hex padded to hexw."""
+    return (f"{value}" if hexw is None else f"0x{value:{hexw}X}") + suffix
+
+
 def gen_c(regs, externals):
     L = []
     w = L.append
@@ -751,28 +780,22 @@ def gen_c(regs, externals):
         w(f"/* {r.name}: {r.title} */")
         if r.dims:
             w(_c_dims_macro(r, "PSDRX_"))
-            for d, (c, s) in enumerate(r.dims):
-                sfx = "" if d == 0 else str(d)
-                w(f"#define PSDRX_{r.name}_COUNT{sfx} {c}u")
-                w(f"#define PSDRX_{r.name}_STRIDE{sfx} 0x{s:X}u")
+            for sfx, v, hexw in _dim_consts(r):
+                w(f"#define PSDRX_{r.name}_{sfx} {_literal(v, hexw, 'u')}")
         else:
             w(f"#define PSDRX_{r.name}_OFFSET 0x{r.addr:04X}u")
         if not r.ext:
             w(f"#define PSDRX_{r.name}_RESET 0x{r.reset:08X}u")
-        for f in r.fields:
-            p = f"PSDRX_{r.name}_{f.name}"
-            w(f"#define {p}_SHIFT {f.lsb}u")
-            w(f"#define {p}_WIDTH {f.width}u")
-            w(f"#define {p}_MASK 0x{f.mask:08X}u")
+        for sfx, v, hexw in _field_consts(r):
+            w(f"#define PSDRX_{r.name}_{sfx} {_literal(v, hexw, 'u')}")
         w("")
     magic = next(r for r in regs if r.name == "MAGIC").reset
     ver = next(r for r in regs if r.name == "VERSION")
     w(f"#define PSDRX_MAGIC_VALUE 0x{magic:08X}u")
     w(f"#define PSDRX_VERSION_MAJOR {next(f.reset for f in ver.fields if f.name == 'MAJOR')}u")
     w(f"#define PSDRX_VERSION_MINOR {next(f.reset for f in ver.fields if f.name == 'MINOR')}u")
-    for e in externals:
-        w(f"#define PSDRX_{e.name}_BASE 0x{e.base:04X}u")
-        w(f"#define PSDRX_{e.name}_SIZE 0x{e.size:X}u")
+    for name, v, hexw in _ext_consts(externals):
+        w(f"#define PSDRX_{name} {_literal(v, hexw, 'u')}")
     w("")
     w("#endif /* PSDRX_REGS_H */")
     return "\n".join(L) + "\n"
@@ -797,19 +820,12 @@ def gen_py(regs, externals):
     w("")
     for r in regs:
         w(f"{r.name} = 0x{r.addr:04X}")
-        for d, (c, s) in enumerate(r.dims):
-            sfx = "" if d == 0 else str(d)
-            w(f"{r.name}_COUNT{sfx} = {c}")
-            w(f"{r.name}_STRIDE{sfx} = 0x{s:X}")
-        for f in r.fields:
-            w(f"{r.name}_{f.name}_SHIFT = {f.lsb}")
-            w(f"{r.name}_{f.name}_WIDTH = {f.width}")
-            w(f"{r.name}_{f.name}_MASK = 0x{f.mask:08X}")
+        for sfx, v, hexw in (*_dim_consts(r), *_field_consts(r)):
+            w(f"{r.name}_{sfx} = {_literal(v, hexw)}")
     magic = next(r for r in regs if r.name == "MAGIC").reset
     w(f"MAGIC_VALUE = 0x{magic:08X}")
-    for e in externals:
-        w(f"{e.name}_BASE = 0x{e.base:04X}")
-        w(f"{e.name}_SIZE = 0x{e.size:X}")
+    for name, v, hexw in _ext_consts(externals):
+        w(f"{name} = {_literal(v, hexw)}")
     w("")
     w("REGISTERS = {")
     for r in regs:
