@@ -523,6 +523,18 @@ def canonical(db, features):
     return out
 
 
+def feature_bits(db, f):
+    """The (frame, word, bit, value) bits of the feature TILE.NAME or TILE.NAME[ADDR]; a name
+    that ends in [N] but is one database entry as written is looked up whole."""
+    tile, _, feat = f.partition(".")
+    m = re.match(r"^(.*)\[(\d+)\]$", feat)
+    name, addr = (m.group(1), int(m.group(2))) if m else (feat, None)
+    try:
+        return db.tile_bits(tile, name, addr)
+    except XrayError:
+        return db.tile_bits(tile, feat, None)
+
+
 def check(db, fasm_path, bits_path):
     """-> list of problems (empty: the bitstream holds exactly the FASM's features)."""
     feats = read_fasm(fasm_path)
@@ -536,26 +548,14 @@ def check(db, fasm_path, bits_path):
     # a FASM feature is in the bitstream when its bits are (the dump may name a feature
     # whose set bits are a subset of another's by the larger one only)
     for f in sorted(want - found):
-        tile, _, feat = f.partition(".")
-        m = re.match(r"^(.*)\[(\d+)\]$", feat)
-        name, addr = (m.group(1), int(m.group(2))) if m else (feat, None)
-        try:
-            tb = db.tile_bits(tile, name, addr)
-        except XrayError:
-            tb = db.tile_bits(tile, feat, None)
+        tb = feature_bits(db, f)
         if not all(((fr, w, b) in have_bits) == v for fr, w, b, v in tb):
             problems.append(f"feature in the FASM, not in the bitstream: {f}")
     extra = found - want
     # a dumped feature outside the FASM is acceptable only if its bits are all bits that
     # the FASM's own features set (two database names for one encoding)
     for f in sorted(extra):
-        tile, _, feat = f.partition(".")
-        m = re.match(r"^(.*)\[(\d+)\]$", feat)
-        name, addr = (m.group(1), int(m.group(2))) if m else (feat, None)
-        try:
-            tb = db.tile_bits(tile, name, addr)
-        except XrayError:
-            tb = db.tile_bits(tile, feat, None)
+        tb = feature_bits(db, f)
         sb = {(fr, w, b) for fr, w, b, v in tb if v}
         if not sb <= want_bits:
             problems.append(f"feature in the bitstream, not in the FASM: {f}")

@@ -294,33 +294,26 @@ private:
     bool irq_prev_ = false;
 };
 
-bool read_full(int fd, void* buf, size_t len) {
-    auto* p = static_cast<uint8_t*>(buf);
+// all `len` bytes through read(2) or write(2), resumed after EINTR and short transfers;
+// false on an error or an end of file
+template <typename Byte, typename Io>
+bool transfer_full(int fd, Byte* p, size_t len, Io io) {
     while (len) {
-        ssize_t r = ::read(fd, p, len);
-        if (r == 0) return false;
-        if (r < 0) {
-            if (errno == EINTR) continue;
-            return false;
-        }
+        ssize_t r = io(fd, p, len);
+        if (r < 0 && errno == EINTR) continue;
+        if (r <= 0) return false;
         p += r;
         len -= size_t(r);
     }
     return true;
 }
 
+bool read_full(int fd, void* buf, size_t len) {
+    return transfer_full(fd, static_cast<uint8_t*>(buf), len, ::read);
+}
+
 bool write_full(int fd, const void* buf, size_t len) {
-    auto* p = static_cast<const uint8_t*>(buf);
-    while (len) {
-        ssize_t r = ::write(fd, p, len);
-        if (r < 0) {
-            if (errno == EINTR) continue;
-            return false;
-        }
-        p += r;
-        len -= size_t(r);
-    }
-    return true;
+    return transfer_full(fd, static_cast<const uint8_t*>(buf), len, ::write);
 }
 
 void usage(FILE* f) {
