@@ -544,7 +544,8 @@ int cmd_probe(int argc, char **argv)
         uint32_t off;
     } regs[] = {{"magic", PSDRX_MAGIC_OFFSET}, {"version", PSDRX_VERSION_OFFSET},
                 {"caps0", PSDRX_CAPS0_OFFSET}, {"caps1", PSDRX_CAPS1_OFFSET},
-                {"caps2", PSDRX_CAPS2_OFFSET}, {"ctrl", PSDRX_CTRL_OFFSET},
+                {"caps2", PSDRX_CAPS2_OFFSET}, {"caps3", PSDRX_CAPS3_OFFSET},
+                {"ctrl", PSDRX_CTRL_OFFSET},
                 {"status", PSDRX_STATUS_OFFSET}, {"flags", PSDRX_FLAGS_OFFSET}};
     printf("{\"device\": ");
     print_json_string(stdout, spec);

@@ -142,14 +142,16 @@ def check_options(exe, tmp, cfg):
 
 
 def replay_trace(path, extra=""):
+    # the reads of the open (MAGIC, VERSION), then probe's, with these values (others 0)
     regs = [(0x0000, 0x50534452), (0x0004, 0x00010000)]
-    probe = [0x0000, 0x0004, 0x000c, 0x0010, 0x0014, 0x0020, 0x0024, 0x0030]
+    value = {**dict(regs), 0x0018: 0x000a0064}
+    probe = [0x0000, 0x0004, 0x000c, 0x0010, 0x0014, 0x0018, 0x0020, 0x0024, 0x0030]
     with open(path, "w") as f:
         f.write("# psdrx register trace v1\n" + extra)
         for a, v in regs:
             f.write(f"R 0x{a:04x} 0x{v:08x}\n")
         for a in probe:
-            f.write(f"R 0x{a:04x} 0x{dict(regs).get(a, 0):08x}\n")
+            f.write(f"R 0x{a:04x} 0x{value.get(a, 0):08x}\n")
 
 
 def check_probe_and_replay(exe, tmp):
@@ -165,6 +167,8 @@ def check_probe_and_replay(exe, tmp):
         raise Fail(f"probe prints invalid JSON: {out!r}")
     if d["device"] != "replay:" + name or d["magic"] != "0x50534452":
         raise Fail(f"probe: device {d['device']!r}")
+    if d.get("caps3") != "0x000a0064":
+        raise Fail(f"probe: caps3 {d.get('caps3')!r}, the trace has 0x000a0064")
     # a replay line over 255 characters is an error naming the line, not split in two
     long_t = os.path.join(tmp, "long.txt")
     replay_trace(long_t, "#" + "x" * 300 + "\n")
