@@ -1,5 +1,5 @@
 """Shared libraries built from C sources on first use, for ctypes (standard library only, so
-that psdrx-site can use it without the model's dependencies).
+that psdrx-site uses it without importing the model).
 
 The file name carries a hash of every input (sources, headers or other files that change the
 result, and the compiler flags), so an edited source is never served by a stale library; the
