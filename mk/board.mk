@@ -31,8 +31,9 @@ board-stop: ## stop the emulated board started by make board-sim
 board-ssh: ## log in to the emulated board started by make board-sim
 	@bash $(BOARD_SCRIPTS)/board.sh ssh $(BOARD_DIR)
 
-test-board: board-image $(COSIM_BIN) sw-arm sw-host ## boot the emulated board, make deploy-app onto it, run the co-simulated chain through its systemd unit
-	BOARD_CACHE=$(BOARD_CACHE) $(PY) -m pytest -q -p no:cacheprovider sim/cosim/test_board_image.py sim/cosim/test_board.py
+test-board: board-image $(COSIM_BIN) sw-arm sw-host sw-arm-mqtt ## boot the emulated board, make deploy-app onto it, run the co-simulated chain through its systemd unit (UDP and MQTT out)
+	BOARD_CACHE=$(BOARD_CACHE) PYTHONPATH=$(TOP)/sw_site:$(TOP)/sim $(PY) -m pytest -q -p no:cacheprovider \
+	  sim/cosim/test_board_image.py sim/cosim/test_board.py
 
 test-board-short: $(SETUP) ## the board's image inputs without building or booting it: kernel fragment resolves, device tree, board.sh errors
 	BOARD_CACHE=$(BOARD_CACHE) $(PY) -m pytest -q -p no:cacheprovider sim/cosim/test_board_image.py

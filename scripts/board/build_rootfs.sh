@@ -12,7 +12,9 @@ out=${1:?usage: build_rootfs.sh OUT_DIR SSH_PUBKEY}
 pubkey=${2:?usage: build_rootfs.sh OUT_DIR SSH_PUBKEY}
 suite=bookworm
 size=1G
-pkgs=systemd,systemd-sysv,udev,dbus,openssh-server,iproute2,procps,kmod,less
+# libmosquitto1, liblapacke: the shared libraries of the MQTT build of psdrx (make sw-arm-mqtt,
+# linked dynamically: Debian has no static libmosquitto)
+pkgs=systemd,systemd-sysv,udev,dbus,openssh-server,iproute2,procps,kmod,less,libmosquitto1,liblapacke
 key=$( { echo "$suite $size $pkgs"; cat "$0" "$pubkey"; } | sha256sum | cut -c1-16)
 if [ -f "$out/.stamp-$key" ] && [ -f "$out/rootfs.img.gz" ]; then
   echo "[board] rootfs: cached ($out/rootfs.img.gz)"

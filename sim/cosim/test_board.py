@@ -6,7 +6,8 @@ free loopback port. The guest is on QEMU's user-mode network and reaches the hos
 as 10.0.2.2, where this test runs, on ports chosen free:
   - the Verilator co-simulation server of psdrx_top (`psdrx_cosim --tcp`), fed with the
     samples of a short scenario;
-  - a UDP listener that collects the positions the guest sends.
+  - a UDP listener that collects the positions the guest sends;
+  - for the MQTT test, a Mosquitto broker (psdrx_site.broker) and a subscriber.
 `make deploy-app` installs the ARM build onto the board exactly as onto a MicroZed whose PL is
 configured at boot (the same deploy.sh, units and files; no bitstream, no overlay), and the
 deployed psdrx.service runs `psdrx run --device sock:tcp:10.0.2.2:PORT --udp 10.0.2.2:PORT`
@@ -25,7 +26,12 @@ deployed psdrx.service runs `psdrx run --device sock:tcp:10.0.2.2:PORT --udp 10.
   6. an upgrade over a running install (the service restarted onto the new files, the
      board's /etc/default/psdrx kept, and the upgraded service runs the chain again to the
      same positions);
-  7. an uninstall that leaves nothing of psdrx behind and every directory as it was.
+  7. a deploy with the config the project ships, unchanged: `ok` positions near the truth
+     for the agents it names on short_tone's bands, `no_signal` on the others (as in the
+     co-simulation, sim/cosim/test_cosim.py);
+  8. the MQTT build deployed onto the board, its positions published out of the guest to a
+     Mosquitto broker on the host: the UDP lines, message for set, with their covariance;
+  9. an uninstall that leaves nothing of psdrx behind and every directory as it was.
 """
 
 import json
@@ -39,13 +45,15 @@ from pathlib import Path
 
 import pytest
 
-from psdrx.demo import modelchain, rtlchain as cosim, scenarios
+from psdrx.demo import evaluate, modelchain, rtlchain as cosim, scenarios
 
 TOP = Path(__file__).resolve().parents[2]
 BOARD = Path(os.environ.get("PSDRX_BOARD_DIR", TOP / "build" / "board"))
 SERVER = Path(os.environ.get("PSDRX_COSIM", TOP / "build" / "cosim" / "psdrx_cosim"))
 OUT = TOP / "build" / "board-test"
 BOARD_SH = TOP / "scripts" / "board" / "board.sh"
+SHIPPED = TOP / "sw_arm" / "deploy" / "config.example.json"
+ARM_MQTT = TOP / "build" / "arm-mqtt" / "psdrx"
 GUEST_HOST = "10.0.2.2"  # the host's loopback as the guest sees it (QEMU user network)
 # directories of the board's root file system that exist before the deploy: owner and mode
 # must be the same after it (and after the uninstall)
@@ -272,11 +280,15 @@ def _point_at_host(board, ports):
 
 def _run_on_board(board, ports, out, start=True, timeout_s=1200):
     """One run of the deployed unit against a fresh server on the record in `out`: the
-    positions received over UDP."""
+    positions received over UDP. start: True, `systemctl start` once the server listens; a
+    function, called then instead (a deploy that restarts the unit); False, the unit is
+    already restarting on its own."""
     srv = Server(out, ports["cosim"])
     try:
         ports["udp"].take()
-        if start:
+        if callable(start):
+            start()
+        elif start:
             board.ssh("systemctl reset-failed psdrx.service; systemctl start psdrx.service")
         board.wait_state(("inactive", "failed"), timeout_s)
         rc = srv.wait(60)
@@ -417,6 +429,96 @@ def test_upgrade_over_a_running_install(inputs, chain, board, ports):
     assert board.show("Result") == "success", board.journal()[-3000:]
     assert (up / "beats.bin").read_bytes() == host_beats
     assert _no_wall(got) == _no_wall(host)
+
+
+def test_shipped_config_gives_positions_on_the_board(inputs, chain, board, ports):
+    """A new user's first run: the deploy with the config it ships
+    (sw_arm/deploy/config.example.json, unchanged), the service on short_tone's samples: the
+    positions the co-simulation gives with that config (evaluate.shipped_config_problems:
+    agents 2 and 4 ok near the truth, 1 and 3 no_signal)."""
+    out, _, _ = inputs
+    sh = OUT / "shipped"
+    shutil.rmtree(sh, ignore_errors=True)
+    shutil.copytree(out, sh, ignore=shutil.ignore_patterns("beats.bin", "*.log", "*.jsonl"))
+    logs = []
+    # no unit left restarting against the port the new server takes
+    board.ssh("systemctl stop psdrx.service; systemctl reset-failed psdrx.service")
+    got = _run_on_board(board, ports, sh,
+                        start=lambda: logs.append(board.make("deploy-app", config=SHIPPED)))
+    assert "files verified on the target" in logs[0], logs[0]
+    assert board.ssh("cat /etc/psdrx/config.json").stdout == SHIPPED.read_text()
+    assert board.show("Result") == "success", board.journal()[-3000:]
+    problems = evaluate.shipped_config_problems(sh, got)
+    assert not problems, problems
+
+
+def test_positions_over_mqtt_out_of_the_board(inputs, chain, board, ports):
+    """The MQTT build (make sw-arm-mqtt: libmosquitto1 and liblapacke on the board) deployed
+    with --binary, its unit publishing to a Mosquitto broker on the host (password login,
+    the password in a file readable by the service's group) beside the UDP lines: one
+    positions message per result set carrying exactly the UDP lines with their covariance,
+    the retained status online then offline, nothing dropped."""
+    import paho.mqtt.client as mqtt
+    from psdrx_site.broker import Broker
+
+    out, _, _ = inputs
+    mq = OUT / "mqtt"
+    shutil.rmtree(mq, ignore_errors=True)
+    shutil.copytree(out, mq, ignore=shutil.ignore_patterns("beats.bin", "*.log", "*.jsonl"))
+    # a stated amplitude noise (output.amp_sigma): each position carries its covariance
+    cfg = json.loads((out / "config.json").read_text())
+    cfg.setdefault("output", {})["amp_sigma"] = 50.0
+    (mq / "config.json").write_text(json.dumps(cfg, indent=2) + "\n")
+    users = {"board": "board-secret-1", "viewer": "viewer-secret-2"}
+    broker = Broker(users, workdir=str(mq / "broker")).start()
+    msgs, lock = [], threading.Lock()
+
+    def on_message(c, u, m):
+        with lock:
+            msgs.append((m.topic, json.loads(m.payload), m.retain))
+
+    sub = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2)
+    sub.username_pw_set("viewer", users["viewer"])
+    sub.on_message = on_message
+    sub.on_connect = lambda c, *a: c.subscribe("psdrx/#", 1)
+    sub.connect("127.0.0.1", broker.port)
+    sub.loop_start()
+    try:
+        board.ssh("systemctl stop psdrx.service; systemctl reset-failed psdrx.service; "
+                  "install -m 0640 -g psdrx /dev/null "
+                  "/etc/psdrx/mqtt.pw && echo board-secret-1 > /etc/psdrx/mqtt.pw; "
+                  "cat > /etc/default/psdrx <<'EOF'\n"
+                  f"PSDRX_DEVICE=sock:tcp:{GUEST_HOST}:{ports['cosim']}\n"
+                  f"PSDRX_OUTPUT=\"--output none --udp {GUEST_HOST}:{ports['udp'].port} "
+                  f"--mqtt mqtt://{GUEST_HOST}:{broker.port}/ --mqtt-user board "
+                  "--mqtt-password-file /etc/psdrx/mqtt.pw --receiver-id board\"\n"
+                  "EOF\n")
+        got = _run_on_board(board, ports, mq, start=lambda: board.make(
+            "deploy-app", config=mq / "config.json", args=["--binary", str(ARM_MQTT)]))
+        assert board.show("Result") == "success", board.journal()[-3000:]
+        j = board.journal()
+        time.sleep(1.0)  # the last messages through the broker
+        with lock:
+            pos = [m for t, m, _ in msgs if t == "psdrx/board/positions"]
+            st = [m for t, m, _ in msgs if t == "psdrx/board/status"]
+    finally:
+        sub.loop_stop()
+        sub.disconnect()
+        broker.stop()
+        board.ssh("rm -f /etc/psdrx/mqtt.pw", check=False)
+    assert got and all(g["status"] == "ok" for g in got), got[:3]
+    nsets = len({g["set"] for g in got})
+    assert f"MQTT: {nsets} sets published, 0 dropped" in j, j[-3000:]
+    assert len(pos) == nsets, f"{len(pos)} positions messages for {nsets} result sets"
+    lines = iter(got)
+    for m in pos:
+        assert m["receiver"] == "board"
+        for p in m["positions"]:
+            cov = p.pop("cov")
+            assert len(cov) == 6 and cov[0] > 0 and cov[3] > 0
+            assert p == next(lines), "the MQTT positions are the UDP lines, word for word"
+    assert next(lines, None) is None
+    assert st[0]["state"] == "online" and st[-1]["state"] == "offline", st
 
 
 def test_uninstall_leaves_nothing(deployed, board, ports):

@@ -170,7 +170,8 @@ def test_shipped_config_gives_positions():
     """The config `make deploy` installs, unchanged, against the RTL: short_tone's agents on
     50 and 80 kHz (bands 1 and 3 of the default plan: agents 2 and 4 of the shipped config) get
     `ok` positions near the truth on every line; bands 0 and 2, where nobody emits, get
-    `no_signal`. The PL starts from reset, so the band-pass words must come from the config."""
+    `no_signal` (evaluate.shipped_config_problems). The PL starts from reset, so the band-pass
+    words must come from the config."""
     if not SERVER.is_file():
         raise FileNotFoundError(f"{SERVER} missing: run `make cosim-build`")
     preset = scenarios.get("short_tone")
@@ -180,18 +181,8 @@ def test_shipped_config_gives_positions():
     # positions written by `psdrx run` itself, as the installed service does
     rtlchain.run_chain(out, SERVER, "host", raw=False)
     pos = _lines(out / "positions.jsonl")
-    status = {a: [p["status"] for p in pos if p["agent"] == a] for a in (1, 2, 3, 4)}
-    assert status[2] and status[2] == ["ok"] * len(status[2]), status[2]
-    assert status[4] and status[4] == ["ok"] * len(status[4]), status[4]
-    assert status[1] == status[3] == ["no_signal"] * len(status[2]), (status[1], status[3])
-    # the shipped plane is z = 2.5 m, the scenario's is tilted by 4 degrees and the simulated
-    # TIA gains are not calibrated in the shipped file: positions within 1 % of the range
-    truth = evaluate.load_truth(out)
-    for agent, k in ((2, 0), (4, 1)):
-        true_mm = truth.pos[k].mean(axis=0)
-        est = np.array([[p["x"], p["y"], p["z"]] for p in pos if p["agent"] == agent])
-        err = np.linalg.norm(est - true_mm, axis=1)
-        assert err.max() < 25.0, f"agent {agent}: max {err.max():.1f} mm from {true_mm}"
+    problems = evaluate.shipped_config_problems(out, pos)
+    assert not problems, problems
 
 
 def test_shipped_config_coefs_are_the_designers():

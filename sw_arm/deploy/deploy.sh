@@ -150,5 +150,13 @@ fi
   systemctl enable psdrx-fpga.service psdrx.service;
   systemctl reset-failed psdrx.service || true;
   systemctl restart psdrx-fpga.service; systemctl restart psdrx.service;
-  sleep 1; systemctl --no-pager --lines=5 status psdrx.service"
-echo "deploy: psdrx is running on $board (journalctl -u psdrx)"
+  sleep 1; systemctl --no-pager --lines=5 status psdrx.service || true"
+# the files are in place and the service is started: a service that cannot reach its PL yet
+# is restarted by systemd (bounded, docs/deploy.md); say which state it is in, the deploy
+# itself succeeded
+if "${ssh_cmd[@]}" "systemctl is-active --quiet psdrx.service"; then
+    echo "deploy: psdrx is running on $board (journalctl -u psdrx)"
+else
+    echo "deploy: installed on $board; psdrx.service is not running yet (systemd restarts it;" \
+         "journalctl -u psdrx says why)"
+fi

@@ -57,6 +57,34 @@ def load_truth(out_dir):
     return Truth(t, pos, amp, fov, float(z["sigma_lsb"]))
 
 
+def shipped_config_problems(out_dir, positions, max_err_mm=25.0):
+    """What is wrong with the positions of the short_tone scenario (written to out_dir) run
+    through the config the deploy installs, unchanged (sw_arm/deploy/config.example.json);
+    empty when all is as expected: its agents 2 and 4 (bands 1 and 3 of the default plan,
+    where short_tone's two agents emit at 50 and 80 kHz) are `ok` on every line and within
+    max_err_mm of the truth (the shipped plane is z = 2.5 m where the scenario's is tilted by
+    4 degrees, and the shipped TIA gains are not calibrated: 1 % of the range), agents 1 and 3
+    (bands 0 and 2, nobody emits there) are `no_signal` on as many lines."""
+    problems = []
+    status = {a: [p["status"] for p in positions if p["agent"] == a] for a in (1, 2, 3, 4)}
+    for a in (2, 4):
+        if not status[a] or status[a] != ["ok"] * len(status[a]):
+            problems.append(f"agent {a}: statuses {status[a]}, all ok expected")
+    for a in (1, 3):
+        if status[a] != ["no_signal"] * len(status[2]):
+            problems.append(f"agent {a}: statuses {status[a]}, {len(status[2])} no_signal "
+                            "expected")
+    truth = load_truth(out_dir)
+    for agent, k in ((2, 0), (4, 1)):
+        true_mm = truth.pos[k].mean(axis=0)
+        est = np.array([[p["x"], p["y"], p["z"]] for p in positions
+                        if p["agent"] == agent and p["status"] == "ok"]).reshape(-1, 3)
+        err = np.linalg.norm(est - true_mm, axis=1)
+        if err.size and err.max() >= max_err_mm:
+            problems.append(f"agent {agent}: {err.max():.1f} mm from the truth {true_mm}")
+    return problems
+
+
 def evaluate(out_dir, preset):
     """Per result line: estimate, truth (mean over its window), 3-D error, CRLB (rms 3-D bound
     for the window's true amplitudes). Returns dict(rows=[...], k0, cfg)."""
