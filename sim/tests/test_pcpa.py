@@ -128,6 +128,45 @@ def test_batch_forms_match_scalar(cal):
         assert abs(array.wrap_deg(fdc[i] - E.bearing_fd(psi[i], cal)["bearing_deg"])) < 1e-9
 
 
+@pytest.mark.parametrize("k", [-1000, -600, 600, 1000])
+def test_estimators_scale_by_powers_of_two_exactly(cal, k):
+    """Psi and Psi * 2**k (every value normal) give the same bearing bit for bit, s1 and lambda
+    scaled exactly: the estimators are homogeneous and work at unit scale."""
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        psi = np.abs(rng.standard_normal(16)) * rng.uniform(0.1, 10)
+        sc = np.ldexp(psi, k)
+        for c in (None, cal):
+            a, b = E.bearing_fd(psi, c), E.bearing_fd(sc, c)
+            assert a["bearing_deg"] == b["bearing_deg"] and a["quality"] == b["quality"]
+            kk = k if c is None else 2 * k
+            with np.errstate(over="ignore"):   # w = Psi |Psi| of 2**1000: S_1 is inf
+                assert b["s1_re"] == np.ldexp(a["s1_re"], kk)
+                assert b["s1_im"] == np.ldexp(a["s1_im"], kk)
+        a, b = E.bearing_ls(psi, cal), E.bearing_ls(sc, cal)
+        assert a["bearing_deg"] == b["bearing_deg"] and a["residual"] == b["residual"]
+        assert b["lambda"] == np.ldexp(a["lambda"], -k)
+        batch = np.stack([psi, sc])
+        assert E.bearing_fd_batch(batch)[0] == E.bearing_fd_batch(batch)[1]
+        assert E.bearing_ls_batch(batch, cal)[0] == E.bearing_ls_batch(batch, cal)[1]
+
+
+def test_subnormal_measurements_keep_their_shape(cal):
+    """A measurement of subnormal values has the bearing of its (quantised) shape at unit
+    scale, not the angle the underflowed sums would give (one channel of 5e-324 lies at
+    that channel's angle, a one-channel shift moves it by 360/N)."""
+    one = np.zeros(16)
+    one[15] = 5e-324
+    assert E.bearing_fd(one)["bearing_deg"] == pytest.approx(-22.5, abs=1e-9)
+    assert E.bearing_fd(np.roll(one, 1))["bearing_deg"] == pytest.approx(0.0, abs=1e-9)
+    rng = np.random.default_rng(6)
+    psi = np.ldexp(np.abs(rng.standard_normal(16)) + 1.0, -1060)   # 10 to 11 bits each
+    shape = np.ldexp(psi, 1060)                                     # exact
+    for c in (None, cal):
+        assert E.bearing_fd(psi, c)["bearing_deg"] == E.bearing_fd(shape, c)["bearing_deg"]
+    assert E.bearing_ls(psi, cal)["bearing_deg"] == E.bearing_ls(shape, cal)["bearing_deg"]
+
+
 def test_calibrated_fd_removes_the_pattern_bias(arr, cal):
     """Noise-free, the seed's FD is biased by the channel pattern's harmonics and the
     per-channel differences (> 1 deg here); the calibrated FD follows the truth to the

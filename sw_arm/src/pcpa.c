@@ -80,6 +80,22 @@ psdrx_pcpa_status psdrx_pcpa_fd_tw_init(psdrx_pcpa_fd_tw *tw, size_t n)
     return PSDRX_PCPA_OK;
 }
 
+/* psi scaled by 2^-e into out, e the exponent that puts max |psi| in [0.5, 1) (0 for psi = 0):
+ * both estimators are homogeneous in psi and a power-of-two scaling is exact, so a measurement
+ * in the normal range gives the same bits and a subnormal or near-overflow one the bearing of
+ * its shape (numpy _unit_scale) */
+static int unit_scale(size_t n, const double *psi, double *out)
+{
+    double m = 0.0;
+    for (size_t k = 0; k < n; k++)
+        m = fmax(m, fabs(psi[k]));
+    int e = 0;
+    (void)frexp(m, &e);
+    for (size_t k = 0; k < n; k++)
+        out[k] = ldexp(psi[k], -e);
+    return e;
+}
+
 /* first harmonic of w: angle [deg] (and s1_re, s1_im, quality into out if not NULL);
  * E_NO_SIGNAL as the numpy reference */
 static psdrx_pcpa_status fd_core(const psdrx_pcpa_fd_tw *tw, const double *w,
@@ -110,10 +126,14 @@ psdrx_pcpa_status psdrx_pcpa_bearing_fd_tw(const psdrx_pcpa_fd_tw *tw, const dou
 {
     if (!tw || !psi || !out || tw->n < 3 || tw->n > PSDRX_PCPA_MAX_CH || !all_finite(tw->n, psi))
         return PSDRX_PCPA_E_INPUT;
-    double b;
-    psdrx_pcpa_status st = fd_core(tw, psi, out, &b);
-    if (st == PSDRX_PCPA_OK)
+    double ps[PSDRX_PCPA_MAX_CH], b;
+    int e = unit_scale(tw->n, psi, ps);
+    psdrx_pcpa_status st = fd_core(tw, ps, out, &b);
+    if (st == PSDRX_PCPA_OK) {
         out->bearing_deg = psdrx_pcpa_wrap_deg(b);
+        out->s1_re = ldexp(out->s1_re, e);
+        out->s1_im = ldexp(out->s1_im, e);
+    }
     return st;
 }
 
@@ -144,12 +164,16 @@ psdrx_pcpa_status psdrx_pcpa_bearing_fd_cal(const psdrx_pcpa_cal *cal, const dou
     if (!cal || !cal->fd_ok || !cal->fd_corr || !psi || !out || !all_finite(cal->n, psi))
         return PSDRX_PCPA_E_INPUT;
     double w[PSDRX_PCPA_MAX_CH];
+    int e = 2 * unit_scale(cal->n, psi, w);
     for (size_t k = 0; k < cal->n; k++)
-        w[k] = psi[k] * fabs(psi[k]);
+        w[k] = w[k] * fabs(w[k]);
     double b;
     psdrx_pcpa_status st = fd_core(&cal->tw, w, out, &b);
-    if (st == PSDRX_PCPA_OK)
+    if (st == PSDRX_PCPA_OK) {
         out->bearing_deg = psdrx_pcpa_wrap_deg(fd_correct(cal->fd_corr, cal->m, b));
+        out->s1_re = ldexp(out->s1_re, e);
+        out->s1_im = ldexp(out->s1_im, e);
+    }
     return st;
 }
 
@@ -283,12 +307,15 @@ psdrx_pcpa_status psdrx_pcpa_cal_init(psdrx_pcpa_cal *cal, size_t n, size_t m, c
     return PSDRX_PCPA_OK;
 }
 
-psdrx_pcpa_status psdrx_pcpa_bearing_ls(psdrx_pcpa_cal *cal, const double *psi,
+psdrx_pcpa_status psdrx_pcpa_bearing_ls(psdrx_pcpa_cal *cal, const double *psi_in,
                                         psdrx_pcpa_ls_result *out)
 {
-    if (!cal || !cal->r || !psi || !out || !all_finite(cal->n, psi))
+    if (!cal || !cal->r || !psi_in || !out || !all_finite(cal->n, psi_in))
         return PSDRX_PCPA_E_INPUT;
     const size_t n = cal->n, m = cal->m;
+    double ps[PSDRX_PCPA_MAX_CH];
+    int ex = unit_scale(n, psi_in, ps);
+    const double *psi = ps;
     double pp = 0.0;
     for (size_t i = 0; i < n; i++)
         pp += psi[i] * psi[i];
@@ -339,7 +366,7 @@ psdrx_pcpa_status psdrx_pcpa_bearing_ls(psdrx_pcpa_cal *cal, const double *psi,
     out->bearing_deg = psdrx_pcpa_wrap_deg(((double)best_j + best_t) * 360.0 / (double)m);
     out->m0 = m0;
     out->grid_deg = psdrx_pcpa_wrap_deg((double)m0 * 360.0 / (double)m);
-    out->lambda = dt / pp;
+    out->lambda = ldexp(dt / pp, -ex);
     out->residual = rt2 > 0.0 ? best_e / rt2 : NAN;
     return PSDRX_PCPA_OK;
 }

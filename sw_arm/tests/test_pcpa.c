@@ -77,6 +77,18 @@ static void check(const char *what, size_t idx, double c, double ref)
         fail_msg("%s: first difference at index %zu: C %.17g vs numpy %.17g", what, idx, c, ref);
 }
 
+/* a golden number, or null for a value beyond the double range (numpy inf): C's must not be
+ * finite either */
+static void check_key(const char *what, size_t idx, double c, yyjson_val *o, const char *k)
+{
+    if (yyjson_is_null(yyjson_obj_get(o, k))) {
+        if (isfinite(c))
+            fail_msg("%s: index %zu: C %.17g, numpy not finite", what, idx, c);
+        return;
+    }
+    check(what, idx, c, num(o, k));
+}
+
 static void check_angle(const char *what, size_t idx, double c, double ref)
 {
     double d = psdrx_pcpa_wrap_deg(c - ref);
@@ -108,8 +120,8 @@ static void test_fd(void **state)
         if (st != PSDRX_PCPA_OK)
             continue;
         check_angle("fd bearing_deg", i, r.bearing_deg, num(c, "bearing_deg"));
-        check("fd s1_re", i, r.s1_re, num(c, "s1_re"));
-        check("fd s1_im", i, r.s1_im, num(c, "s1_im"));
+        check_key("fd s1_re", i, r.s1_re, c, "s1_re");
+        check_key("fd s1_im", i, r.s1_im, c, "s1_im");
         check("fd quality", i, r.quality, num(c, "quality"));
     }
     assert_true(i > 50);
@@ -148,8 +160,8 @@ static void test_fd_cal(void **state)
         if (st != PSDRX_PCPA_OK)
             continue;
         check_angle("fd_cal bearing_deg", i, r.bearing_deg, num(c, "bearing_deg"));
-        check("fd_cal s1_re", i, r.s1_re, num(c, "s1_re"));
-        check("fd_cal s1_im", i, r.s1_im, num(c, "s1_im"));
+        check_key("fd_cal s1_re", i, r.s1_re, c, "s1_re");
+        check_key("fd_cal s1_im", i, r.s1_im, c, "s1_im");
         check("fd_cal quality", i, r.quality, num(c, "quality"));
     }
     assert_true(i > 50);
@@ -199,7 +211,7 @@ static void test_ls(void **state)
             fail_msg("ls m0: first difference at index %zu: C %zu vs numpy %g", i, r.m0,
                      num(c, "m0"));
         check_angle("ls bearing_deg", i, r.bearing_deg, num(c, "bearing_deg"));
-        check("ls lambda", i, r.lambda, num(c, "lambda"));
+        check_key("ls lambda", i, r.lambda, c, "lambda");
         check("ls residual", i, r.residual, num(c, "residual"));
     }
     assert_true(i > 50);

@@ -28,6 +28,7 @@ Bearings are returned in degrees in [-180, 180). Every estimator returns a dict 
 "bearing_deg", "status" ("ok", "no_signal", "bad_input") and diagnostics.
 """
 
+import math
 from typing import Optional, Sequence
 
 import numpy as np
@@ -56,6 +57,32 @@ def _twiddles(n):
     return np.cos(2 * np.pi * k / n), np.sin(2 * np.pi * k / n)
 
 
+def _unit_scale(psi):
+    """(psi * 2**-e, e) with e the exponent that puts max |psi| in [0.5, 1) (e = 0 for psi = 0).
+
+    Both estimators are homogeneous in Psi, and a power-of-two scaling is exact: on the scaled
+    measurement every product and sum is the unscaled one times a power of two, so a
+    measurement in the normal range gives the same bits, and one whose values are subnormal
+    or near overflow (where the sums would lose their digits or overflow) the bearing of the
+    same shape at unit scale."""
+    m = float(np.max(np.abs(psi))) if psi.size else 0.0
+    e = math.frexp(m)[1]
+    return np.ldexp(psi, -e), e
+
+
+def _unit_scale_rows(psi):
+    """_unit_scale of every row of psi (B, N): (scaled rows, exponents (B,))."""
+    m = np.max(np.abs(psi), axis=-1) if psi.size else np.zeros(psi.shape[:-1])
+    e = np.frexp(np.where(np.isfinite(m), m, 0.0))[1]
+    return np.ldexp(psi, -e[..., None]), e
+
+
+def _ldexp(x, e):
+    """x * 2**e as C's ldexp: inf beyond the range (math.ldexp raises)."""
+    with np.errstate(over="ignore"):
+        return float(np.ldexp(x, e))
+
+
 def _fd_raw(w, c, s):
     re = im = 0.0
     for i in range(w.size):          # sequential sums, in the C order
@@ -72,28 +99,31 @@ def bearing_fd(psi: Sequence[float], cal: Optional["FdCalibration"] = None) -> d
     of w = Psi |Psi|, angle corrected by cal's table).
     Keys: bearing_deg, status, s1_re = sum w_k cos(2 pi k/N), s1_im = sum w_k sin(2 pi k/N)
     (so S_1 = s1_re - j s1_im; w = Psi without cal), quality = |S_1| / sum |w| (0..1).
-    status "no_signal" when sum |w| == 0 or |S_1| <= NO_SIGNAL_REL * sum |w|.
+    status "no_signal" when sum |w| == 0 or |S_1| <= NO_SIGNAL_REL * sum |w|. Computed on Psi
+    scaled by a power of two to unit scale (_unit_scale: exact).
     """
     cal = _fd_table(cal)
     st = _check_psi(psi, None if cal is None else cal.n)
     if st:
         return _fail(st)
-    psi = np.asarray(psi, dtype=np.float64)
+    psi, e = _unit_scale(np.asarray(psi, dtype=np.float64))
     if cal is None:
         w = psi
         c, s = _twiddles(psi.size)
     else:
         w = psi * np.abs(psi)
         c, s = cal.cos, cal.sin
+        e *= 2
     re, im = _fd_raw(w, c, s)
     tot = float(np.sum(np.abs(w)))
     mag = float(np.hypot(re, im))
+    s1_re, s1_im = _ldexp(re, e), _ldexp(im, e)   # inf for a measurement near overflow
     if tot == 0.0 or mag <= NO_SIGNAL_REL * tot:
-        return {**_fail("no_signal"), "s1_re": re, "s1_im": im, "quality": 0.0}
+        return {**_fail("no_signal"), "s1_re": s1_re, "s1_im": s1_im, "quality": 0.0}
     b = float(np.rad2deg(np.arctan2(im, re)))
     if cal is not None:
         b = cal.correct(b)
-    return {"bearing_deg": float(wrap_deg(b)), "status": "ok", "s1_re": re, "s1_im": im,
+    return {"bearing_deg": float(wrap_deg(b)), "status": "ok", "s1_re": s1_re, "s1_im": s1_im,
             "quality": mag / tot}
 
 
@@ -201,12 +231,13 @@ def bearing_ls(psi: Sequence[float], cal: LsCalibration) -> dict:
 
     Keys: bearing_deg, status, m0 (grid index of eq 11), grid_deg (eq 12), lambda (eq 9 at
     the refined bearing), residual (e / |r|^2 at the refined bearing, 0 = perfect shape match).
-    status "no_signal" when Psi.Psi == 0.
+    status "no_signal" when Psi.Psi == 0. Computed on Psi scaled by a power of two to unit
+    scale (_unit_scale: exact).
     """
     st = _check_psi(psi, cal.n)
     if st:
         return _fail(st)
-    psi = np.asarray(psi, dtype=np.float64)
+    psi, ex = _unit_scale(np.asarray(psi, dtype=np.float64))
     pp = _dot(psi, psi)
     if pp <= 0.0:
         return _fail("no_signal")
@@ -233,7 +264,7 @@ def bearing_ls(psi: Sequence[float], cal: LsCalibration) -> dict:
     dt = d[j] + t * (d[jn] - d[j])
     rt2 = cal.rr[j] + 2.0 * t * cal.rb[j] + t * t * cal.bb[j]
     return {"bearing_deg": float(wrap_deg((j + t) * 360.0 / m)), "status": "ok", "m0": m0,
-            "grid_deg": float(wrap_deg(m0 * 360.0 / m)), "lambda": dt / pp,
+            "grid_deg": float(wrap_deg(m0 * 360.0 / m)), "lambda": _ldexp(dt / pp, -ex),
             "residual": float(et / rt2) if rt2 > 0 else float("nan")}
 
 
@@ -312,7 +343,7 @@ def build_calibration(bearings_deg: Sequence[float], vectors, m: int,
 # --------------------------------------------------------------------------- batch forms
 def bearing_fd_batch(psi, cal: Optional[FdCalibration] = None) -> np.ndarray:
     """Vectorised bearing_fd bearings for psi (B, N) -> (B,) [deg] (NaN where no signal)."""
-    psi = np.asarray(psi, dtype=np.float64)
+    psi, _ = _unit_scale_rows(np.asarray(psi, dtype=np.float64))
     cal = _fd_table(cal)
     if cal is None:
         w = psi
@@ -335,7 +366,7 @@ def bearing_ls_batch(psi, cal: LsCalibration) -> np.ndarray:
     """Vectorised bearing_ls bearings for psi (B, N) -> (B,) [deg] (NaN where no signal).
 
     Same algorithm as bearing_ls (agrees to rounding; tested to 1e-9 deg)."""
-    psi = np.asarray(psi, dtype=np.float64)
+    psi, _ = _unit_scale_rows(np.asarray(psi, dtype=np.float64))
     m = cal.m
     pp = np.sum(psi * psi, axis=-1)
     d = psi @ cal.r                                   # (B, M)

@@ -74,6 +74,9 @@ def generate(outdir: Path, seed: int = 11) -> dict:
         psis.append(a * rng.uniform(0.1, 10) + 0.01 * a.max() * rng.standard_normal(16))
     psis += [np.abs(rng.standard_normal(16)) for _ in range(10)]
     psis += [np.zeros(16), np.ones(16), -np.abs(rng.standard_normal(16)), np.eye(16)[5] * 3.0]
+    # the same shape at extreme scales (subnormal values, near overflow): the estimators work
+    # on Psi scaled by a power of two to unit scale
+    psis += [np.ldexp(psis[0], k) for k in (-1060, -1000, 600, 1000)] + [np.eye(16)[15] * 5e-324]
     fd, fd_cal, ls = [], [], []
     for p in psis:
         for dst, f in ((fd, E.bearing_fd(p)), (fd_cal, E.bearing_fd(p, cal))):
