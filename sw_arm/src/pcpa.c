@@ -96,9 +96,9 @@ static int unit_scale(size_t n, const double *psi, double *out)
     return e;
 }
 
-/* first harmonic of w: angle [deg] (and s1_re, s1_im, quality into out if not NULL);
- * E_NO_SIGNAL as the numpy reference */
-static psdrx_pcpa_status fd_core(const psdrx_pcpa_fd_tw *tw, const double *w,
+/* first harmonic of w = the measurement's w * 2^-e (unit_scale): angle [deg] (and s1_re,
+ * s1_im of the measurement, quality into out if not NULL); E_NO_SIGNAL as the numpy reference */
+static psdrx_pcpa_status fd_core(const psdrx_pcpa_fd_tw *tw, const double *w, int e,
                                  psdrx_pcpa_fd_result *out, double *angle_deg)
 {
     const size_t n = tw->n;
@@ -114,8 +114,8 @@ static psdrx_pcpa_status fd_core(const psdrx_pcpa_fd_tw *tw, const double *w,
         return PSDRX_PCPA_E_NO_SIGNAL;
     *angle_deg = atan2(im, re) * (180.0 / M_PI);
     if (out) {
-        out->s1_re = re;
-        out->s1_im = im;
+        out->s1_re = ldexp(re, e);
+        out->s1_im = ldexp(im, e);
         out->quality = mag / tot;
     }
     return PSDRX_PCPA_OK;
@@ -128,12 +128,9 @@ psdrx_pcpa_status psdrx_pcpa_bearing_fd_tw(const psdrx_pcpa_fd_tw *tw, const dou
         return PSDRX_PCPA_E_INPUT;
     double ps[PSDRX_PCPA_MAX_CH], b;
     int e = unit_scale(tw->n, psi, ps);
-    psdrx_pcpa_status st = fd_core(tw, ps, out, &b);
-    if (st == PSDRX_PCPA_OK) {
+    psdrx_pcpa_status st = fd_core(tw, ps, e, out, &b);
+    if (st == PSDRX_PCPA_OK)
         out->bearing_deg = psdrx_pcpa_wrap_deg(b);
-        out->s1_re = ldexp(out->s1_re, e);
-        out->s1_im = ldexp(out->s1_im, e);
-    }
     return st;
 }
 
@@ -168,12 +165,9 @@ psdrx_pcpa_status psdrx_pcpa_bearing_fd_cal(const psdrx_pcpa_cal *cal, const dou
     for (size_t k = 0; k < cal->n; k++)
         w[k] = w[k] * fabs(w[k]);
     double b;
-    psdrx_pcpa_status st = fd_core(&cal->tw, w, out, &b);
-    if (st == PSDRX_PCPA_OK) {
+    psdrx_pcpa_status st = fd_core(&cal->tw, w, e, out, &b);
+    if (st == PSDRX_PCPA_OK)
         out->bearing_deg = psdrx_pcpa_wrap_deg(fd_correct(cal->fd_corr, cal->m, b));
-        out->s1_re = ldexp(out->s1_re, e);
-        out->s1_im = ldexp(out->s1_im, e);
-    }
     return st;
 }
 
@@ -191,7 +185,7 @@ static int fd_table(psdrx_pcpa_cal *cal, double *th, double *ec)
             any |= w[i] != 0.0;
         }
         double a;
-        if (!any || fd_core(&cal->tw, w, NULL, &a) != PSDRX_PCPA_OK)
+        if (!any || fd_core(&cal->tw, w, 0, NULL, &a) != PSDRX_PCPA_OK)
             return 0;
         th[j] = pymod(a, 360.0);
     }
