@@ -1,10 +1,9 @@
 """Shared libraries built from C sources on first use, for ctypes (standard library only, so
 that psdrx-site uses it without importing the model).
 
-The file name carries a hash of every input (sources, headers or other files that change the
-result, and the compiler flags), so an edited source is never served by a stale library; the
-library is written to a temporary name and renamed, so parallel processes (pytest workers,
-site receivers) may build it at the same time.
+The file name carries a hash of the sources and the compiler flags, so an edited source is
+never served by a stale library; the library is written to a temporary name and renamed, so
+parallel processes (pytest workers, site receivers) may build it at the same time.
 """
 
 import hashlib
@@ -34,19 +33,19 @@ def library_path(out_dir: Path, stem: str, inputs, cflags) -> Path:
     return Path(out_dir) / f"lib{stem}-{h.hexdigest()[:16]}.so"
 
 
-def shared_library(out_dir: Path, stem: str, sources, cflags, hashed=(), link=(),
+def shared_library(out_dir: Path, stem: str, sources, cflags, link=(),
                    verbose: bool = False) -> Path:
     """Compile `sources` with the system C compiler ($CC, cc or gcc) into a shared library
-    unless the one for the current inputs exists; its path. `hashed`: further files that
-    change the result (headers); `link`: arguments after the sources (-l...). CompileError
-    with the command and the compiler's messages if it fails."""
+    unless the one for the current inputs exists; its path. `link`: arguments after the
+    sources (-l...). CompileError naming a missing source, or with the command and the
+    compiler's messages if it fails."""
     sources = [Path(s) for s in sources]
-    out = library_path(out_dir, stem, [*sources, *hashed], cflags)
-    if out.exists():
-        return out
     for s in sources:
         if not s.exists():
-            raise CompileError(f"{s} missing: cannot build {out.name}")
+            raise CompileError(f"{s} missing: cannot build lib{stem}")
+    out = library_path(out_dir, stem, sources, cflags)
+    if out.exists():
+        return out
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         raise CompileError(f"no C compiler (cc/gcc) on PATH to build {out.name}")
