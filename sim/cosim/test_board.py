@@ -458,8 +458,7 @@ def test_positions_over_mqtt_out_of_the_board(inputs, chain, board, ports):
     the password in a file readable by the service's group) beside the UDP lines: one
     positions message per result set carrying exactly the UDP lines with their covariance,
     the retained status online then offline, nothing dropped."""
-    import paho.mqtt.client as mqtt
-    from psdrx_site.broker import Broker
+    from psdrx_site.broker import Broker, Subscriber
 
     out, _, _ = inputs
     mq = OUT / "mqtt"
@@ -471,18 +470,7 @@ def test_positions_over_mqtt_out_of_the_board(inputs, chain, board, ports):
     (mq / "config.json").write_text(json.dumps(cfg, indent=2) + "\n")
     users = {"board": "board-secret-1", "viewer": "viewer-secret-2"}
     broker = Broker(users, workdir=str(mq / "broker")).start()
-    msgs, lock = [], threading.Lock()
-
-    def on_message(c, u, m):
-        with lock:
-            msgs.append((m.topic, json.loads(m.payload), m.retain))
-
-    sub = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2)
-    sub.username_pw_set("viewer", users["viewer"])
-    sub.on_message = on_message
-    sub.on_connect = lambda c, *a: c.subscribe("psdrx/#", 1)
-    sub.connect("127.0.0.1", broker.port)
-    sub.loop_start()
+    sub = Subscriber(broker, "psdrx/board/#")
     try:
         board.ssh("systemctl stop psdrx.service; systemctl reset-failed psdrx.service; "
                   "install -m 0640 -g psdrx /dev/null "
@@ -498,12 +486,9 @@ def test_positions_over_mqtt_out_of_the_board(inputs, chain, board, ports):
         assert board.show("Result") == "success", board.journal()[-3000:]
         j = board.journal()
         time.sleep(1.0)  # the last messages through the broker
-        with lock:
-            pos = [m for t, m, _ in msgs if t == "psdrx/board/positions"]
-            st = [m for t, m, _ in msgs if t == "psdrx/board/status"]
+        pos, st = sub.payloads("/positions"), sub.payloads("/status")
     finally:
-        sub.loop_stop()
-        sub.disconnect()
+        sub.close()
         broker.stop()
         board.ssh("rm -f /etc/psdrx/mqtt.pw", check=False)
     assert got and all(g["status"] == "ok" for g in got), got[:3]

@@ -1,13 +1,15 @@
 """A Mosquitto broker on 127.0.0.1 for the site test, demo and benchmark: its own config,
 password file (mosquitto_passwd) and `allow_anonymous false`, on a free port chosen by the OS,
 optionally TLS only (certificates from `make_certs`); start, stop and restart on the same port
-(the broker-restart fault)."""
+(the broker-restart fault); Subscriber, a client that keeps every message it receives."""
 
+import json
 import os
 import shutil
 import socket
 import subprocess
 import tempfile
+import threading
 import time
 
 MOSQUITTO = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
@@ -130,3 +132,43 @@ class Broker:
 
     def __exit__(self, *exc):
         self.stop()
+
+
+class Subscriber:
+    """A client of `broker` (a Broker) as `user` subscribed to `topic` (QoS 1) that keeps every
+    message (topic, payload, retain); over TLS with the CA file `cafile` when given. Waits up
+    to 10 s for the connection."""
+
+    def __init__(self, broker, topic="psdrx/#", user="viewer", cafile=None):
+        import paho.mqtt.client as mqtt
+
+        self.msgs, self.lock = [], threading.Lock()
+        self.c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2)
+        self.c.username_pw_set(user, broker.users[user])
+        if cafile:
+            self.c.tls_set(ca_certs=cafile)
+        self.c.on_message = self._on
+        self.c.on_connect = lambda c, *a: c.subscribe(topic, 1)
+        self.c.reconnect_delay_set(0.1, 0.5)
+        self.c.connect("127.0.0.1", broker.port)
+        self.c.loop_start()
+        t0 = time.monotonic()
+        while not self.c.is_connected() and time.monotonic() - t0 < 10:
+            time.sleep(0.01)
+
+    def _on(self, c, u, m):
+        with self.lock:
+            self.msgs.append((m.topic, m.payload, m.retain))
+
+    def of(self, suffix):
+        """(decoded payload, retain) of every message on a topic ending in `suffix`."""
+        with self.lock:
+            return [(json.loads(p), r) for t, p, r in self.msgs if t.endswith(suffix)]
+
+    def payloads(self, suffix):
+        """The decoded payloads of every message on a topic ending in `suffix`."""
+        return [m for m, _ in self.of(suffix)]
+
+    def close(self):
+        self.c.disconnect()
+        self.c.loop_stop()

@@ -26,7 +26,7 @@ import paho.mqtt.client as mqtt
 import pytest
 
 from psdrx_site import layout, publisher
-from psdrx_site.broker import Broker
+from psdrx_site.broker import Broker, Subscriber as Sub
 from psdrx_site.site import Receiver
 
 TOP = Path(__file__).resolve().parents[2]
@@ -52,36 +52,6 @@ def broker(tmp_path):
     b = Broker(USERS, workdir=str(tmp_path / "broker")).start()
     yield b
     b.stop()
-
-
-class Sub:
-    """A subscriber that keeps every message (topic, payload, retain)."""
-
-    def __init__(self, b, topic="psdrx/#", user="viewer"):
-        self.msgs = []
-        self.lock = threading.Lock()
-        self.c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2)
-        self.c.username_pw_set(user, USERS[user])
-        self.c.on_message = self._on
-        self.c.on_connect = lambda c, *a: c.subscribe(topic, 1)
-        self.c.reconnect_delay_set(0.1, 0.5)
-        self.c.connect("127.0.0.1", b.port)
-        self.c.loop_start()
-        t0 = time.monotonic()
-        while not self.c.is_connected() and time.monotonic() - t0 < 5:
-            time.sleep(0.01)
-
-    def _on(self, c, u, m):
-        with self.lock:
-            self.msgs.append((m.topic, m.payload, m.retain))
-
-    def of(self, suffix):
-        with self.lock:
-            return [(json.loads(p), r) for t, p, r in self.msgs if t.endswith(suffix)]
-
-    def close(self):
-        self.c.disconnect()
-        self.c.loop_stop()
 
 
 def wait_for(cond, timeout=10.0, step=0.02):

@@ -15,15 +15,13 @@ import re
 import ssl
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
-import paho.mqtt.client as mqtt
 import pytest
 
-from psdrx_site.broker import Broker, make_certs
+from psdrx_site.broker import Broker, Subscriber, make_certs
 from psdrx_site.site import Receiver, Site
 
 from test_site import ARM, CFG, PSDRX, QEMU, USERS, clients, start_fake_pl, wait_for
@@ -43,31 +41,6 @@ def tls_broker(tmp_path, certs):
     b = Broker(USERS, workdir=str(tmp_path / "broker"), tls=certs["good"]).start()
     yield b
     b.stop()
-
-
-class TlsSub:
-    def __init__(self, b, cafile, topic="psdrx/#", user="viewer"):
-        self.msgs, self.lock = [], threading.Lock()
-        self.c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2)
-        self.c.username_pw_set(user, USERS[user])
-        self.c.tls_set(ca_certs=cafile)
-        self.c.on_message = self._on
-        self.c.on_connect = lambda c, *a: c.subscribe(topic, 1)
-        self.c.connect("127.0.0.1", b.port)
-        self.c.loop_start()
-        assert wait_for(self.c.is_connected, 10)
-
-    def _on(self, c, u, m):
-        with self.lock:
-            self.msgs.append((m.topic, m.payload))
-
-    def of(self, suffix):
-        with self.lock:
-            return [json.loads(p) for t, p in self.msgs if t.endswith(suffix)]
-
-    def close(self):
-        self.c.disconnect()
-        self.c.loop_stop()
 
 
 def site_for_rx7(path):
@@ -104,8 +77,9 @@ def test_tls_run_and_service(tmp_path, tls_broker, certs, name, exe):
     svc = serve(sp, tls_broker.url("site"), ca, ["--state-out", str(tmp_path / "state.json"),
                                                  "--late-ms", "1e6"])
     json.loads(svc.stdout.readline())                        # the live view is up
-    sub = TlsSub(tls_broker, ca)
-    assert wait_for(lambda: sub.of("site/status") and sub.of("site/status")[-1]["state"] == "online", 20)
+    sub = Subscriber(tls_broker, cafile=ca)
+    assert wait_for(sub.c.is_connected, 10)
+    assert wait_for(lambda: sub.payloads("site/status") and sub.payloads("site/status")[-1]["state"] == "online", 20)
     nsets = 120
     r, _ = run_psdrx(exe, tmp_path, tls_broker.url("rx"), ca, nsets, period_us=10000)
     assert r.returncode == 0, r.stderr
@@ -115,11 +89,11 @@ def test_tls_run_and_service(tmp_path, tls_broker, certs, name, exe):
     # qemu on a loaded machine may take longer: the sets before it are dropped and counted
     published, dropped = int(m.group(1)), int(m.group(2))
     assert published + dropped == nsets and published >= nsets // 4, r.stderr
-    assert wait_for(lambda: len(sub.of("rx7/positions")) == published, 10)
-    assert [m["msg"] for m in sub.of("rx7/positions")] == list(range(dropped + 1, nsets + 1))
-    assert sub.of("rx7/status")[-1]["state"] == "offline"
+    assert wait_for(lambda: len(sub.payloads("rx7/positions")) == published, 10)
+    assert [m["msg"] for m in sub.payloads("rx7/positions")] == list(range(dropped + 1, nsets + 1))
+    assert sub.payloads("rx7/status")[-1]["state"] == "offline"
     # the service fused them (over its own TLS connection) and published the tracks
-    assert wait_for(lambda: any(t["agent"] == 10 for m in sub.of("site/tracks") for t in m["tracks"]), 10)
+    assert wait_for(lambda: any(t["agent"] == 10 for m in sub.payloads("site/tracks") for t in m["tracks"]), 10)
     svc.terminate()
     _, err = svc.communicate(timeout=30)
     assert svc.returncode == 0, err
