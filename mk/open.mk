@@ -101,8 +101,7 @@ LINT_TARGETS += lint-open_bridge
 
 # psdrx_top through the whole open flow: the bitstream, its bitread round trip and
 # timing-report's gates (exit 1 on a clock below its constraint or a placed LUT/DSP/BRAM
-# figure above the fit targets). Not in TEST_TARGETS until a placed run of today's RTL shows
-# LUT <= 60 % (docs/board_guide.md, "Results on psdrx_top").
+# figure above the fit targets); in make test after the toolchain's self-test (test-open-blink)
 test-open: bitstream-open $(OPEN)/roundtrip.ok timing-report ## open flow on psdrx_top: bitstream, bitread round trip, timing + fit targets
 
 # self-test of the toolchain and the FASM -> frames -> .bit path on a 26-bit counter (~1 min)
@@ -127,4 +126,4 @@ test-open-blink: $(OPEN_STAMP) | $(SETUP) ## open flow self-test: a PS7-clocked 
 	  $(OPEN_BLINK)/blink.fasm $(OPEN_BLINK)/blink.bits
 	@$(PY) $(OPEN_PY)/bitbin.py $(OPEN_BLINK)/blink.bit $(OPEN_BLINK)/blink.bit.bin
 	@grep "Max frequency" $(OPEN_BLINK)/nextpnr.log | tail -1
-TEST_TARGETS += test-open-blink
+TEST_TARGETS += test-open-blink test-open

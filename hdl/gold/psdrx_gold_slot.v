@@ -20,7 +20,8 @@
  *    return every lag's final value once more; their powers, with the lags within +-2 half
  *    chips of tau1 masked, give the exact second peak S.
  *  - electrode correlators: per channel I/Q at the peak lag over the stored windows of the
- *    peak's parity, 4 adders for the 8 accumulators (two-register rings).
+ *    peak's parity, 4 multiply-adds (one DSP48E1 each) for the 8 accumulators
+ *    (two-register rings).
  * Model: sim/psdrx/hw/gold.py correlate_period() (peak: peak_metrics()).
  */
 module psdrx_gold_slot #
@@ -532,13 +533,15 @@ wire [WW*HL-1:0] el_x = tau1_reg[0] ? el_w1 : el_w0;
 
 assign el_acc = {el_r1_reg, el_r2_reg};
 
-// r2 + (code ? -x : x) as one carry chain per accumulator (r2 on the carry chain's DI side)
-wire [(EW+1)*HL-1:0] el_sum;
+// r2 + x * (code ? -1 : +1): a multiply by a 2-bit signed factor, so that the accumulator
+// maps onto a DSP48E1 (multiplier, post-adder with r2 on the C port, P register = r1)
+wire signed [1:0] el_sgn = el_code ? -2'sd1 : 2'sd1;
+wire [EW*HL-1:0] el_sum;
 genvar ge;
 generate
     for (ge = 0; ge < HL; ge = ge + 1) begin : g_el
-        assign el_sum[(EW+1)*ge +: EW+1] = {el_r2_reg[EW*ge +: EW], 1'b1} +
-            {{(EW-WW){el_x[WW*ge+WW-1] ^ el_code}}, el_x[WW*ge +: WW] ^ {WW{el_code}}, el_code};
+        assign el_sum[EW*ge +: EW] = $signed(el_r2_reg[EW*ge +: EW]) +
+            $signed(el_x[WW*ge +: WW]) * el_sgn;
     end
 endgenerate
 
@@ -550,7 +553,7 @@ always @(posedge clk) begin
         el_r2_reg <= 0;
     end else if (el_valid) begin
         for (k = 0; k < HL; k = k + 1) begin
-            el_r1_reg[EW*k +: EW] <= el_sum[(EW+1)*k+1 +: EW];
+            el_r1_reg[EW*k +: EW] <= el_sum[EW*k +: EW];
         end
         el_r2_reg <= el_r1_reg;
         // the code steps after both halves of each chip's window
