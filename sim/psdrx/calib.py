@@ -240,12 +240,16 @@ def _pose_jac(q, T, U, lens):
     return J
 
 
+POLISH_TOL = 1e-9   # relative cost rise a Gauss-Newton polish step may make (rounding)
+
+
 def levenberg_marquardt(res, jac, x, max_iter, polish=3):
     """Least squares min |res(x)|^2 from x: Levenberg-Marquardt with the damping lam diag(J^T J)
     (lam from 1e-3, /10 after an accepted step, x10 after a rejected one, stop when no step
     below lam = 1e16 lowers the cost or the step is negligible), then `polish` Gauss-Newton
     steps to the stationary point J^T r = 0 (the cost comparison resolves the optimum only to
-    ~sqrt(eps) of its width; these reach the same point as the C application to ~1e-12).
+    ~sqrt(eps) of its width; these reach the same point as the C application to ~1e-12), each
+    kept only if it raises the cost by no more than rounding (POLISH_TOL).
     res(x) -> residual vector, jac(x) -> its Jacobian.  Returns (x, r, r @ r, iterations)."""
     r = res(x)
     cost = r @ r
@@ -282,9 +286,14 @@ def levenberg_marquardt(res, jac, x, max_iter, polish=3):
             d = -np.linalg.solve(J.T @ J, J.T @ r)
         except np.linalg.LinAlgError:
             break
-        x = x + d
-        r = res(x)
-        cost = r @ r
+        xn = x + d
+        rn = res(xn)
+        cn = rn @ rn
+        # a step that raises the cost beyond rounding is not the stationary point's (an
+        # ill-conditioned problem still far from it): keep the LM optimum
+        if not cn <= cost * (1 + POLISH_TOL):
+            break
+        x, r, cost = xn, rn, cn
     return x, r, cost, it
 
 

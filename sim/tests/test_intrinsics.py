@@ -146,6 +146,19 @@ def test_nonlinearity_fit_reduces_residuals():
     assert len(nl["values"]) == 8 + calib.N_NONLIN
 
 
+def test_an_ideal_receiver_with_the_sheet_correction_is_no_worse_than_without():
+    # the sheet correction's linear and radial terms trade off with fx, fy, cx, cy, k1: on an
+    # ideal PSD the fit runs along that valley; the Gauss-Newton polish after LM must not
+    # leave the LM optimum for a point of higher cost (it once went from 3.9 to 27 um)
+    dev = workbench.Device(lens=Lens(), sheet=None, blur=False)
+    T = workbench.grid_template(7, 7, 70.0)
+    V = workbench.calibration_views(dev, T, np.random.default_rng(3003))
+    with_nl = calib.calibrate_intrinsics(T, V, nonlin=True)
+    without = calib.calibrate_intrinsics(T, V, nonlin=False)
+    assert with_nl["rms_um"] <= without["rms_um"] * (1 + 1e-9)
+    assert with_nl["rms_um"] < 5.0
+
+
 def test_bad_input():
     lens = Lens(16.2, 0.1, 0.1, 0.02, 0.0)
     T, V = _views(lens, 3, poses=workbench.CAL_POSES[:3])

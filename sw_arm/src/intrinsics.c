@@ -460,9 +460,12 @@ typedef struct {
 /* Levenberg-Marquardt from p (r: its residuals, *cost: their sum of squares) with damping
  * lambda * diag(J^T J) (from 1e-3, x10 on a rejected or singular step, /10 down to 1e-12 on an
  * accepted one) until a step gains less than 1e-18 * cost or changes every parameter by less
- * than 1e-14 (1 + |p|), or max_iter iterations; then three Gauss-Newton steps to the
- * stationary point J^T r = 0 (as the numpy reference). On return p, r and *cost are those of
+ * than 1e-14 (1 + |p|), or max_iter iterations; then up to three Gauss-Newton steps to the
+ * stationary point J^T r = 0, each kept only if it raises the cost by no more than rounding
+ * (LM_POLISH_TOL; as the numpy reference). On return p, r and *cost are those of
  * the optimum, A = J^T J and g = J^T r at it; returns the LM iterations run. */
+#define LM_POLISH_TOL 1e-9 /* relative cost rise a polish step may make (rounding) */
+
 static int lm_solve(const lm_problem *lp, double *p, double *r, double *cost)
 {
     const size_t np = lp->np, m = lp->m;
@@ -519,9 +522,16 @@ static int lm_solve(const lm_problem *lp, double *p, double *r, double *cost)
                           lp->d, 1) != 0)
             break;
         for (size_t a = 0; a < np; a++)
-            p[a] += lp->d[a];
-        lp->res(lp->ctx, p, r);
-        *cost = sumsq(r, m);
+            lp->pn[a] = p[a] + lp->d[a];
+        lp->res(lp->ctx, lp->pn, lp->rn);
+        const double cn = sumsq(lp->rn, m);
+        /* a step that raises the cost beyond rounding is not the stationary point's (an
+         * ill-conditioned problem still far from it): keep the LM optimum */
+        if (!(cn <= *cost * (1.0 + LM_POLISH_TOL)))
+            break;
+        memcpy(p, lp->pn, np * sizeof *p);
+        memcpy(r, lp->rn, m * sizeof *r);
+        *cost = cn;
     }
     lp->jac(lp->ctx, p, lp->J, lp->rp, lp->rm);
     normal_eq(lp->J, r, m, np, lp->A, lp->g);
