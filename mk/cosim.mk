@@ -29,7 +29,7 @@ cosim: $(COSIM_BIN) sw-host sw-arm ## run one scenario end to end through the RT
 
 .PHONY: test-cosim
 test-cosim: $(COSIM_BIN) sw-host sw-arm ## short co-simulations: RTL = bit-exact model, ARM = host client, float-reference tolerance
-	$(PY) -m pytest -q -p no:cacheprovider sim/cosim/test_cosim.py
+	$(PY) -m pytest -q -p no:cacheprovider sim/cosim/test_cosim.py sim/cosim/test_bench_errors.py
 TEST_TARGETS += test-cosim
 
 # Fault cases through the whole chain (docs/faults.md): FoV exit, occlusion (tone and Gold),

@@ -106,6 +106,38 @@ def stats(e):
     return dict(max=float(e.max()), avg=float(e.mean()), std=float(e.std()))
 
 
+def z_sensitivity(th_deg=np.linspace(-15, 15, 7)):
+    """Seed section 4 (Figures 4-6) from the application's equations (psdrx.sensitivity):
+    per plane of Table 2, for rays at theta_y = th_deg, the partial derivatives of Z, the
+    largest |Z error| of 100 calibrations with a 1 cm template error, and the X/Y/Z error of a
+    0.1 deg AoA error [mm]."""
+    th = np.radians(th_deg)
+    zs = dict(theta_deg=[float(v) for v in th_deg])
+    for name, pl in sz.PLANES.items():
+        raw = (0.0, 0.0, 1.0, -4000.0) if name == "coplanar" else (0.0, -1.0, 3.7321, -14928.20)
+        dA, dB, dC, dD = sz.z_partials(pl.as_tuple() if name == "coplanar" else raw,
+                                       np.zeros(th.size), th)
+        zs[name] = dict(dZ_dA=dA.tolist(), dZ_dB=dB.tolist(), dZ_dC=dC.tolist(),
+                        dZ_dD=dD.tolist(),
+                        z_err_template_1cm_mm=sz.z_error_template(raw, th, 10.0, 100).tolist(),
+                        xyz_err_aoa_0p1deg_mm=sz.aoa_errors(raw, th, np.radians(0.1)).tolist())
+    return zs
+
+
+def plot_table3_cdf(err, png, title="seed Table 3 workbench with bench errors (Figure 10)"):
+    """Seed Figure 10: the CDF of every Table 3 error, one curve per calibration."""
+    from ..plots import finish, pyplot
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for k, lab in (("seed_calibrated", "as the seed calibrated (nominal 16 mm lens)"),
+                   ("psdrx_calibrated", "psdrx calibrated (calibrate-intrinsics)")):
+        e = np.sort(err[k].ravel())
+        ax.plot(e, np.arange(1, e.size + 1) / e.size, label=lab)
+    ax.axvline(0.1, color="grey", lw=0.8, ls="--")
+    ax.set_xscale("log")
+    finish(fig, ax, png, "AoA increment error [deg]", "CDF", title, 8, 120)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m psdrx.bench.calib",
                                  description=__doc__.splitlines()[0])
@@ -141,18 +173,8 @@ def main(argv=None):
     aoa = {k: stats(v) for k, v in err.items()}
     aoa["crlb"] = crlb
     table3 = {k: [[stats(v[i, j]) for j in range(2)] for i in range(9)] for k, v in err.items()}
-    # seed section 4 (Figures 4-6) from the application's equations
-    th_deg = np.linspace(-15, 15, 7)
-    th = np.radians(th_deg)
-    zs = dict(theta_deg=th_deg.tolist())
-    for name, pl in sz.PLANES.items():
-        dA, dB, dC, dD = sz.z_partials(pl.as_tuple() if name == "coplanar" else
-                                       (0.0, -1.0, 3.7321, -14928.20), np.zeros(7), th)
-        raw = (0.0, 0.0, 1.0, -4000.0) if name == "coplanar" else (0.0, -1.0, 3.7321, -14928.20)
-        zs[name] = dict(dZ_dA=dA.tolist(), dZ_dB=dB.tolist(), dZ_dC=dC.tolist(),
-                        dZ_dD=dD.tolist(),
-                        z_err_template_1cm_mm=sz.z_error_template(raw, th, 10.0, 100).tolist(),
-                        xyz_err_aoa_0p1deg_mm=sz.aoa_errors(raw, th, np.radians(0.1)).tolist())
+    zs = z_sensitivity()
+    th_deg = np.asarray(zs["theta_deg"])
     out = dict(results=results, reproj_rms_um=fit["rms_um"], z_sensitivity=zs,
                reproj_rms_um_pinhole=fit0["rms_um"], aoa_err_deg=aoa, table3=table3,
                device_lens=vars(dev.lens), calib_init=fit["init"])
@@ -194,23 +216,8 @@ def main(argv=None):
             lines.append(f"{name:<9} |d{ax_n}| AoA 0.1deg " + " ".join(
                 f"{v:>7.2f}" for v in z["xyz_err_aoa_0p1deg_mm"][ax_i]) + "  mm")
     # seed Figure 10: CDF of every error of the table, both columns
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for k, lab in (("seed_calibrated", "as the seed calibrated (nominal 16 mm lens)"),
-                   ("psdrx_calibrated", "psdrx calibrated (calibrate-intrinsics)")):
-        e = np.sort(err[k].ravel())
-        ax.plot(e, np.arange(1, e.size + 1) / e.size, label=lab)
-    ax.axvline(0.1, color="grey", lw=0.8, ls="--")
-    ax.set_xscale("log")
-    ax.set_xlabel("AoA increment error [deg]")
-    ax.set_ylabel("CDF")
-    ax.set_title("seed Table 3 workbench with bench errors (Figure 10)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
     png = os.path.splitext(a.out)[0] + "_cdf.png"
-    fig.savefig(png, dpi=120)
+    plot_table3_cdf(err, png)
     lines.append(f"CDF plot: {png}; share below 0.1 deg: seed calibrated "
                  f"{np.mean(err['seed_calibrated'] < 0.1):.0%}, psdrx calibrated "
                  f"{np.mean(err['psdrx_calibrated'] < 0.1):.0%}")
