@@ -41,7 +41,11 @@ def status_of(v, cfg_m, lens, plane):
     except ValueError:
         return "non_finite", None
     try:
-        x, y = psd.impact_point(vc, cfg_m["lx"], cfg_m["ly"])
+        if cfg_m.get("estimator") == "ml":
+            # the application's channel noise: |gain| (no noise floor in these configs)
+            x, y = psd.impact_ml(vc, np.abs(cfg_m["gain"]), cfg_m["lx"], cfg_m["ly"])
+        else:
+            x, y = psd.impact_point(vc, cfg_m["lx"], cfg_m["ly"])
     except ValueError as e:
         return ("sum_not_positive" if "sum" in str(e) else "non_finite"), None
     x, y = float(x), float(y)
@@ -80,12 +84,16 @@ def solve_cases(rng, n):
         # calibrate-intrinsics output: tangential terms, fy != fx, PSD nonlinearity correction
         ("intrinsics_nonlin", Lens(16.3, -0.21, 0.13, 0.08, -0.3, 2e-3, -1.5e-3, 16.42),
          Plane.tilted(2500.0, 10.0, 5.0), [1.01, 0.98, 1.0, 1.01], [0, 0, 0, 0]),
+        # solve.estimator "ml" on noisy amplitudes (ML and eq 1-2 differ there)
+        ("ml_noisy", Lens(16.1, 0.05, -0.07, -0.03, 0.004), Plane.tilted(3000.0, 6.0, -9.0),
+         [1.04, 0.96, 1.02, 0.98], [0, 0, 0, 0]),
     ]
+    noisy = {"ml_noisy": 4.0}           # amplitude noise [units of v] added to the model
     nonlins = {"intrinsics_nonlin": [0.04, -0.03, 0.01, 0.02, -0.25, 0.01, 0.005, 0.003,
                                      -0.02, 0.015, -0.24]}
     for name, lens, plane, gain_m, offset in specs:
         cfg_m = dict(gain=np.array(gain_m, float), offset=np.array(offset, float), lx=9.0, ly=9.0,
-                     nonlin=nonlins.get(name))
+                     nonlin=nonlins.get(name), estimator="ml" if name in noisy else "eq12")
         # spots over (and a little beyond) the sensor, amplitudes from the corner model
         xy = rng.uniform(-4.8, 4.8, size=(n, 2))
         recs = []
@@ -99,6 +107,8 @@ def solve_cases(rng, n):
                                  (1 - u) * (1 + w)]) / 4
             amp = rng.uniform(0.5, 2000.0)
             vtrue = frac * amp
+            if name in noisy:
+                vtrue = vtrue + rng.normal(0, noisy[name], 4)
             vraw = vtrue / cfg_m["gain"] + cfg_m["offset"]
             if i % 97 == 5:
                 vraw = np.array(offset, float) - rng.uniform(0, 1, 4)  # no signal
@@ -117,6 +127,8 @@ def solve_cases(rng, n):
             config["lens"].update(p1=lens.p1, p2=lens.p2, fy_mm=lens.fy)
         if cfg_m["nonlin"] is not None:
             config["psd"]["nonlin"] = list(cfg_m["nonlin"])
+        if cfg_m["estimator"] != "eq12":
+            config["solve"] = {"estimator": cfg_m["estimator"]}
         cases.append(dict(name=name, config=config, records=recs))
     return cases
 

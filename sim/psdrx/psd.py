@@ -78,6 +78,58 @@ def impact_point(v, lx=LX_MM, ly=LY_MM):
     return x, y
 
 
+ML_ITERS = 8     # Gauss-Newton steps of impact_ml (quadratic convergence: 3-4 reach rounding)
+
+
+def _bilinear(I0, u, v):
+    """Model amplitudes (..., 4) of the bilinear split, [X1, X2, Y1, Y2], and their
+    derivatives (..., 4, 3) with respect to (I0, u, v)."""
+    w = np.stack([(1 - u) * (1 - v), (1 + u) * (1 + v), (1 + u) * (1 - v), (1 - u) * (1 + v)],
+                 -1) / 4
+    du = np.stack([-(1 - v), (1 + v), (1 - v), -(1 + v)], -1) / 4
+    dv = np.stack([-(1 - u), (1 + u), -(1 + u), (1 - u)], -1) / 4
+    J = np.stack([w, I0[..., None] * du, I0[..., None] * dv], -1)
+    return I0[..., None] * w, J
+
+
+def impact_ml(v, sigma=None, lx=LX_MM, ly=LY_MM, iters=ML_ITERS):
+    """Maximum-likelihood impact point (x, y) [mm] from the four electrode amplitudes
+    (..., 4) under the PSD's bilinear split, a_k = I0 w_k(u, v) with u = 2x/lx, v = 2y/ly,
+    for independent Gaussian amplitude noise of standard deviation sigma (4,) (None: equal).
+    The four amplitudes carry three parameters: besides the sum (I0) and the two differences
+    eq 1-2 uses (I0 u, I0 v), the twist X1 + X2 - Y1 - Y2 = I0 u v, which eq 1-2 ignores.
+    Weighted Gauss-Newton from eq 1-2 (`iters` steps, each stopping where its step no longer
+    changes the estimate). Raises ValueError as impact_point."""
+    x0, y0 = impact_point(v, lx, ly)
+    a = np.asarray(v, dtype=float)
+    if sigma is None:
+        w = np.ones(4)
+    else:
+        sg = np.asarray(sigma, dtype=float)
+        if sg.shape != (4,) or not np.all(np.isfinite(sg)) or not np.all(sg > 0):
+            raise ValueError("impact_ml: sigma must be 4 finite positive values")
+        w = 1.0 / (sg * sg)
+    th = np.stack([a.sum(-1), 2 * np.asarray(x0) / lx, 2 * np.asarray(y0) / ly], -1)
+    for _ in range(iters):
+        m, J = _bilinear(th[..., 0], th[..., 1], th[..., 2])
+        JW = J * w[:, None]
+        A = np.einsum("...ki,...kj->...ij", JW, J)
+        g = np.einsum("...ki,...k->...i", JW, a - m)
+        d = np.linalg.solve(A, g[..., None])[..., 0]
+        th = th + d
+        if np.all(np.abs(d[..., 1:]) <= 1e-15 * (1 + np.abs(th[..., 1:]))):
+            break
+    return lx * th[..., 1] / 2, ly * th[..., 2] / 2
+
+
+def bilinear_fisher(I0, u, v, var):
+    """Fisher information (..., 3, 3) of (I0, u, v) for amplitude variances var (4,) or (..., 4)."""
+    _, J = _bilinear(np.asarray(I0, dtype=float), np.asarray(u, dtype=float),
+                     np.asarray(v, dtype=float))
+    var = np.asarray(var, dtype=float)
+    return np.einsum("...ki,...k,...kj->...ij", J, 1.0 / np.broadcast_to(var, J.shape[:-1]), J)
+
+
 # --------------------------------------------------------------------------- nonlinear sheet
 # Position nonlinearity of a real tetra-lateral PSD.  The S5991-01 is an "improved
 # tetra-lateral" (pin-cushion) device: a resistive sheet (the P layer under the active area)

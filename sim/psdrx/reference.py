@@ -281,13 +281,24 @@ class SolveConfig:
     lx_mm: float = psd.LX_MM
     ly_mm: float = psd.LY_MM
     nonlin: Optional[Tuple[float, ...]] = None   # PSD correction (calib.psd_correct), None: off
+    # impact-point estimator: "eq12" (seed eq 1-2) or "ml" (psd.impact_ml: maximum likelihood
+    # under the bilinear split, amplitude noise gain_c * noise_c per calibrated channel)
+    estimator: str = "eq12"
+    noise: Optional[Tuple[float, float, float, float]] = None   # raw amplitude noise (None: equal)
 
 
 def solve_full(amplitudes, config=SolveConfig()):
     """Every stage of solve(): dict(v (...,4) calibrated, impact (...,2) measured [mm],
     impact_u (...,2) undistorted [mm], theta (...,2) [rad], pos (...,3) [mm])."""
     v = electrical(amplitudes, config.gain, config.offset)
-    x, y = psd.impact_point(v, config.lx_mm, config.ly_mm)
+    if config.estimator == "ml":
+        sig = np.abs(np.asarray(config.gain, dtype=float)) * (
+            np.ones(4) if config.noise is None else np.asarray(config.noise, dtype=float))
+        x, y = psd.impact_ml(v, sig, config.lx_mm, config.ly_mm)
+    elif config.estimator == "eq12":
+        x, y = psd.impact_point(v, config.lx_mm, config.ly_mm)
+    else:
+        raise ValueError(f"solve: estimator must be 'eq12' or 'ml', got {config.estimator!r}")
     if config.nonlin is not None:
         from .calib import psd_correct
         xc, yc = psd_correct(x, y, config.nonlin, config.lx_mm, config.ly_mm)
@@ -302,7 +313,8 @@ def solve_full(amplitudes, config=SolveConfig()):
 
 def solve(amplitudes, config=SolveConfig()):
     """3-D positions (..., 3) [mm, receiver frame] from electrode amplitudes (..., 4):
-    electrical calibration -> eq 1-2 -> undistort -> AoA -> plane intersection.
+    electrical calibration -> eq 1-2 (or the ML estimator, config.estimator) -> undistort ->
+    AoA -> plane intersection.
     Raises ValueError (from the stage concerned) for non-finite or zero-sum amplitudes, a
     non-invertible distortion, or a ray that misses the plane."""
     return solve_full(amplitudes, config)["pos"]

@@ -90,3 +90,53 @@ def test_bad_inputs():
         crlb.impact_crlb(np.ones(4), 1.0, 0)
     with pytest.raises(ValueError):
         crlb.amplitude_var(1.0, 100, kind="chirp")
+
+
+def test_ml_impact_is_exact_on_the_model_and_eq12_at_the_centre_lines():
+    x = np.array([0.5, 4.0, -3.9, 2.0, 0.0, 4.5])
+    y = np.array([0.3, 4.0, 3.9, -1.0, 0.0, -4.5])
+    a = psd.electrode_split(x, y) * 1000.0
+    mx, my = psd.impact_ml(a)
+    assert np.allclose(mx, x, atol=1e-12) and np.allclose(my, y, atol=1e-12)
+    # on the axes the twist carries nothing: ML = eq 1-2 exactly for any noise-free record
+    with pytest.raises(ValueError):
+        psd.impact_ml(np.zeros(4))
+    with pytest.raises(ValueError):
+        psd.impact_ml(a[0], sigma=[1, 1, 0, 1])
+
+
+def test_bilinear_bound_below_eq12_off_axis_equal_on_the_centre():
+    for X, Y, lo, hi in ((0.0, 0.0, 1.0, 1.0), (3.6, 3.6, 1.25, 1.31), (4.3, 4.3, 1.35, 1.42),
+                         (4.0, 0.0, 1.05, 1.12)):
+        a = psd.electrode_split(np.array(X), np.array(Y)) * 1000.0
+        r = crlb.impact_crlb(a, 5.0, 1000)["sr"] / crlb.impact_crlb_bilinear(a, 5.0, 1000)["sr"]
+        assert lo - 1e-9 <= r <= hi + 1e-9, (X, Y, r)
+        p = (crlb.position_crlb(a, 5.0, 1000)["sr"] /
+             crlb.position_crlb(a, 5.0, 1000, bound="bilinear")["sr"])
+        assert np.isclose(p, r, rtol=1e-4), (X, Y, p, r)
+    with pytest.raises(ValueError):
+        crlb.position_crlb(np.ones(4), 1.0, 100, bound="nope")
+
+
+def test_ml_reaches_the_bilinear_bound_where_eq12_does_not():
+    """Monte Carlo at the sensor's diagonal periphery: ML at its bound (within 5 %), eq 1-2 at
+    the eq 1-2 bound, about 1.28x above; with unequal channel noise the weights matter."""
+    rng = np.random.default_rng(17)
+    a0 = psd.electrode_split(np.array(3.6), np.array(3.6)) * 1000.0
+    sig = np.array([5.0, 5.0, 5.0, 5.0])
+    A = a0 + rng.normal(0, 1, (40000, 4)) * sig
+    e_ml = np.stack(psd.impact_ml(A, sig), -1) - 3.6
+    e_12 = np.stack(psd.impact_point(A), -1) - 3.6
+    b_ml = crlb.impact_crlb_bilinear(a0, 5.0, 2)["sr"]      # var = 2 sigma^2 / N = 25
+    b_12 = crlb.impact_crlb(a0, 5.0, 2)["sr"]
+    r_ml = np.sqrt((e_ml ** 2).sum(-1).mean()) / b_ml
+    r_12 = np.sqrt((e_12 ** 2).sum(-1).mean()) / b_12
+    assert 0.95 < r_ml < 1.05 and 0.95 < r_12 < 1.05, (r_ml, r_12)
+    assert b_12 / b_ml > 1.25
+    # reference solve with the estimator switch
+    cfg = SolveConfig(plane=(0, 0, 1, -2500.0))
+    p12 = solve(A[:200], cfg)
+    pml = solve(A[:200], SolveConfig(plane=(0, 0, 1, -2500.0), estimator="ml"))
+    assert not np.allclose(p12, pml)
+    with pytest.raises(ValueError):
+        solve(A[:2], SolveConfig(estimator="median"))

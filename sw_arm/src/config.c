@@ -382,6 +382,24 @@ static int check_plane(ctx_t *c, const psdrx_model *m)
     return 0;
 }
 
+/* section "solve": the impact-point estimator */
+static int parse_solve(ctx_t *c, yyjson_val *o, psdrx_model *m)
+{
+    static const char *const keys[] = {"estimator", NULL};
+    if (check_keys(c, o, "solve", keys))
+        return -1;
+    yyjson_val *e = yyjson_obj_get(o, "estimator");
+    if (!e)
+        return 0;
+    if (yyjson_is_str(e) && strcmp(yyjson_get_str(e), "eq12") == 0)
+        m->estimator = PSDRX_EST_EQ12;
+    else if (yyjson_is_str(e) && strcmp(yyjson_get_str(e), "ml") == 0)
+        m->estimator = PSDRX_EST_ML;
+    else
+        return fail(c, "key \"solve.estimator\" must be \"eq12\" or \"ml\"");
+    return 0;
+}
+
 /* section "output" (docs/site.md): strings copied into fixed buffers */
 static int get_str(ctx_t *c, yyjson_val *obj, const char *key, char *out, size_t outlen)
 {
@@ -477,6 +495,9 @@ static int parse_root(ctx_t *c, yyjson_val *root, psdrx_config *cfg)
         return -1;
     yyjson_val *output = get_section(c, root, "output", 0, &rc);
     if (rc || (output && parse_output(c, output, &cfg->output)))
+        return -1;
+    yyjson_val *solve = get_section(c, root, "solve", 0, &rc);
+    if (rc || (solve && parse_solve(c, solve, m)))
         return -1;
     return 0;
 }

@@ -89,6 +89,64 @@ psdrx_status psdrx_impact_point(const psdrx_psd *psd, const double v[PSDRX_NCH],
     return PSDRX_OK;
 }
 
+#define ML_ITERS 8 /* Gauss-Newton steps (psdrx.psd.ML_ITERS) */
+
+psdrx_status psdrx_impact_ml(const psdrx_psd *psd, const double v[PSDRX_NCH],
+                             const double sigma[PSDRX_NCH], double *x_mm, double *y_mm)
+{
+    double x0, y0, w[PSDRX_NCH];
+    psdrx_status st = psdrx_impact_point(psd, v, &x0, &y0);
+    if (st != PSDRX_OK)
+        return st;
+    for (int k = 0; k < PSDRX_NCH; k++) {
+        if (!(sigma[k] > 0.0) || !isfinite(sigma[k]))
+            return PSDRX_E_PARAM;
+        w[k] = 1.0 / (sigma[k] * sigma[k]);
+    }
+    double th[3] = {v[0] + v[1] + v[2] + v[3], 2.0 * x0 / psd->lx_mm, 2.0 * y0 / psd->ly_mm};
+    for (int it = 0; it < ML_ITERS; it++) {
+        const double I0 = th[0], u = th[1], q = th[2];
+        /* model [X1, X2, Y1, Y2] and its derivatives by (I0, u, v) */
+        const double wm[4] = {(1 - u) * (1 - q) / 4, (1 + u) * (1 + q) / 4,
+                              (1 + u) * (1 - q) / 4, (1 - u) * (1 + q) / 4};
+        const double du[4] = {-(1 - q) / 4, (1 + q) / 4, (1 - q) / 4, -(1 + q) / 4};
+        const double dv[4] = {-(1 - u) / 4, (1 + u) / 4, -(1 + u) / 4, (1 - u) / 4};
+        double A[3][3] = {{0}}, g[3] = {0};
+        for (int k = 0; k < PSDRX_NCH; k++) {
+            const double J[3] = {wm[k], I0 * du[k], I0 * dv[k]};
+            const double r = v[k] - I0 * wm[k];
+            for (int i = 0; i < 3; i++) {
+                g[i] += w[k] * J[i] * r;
+                for (int j = 0; j < 3; j++)
+                    A[i][j] += w[k] * J[i] * J[j];
+            }
+        }
+        /* 3 x 3 solve by Cholesky (A is symmetric positive definite for I0 > 0) */
+        const double l00 = sqrt(A[0][0]);
+        const double l10 = A[1][0] / l00, l20 = A[2][0] / l00;
+        const double l11 = sqrt(A[1][1] - l10 * l10);
+        const double l21 = (A[2][1] - l20 * l10) / l11;
+        const double l22 = sqrt(A[2][2] - l20 * l20 - l21 * l21);
+        if (!(l00 > 0.0) || !(l11 > 0.0) || !(l22 > 0.0))
+            return PSDRX_E_NONFINITE;
+        const double z0 = g[0] / l00, z1 = (g[1] - l10 * z0) / l11,
+                     z2 = (g[2] - l20 * z0 - l21 * z1) / l22;
+        const double d2 = z2 / l22, d1 = (z1 - l21 * d2) / l11,
+                     d0 = (z0 - l10 * d1 - l20 * d2) / l00;
+        th[0] += d0;
+        th[1] += d1;
+        th[2] += d2;
+        if (fabs(d1) <= 1e-15 * (1 + fabs(th[1])) && fabs(d2) <= 1e-15 * (1 + fabs(th[2])))
+            break;
+    }
+    const double x = psd->lx_mm * th[1] / 2.0, y = psd->ly_mm * th[2] / 2.0;
+    if (!isfinite(x) || !isfinite(y))
+        return PSDRX_E_NONFINITE;
+    *x_mm = x;
+    *y_mm = y;
+    return PSDRX_OK;
+}
+
 double psdrx_lens_fy(const psdrx_lens *lens)
 {
     return lens->fy_mm != 0.0 ? lens->fy_mm : lens->f_mm;
@@ -333,7 +391,17 @@ psdrx_status psdrx_solve(const psdrx_model *m, const double raw[PSDRX_NCH], psdr
     psdrx_status st = psdrx_electrical_apply(&m->elec, raw, v);
     if (st != PSDRX_OK)
         return st;
-    st = psdrx_impact_point(&m->psd, v, &x, &y);
+    if (m->estimator == PSDRX_EST_ML) {
+        /* the calibrated channels' noise: the raw noise floor (equal when not given)
+         * through the electrical gain */
+        double sg[PSDRX_NCH];
+        for (int k = 0; k < PSDRX_NCH; k++)
+            sg[k] = fabs(m->elec.gain[k]) *
+                    (m->elec.noise_floor[k] > 0.0 ? m->elec.noise_floor[k] : 1.0);
+        st = psdrx_impact_ml(&m->psd, v, sg, &x, &y);
+    } else {
+        st = psdrx_impact_point(&m->psd, v, &x, &y);
+    }
     if (st != PSDRX_OK)
         return st;
     /* boundary included, as the model's on_area() */

@@ -117,6 +117,35 @@ static void test_errors(void **state)
     expect_error("\"offset\": [0, 1, 2, 3]",
                  "\"offset\": [0, 1, 2, 3], \"noise_floor\": [0, -1, 0, 0]",
                  "noise_floor\"[1] must be in 0 .. 1e+20");
+    expect_error("\"plane\": [0, 0, -2, 5000], ",
+                 "\"plane\": [0, 0, -2, 5000], \"solve\": {\"estimator\": \"median\"}, ",
+                 "\"solve.estimator\" must be \"eq12\" or \"ml\"");
+    expect_error("\"plane\": [0, 0, -2, 5000], ",
+                 "\"plane\": [0, 0, -2, 5000], \"solve\": {\"estimator\": 1}, ",
+                 "\"solve.estimator\" must be");
+    expect_error("\"plane\": [0, 0, -2, 5000], ",
+                 "\"plane\": [0, 0, -2, 5000], \"solve\": {\"estimater\": \"ml\"}, ",
+                 "unknown key \"solve.estimater\"");
+    expect_error("\"plane\": [0, 0, -2, 5000], ", "\"plane\": [0, 0, -2, 5000], \"solve\": 3, ",
+                 "section \"solve\" must be an object");
+}
+
+static void test_solve_section(void **state)
+{
+    (void)state;
+    psdrx_config c;
+    char err[256], txt[1024];
+    const char *p = strstr(GOOD, "\"plane\"");
+    assert_int_equal(psdrx_config_parse(GOOD, "good", &c, err, sizeof err), 0);
+    assert_int_equal(c.model.estimator, PSDRX_EST_EQ12);
+    snprintf(txt, sizeof txt, "%.*s\"solve\": {\"estimator\": \"ml\"}, %s", (int)(p - GOOD), GOOD,
+             p);
+    assert_int_equal(psdrx_config_parse(txt, "ml", &c, err, sizeof err), 0);
+    assert_int_equal(c.model.estimator, PSDRX_EST_ML);
+    snprintf(txt, sizeof txt, "%.*s\"solve\": {\"estimator\": \"eq12\"}, %s", (int)(p - GOOD),
+             GOOD, p);
+    assert_int_equal(psdrx_config_parse(txt, "eq12", &c, err, sizeof err), 0);
+    assert_int_equal(c.model.estimator, PSDRX_EST_EQ12);
 }
 
 /* the JSON layer (psdrx/json.h over yyjson): duplicates anywhere, strict syntax, positions */
@@ -274,7 +303,7 @@ static void test_file_bounds(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_good), cmocka_unit_test(test_run_section),
-                                       cmocka_unit_test(test_errors),
+                                       cmocka_unit_test(test_errors), cmocka_unit_test(test_solve_section),
                                        cmocka_unit_test(test_json_layer),
                                        cmocka_unit_test(test_load_file_errors),
                                        cmocka_unit_test(test_ranges),

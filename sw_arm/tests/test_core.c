@@ -61,6 +61,48 @@ static void test_impact_errors(void **state)
     assert_int_equal(psdrx_impact_point(&psd, nanv, &x, &y), PSDRX_E_NONFINITE);
 }
 
+static void test_impact_ml(void **state)
+{
+    (void)state;
+    psdrx_psd psd = {9.0, 9.0};
+    const double one[4] = {1, 1, 1, 1};
+    const double pts[][2] = {{0, 0}, {4.5, 4.5}, {-4.5, 4.5}, {1.25, -3.0}, {-2.2, -0.7}};
+    for (size_t i = 0; i < sizeof pts / sizeof pts[0]; i++) {
+        double v[4], x, y;
+        test_split(pts[i][0], pts[i][1], 3.7, v);
+        assert_int_equal(psdrx_impact_ml(&psd, v, one, &x, &y), PSDRX_OK);
+        close_rel(x, pts[i][0], 1e-12);
+        close_rel(y, pts[i][1], 1e-12);
+    }
+    /* a noisy record at the diagonal periphery: the values of psdrx.psd.impact_ml, equal
+     * weights and per-channel ones */
+    const double v[4] = {12.999999999999995, 808.0, 90.99999999999999, 85.99999999999999};
+    const double sg[4] = {1.0, 2.0, 1.5, 0.5};
+    double x, y, xe, ye;
+    assert_int_equal(psdrx_impact_ml(&psd, v, one, &x, &y), PSDRX_OK);
+    close_rel(x, 3.6308630566381397, 1e-12);
+    close_rel(y, 3.5858370944869753, 1e-12);
+    assert_int_equal(psdrx_impact_ml(&psd, v, sg, &x, &y), PSDRX_OK);
+    close_rel(x, 3.6332450725904475, 1e-12);
+    close_rel(y, 3.5818876937229476, 1e-12);
+    assert_int_equal(psdrx_impact_point(&psd, v, &xe, &ye), PSDRX_OK);
+    assert_true(fabs(xe - x) > 1e-3);   /* eq 1-2 is another estimate there */
+    /* bad input */
+    const double zero[4] = {0, 0, 0, 0}, bad[4] = {1, 0, 1, 1}, nans[4] = {1, NAN, 1, 1};
+    assert_int_equal(psdrx_impact_ml(&psd, zero, one, &x, &y), PSDRX_E_SUM);
+    assert_int_equal(psdrx_impact_ml(&psd, v, bad, &x, &y), PSDRX_E_PARAM);
+    assert_int_equal(psdrx_impact_ml(&psd, v, nans, &x, &y), PSDRX_E_PARAM);
+    assert_int_equal(psdrx_impact_ml(&psd, nans, one, &x, &y), PSDRX_E_NONFINITE);
+    /* through psdrx_solve: the estimator switch */
+    psdrx_model m = default_model();
+    psdrx_position p12, pml;
+    assert_int_equal(psdrx_solve(&m, v, &p12), PSDRX_OK);
+    m.estimator = PSDRX_EST_ML;
+    assert_int_equal(psdrx_solve(&m, v, &pml), PSDRX_OK);
+    close_rel(pml.meas_x, 3.6308630566381397, 1e-12);
+    assert_true(fabs(pml.x - p12.x) > 0.1);
+}
+
 static void test_electrical(void **state)
 {
     (void)state;
@@ -210,6 +252,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_impact_inverts_split), cmocka_unit_test(test_impact_errors),
+        cmocka_unit_test(test_impact_ml),
         cmocka_unit_test(test_electrical),           cmocka_unit_test(test_distortion_roundtrip),
         cmocka_unit_test(test_undistort_limits),     cmocka_unit_test(test_plane_normalise),
         cmocka_unit_test(test_intersect),            cmocka_unit_test(test_solve_all_statuses),

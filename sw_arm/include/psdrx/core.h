@@ -75,11 +75,15 @@ typedef struct {
     double abcd[4];                    /* A X + B Y + C Z + D = 0, |(A,B,C)| = 1, D <= 0 */
 } psdrx_plane;
 
+/* impact-point estimators (config "solve.estimator") */
+enum { PSDRX_EST_EQ12 = 0, PSDRX_EST_ML = 1 };
+
 typedef struct {
     psdrx_psd psd;
     psdrx_lens lens;
     psdrx_plane plane;
     psdrx_electrical elec;
+    int estimator;                     /* PSDRX_EST_EQ12 (seed eq 1-2) or PSDRX_EST_ML */
 } psdrx_model;
 
 typedef struct {
@@ -96,6 +100,14 @@ psdrx_status psdrx_electrical_apply(const psdrx_electrical *cal, const double ra
 /* Seed eq 1-2: impact point (x, y) [mm] of calibrated electrode values v. */
 psdrx_status psdrx_impact_point(const psdrx_psd *psd, const double v[PSDRX_NCH],
                                 double *x_mm, double *y_mm);
+
+/* Maximum-likelihood impact point (x, y) [mm] of calibrated electrode values v under the
+ * PSD's bilinear split v_k = I0 w_k(u, v) (u = 2x/lx, v = 2y/ly), for independent Gaussian
+ * noise of standard deviation sigma[k] > 0 on v_k: weighted Gauss-Newton over (I0, u, v)
+ * from eq 1-2, as psdrx.psd.impact_ml. Besides eq 1-2's sum and differences it uses the
+ * fourth combination of the amplitudes, X1 + X2 - Y1 - Y2 = I0 u v. */
+psdrx_status psdrx_impact_ml(const psdrx_psd *psd, const double v[PSDRX_NCH],
+                             const double sigma[PSDRX_NCH], double *x_mm, double *y_mm);
 
 /* Forward distortion: measured (x, y) of the ideal point (xu, yu). With p1 = p2 = 0 and
  * fy = f the radial model about the optical centre; else the Brown-Conrady model of the
