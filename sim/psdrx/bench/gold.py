@@ -5,10 +5,12 @@ For n = 9 and 10 and SNR -20 ... +30 dB (10 dB steps, docs/model.md definition):
 from the scenario simulator (psdrx.scenario, one static agent, measured impact point
 (1.0, -0.5) mm, random code phase and carrier phase per record, 60 ppm clock offset) go
 through the bit-exact integer model of psdrx_gold_path (psdrx.hw.gold, identical
-word for word to the RTL).  Per code period: impact point from the four electrode
-magnitudes (eq 1-2), detection (detect flag and the peak lag within +-1 half chip of the
+word for word to the RTL), and for n = 9 the same at the sensor's diagonal periphery
+(PERIPHERY).  Per code period: impact point from the four electrode magnitudes by eq 1-2
+and by the ML estimator of the bilinear model (psdrx.psd.impact_ml), detection (detect flag and the peak lag within +-1 half chip of the
 true phase); three slots listening to codes nobody sends give the false-alarm rate.
-CRLB: known-waveform bound of the impact point (psdrx.crlb, sum g^2 = samples/2).
+CRLB: known-waveform bound of the impact point (psdrx.crlb, sum g^2 = samples/2), of eq 1-2
+(impact_crlb) and of the bilinear model (impact_crlb_bilinear).
 Latency: measured on the RTL (Verilator, product timing SPH = 100, n = 10 and n = 9) from
 the acceptance of a period's last sample to its last result word, unless --no-rtl.
 
@@ -28,26 +30,29 @@ from ..hw import gold as G
 from . import BENCH_DIR, TOP
 
 IMPACT = (1.0, -0.5)
+# the sensor's diagonal periphery (n = 9 only), where the bilinear model's bound lies lowest
+# below eq 1-2's
+PERIPHERY = (3.6, -3.6)
 SNRS = (-20, -10, 0, 10, 20, 30)
 CODE = 3
 UNUSED = (7, 11, 19)
 
 
-def make_scenario(n, snr_db, ppm):
+def make_scenario(n, snr_db, ppm, impact=IMPACT):
     """The quick_record scene (2.5 m, f = 16 mm, sum-of-four amplitude 800 LSB, ambient)."""
-    return scenario.quick_scenario("gold", snr_db, codes=((n, CODE),), impact_mm=(IMPACT,),
+    return scenario.quick_scenario("gold", snr_db, codes=((n, CODE),), impact_mm=(impact,),
                                    clock_ppm=ppm)
 
 
-def bench_point(n, snr_db, periods, records, seed0):
+def bench_point(n, snr_db, periods, records, seed0, impact=IMPACT):
     p = G.Params()
     cfg = G.Config(n=n, codes=(CODE,) + UNUSED, acq_shift=10)
     N = G.length(n)
     per = 2 * N * p.sph
-    err2, det, fa, trials, fa_trials = [], 0, 0, 0, 0
-    crlb_sr = None
+    err2, err2_ml, det, fa, trials, fa_trials = [], [], 0, 0, 0, 0
+    crlb_sr = crlb_bl = None
     for r in range(records):
-        sc = make_scenario(n, snr_db, 60.0)
+        sc = make_scenario(n, snr_db, 60.0, impact)
         # + the next period's first half chips: the last period is published after them
         rec = scenario.simulate(sc, n_samples=periods * per + G.tail_samples(p) + 10,
                                 seed=seed0 + r)
@@ -55,6 +60,8 @@ def bench_point(n, snr_db, periods, records, seed0):
         if crlb_sr is None:
             amp = tr.amp_lsb[0]
             crlb_sr = float(crlb.impact_crlb(amp, rec.sigma_lsb, per, kind="known")["sr"])
+            crlb_bl = float(crlb.impact_crlb_bilinear(amp, rec.sigma_lsb, per,
+                                                      kind="known")["sr"])
         res = G.run(rec.adc, p, cfg)
         off = tr.code_offset_chips
         for e in res:
@@ -71,14 +78,18 @@ def bench_point(n, snr_db, periods, records, seed0):
             v = np.asarray(s0.mag, dtype=float)
             if v.sum() > 0:
                 xy = psd.impact_point(v)
-                err2.append((xy[0] - IMPACT[0]) ** 2 + (xy[1] - IMPACT[1]) ** 2)
+                err2.append((xy[0] - impact[0]) ** 2 + (xy[1] - impact[1]) ** 2)
+                xm = psd.impact_ml(v)
+                err2_ml.append((xm[0] - impact[0]) ** 2 + (xm[1] - impact[1]) ** 2)
             for s in e.slots[1:]:
                 fa_trials += 1
                 fa += int(s.detect)
     rmse = float(np.sqrt(np.mean(err2))) if err2 else float("nan")
-    return dict(n=n, snr_db=snr_db, rmse_um=1000 * rmse, crlb_um=1000 * crlb_sr,
-                ratio=rmse / crlb_sr, p_detect=det / trials, p_false=fa / fa_trials,
-                periods=trials)
+    rmse_ml = float(np.sqrt(np.mean(err2_ml))) if err2_ml else float("nan")
+    return dict(n=n, snr_db=snr_db, impact_mm=list(impact), rmse_um=1000 * rmse,
+                crlb_um=1000 * crlb_sr, ratio=rmse / crlb_sr, p_detect=det / trials,
+                p_false=fa / fa_trials, periods=trials, rmse_ml_um=1000 * rmse_ml,
+                crlb_bilinear_um=1000 * crlb_bl, ratio_ml=rmse_ml / crlb_bl)
 
 
 #: the cocotb test that measures the latency (run by the simulator, not imported here)
@@ -115,13 +126,15 @@ def main(argv=None):
     a = ap.parse_args(argv)
     t0 = time.time()
     results = []
-    for n in (9, 10):
+    for n, impact in ((9, IMPACT), (10, IMPACT), (9, PERIPHERY)):
         for i, snr in enumerate(SNRS):
-            r = bench_point(n, snr, a.periods, a.records, 1000 * n + 17 * i)
+            r = bench_point(n, snr, a.periods, a.records,
+                            1000 * n + 17 * i + (0 if impact == IMPACT else 500), impact)
             results.append(r)
-            print(f"n={n} snr={snr:+d} dB rmse={r['rmse_um']:.2f} um crlb={r['crlb_um']:.2f} um "
-                  f"ratio={r['ratio']:.2f} pd={r['p_detect']:.3f} pfa={r['p_false']:.3f}",
-                  flush=True)
+            print(f"n={n} {impact} snr={snr:+d} dB rmse={r['rmse_um']:.2f} um "
+                  f"crlb={r['crlb_um']:.2f} um ratio={r['ratio']:.2f} pd={r['p_detect']:.3f} "
+                  f"pfa={r['p_false']:.3f}; ML {r['rmse_ml_um']:.2f} um, bilinear crlb "
+                  f"{r['crlb_bilinear_um']:.2f} um, ratio {r['ratio_ml']:.2f}", flush=True)
     lat = {}
     if not a.no_rtl:
         for n in (10, 9):
@@ -136,11 +149,14 @@ def main(argv=None):
     path = Path(a.out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
-    lines = ["| n | SNR dB | RMSE um | CRLB um | RMSE/CRLB | P_detect | P_false |",
-             "|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| n | impact mm | SNR dB | eq 1-2 RMSE um | CRLB (eq 1-2) um | RMSE/CRLB | P_detect "
+             "| P_false | ML RMSE um | CRLB (bilinear) um | ML/bilinear CRLB |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
-        lines.append(f"| {r['n']} | {r['snr_db']:+d} | {r['rmse_um']:.2f} | {r['crlb_um']:.2f} | "
-                     f"{r['ratio']:.2f} | {r['p_detect']:.3f} | {r['p_false']:.3f} |")
+        lines.append(f"| {r['n']} | {tuple(r['impact_mm'])} | {r['snr_db']:+d} | "
+                     f"{r['rmse_um']:.2f} | {r['crlb_um']:.2f} | {r['ratio']:.2f} | "
+                     f"{r['p_detect']:.3f} | {r['p_false']:.3f} | {r['rmse_ml_um']:.2f} | "
+                     f"{r['crlb_bilinear_um']:.2f} | {r['ratio_ml']:.2f} |")
     lines.append("\nlatency (RTL, cycles from a period's last sample to its last result word): "
                  f"{lat}")
     table = "\n".join(lines)

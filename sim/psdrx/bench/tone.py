@@ -1,18 +1,20 @@
 """make bench-tone (python -m psdrx.bench.tone): impact-point RMSE of the bit-exact tone path
 versus the CRLB.
 
-For SNR 0, 10, 20, 30, 40 dB (docs/model.md definition) and two spots on the sensor (centre and
-periphery) it simulates static 50 kHz agents with psdrx.scenario (same set-up as quick_record:
+For SNR 0, 10, 20, 30, 40 dB (docs/model.md definition) and four spots on the sensor (SPOTS:
+centre, the grid's corner, the diagonal periphery, an edge) it simulates static 50 kHz agents with psdrx.scenario (same set-up as quick_record:
 sum-of-four AC amplitude 800 LSB, ambient DC + 100 Hz flicker, ideal lens and TIA), runs the
 integer model of psdrx_tone_path (psdrx.hw.tone, bit-exact with the RTL: CIC R=25 order 3,
 4 tone bands + the noise band (psdrx.plan.NOISE_HZ, 70 kHz), 4th-order normal-form band-pass,
 window 10 ms = K 10 x hop 1 ms) and then the float math: mean square per window, noise floor
 removed with the reference band (scaled by the quantised bands' noise gains), amplitude =
 sqrt(2 ms) / gain, impact point by seed eq 1-2 (psdrx.psd.impact_point). The second published window (1 ms after the first) of
-every record is used, so the filters' start-up transient is outside it.
+every record is used, so the filters' start-up transient is outside it. Every record is
+also solved by the ML estimator of the bilinear model (psdrx.psd.impact_ml) and set beside
+that model's bound (psdrx.crlb.impact_crlb_bilinear).
 
 Output: build/bench/tone.json {"results": [{"snr_db", "spot", "rmse_um", "crlb_um", "bias_um",
-"ratio", "bias_sigma", "trials"}, ...], "latency_cycles": n, ...} and a Markdown table next
+"ratio", "bias_sigma", "trials", "rmse_ml_um", "crlb_bilinear_um", "ratio_ml"}, ...], "latency_cycles": n, ...} and a Markdown table next
 to it (tone.md). Impact-point figures in um on the sensor.
 """
 
@@ -29,7 +31,10 @@ from ..calib import remove_noise_floor
 from ..hw import tone
 from . import BENCH_DIR
 
-SPOTS = {"centre": (0.0, 0.0), "periphery": (3.6, -3.6)}
+# the centre, the corner of the 81-point grid at 1 m (Table 8), the sensor's diagonal
+# periphery and the middle of an edge
+SPOTS = {"centre": (0.0, 0.0), "grid_corner": (1.6, 1.6), "periphery": (3.6, -3.6),
+         "edge": (4.0, 0.0)}
 SNRS = (0, 10, 20, 30, 40)
 F_AGENT = 50e3
 
@@ -96,12 +101,19 @@ def run_point(p, coefs, snr_db, spot, trials, hop, k, seed0):
     bias = float(np.linalg.norm(bias_vec))
     cr = crlb.impact_crlb(amp_true, sigma, w * p.decim)
     crlb_um = float(cr["sr"]) * 1e3
+    # the ML estimator under the bilinear model and that model's bound
+    xm, ym = psd.impact_ml(amp[ok])
+    err_ml = np.stack([xm - imp_true[0], ym - imp_true[1]], axis=-1) * 1e3
+    rmse_ml = float(np.sqrt(np.mean(np.sum(err_ml ** 2, axis=-1))))
+    crlb_bl_um = float(crlb.impact_crlb_bilinear(amp_true, sigma, w * p.decim)["sr"]) * 1e3
     # per-axis sigma of the estimate, for the bias criterion (bias < 0.1 sigma)
     sig_axis = err.std(axis=0, ddof=1)
     bias_sigma = float(np.max(np.abs(bias_vec) / np.maximum(sig_axis, 1e-12)))
     # the standard error of the mean bias with `trials` samples is sigma/sqrt(trials)
     return {"snr_db": snr_db, "spot": spot, "impact_mm": [x_mm, y_mm], "rmse_um": rmse,
             "crlb_um": crlb_um, "bias_um": bias, "ratio": rmse / crlb_um, "bias_sigma": bias_sigma,
+            "rmse_ml_um": rmse_ml, "crlb_bilinear_um": crlb_bl_um, "ratio_ml": rmse_ml / crlb_bl_um,
+            "eq12_over_bilinear_bound": rmse / crlb_bl_um,
             "bias_se_sigma": float(1 / np.sqrt(ok.sum())), "trials": int(ok.sum()),
             "amp_true_lsb": [float(v) for v in amp_true], "sigma_lsb": float(sigma),
             "overflow": bool(out["iir_ovf"].any()), "clipped_samples": int(out["clip"].sum())}
@@ -128,8 +140,10 @@ def main(argv=None):
             r["bias_noise_free_um"] = nf
             r["bias_noise_free_sigma"] = nf / r["crlb_um"]
             results.append(r)
-            print(f"  {spot:9s} SNR {snr:2d} dB: RMSE {r['rmse_um']:8.3f} um  CRLB {r['crlb_um']:8.3f} um  "
-                  f"ratio {r['ratio']:.3f}  bias {r['bias_um']:.3f} um ({r['bias_sigma']:.3f} sigma)", flush=True)
+            print(f"  {spot:11s} SNR {snr:2d} dB: RMSE {r['rmse_um']:8.3f} um  CRLB {r['crlb_um']:8.3f} um  "
+                  f"ratio {r['ratio']:.3f}  bias {r['bias_um']:.3f} um ({r['bias_sigma']:.3f} sigma); "
+                  f"ML {r['rmse_ml_um']:8.3f} um, bilinear CRLB {r['crlb_bilinear_um']:8.3f} um, "
+                  f"ratio {r['ratio_ml']:.3f}", flush=True)
     doc = {"results": results, "latency_cycles": p.latency_cycles,
            "latency_note": "clock edges from the last accepted ADC sample of a window to res_valid; "
                            "checked equal to the RTL by sim/tb/tone_path run_latency",
@@ -143,13 +157,16 @@ def main(argv=None):
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(doc, indent=2) + "\n")
-    lines = ["| spot | SNR dB | RMSE um | CRLB um | RMSE/CRLB | bias um (MC) | bias/sigma (MC, +-SE) "
-             "| noise-free bias / CRLB |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| spot | SNR dB | eq 1-2 RMSE um | CRLB (eq 1-2) um | RMSE/CRLB | bias um (MC) | "
+             "bias/sigma (MC, +-SE) | noise-free bias / CRLB | ML RMSE um | CRLB (bilinear) um | "
+             "ML/bilinear CRLB | eq 1-2 / ML |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
         lines.append(f"| {r['spot']} | {r['snr_db']} | {r['rmse_um']:.3f} | {r['crlb_um']:.3f} | "
                      f"{r['ratio']:.3f} | {r['bias_um']:.3f} | {r['bias_sigma']:.3f} +- "
-                     f"{r['bias_se_sigma']:.2f} | {r['bias_noise_free_sigma']:.4f} |")
+                     f"{r['bias_se_sigma']:.2f} | {r['bias_noise_free_sigma']:.4f} | "
+                     f"{r['rmse_ml_um']:.3f} | {r['crlb_bilinear_um']:.3f} | {r['ratio_ml']:.3f} | "
+                     f"{r['rmse_um'] / r['rmse_ml_um']:.3f} |")
     lines.append(f"\nlatency window end -> result ready: {p.latency_cycles} fabric cycles "
                  f"({p.latency_cycles * 10} ns at 100 MHz); {args.trials} records per point, "
                  f"runtime {doc['runtime_s']} s")
