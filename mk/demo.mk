@@ -3,6 +3,7 @@
 #   make demo DEMO_ARGS="--scenarios spiral_tone,triangle --client arm --sweep-trials 10"
 # The fault cases (docs/faults.md) run by default (--faults all, about 1.5 min of the total);
 #   make demo DEMO_ARGS="--faults none"          without them
+#   make demo DEMO_ARGS="--bench-trials 0"       without the bench-error section (about 40 s)
 #   make demo DEMO_ARGS="--scenarios= --faults fault_restart --sweep-trials 0"   one alone
 DEMO_ARGS ?=
 .PHONY: demo
