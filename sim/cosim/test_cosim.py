@@ -186,8 +186,11 @@ def test_shipped_config_gives_positions():
 
 
 def test_shipped_config_coefs_are_the_designers():
-    """The shipped run.tone_coefs, noise_k and tone_delay are the designer's defaults."""
+    """The shipped run.tone_coefs, noise_k, tone_leak and tone_delay are the designer's defaults."""
     want = design.run_coefs()
     have = json.loads(SHIPPED.read_text())["run"]
-    for key in ("tone_coefs", "noise_k", "tone_delay"):
+    for key in ("tone_coefs", "tone_delay"):
         assert have[key] == want[key], key
+    # floating-point sums over a frequency grid: the last digit depends on the machine's SIMD
+    for key in ("noise_k", "tone_leak"):
+        np.testing.assert_allclose(have[key], want[key], rtol=1e-12, atol=0, err_msg=key)

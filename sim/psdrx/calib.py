@@ -87,6 +87,63 @@ def band_noise_ratios(responses, f_hz, psd):
     return p[:-1] / p[-1]
 
 
+def tone_unmix(leak, noise_k, use_noise=True):
+    """The matrix U that turns one channel's measured band sums of squares into the tone
+    bands' own powers and the noise floor: [S_0 .. S_{B-1}, n] = U . [SS_0 .. SS_{B-1}, SS_ref]
+    (use_noise) or [S_0 .. S_{B-1}] = U . [SS_0 .. SS_{B-1}] (no noise-reference band).
+
+    The model it inverts: SS_b = sum_j leak[b][j] S_j + noise_k[b] n for a tone band b,
+    SS_ref = sum_j leak[B][j] S_j + n for the reference band; leak (B + 1 rows, B columns;
+    None: no leakage, the identity and a zero last row) is psdrx.design.tone_leak,
+    noise_k (B,) psdrx.design.noise_k.  Gauss-Jordan without pivoting in plain double
+    arithmetic, operation for operation as sw_arm/src/run.c does it (tone_unmix), so that
+    both give the same bits.  Raises ValueError when a pivot falls below 0.5 (a leakage
+    matrix that is not a small perturbation of the identity).  Returns a list of rows."""
+    k = [float(x) for x in noise_k]
+    nb = len(k)
+    if leak is None:
+        leak = [[1.0 if i == j else 0.0 for j in range(nb)] for i in range(nb + 1)]
+    L = [[float(x) for x in row] for row in leak]
+    if len(L) != nb + 1 or any(len(row) != nb for row in L):
+        raise ValueError(f"tone_unmix: leak must be {nb + 1} rows of {nb}, one per band and "
+                         "the noise band")
+    n = nb + 1 if use_noise else nb
+    A = []
+    for i in range(n):
+        row = [L[i][j] for j in range(nb)]
+        if use_noise:
+            row.append(k[i] if i < nb else 1.0)
+        A.append(row + [1.0 if j == i else 0.0 for j in range(n)])
+    for col in range(n):
+        piv = A[col][col]
+        if not (abs(piv) >= 0.5):
+            raise ValueError("tone_unmix: the band leakage is not a small perturbation of the "
+                             f"identity (pivot {piv!r} at band {col})")
+        for j in range(2 * n):
+            A[col][j] = A[col][j] / piv
+        for i in range(n):
+            f = A[i][col]
+            if i != col and f != 0.0:
+                for j in range(2 * n):
+                    A[i][j] = A[i][j] - f * A[col][j]
+    return [row[n:] for row in A]
+
+
+def unmix_tone(U, ss):
+    """Apply tone_unmix's U to the sums of squares ss (n,) of one channel (bands in order,
+    the reference band last when U has B + 1 rows): list of n values, each
+    sum_j U[i][j] ss[j] accumulated in j order from 0.0, terms with U[i][j] == 0 skipped
+    (the application's order, so the bits agree)."""
+    out = []
+    for row in U:
+        acc = 0.0
+        for u, x in zip(row, ss):
+            if u != 0.0:
+                acc = acc + u * float(x)
+        out.append(acc)
+    return out
+
+
 def electrical_from_captures(dark, flat):
     """Electrical calibration from two ADC captures (n, 4).
 

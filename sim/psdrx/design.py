@@ -4,8 +4,9 @@ that writes them into a psdrx CONFIG.json.
 
 Functions: design_bandpass_float / design_bandpass (one band: Butterworth poles as
 normal-form sections, quantised, limit-cycle check), bank_coefs (the tone bands plus the
-noise-reference band), noise_k (run.noise_k), tone_delay (run.tone_delay), run_coefs (the
-three run keys of a config), report (Markdown table of the default bank).
+noise-reference band), noise_k (run.noise_k), tone_leak (run.tone_leak), tone_delay
+(run.tone_delay), run_coefs (the four run keys of a config), report (Markdown table of the
+default bank).
 
 ``python -m psdrx.design CONFIG.json [-o OUT.json | --in-place] [--tones HZ ...] [--noise HZ]
 [--bw HZ] [--nsec N] [--decim R]`` completes a config (main; the config goes to stdout
@@ -209,6 +210,31 @@ def noise_k(p: ToneHwParams, coefs: np.ndarray, fs: float = FS_HZ,
     return band_noise_ratios(resp, f, psd)
 
 
+def tone_leak(p: ToneHwParams, coefs: np.ndarray, tones_hz: Sequence[float],
+              fs: float = FS_HZ) -> np.ndarray:
+    """Cross-band leakage of the bank, (nbt, nbands): entry [b, j] is the power gain of band
+    b's quantised band-pass at band j's tone relative to band j's own gain there,
+    |H_b(f_j)|^2 / |H_j(f_j)|^2 (1 on the diagonal; row nbands is the noise-reference band).
+    The CIC's response at f_j is common to both and cancels.  With tones 10 kHz apart and
+    2 kHz bands (order 4) a tone puts about 1e-4 of its power into the neighbouring band:
+    for a tone at 30 dB SNR per sample that is some 300 times the white-noise floor of a
+    2 kHz band, so the noise-reference band between two tones measures mostly them.  The
+    application removes it (CONFIG.json run.tone_leak, written by run_coefs; docs/app.md)."""
+    from scipy import signal
+
+    if len(tones_hz) != p.nbands:
+        raise ValueError(f"need {p.nbands} tone frequencies, got {len(tones_hz)}")
+    fd = fs / p.decim
+    g = np.array([[abs(signal.sosfreqz(words_to_sos(coefs[b], p.cfrac), worN=[f], fs=fd)[1][0])
+                   ** 2 for f in tones_hz] for b in range(p.nbt)])
+    own = np.diag(g[:p.nbands]).copy()
+    if not np.all(own > 0):
+        raise ValueError("tone_leak: a band-pass has no gain at its own tone")
+    out = g / own[None, :]
+    out[np.arange(p.nbands), np.arange(p.nbands)] = 1.0
+    return out
+
+
 def tone_delay(p: ToneHwParams, coefs: np.ndarray, tones_hz: Sequence[float],
                fs: float = FS_HZ) -> np.ndarray:
     """Delay from the ADC pins to each tone band's sum of squares [ADC samples], int (nbands,):
@@ -252,11 +278,12 @@ def report(p: ToneHwParams = ToneHwParams(), fs: float = FS_HZ) -> str:
 def run_coefs(tones_hz: Sequence[float] = TONES_HZ, noise_hz: float = NOISE_HZ,
               bw_hz: float = BW_HZ, nsec: int = ToneHwParams.nsec,
               decim: int = ToneHwParams.decim) -> dict:
-    """The three keys of a config's run section for a band plan: tone_coefs (per band its
+    """The four keys of a config's run section for a band plan: tone_coefs (per band its
     nsec * 4 unsigned CW-bit words), noise_k (each tone band's noise-power gain relative to
     the noise-reference band for white ADC noise, CIC droop and band-pass shape included: the
-    factor applied to the reference band's sum of squares before it is subtracted) and
-    tone_delay (ADC samples from the pins to each tone band's sums, CIC + band-pass group
+    factor applied to the reference band's sum of squares before it is subtracted),
+    tone_leak (each band's power gain at every tone band's tone, relative to that band's own:
+    the cross-band leakage the application unmixes) and tone_delay (ADC samples from the pins to each tone band's sums, CIC + band-pass group
     delay at the tone: the application dates a tone set at its window end minus it)."""
     p = ToneHwParams(nbands=len(tones_hz), nsec=nsec, decim=decim)
     coefs = bank_coefs(p, tones_hz, noise_hz, bw_hz)
@@ -264,6 +291,7 @@ def run_coefs(tones_hz: Sequence[float] = TONES_HZ, noise_hz: float = NOISE_HZ,
     per_band = p.nsec * 4
     return {"tone_coefs": [words[b * per_band:(b + 1) * per_band] for b in range(p.nbt)],
             "noise_k": [float(k) for k in noise_k(p, coefs)],
+            "tone_leak": [[float(x) for x in row] for row in tone_leak(p, coefs, tones_hz)],
             "tone_delay": [int(d) for d in tone_delay(p, coefs, tones_hz)]}
 
 
@@ -271,7 +299,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(
         prog="python -m psdrx.design",
         description="Write the tone-path coefficient words (run.tone_coefs: band-pass per tone "
-                    "+ the noise-reference band), run.noise_k and run.tone_delay into a psdrx "
+                    "+ the noise-reference band), run.noise_k, run.tone_leak and run.tone_delay into a psdrx "
                     "CONFIG.json.",
         epilog="Band b of the PL gets tones[b]; the last band is the noise reference.")
     ap.add_argument("config", nargs="?",

@@ -439,7 +439,10 @@ int cmd_run(int argc, char **argv)
                          .configure = configure, .stop = &g_stop};
     int lrc = psdrx_run_loop(d, &cfg, &caps, &ro, emit_line, &ec, &st, err, sizeof err);
     flush_batch(&ec); /* what the loop left (a signal or an error inside a set) */
-    if (lrc) {
+    if (lrc == PSDRX_RUN_E_CONFIG) {
+        fprintf(stderr, "psdrx run: config error: %s: %s\n", cfg_path, err);
+        rc = PSDRX_EXIT_CONFIG;
+    } else if (lrc) {
         fprintf(stderr, "psdrx run: %s\n", err);
         rc = PSDRX_EXIT_DEVICE;
     } else if (ec.err) {

@@ -204,8 +204,8 @@ static int get_band_array(ctx_t *c, yyjson_val *run, const char *key, const char
 static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
 {
     static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
-                                       "tone_delay", "gold_n", "gold_thresh", "gold_acq_shift",
-                                       "tone_coefs", "min_snr_db", NULL};
+                                       "tone_delay", "tone_leak", "gold_n", "gold_thresh",
+                                       "gold_acq_shift", "tone_coefs", "min_snr_db", NULL};
     if (check_keys(c, run, "run", keys))
         return -1;
     r->present = 1;
@@ -241,6 +241,38 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
         if (check_range(c, "run", "noise_k", (long)b, yyjson_get_num(v)))
             return -1;
         r->noise_k[b] = yyjson_get_num(v);
+    }
+    /* run.tone_leak: B + 1 rows (the tone bands, then the noise-reference band) of B numbers,
+     * band b's power gain at band j's tone relative to band j's own (python -m psdrx.design) */
+    r->n_leak_bands = 0;
+    yyjson_val *tl = yyjson_obj_get(run, "tone_leak");
+    if (tl) {
+        size_t rows = yyjson_is_arr(tl) ? yyjson_arr_size(tl) : 0;
+        yyjson_val *r0 = rows ? yyjson_arr_get(tl, 0) : NULL;
+        size_t nl = yyjson_is_arr(r0) ? yyjson_arr_size(r0) : 0;
+        if (nl < 1 || nl > PSDRX_MAX_BANDS || rows != nl + 1)
+            return fail(c, "key \"run.tone_leak\" must be an array of B + 1 rows (the tone "
+                           "bands, then the noise-reference band) of B numbers, 1 <= B <= %d",
+                        PSDRX_MAX_BANDS);
+        for (size_t b = 0; b < rows; b++) {
+            yyjson_val *row = yyjson_arr_get(tl, b);
+            if (!yyjson_is_arr(row) || yyjson_arr_size(row) != nl)
+                return fail(c, "\"run.tone_leak\"[%zu] must be an array of %zu numbers", b, nl);
+            for (size_t j = 0; j < nl; j++) {
+                yyjson_val *v = yyjson_arr_get(row, j);
+                double x = yyjson_is_num(v) ? yyjson_get_num(v) : NAN;
+                if (b == j && x != 1.0)
+                    return fail(c, "\"run.tone_leak\"[%zu][%zu] must be 1 (a band's gain at its "
+                                   "own tone)",
+                                b, j);
+                if (b != j && !(x >= 0.0 && x <= PSDRX_MAX_TONE_LEAK))
+                    return fail(c, "\"run.tone_leak\"[%zu][%zu] must be a number in 0 .. %g "
+                                   "(a band's gain at another band's tone)",
+                                b, j, PSDRX_MAX_TONE_LEAK);
+                r->tone_leak[b][j] = x;
+            }
+        }
+        r->n_leak_bands = (unsigned)nl;
     }
     /* run.tone_delay: ADC samples from the pins to each band's sum of squares (CIC + band-pass
      * group delay, python -m psdrx.design); a tone set is dated at its window end minus it */

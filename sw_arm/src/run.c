@@ -113,6 +113,14 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
                  need);
         return PSDRX_RUN_E_CONFIG;
     }
+    if (tone) { /* the tone sets can be unmixed with this PL's bands (run.tone_leak) */
+        double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1];
+        unsigned nu;
+        int rc = psdrx_tone_unmix(r, c->nbands, r->noise_band && c->noise_band, u, &nu, err,
+                                  errlen);
+        if (rc)
+            return rc;
+    }
     /* TONE_HOP in decimated samples, TONE_WINDOW in hops (docs/regmap.md) */
     double hop_adc = r->hop_ms * 1e-3 * PSDRX_FS_HZ;
     double hop_dec = c->decim ? hop_adc / c->decim : 0.0;
@@ -193,6 +201,19 @@ static int read64(psdrx_dev *d, uint32_t lo_off, uint32_t hi_off, double *out, c
     return PSDRX_DEV_OK;
 }
 
+/* The four channels' sums of squares of tone band (or noise band) j */
+static int read_band(psdrx_dev *d, unsigned j, double out[4], char *err, size_t errlen)
+{
+    for (unsigned ch = 0; ch < 4; ch++) {
+        unsigned i = j * 4 + ch;
+        int rc = read64(d, PSDRX_TONE_RES_SUMSQ_LO_OFFSET(i), PSDRX_TONE_RES_SUMSQ_HI_OFFSET(i),
+                        &out[ch], err, errlen);
+        if (rc)
+            return rc;
+    }
+    return PSDRX_DEV_OK;
+}
+
 /* State of one run: sequence counters, the PL time seen, the saturation intervals and the
  * epoch (PL time before the last restart). Times are PL time since the paths were enabled [s]. */
 #define SAT_MAX 64
@@ -208,13 +229,25 @@ typedef struct {
     uint32_t last_fl;
     double epoch;        /* added to every t: PL time accumulated before the last restart */
     int restart;         /* restart detected: reprogram before the next wait */
+    struct {             /* fixed for the run (kept across restarts) */
+        int use_noise;   /* the noise-reference band is subtracted (run.noise_band, CAPS2) */
+        unsigned n;      /* rows of u: the tone bands (+ the noise band with use_noise) */
+        double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1]; /* psdrx_tone_unmix */
+    } tone;
 } run_state;
 
 static void state_enable(run_state *rs)
 {
     double epoch = rs->epoch;
+    int use_noise = rs->tone.use_noise;
+    unsigned n = rs->tone.n;
+    double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1];
+    memcpy(u, rs->tone.u, sizeof u);
     memset(rs, 0, sizeof *rs);
     rs->epoch = epoch;
+    rs->tone.use_noise = use_noise;
+    rs->tone.n = n;
+    memcpy(rs->tone.u, u, sizeof u);
     rs->flags_lo = -INFINITY; /* FLAGS cleared before the paths were enabled */
 }
 
@@ -311,6 +344,59 @@ static void emit_agent(const psdrx_config *cfg, unsigned a, const char *status, 
     ln->pos = NULL;
 }
 
+int psdrx_tone_unmix(const psdrx_run_config *r, unsigned nbands, int use_noise,
+                     double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1], unsigned *n_out,
+                     char *err, size_t errlen)
+{
+    if (nbands < 1 || nbands > PSDRX_MAX_BANDS) {
+        snprintf(err, errlen, "the PL has %u tone bands, psdrx takes 1 .. %d", nbands,
+                 PSDRX_MAX_BANDS);
+        return PSDRX_RUN_E_CONFIG;
+    }
+    if (r->n_leak_bands && r->n_leak_bands != nbands) {
+        snprintf(err, errlen,
+                 "run.tone_leak is for %u tone bands, the PL has %u: generate it for this "
+                 "band plan with python -m psdrx.design (docs/app.md)",
+                 r->n_leak_bands, nbands);
+        return PSDRX_RUN_E_CONFIG;
+    }
+    /* [M | I] with M[b][j] = leak (identity without run.tone_leak), M[b][B] = noise_k[b],
+     * M[B][B] = 1; Gauss-Jordan without pivoting, as psdrx.calib.tone_unmix (the same bits) */
+    unsigned n = nbands + (use_noise ? 1u : 0u);
+    double a[PSDRX_MAX_BANDS + 1][2 * (PSDRX_MAX_BANDS + 1)];
+    for (unsigned i = 0; i < n; i++) {
+        for (unsigned j = 0; j < nbands; j++)
+            a[i][j] = r->n_leak_bands ? r->tone_leak[i][j] : (i == j ? 1.0 : 0.0);
+        if (use_noise)
+            a[i][nbands] = i < nbands ? r->noise_k[i] : 1.0;
+        for (unsigned j = 0; j < n; j++)
+            a[i][n + j] = i == j ? 1.0 : 0.0;
+    }
+    for (unsigned col = 0; col < n; col++) {
+        double piv = a[col][col];
+        if (!(fabs(piv) >= 0.5)) {
+            snprintf(err, errlen,
+                     "run.tone_leak with run.noise_k cannot be unmixed (pivot %.17g at band %u): "
+                     "the leakage must be a small perturbation of the identity",
+                     piv, col);
+            return PSDRX_RUN_E_CONFIG;
+        }
+        for (unsigned j = 0; j < 2 * n; j++)
+            a[col][j] = a[col][j] / piv;
+        for (unsigned i = 0; i < n; i++) {
+            double f = a[i][col];
+            if (i != col && f != 0.0)
+                for (unsigned j = 0; j < 2 * n; j++)
+                    a[i][j] = a[i][j] - f * a[col][j];
+        }
+    }
+    for (unsigned i = 0; i < n; i++)
+        for (unsigned j = 0; j < n; j++)
+            u[i][j] = a[i][n + j];
+    *n_out = n;
+    return PSDRX_DEV_OK;
+}
+
 static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c,
                    psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st, run_state *rs,
                    int *stop_req, char *err, size_t errlen)
@@ -332,16 +418,17 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
     sat_close(rs, t_end, hop_s);
     if (t_end > rs->t_seen)
         rs->t_seen = t_end;
-    int use_noise = r->noise_band && c->noise_band;
-    double noise[4] = {0, 0, 0, 0};
-    if (use_noise)
-        for (unsigned ch = 0; ch < 4; ch++) {
-            unsigned i = c->nbands * 4 + ch;
-            int rc = read64(d, PSDRX_TONE_RES_SUMSQ_LO_OFFSET(i), PSDRX_TONE_RES_SUMSQ_HI_OFFSET(i),
-                            &noise[ch], err, errlen);
-            if (rc)
-                return rc;
-        }
+    /* the sums of squares of the bands the unmixing needs, each read once (the noise band
+     * first, then in the agents' order): ss[j][ch] valid when have[j] */
+    unsigned nu = rs->tone.n, nb_ref = c->nbands;
+    double ss[PSDRX_MAX_BANDS + 1][4];
+    int have[PSDRX_MAX_BANDS + 1] = {0};
+    if (rs->tone.use_noise) {
+        int rc = read_band(d, nb_ref, ss[nb_ref], err, errlen);
+        if (rc)
+            return rc;
+        have[nb_ref] = 1;
+    }
     double thr = pow(10.0, r->min_snr_db / 10.0);
     /* one t for the set: the window end minus the mean delay of the bands in use */
     double dsum = 0.0;
@@ -362,15 +449,25 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         double t = (end_n - (double)r->tone_delay[r->agent[a].band]) / PSDRX_FS_HZ;
         /* a clipped sample in the window's input or during the delay after it disturbs it */
         int sat = sat_hit(rs, t - k * hop_s, t_end);
+        unsigned b = r->agent[a].band;
+        for (unsigned j = 0; j < nu; j++)
+            if (!have[j] && (rs->tone.u[b][j] != 0.0 ||
+                             (rs->tone.use_noise && rs->tone.u[nb_ref][j] != 0.0))) {
+                int rc = read_band(d, j, ss[j], err, errlen);
+                if (rc)
+                    return rc;
+                have[j] = 1;
+            }
         for (unsigned ch = 0; ch < 4; ch++) {
-            unsigned i = r->agent[a].band * 4 + ch;
-            double ss;
-            int rc = read64(d, PSDRX_TONE_RES_SUMSQ_LO_OFFSET(i),
-                            PSDRX_TONE_RES_SUMSQ_HI_OFFSET(i), &ss, err, errlen);
-            if (rc)
-                return rc;
-            double fl = use_noise ? r->noise_k[r->agent[a].band] * noise[ch] : 0.0;
-            double net = ss - fl;
+            /* the band's own power S_b and the noise floor n: rows b and B of U . SS */
+            double net = 0.0, noise = 0.0;
+            for (unsigned j = 0; j < nu; j++) {
+                if (rs->tone.u[b][j] != 0.0)
+                    net = net + rs->tone.u[b][j] * ss[j][ch];
+                if (rs->tone.use_noise && rs->tone.u[nb_ref][j] != 0.0)
+                    noise = noise + rs->tone.u[nb_ref][j] * ss[j][ch];
+            }
+            double fl = rs->tone.use_noise ? r->noise_k[b] * noise : 0.0;
             v[ch] = net > 0.0 ? sqrt(net) : 0.0;
             sig += net;
             floor_p += fl;
@@ -549,6 +646,13 @@ static int run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *
     int tone = 0, gold = 0;
     for (unsigned i = 0; i < cfg->run.n_agents; i++)
         cfg->run.agent[i].kind ? (gold = 1) : (tone = 1);
+    rs.tone.use_noise = cfg->run.noise_band && caps->noise_band;
+    if (tone) {
+        int rc = psdrx_tone_unmix(&cfg->run, caps->nbands, rs.tone.use_noise, rs.tone.u,
+                                  &rs.tone.n, err, errlen);
+        if (rc)
+            return rc;
+    }
     /* the interrupt wait is cut into slices of four result periods of the fastest path in
      * use (at least 5 ms): a reset PL has its interrupts off, and the signature is checked
      * after every slice, so a restart is noticed within a few periods, not after timeout_ms */

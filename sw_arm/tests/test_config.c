@@ -49,6 +49,17 @@ static void test_run_section(void **state)
     assert_true(c.run.n_coef_bands == 2 && c.run.n_coefs == 3 && c.run.coefs[0][2] == 0xffffffffu);
     assert_true(c.run.coefs[1][2] == 0xffffffffu && !c.run.noise_band);
     assert_true(c.run.noise_k[0] == 1.5 && c.run.noise_k[1] == 0.5 && c.run.noise_k[2] == 1.0);
+    assert_true(c.run.n_leak_bands == 0); /* absent: no cross-band leakage */
+    {
+        char t4[1400];
+        const char *p = strstr(txt, "\"noise_k\"");
+        assert_non_null(p);
+        snprintf(t4, sizeof t4, "%.*s\"tone_leak\": [[1, 1e-4], [2e-4, 1], [3e-6, 0.01]], %s",
+                 (int)(p - txt), txt, p);
+        assert_int_equal(psdrx_config_parse(t4, "run", &c, err, sizeof err), 0);
+        assert_true(c.run.n_leak_bands == 2 && c.run.tone_leak[0][1] == 1e-4 &&
+                    c.run.tone_leak[1][0] == 2e-4 && c.run.tone_leak[2][1] == 0.01);
+    }
     /* Gold defaults: the path's own thresholds and acquisition shift */
     assert_true(c.run.gold_thresh_peak2 == 0x20 && c.run.gold_thresh_mean == 0x100 &&
                 c.run.gold_acq_shift == 8);
@@ -239,6 +250,13 @@ static void test_ranges(void **state)
         {"\"window_ms\": 10000, \"hop_ms\": 0.0001", "1 .. 1000000 hops"},
         {"\"min_snr_db\": 61", "key \"run.min_snr_db\" must be in -30 .. 60 dB"},
         {"\"noise_k\": [1, 1e7]", "key \"run.noise_k\"[1] must be in 0 .. 1e+06"},
+        {"\"tone_leak\": [[1, 0], [0, 1]]", "key \"run.tone_leak\" must be an array of B + 1 rows"},
+        {"\"tone_leak\": []", "key \"run.tone_leak\" must be an array of B + 1 rows"},
+        {"\"tone_leak\": [[1, 0], [0, 1], [0]]", "\"run.tone_leak\"[2] must be an array of 2 numbers"},
+        {"\"tone_leak\": [[1, 0], [0, 0.9], [0, 0]]", "\"run.tone_leak\"[1][1] must be 1"},
+        {"\"tone_leak\": [[1, 0.02], [0, 1], [0, 0]]", "\"run.tone_leak\"[0][1] must be a number in 0 .. 0.01"},
+        {"\"tone_leak\": [[1, -1e-9], [0, 1], [0, 0]]", "\"run.tone_leak\"[0][1] must be a number in 0 .. 0.01"},
+        {"\"tone_leak\": [[1, 0], [0, 1], [0, \"x\"]]", "\"run.tone_leak\"[2][1] must be a number in 0 .. 0.01"},
         {"\"agents\": [{\"id\": 1, \"band\": 7}]", "\"run.agents[0].band\" must be an integer in 0 .. 4"},
         {"\"agents\": [{\"id\": 1, \"gold_slot\": 4, \"gold_code\": 1}]",
          "\"run.agents[0].gold_slot\" must be an integer in 0 .. 3"},

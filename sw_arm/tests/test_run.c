@@ -749,6 +749,65 @@ static void test_run_livelocks(void **state)
     }
 }
 
+/* psdrx_tone_unmix: without run.tone_leak it is the plain floor subtraction, bit for bit;
+ * with it U inverts the leakage model; wrong band counts and a matrix far from the identity
+ * are configuration errors */
+static void test_tone_unmix(void **state)
+{
+    (void)state;
+    psdrx_run_config r;
+    memset(&r, 0, sizeof r);
+    const double k[4] = {1.22, 1.158, 1.083, 0.909};
+    for (unsigned b = 0; b < 4; b++)
+        r.noise_k[b] = k[b];
+    double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1];
+    unsigned n = 0;
+    char err[256];
+    assert_int_equal(psdrx_tone_unmix(&r, 4, 1, u, &n, err, sizeof err), 0);
+    assert_int_equal(n, 5);
+    for (unsigned i = 0; i < 5; i++)
+        for (unsigned j = 0; j < 5; j++) {
+            double want = i == j ? 1.0 : (j == 4 && i < 4 ? -k[i] : 0.0);
+            if (u[i][j] != want)
+                fail_msg("no leak: u[%u][%u] = %.17g, want %.17g", i, j, u[i][j], want);
+        }
+    assert_int_equal(psdrx_tone_unmix(&r, 4, 0, u, &n, err, sizeof err), 0);
+    assert_int_equal(n, 4);
+    /* with leakage: U . M = I to rounding */
+    const double leak[5][4] = {{1, 9.7e-5, 5.7e-6, 3e-7},
+                               {9.8e-5, 1, 9.8e-5, 1.1e-6},
+                               {5.8e-6, 9.9e-5, 1, 6e-6},
+                               {3.1e-7, 1.1e-6, 6e-6, 1},
+                               {1.1e-6, 5.9e-6, 9.9e-5, 9.9e-5}};
+    r.n_leak_bands = 4;
+    for (unsigned i = 0; i < 5; i++)
+        for (unsigned j = 0; j < 4; j++)
+            r.tone_leak[i][j] = leak[i][j];
+    assert_int_equal(psdrx_tone_unmix(&r, 4, 1, u, &n, err, sizeof err), 0);
+    double m[5][5];
+    for (unsigned i = 0; i < 5; i++) {
+        for (unsigned j = 0; j < 4; j++)
+            m[i][j] = leak[i][j];
+        m[i][4] = i < 4 ? k[i] : 1.0;
+    }
+    for (unsigned i = 0; i < 5; i++)
+        for (unsigned j = 0; j < 5; j++) {
+            double acc = 0.0;
+            for (unsigned q = 0; q < 5; q++)
+                acc += u[i][q] * m[q][j];
+            if (fabs(acc - (i == j ? 1.0 : 0.0)) > 1e-15)
+                fail_msg("U M [%u][%u] = %.17g", i, j, acc);
+        }
+    assert_int_equal(psdrx_tone_unmix(&r, 3, 1, u, &n, err, sizeof err), PSDRX_RUN_E_CONFIG);
+    assert_non_null(strstr(err, "run.tone_leak is for 4 tone bands, the PL has 3"));
+    /* a floor factor that makes the reference band's pivot 1 - sum_b leak[4][b] k_b vanish */
+    r.noise_k[2] = 100.0;
+    r.tone_leak[4][2] = 0.01;
+    assert_int_equal(psdrx_tone_unmix(&r, 4, 1, u, &n, err, sizeof err), PSDRX_RUN_E_CONFIG);
+    assert_non_null(strstr(err, "cannot be unmixed"));
+    assert_int_equal(psdrx_tone_unmix(&r, 4, 0, u, &n, err, sizeof err), 0); /* no noise band */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_run_sock_and_replay),
@@ -759,6 +818,7 @@ int main(void)
                                        cmocka_unit_test(test_run_pl_restart),
                                        cmocka_unit_test(test_run_seq_backwards),
                                        cmocka_unit_test(test_run_livelocks),
-                                       cmocka_unit_test(test_run_missing_coefs)};
+                                       cmocka_unit_test(test_run_missing_coefs),
+                                       cmocka_unit_test(test_tone_unmix)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import crlb
+from ..calib import tone_unmix, unmix_tone
 from ..plan import FS_HZ as FS, SAMPLES_PER_CHIP
 from . import evaluate, modelchain
 RAIL_LO, RAIL_HI = -2048, 2047
@@ -244,8 +245,10 @@ def displacement(rows, base, agent):
 def tone_band_snr(out_dir):
     """The no_signal test quantity of every tone set, from the bit-exact model chain (equal to
     the RTL word for word; runs without a PL reset only): {(agent, t): snr_db} with
-    snr_db = 10 log10(S / F), S = sum_c (SUMSQ_b,c - k_b SUMSQ_noise,c), F = sum_c k_b
-    SUMSQ_noise,c (-inf when S <= 0), as sw_arm/src/run.c decides it."""
+    snr_db = 10 log10(S / F), S = sum_c S_b,c and F = sum_c k_b n_c with S_b,c the band's own
+    power and n_c the noise floor after the unmixing (psdrx.calib.tone_unmix; without
+    run.tone_leak S_b,c = SUMSQ_b,c - k_b SUMSQ_noise,c, n_c = SUMSQ_noise,c), -inf when
+    S <= 0, as sw_arm/src/run.c decides it."""
     from ..hw import tone as hw_tone
     out_dir = Path(out_dir)
     cfg = json.loads((out_dir / "config.json").read_text())
@@ -261,13 +264,15 @@ def tone_band_snr(out_dir):
     res = hw_tone.run_tone_path(beats, p, coefs, hop, k)["res"].astype(float)
     noise_k = run.get("noise_k", [1.0] * p.nbands)
     delay = modelchain.set_delay(run, p.nbands)
+    U = tone_unmix(run.get("tone_leak"), noise_k, True)
     out = {}
     for s in range(res.shape[0]):
+        own = [unmix_tone(U, list(res[s, :, c])) for c in range(4)]
         for a in agents:
             b = a["band"]
             t = modelchain.tone_time(s + 1, k, hop * p.decim, delay)
-            F = float(np.sum(noise_k[b] * res[s, p.nbands]))
-            S = float(np.sum(res[s, b])) - F
+            F = sum(noise_k[b] * own[c][p.nbands] for c in range(4))
+            S = sum(own[c][b] for c in range(4))
             out[(a["id"], round(t, 9))] = (10 * np.log10(S / F) if S > 0 and F > 0 else
                                            (float("inf") if S > 0 else float("-inf")))
     return out

@@ -4,7 +4,10 @@ consumed (beats.bin from the co-simulation server) with the configuration the ap
 programmed (config.json), and turn the result words into the amplitudes `psdrx run --raw`
 reports, with the application's formulas (docs/app.md):
 
-  tone agent on band b:  V_c = sqrt(max(SUMSQ[b][c] - k_b * SUMSQ[noise][c], 0))
+  tone agent on band b:  V_c = sqrt(max(S_b,c, 0)), S_b,c the band's own power after the
+                         cross-band leakage and the noise floor are unmixed
+                         (psdrx.calib.tone_unmix: SUMSQ[b][c] - k_b * SUMSQ[noise][c] when
+                         run.tone_leak is absent)
   Gold agent on slot s:  V_c = MAG[s][c]
 
 so that the RTL chain and the model chain can be compared word for word and position for
@@ -17,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..calib import tone_unmix, unmix_tone
 from ..hw import gold as hw_gold
 from ..hw import tone as hw_tone
 from ..plan import FS_HZ as FS, SAMPLES_PER_CHIP
@@ -63,17 +67,15 @@ def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
     noise_k = run.get("noise_k", [1.0] * p.nbands)
     delay = set_delay(run, p.nbands)
     use_noise = run.get("noise_band", True)
+    U = tone_unmix(run.get("tone_leak"), noise_k, use_noise)
+    nu = len(U)
     out = []
     for s in range(res.shape[0]):
+        own = [unmix_tone(U, [res[s, j, c] for j in range(nu)]) for c in range(4)]
         for a in agents:
             b = a["band"]
             t = tone_time(s + 1, k, hop * p.decim, delay)
-            v = []
-            for c in range(4):
-                ss = float(res[s, b, c])
-                if use_noise:
-                    ss = ss - noise_k[b] * float(res[s, p.nbands, c])
-                v.append(math.sqrt(ss) if ss > 0 else 0.0)
+            v = [math.sqrt(own[c][b]) if own[c][b] > 0 else 0.0 for c in range(4)]
             out.append((t, a["id"], v))
     return out
 

@@ -19,6 +19,7 @@ extern "C" {
 #define PSDRX_MAX_COEFS 64
 #define PSDRX_MAX_BANDS 8
 #define PSDRX_MAX_TONE_DELAY 1000000   /* run.tone_delay limit [ADC samples] (0.1 s) */
+#define PSDRX_MAX_TONE_LEAK 0.01       /* run.tone_leak limit off the diagonal (-20 dB) */
 
 typedef struct {
     int present;                      /* 1 when the optional "run" section exists */
@@ -35,6 +36,12 @@ typedef struct {
     int noise_band;                   /* 1: subtract the PL's noise-reference band (default) */
     double noise_k[PSDRX_MAX_BANDS];  /* noise-power gain of band b relative to the reference
                                          band (default 1): V^2 = SUMSQ_b - noise_k[b] SUMSQ_ref */
+    unsigned n_leak_bands;            /* run.tone_leak: its tone bands B (0: absent, no
+                                         cross-band leakage) */
+    double tone_leak[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS]; /* [b][j]: band b's power gain at
+                                         band j's tone relative to band j's own (row B: the
+                                         noise-reference band; python -m psdrx.design writes
+                                         it); psdrx run unmixes it (tone_unmix in run.c) */
     unsigned tone_delay[PSDRX_MAX_BANDS]; /* ADC samples from the pins to band b's sum of
                                          squares (default 0): a tone set is dated at its window
                                          end minus it (python -m psdrx.design writes it) */

@@ -104,9 +104,19 @@ int psdrx_pl_read_caps(psdrx_dev *d, psdrx_pl_caps *caps, char *err, size_t errl
  * band in use (or the noise reference) has no run.tone_coefs words. */
 int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *caps,
                        char *err, size_t errlen);
+/* The unmixing of a tone set (psdrx.calib.tone_unmix, docs/app.md): u (n x n, n = nbands +
+ * use_noise) with [S_0 .. S_{B-1}, n_floor] = u . [SUMSQ_0 .. SUMSQ_{B-1}, SUMSQ_ref] per
+ * channel, inverting SUMSQ_b = sum_j run.tone_leak[b][j] S_j + run.noise_k[b] n_floor and
+ * SUMSQ_ref = sum_j run.tone_leak[B][j] S_j + n_floor (without run.tone_leak: no leakage, so
+ * S_b = SUMSQ_b - noise_k[b] SUMSQ_ref).  PSDRX_RUN_E_CONFIG (err filled) when run.tone_leak
+ * is for another number of bands than the PL's, or cannot be inverted without pivoting. */
+int psdrx_tone_unmix(const psdrx_run_config *r, unsigned nbands, int use_noise,
+                     double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1], unsigned *n,
+                     char *err, size_t errlen);
 /* Returns PSDRX_DEV_OK when max_snapshots were read, stop was set (also when a signal ended
  * a device wait, PSDRX_DEV_E_INTR) or a replay trace ended; PSDRX_DEV_E_STUCK at a livelock
- * bound; else the device error (err filled). */
+ * bound; PSDRX_RUN_E_CONFIG when the tone sets cannot be unmixed (psdrx_tone_unmix); else the
+ * device error (err filled). */
 int psdrx_run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *caps,
                    const psdrx_run_opts *opts, psdrx_emit_fn emit, void *ctx,
                    psdrx_run_stats *stats, char *err, size_t errlen);
