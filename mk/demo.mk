@@ -9,3 +9,11 @@ DEMO_ARGS ?=
 .PHONY: demo
 demo: $(COSIM_BIN) sw-host sw-arm ## the main job: the seed's experiments through the RTL -> build/demo/report.md
 	$(PY) -m psdrx.demo.report --server $(COSIM_BIN) --out $(BUILD)/demo $(DEMO_ARGS)
+
+# where the demo's moving-Gold and multi-agent positions lose against the CRLB (one
+# experiment per hypothesis, bit-exact models; docs/gold_path.md, docs/tone_path.md)
+.PHONY: bench-excess
+bench-excess: $(SETUP) ## moving-Gold and multi-tone excess over the CRLB, per hypothesis -> build/bench/excess.json
+	@mkdir -p $(BUILD)/bench
+	$(PY) -m psdrx.bench.excess --out $(BUILD)/bench/excess.json
+BENCH_TARGETS += bench-excess

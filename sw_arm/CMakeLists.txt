@@ -68,7 +68,7 @@ if(PSDRX_SANITIZE)
 endif()
 
 add_library(psdrx_core STATIC src/core.c src/calib.c src/intrinsics.c src/config.c src/json.c
-            src/lines.c src/numconv.c src/records.c src/regio.c src/run.c)
+            src/lines.c src/motion.c src/numconv.c src/records.c src/regio.c src/run.c)
 target_include_directories(psdrx_core PUBLIC include ${LAPACKE_INCLUDE})
 target_link_libraries(psdrx_core PUBLIC yyjson ${LINALG_LIBS} m)
 

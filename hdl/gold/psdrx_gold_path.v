@@ -189,6 +189,7 @@ reg [HBW-1:0] wbuf0 [0:(2<<NMAX)-1];
 reg [HBW-1:0] wbuf1 [0:(2<<NMAX)-1];
 reg [NMAX-1:0] el_addr_reg;
 reg el_half_reg, el_half_o_reg;
+reg [NMAX-1:0] el_m_reg;       // chip index of the words in el_rd0/1_reg
 reg [HBW-1:0] el_rd0_reg, el_rd1_reg;
 
 wire buf_we = (e_state_reg == E_LANE) && (q_reg[QW-1:1] == 0);
@@ -318,6 +319,8 @@ wire [(NMAX+1)*NSLOTS-1:0] pk_lag;
 wire [36*NSLOTS-1:0] pk_peak, pk_second;
 wire [SUMW*NSLOTS-1:0] pk_sum;
 wire [2*EW*NCH*NSLOTS-1:0] el_acc;
+localparam M0W = 32, M1W = 40;     // channel-sum and first-moment accumulators (slot)
+wire [(2*M0W+2*M1W)*NSLOTS-1:0] el_mom;
 wire [11*NSLOTS-1:0] cur_index;
 reg el_start_reg, el_valid_reg;
 
@@ -374,7 +377,7 @@ end
 genvar g;
 generate
     for (g = 0; g < NSLOTS; g = g + 1) begin : g_slot
-        psdrx_gold_slot #(.NMAX(NMAX), .NCH(NCH), .WW(WW), .EW(EW)) slot_inst (
+        psdrx_gold_slot #(.NMAX(NMAX), .NCH(NCH), .WW(WW), .EW(EW), .M0W(M0W), .M1W(M1W)) slot_inst (
             .clk(clk), .rst(rst),
             .cfg_load(slot_load_reg),
             .cfg_n(cfg_n_hold_reg),
@@ -406,9 +409,11 @@ generate
             .el_start(el_start_reg),
             .el_valid(el_valid_reg),
             .el_half(el_half_o_reg),
+            .el_m(el_m_reg),
             .el_w0(el_rd0_reg),
             .el_w1(el_rd1_reg),
-            .el_acc(el_acc[2*EW*NCH*g +: 2*EW*NCH])
+            .el_acc(el_acc[2*EW*NCH*g +: 2*EW*NCH]),
+            .el_mom(el_mom[(2*M0W+2*M1W)*g +: 2*M0W+2*M1W])
         );
     end
 endgenerate
@@ -435,6 +440,7 @@ reg [SIW-1:0] ps_reg;          // slot
 reg [CIW-1:0] pc_reg;          // channel (P_SQ)
 reg dsel_reg;                  // P_DIV: 0 ratio_ps, 1 ratio_pm
 reg [1:0] sub_reg;
+reg [1:0] mom_k_reg;           // P_PUB: moment word 12 + k of the slot
 reg ps_ok_reg;                 // ratio_ps >= thr_ps of the slot being divided
 reg [NSLOTS-1:0] det_reg;
 
@@ -473,6 +479,20 @@ reg [35:0] sel_m1, sel_s;
 reg [SUMW-1:0] sel_sum;
 reg [NMAX:0] sel_lag;
 reg [10:0] sel_code;
+reg [31:0] sel_mom;
+// moment word k of a slot: 0 SUM_I, 1 SUM_Q (M0W bits), 2 MOM_I, 3 MOM_Q (the first moment
+// >> MOM_SHIFT, floor: |MOM| < 2^38, so bits 38 .. 7 hold it exactly)
+localparam MOM_SHIFT = 7;
+// verilator lint_off UNUSEDSIGNAL
+function [31:0] mom_word(input [2*M0W+2*M1W-1:0] m, input [1:0] k);
+    case (k)
+        2'd0: mom_word = m[0 +: 32];
+        2'd1: mom_word = m[M0W +: 32];
+        2'd2: mom_word = m[2*M0W + MOM_SHIFT +: 32];
+        default: mom_word = m[2*M0W + M1W + MOM_SHIFT +: 32];
+    endcase
+endfunction
+// verilator lint_on UNUSEDSIGNAL
 reg sel_en, sel_det;
 integer u, c;
 always @* begin
@@ -483,6 +503,7 @@ always @* begin
     sel_sum = 0;
     sel_lag = 0;
     sel_code = 0;
+    sel_mom = 0;
     sel_en = 1'b0;
     sel_det = 1'b0;
     for (u = 0; u < NSLOTS; u = u + 1) begin
@@ -496,6 +517,10 @@ always @* begin
         sel_sum = sel_sum | (pk_sum[SUMW*u +: SUMW] & {SUMW{ps_reg == u[SIW-1:0]}});
         sel_lag = sel_lag | (pk_lag[(NMAX+1)*u +: NMAX+1] & {(NMAX+1){ps_reg == u[SIW-1:0]}});
         sel_code = sel_code | (snap_code_reg[11*u +: 11] & {11{ps_reg == u[SIW-1:0]}});
+        for (c = 0; c < 4; c = c + 1) begin
+            sel_mom = sel_mom | (mom_word(el_mom[(2*M0W+2*M1W)*u +: 2*M0W+2*M1W], c[1:0]) &
+                                 {32{ps_reg == u[SIW-1:0] && mom_k_reg == c[1:0]}});
+        end
         sel_en = sel_en | (snap_en_reg[u] & (ps_reg == u[SIW-1:0]));
         sel_det = sel_det | (det_reg[u] & (ps_reg == u[SIW-1:0]));
     end
@@ -521,7 +546,8 @@ wire [EW:0] sq_bits = {1'b0, sq_ai_reg & {EW{sq_ai_reg[sq_k_reg]}}} +
                       {1'b0, sq_aq_reg & {EW{sq_aq_reg[sq_k_reg]}}};
 
 // result stream words: slot s at 8'h40 + 16 s (MAG[c] LO / HI at 2c / 2c + 1, PEAK_LAG 8,
-// PEAK2 9, PEAK_MEAN 10, DET 11, CODE 12), INFO 1, SEQ 0 (last)
+// PEAK2 9, PEAK_MEAN 10, DET 11 (code index in bits 26:16), SUM_I 12, SUM_Q 13, MOM_I 14,
+// MOM_Q 15), INFO 1, SEQ 0 (last)
 wire [7:0] slot_base = 8'h40 + {{(4-SIW){1'b0}}, ps_reg, 4'd0};
 wire [7:0] mag_idx = slot_base + {{(7-CIW){1'b0}}, pc_reg, 1'b0};
 
@@ -568,6 +594,7 @@ always @(posedge clk) begin
             if (el_run_reg) begin
                 el_valid_reg <= 1'b1;
                 el_half_o_reg <= el_half_reg;
+                el_m_reg <= el_addr_reg;
                 el_rd0_reg <= wbuf0[{el_addr_reg, el_half_reg}];
                 el_rd1_reg <= wbuf1[{el_addr_reg, el_half_reg}];
                 el_half_reg <= !el_half_reg;
@@ -672,7 +699,8 @@ always @(posedge clk) begin
             endcase
         end
         P_PUB: begin
-            // per slot PEAK_LAG, DET, CODE
+            // per slot PEAK_LAG, DET (with the code index), then the four moment words
+            // SUM_I, SUM_Q, MOM_I, MOM_Q (mom_k_reg)
             m_valid_reg <= 1'b1;
             case (sub_reg)
                 2'd0: begin
@@ -682,17 +710,21 @@ always @(posedge clk) begin
                 end
                 2'd1: begin
                     m_idx_reg <= slot_base + 8'd11;
-                    m_data_reg <= {30'd0, sel_en, sel_det};
+                    m_data_reg <= {5'd0, sel_code, 14'd0, sel_en, sel_det};
+                    mom_k_reg <= 2'd0;
                     sub_reg <= 2'd2;
                 end
                 default: begin
-                    m_idx_reg <= slot_base + 8'd12;
-                    m_data_reg <= {21'd0, sel_code};
-                    sub_reg <= 2'd0;
-                    if (ps_reg == PS_LAST) begin
-                        p_state_reg <= P_FIN;
-                    end else begin
-                        ps_reg <= ps_reg + 1'b1;
+                    m_idx_reg <= slot_base + 8'd12 + {6'd0, mom_k_reg};
+                    m_data_reg <= sel_mom;
+                    mom_k_reg <= mom_k_reg + 1'b1;
+                    if (mom_k_reg == 2'd3) begin
+                        sub_reg <= 2'd0;
+                        if (ps_reg == PS_LAST) begin
+                            p_state_reg <= P_FIN;
+                        end else begin
+                            ps_reg <= ps_reg + 1'b1;
+                        end
                     end
                 end
             endcase

@@ -129,6 +129,62 @@ def tone_unmix(leak, noise_k, use_noise=True):
     return [row[n:] for row in A]
 
 
+GOLD_MOM_SHIFT = 7        # the PL's MOM words hold the first moment >> 7 (psdrx.hw.gold)
+GOLD_MAX_GAP = 2.5        # periods back the previous period of an agent is still used
+
+
+def gold_dt(sum_i, sum_q, mom_i, mom_q, lag, n_chips, t_half):
+    """The centroid of a Gold period's chip weights minus the period's centre [s], from the
+    slot's SUM_I, SUM_Q, MOM_I, MOM_Q words (signed), its PEAK_LAG (the windows' parity),
+    the code length N and the half-chip duration t_half [s]: dt = (2 mbar + phi - N) t_half,
+    mbar = 2^7 Re(MOM conj SUM) / |SUM|^2, clamped to half a period, 0 when SUM is 0.  The
+    operations of sw_arm/src/motion.c (psdrx_gold_dt) in the same order: the same bits."""
+    si, sq = float(sum_i), float(sum_q)
+    den = si * si + sq * sq
+    if not den > 0.0:
+        return 0.0
+    num = float(mom_i) * si + float(mom_q) * sq
+    mbar = float(1 << GOLD_MOM_SHIFT) * num / den
+    dt = (2.0 * mbar + float(int(lag) & 1) - float(n_chips)) * t_half
+    lim = float(n_chips) * t_half
+    return min(max(dt, -lim), lim)
+
+
+class GoldMotion:
+    """The application's correction of moving Gold agents (sw_arm/src/motion.c): a period's
+    position is the agent's position averaged with the period's chip weights, i.e. at their
+    centroid dt (gold_dt) after the period's centre; correct() moves it back by dt along the
+    velocity from the agent's previous ok period (at most GOLD_MAX_GAP periods before), so
+    that it stands for the period's centre, the uniform mean over the period."""
+
+    def __init__(self):
+        self.prev = {}
+
+    def correct(self, agent, t_end, period_s, dt, ok, pos):
+        """pos: dict of the position's fields (x, y, z, theta_x, theta_y, impact [2], meas
+        [2]; any subset) or None.  Returns (corrected dict, True) or (pos, False)."""
+        tc = t_end + dt
+        if not ok or pos is None or not np.isfinite(tc):
+            self.prev.pop(agent, None)
+            return pos, False
+        old = self.prev.get(agent)
+        self.prev[agent] = (tc, pos)
+        if old is None:
+            return pos, False
+        gap = tc - old[0]
+        if not (gap > 0.0 and gap <= GOLD_MAX_GAP * period_s):
+            return pos, False
+        k = dt / gap
+        out = {}
+        for key, a in pos.items():
+            b = old[1][key]
+            if isinstance(a, (list, tuple)):
+                out[key] = [ai - k * (ai - bi) for ai, bi in zip(a, b)]
+            else:
+                out[key] = a - k * (a - b)
+        return out, True
+
+
 def unmix_tone(U, ss):
     """Apply tone_unmix's U to the sums of squares ss (n,) of one channel (bands in order,
     the reference band last when U has B + 1 rows): list of n values, each

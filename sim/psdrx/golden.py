@@ -5,6 +5,7 @@ Usage: python -m psdrx.golden OUTDIR [--records N] [--seed S]
 Writes into OUTDIR (never committed; `make test-sw` puts it under build/sw/golden):
   solve.json       {"cases": [{"name", "config": CONFIG.json object, "records": [
                      {"v": [4], "status": NAME, and for "ok": "x","y","z" [mm],
+                      (gold_motion: also "t", "agent", "dt" [s] or "upstream": not_detected)
                       "theta_x","theta_y" [rad], "impact": [2] undistorted [mm],
                       "meas": [2] measured [mm]}]}]}
   solve_<name>.jsonl / solve_<name>.cfg.json / solve_<name>.expected.jsonl
@@ -133,6 +134,47 @@ def solve_cases(rng, n):
     return cases
 
 
+def gold_motion_case(rng, n):
+    """Consecutive Gold periods of two moving agents with the centroid offsets "dt" of psdrx
+    run's raw lines, undetected periods and a gap between: the expected positions carry the
+    application's motion correction (psdrx.calib.GoldMotion)."""
+    lens, plane = Lens(16.0, 0.04, -0.03, -0.01, 0.0), Plane.tilted(4000.0, 3.0, -2.0)
+    gain = np.array([1.01, 0.99, 1.0, 1.0])
+    cfg_m = dict(gain=gain, offset=np.zeros(4), lx=9.0, ly=9.0, nonlin=None, estimator="eq12")
+    period = 1023 * 2 * 100 / 10e6
+    motion = calib.GoldMotion()
+    recs = []
+    for i in range(n):
+        agent = 1 + i % 2
+        k = i // 2 + (40 if i // 2 >= n // 4 else 0)          # a gap of 40 periods
+        t = (k + 1) * period
+        ph = 2 * np.pi * (k * period) / 0.8 + agent
+        x, y = 3.5 * np.cos(ph), 3.5 * np.sin(ph)
+        vraw = psd.electrode_split(x, y) * rng.uniform(800.0, 1200.0) / gain
+        dt = float(rng.uniform(-2e-4, 2e-4))
+        rec = dict(t=t, agent=agent, v=[float(a) for a in vraw], dt=dt)
+        if i % 29 == 7:
+            rec = dict(t=t, agent=agent, upstream="not_detected", status="not_detected")
+            motion.correct(agent, t, period, 0.0, False, None)
+        else:
+            st, out = status_of(vraw, cfg_m, lens, plane)
+            rec["status"] = st
+            if out:
+                out, _ = motion.correct(agent, t, period, dt, st == "ok", out)
+                rec.update(out)
+            else:
+                motion.correct(agent, t, period, dt, False, None)
+        recs.append(rec)
+    config = {"psd": {"lx_mm": 9.0, "ly_mm": 9.0},
+              "lens": {"f_mm": lens.f_mm, "cx_mm": lens.cx_mm, "cy_mm": lens.cy_mm,
+                       "k1": lens.k1, "k2": lens.k2},
+              "plane": list(plane.as_tuple()),
+              "electrical": {"gain": [float(g) for g in gain], "offset": [0.0] * 4},
+              "run": {"gold_n": 10, "agents": [{"id": 1, "gold_slot": 0, "gold_code": 3},
+                                               {"id": 2, "gold_slot": 1, "gold_code": 5}]}}
+    return dict(name="gold_motion", config=config, records=recs)
+
+
 def plane_cases(rng):
     cases = []
     specs = [
@@ -213,7 +255,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     os.makedirs(a.outdir, exist_ok=True)
     rng = np.random.default_rng(a.seed)
-    sc = solve_cases(rng, a.records)
+    sc = solve_cases(rng, a.records) + [gold_motion_case(rng, a.records)]
     with open(os.path.join(a.outdir, "solve.json"), "w") as f:
         json.dump({"cases": sc}, f)
     for c in sc:
@@ -222,8 +264,16 @@ def main(argv=None):
             json.dump(c["config"], f, indent=1)
         with open(base + ".jsonl", "w") as fi, open(base + ".expected.jsonl", "w") as fe:
             for i, r in enumerate(c["records"]):
-                fi.write(json.dumps({"t": i * 0.01, "agent": 1 + i % 3, "v": r["v"]}) + "\n")
-                e = {"t": i * 0.01, "agent": 1 + i % 3, "status": r["status"]}
+                t, agent = r.get("t", i * 0.01), r.get("agent", 1 + i % 3)
+                line = {"t": t, "agent": agent}
+                if "upstream" in r:
+                    line["status"] = r["upstream"]
+                else:
+                    line["v"] = r["v"]
+                if "dt" in r:
+                    line["dt"] = r["dt"]
+                fi.write(json.dumps(line) + "\n")
+                e = {"t": t, "agent": agent, "status": r["status"]}
                 if r["status"] == "ok":
                     e.update({k: r[k] for k in ("x", "y", "z", "theta_x", "theta_y", "impact")})
                 fe.write(json.dumps(e) + "\n")

@@ -300,12 +300,33 @@ GOLD_RES_SLOT_DET_DETECT_MASK = 0x00000001
 GOLD_RES_SLOT_DET_ENABLED_SHIFT = 1
 GOLD_RES_SLOT_DET_ENABLED_WIDTH = 1
 GOLD_RES_SLOT_DET_ENABLED_MASK = 0x00000002
-GOLD_RES_SLOT_CODE = 0x2130
-GOLD_RES_SLOT_CODE_COUNT = 4
-GOLD_RES_SLOT_CODE_STRIDE = 0x40
-GOLD_RES_SLOT_CODE_INDEX_SHIFT = 0
-GOLD_RES_SLOT_CODE_INDEX_WIDTH = 11
-GOLD_RES_SLOT_CODE_INDEX_MASK = 0x000007FF
+GOLD_RES_SLOT_DET_INDEX_SHIFT = 16
+GOLD_RES_SLOT_DET_INDEX_WIDTH = 11
+GOLD_RES_SLOT_DET_INDEX_MASK = 0x07FF0000
+GOLD_RES_SLOT_SUM_I = 0x2130
+GOLD_RES_SLOT_SUM_I_COUNT = 4
+GOLD_RES_SLOT_SUM_I_STRIDE = 0x40
+GOLD_RES_SLOT_SUM_I_VALUE_SHIFT = 0
+GOLD_RES_SLOT_SUM_I_VALUE_WIDTH = 32
+GOLD_RES_SLOT_SUM_I_VALUE_MASK = 0xFFFFFFFF
+GOLD_RES_SLOT_SUM_Q = 0x2134
+GOLD_RES_SLOT_SUM_Q_COUNT = 4
+GOLD_RES_SLOT_SUM_Q_STRIDE = 0x40
+GOLD_RES_SLOT_SUM_Q_VALUE_SHIFT = 0
+GOLD_RES_SLOT_SUM_Q_VALUE_WIDTH = 32
+GOLD_RES_SLOT_SUM_Q_VALUE_MASK = 0xFFFFFFFF
+GOLD_RES_SLOT_MOM_I = 0x2138
+GOLD_RES_SLOT_MOM_I_COUNT = 4
+GOLD_RES_SLOT_MOM_I_STRIDE = 0x40
+GOLD_RES_SLOT_MOM_I_VALUE_SHIFT = 0
+GOLD_RES_SLOT_MOM_I_VALUE_WIDTH = 32
+GOLD_RES_SLOT_MOM_I_VALUE_MASK = 0xFFFFFFFF
+GOLD_RES_SLOT_MOM_Q = 0x213C
+GOLD_RES_SLOT_MOM_Q_COUNT = 4
+GOLD_RES_SLOT_MOM_Q_STRIDE = 0x40
+GOLD_RES_SLOT_MOM_Q_VALUE_SHIFT = 0
+GOLD_RES_SLOT_MOM_Q_VALUE_WIDTH = 32
+GOLD_RES_SLOT_MOM_Q_VALUE_MASK = 0xFFFFFFFF
 MAGIC_VALUE = 0x50534452
 TONE_RES_BASE = 0x1000
 TONE_RES_SIZE = 0x200
@@ -354,8 +375,11 @@ REGISTERS = {
     'GOLD_RES_SLOT_PEAK_LAG': dict(addr=0x2120, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='LAG', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_PEAK2': dict(addr=0x2124, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='RATIO', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_PEAK_MEAN': dict(addr=0x2128, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='RATIO', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_DET': dict(addr=0x212C, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='DETECT', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ENABLED', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_CODE': dict(addr=0x2130, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='INDEX', lsb=0, width=11, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_DET': dict(addr=0x212C, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='DETECT', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ENABLED', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='INDEX', lsb=16, width=11, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_SUM_I': dict(addr=0x2130, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_SUM_Q': dict(addr=0x2134, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_MOM_I': dict(addr=0x2138, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_MOM_Q': dict(addr=0x213C, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
 }
 
 

@@ -241,3 +241,53 @@ def test_cached_correlation_equals_direct_int64(n):
     M = sym[(np.arange(N)[None, :] - np.arange(N)[:, None]) % N]
     A = np.einsum("lm,mpq->lpq", M, y.reshape(N, 2, 2))
     assert sl.peak == int((A[..., 0] ** 2 + A[..., 1] ** 2).max())
+
+
+# ------------------------------------------------------------------ channel sum and first moment
+def _ramp_record(n, sph, beta, offset, phase=0.0, periods=3):
+    """One agent whose amplitude grows linearly over every code period, a(u) = 1 + beta u
+    (u in [-1/2, 1/2) over the period, emitter time), on 4 channels with unequal splits."""
+    N = G.length(n)
+    x = G.synth_bpsk(periods * 2 * sph * N, sph, [dict(n=n, index=3, amp=(1.0, 1.0, 1.0, 1.0),
+                                                        offset=offset, phase=phase)],
+                     dc=(0, 0, 0, 0), clip=False).astype(float)
+    i = np.arange(x.shape[0])
+    u = ((i / (2 * sph) + offset) % N) / N - 0.5          # position in the code period
+    return np.rint(x * (400.0 * (1.0 + beta * u))[:, None] * np.array([1.0, 0.7, 0.5, 0.9])
+                   ).astype(np.int64)
+
+
+def test_moments_are_the_channel_sum_and_its_first_moment():
+    p = G.Params(nch=4, nslots=1, nmax=9, sph=20)
+    cfg = G.Config(n=9, codes=(3,), enable=(True,), acq_shift=4)
+    res = G.run(_ramp_record(9, 20, 0.6, 100.0), p, cfg)
+    assert res
+    for r in res:
+        sl = r.slots[0]
+        si, sq, mi, mq = sl.moments
+        assert (si, sq) == tuple(int(v) for v in sl.e_iq.sum(axis=0))
+        assert abs(si) + abs(sq) > 0 and mi != 0
+
+
+@pytest.mark.parametrize("beta, offset, phase", [(0.6, 100.0, 0.0), (-0.5, 37.3, 1.1),
+                                                 (0.0, 250.6, 2.0)])
+def test_gold_dt_is_the_centroid_of_the_chip_weights(beta, offset, phase):
+    """An agent whose amplitude ramps by beta over each code period: dt from the slot's
+    moment words is the amplitude-weighted centroid of the PL period's samples minus the
+    period's centre (beta T / 12 when the code and PL periods coincide) within 0.4 % of T."""
+    sph, n = 20, 9
+    N = G.length(n)
+    T = 2 * sph * N / 10e6
+    p = G.Params(nch=4, nslots=1, nmax=9, sph=sph)
+    cfg = G.Config(n=9, codes=(3,), enable=(True,), acq_shift=4)
+    res = G.run(_ramp_record(n, sph, beta, offset, phase), p, cfg)
+    from psdrx.calib import gold_dt
+    for r in res[:2]:
+        sl = r.slots[0]
+        dt = gold_dt(*sl.moments, sl.lag, N, sph / 10e6)
+        # the truth: the amplitude-weighted centroid of the PL period's samples
+        i = np.arange(r.g0 * sph, (r.g0 + 2 * N) * sph)
+        u = ((i / (2 * sph) + offset) % N) / N - 0.5
+        a = 1.0 + beta * u
+        tc = np.sum((i - (r.g0 + N) * sph) * a) / np.sum(a) / 10e6
+        assert abs(dt - tc) < 0.004 * T, (dt, tc, T)

@@ -103,7 +103,7 @@ static int emit_line(void *vctx, const psdrx_emit_line *e)
                         .has_agent = e->agent != PSDRX_RUN_NO_AGENT,
                         .no_agent = e->agent == PSDRX_RUN_NO_AGENT, .seq = ++c->seq,
                         .set = e->set, .wall = e->wall, .has_seq = 1, .has_set = 1,
-                        .has_wall = 1};
+                        .has_wall = 1, .dt = e->dt, .has_dt = e->has_dt};
     int sat = strcmp(e->status, "adc_saturated") == 0, ok = strcmp(e->status, "ok") == 0;
     /* amplitudes on raw lines: all but no_signal (not_detected and pl_restart have none) */
     const double *v = c->raw && strcmp(e->status, "no_signal") != 0 ? e->v : NULL;

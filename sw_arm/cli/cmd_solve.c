@@ -10,6 +10,8 @@
 #include "cli.h"
 #include "psdrx/config.h"
 #include "psdrx/lines.h"
+#include "psdrx/motion.h"
+#include "psdrx/run.h"
 #include "psdrx/records.h"
 
 static void solve_usage(FILE *o)
@@ -58,6 +60,8 @@ typedef struct {
     FILE *out;
     const char *out_path;
     int quiet, meas, werr;
+    psdrx_motion motion;              /* Gold agents' previous periods (psdrx/motion.h) */
+    double gold_period;               /* run.gold_n's period at the product's half chip [s] */
     size_t max_line;
     char *obuf;
     size_t olen;
@@ -118,6 +122,11 @@ static int solve_line(void *vc, const char *line, size_t len, int too_long)
             }
         }
     }
+    /* a Gold line (with "dt", or not_detected) moves its position to the period's centre */
+    if (rs == PSDRX_REC_OK && rec.has_agent &&
+        (rec.has_dt || (rec.status && strcmp(rec.status, "not_detected") == 0)))
+        psdrx_motion_correct(&c->motion, rec.agent, rec.t, c->gold_period, rec.dt,
+                             rec.has_dt && ppos && strcmp(status, "ok") == 0, &pos);
     if (status[0] != 'o' || status[1] != 'k' || status[2]) {
         c->nbad++;
         if (!c->quiet)
@@ -236,8 +245,12 @@ int cmd_solve(int argc, char **argv)
     }
     if (cli_open_streams(&cc, 1, 1) != CLI_GO_ON)
         return PSDRX_EXIT_IO;
+    int gold_n = cfg.run.present ? cfg.run.gold_n : 10;
     solve_ctx c = {.model = &cfg.model, .out = cc.out, .out_path = cc.out_path,
-                   .quiet = cc.quiet, .meas = so.meas, .max_line = so.max_line};
+                   .quiet = cc.quiet, .meas = so.meas, .max_line = so.max_line,
+                   .gold_period = (double)((1u << gold_n) - 1u) * 2.0 * PSDRX_GOLD_SPH /
+                                  PSDRX_FS_HZ};
+    psdrx_motion_init(&c.motion);
     rc = solve_stream(&c, cc.in, cc.in_path);
     if (flush_out(&c) != 0 && rc == PSDRX_EXIT_OK)
         rc = PSDRX_EXIT_IO;

@@ -253,7 +253,14 @@ static int layout_parse(const char *p, const char *end, psdrx_record *rec)
         if (i < PSDRX_NCH - 1 && !(p = LIT_AT(p, end, ", ")))
             return 0;
     }
-    if (!(p = LIT_AT(p, end, "]}")) || skip_ws(p, end) != end)
+    if (!(p = LIT_AT(p, end, "]")))
+        return 0;
+    if (end - p >= 8 && memcmp(p, ", \"dt\": ", 8) == 0) {
+        if (!(p = fast_num(p + 8, end, &rec->dt)) || !(fabs(rec->dt) <= PSDRX_REC_MAX_DT))
+            return 0;
+        rec->has_dt = 1;
+    }
+    if (!(p = LIT_AT(p, end, "}")) || skip_ws(p, end) != end)
         return 0;
     rec->has_t = rec->has_agent = rec->has_v = 1;
     return 1;
@@ -356,6 +363,15 @@ static psdrx_rec_status fields(yyjson_val *root, psdrx_record *rec, char *msg, s
             return st;
         }
         rec->has_wall = 1;
+    }
+    yyjson_val *dt = yyjson_obj_getn(root, "dt", 2);
+    if (dt) {
+        if ((st = num_field(dt, &rec->dt)) != PSDRX_REC_OK || !(fabs(rec->dt) <= PSDRX_REC_MAX_DT)) {
+            snprintf(msg, msglen, "field \"dt\" must be a finite number of seconds, |dt| <= %g",
+                     PSDRX_REC_MAX_DT);
+            return st != PSDRX_REC_OK ? st : PSDRX_REC_BAD_FIELD;
+        }
+        rec->has_dt = 1;
     }
     return PSDRX_REC_OK;
 }
@@ -576,6 +592,10 @@ size_t psdrx_format_raw(char *buf, size_t buflen, const psdrx_record *rec, const
             p = put_num(p, v[i]);
         }
         *p++ = ']';
+    }
+    if (rec->has_dt) {
+        LIT(p, ", \"dt\": ");
+        p = put_num(p, rec->dt);
     }
     if (is_ok(status))
         LIT(p, "}\n");

@@ -6,6 +6,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "psdrx/motion.h"
 #include "psdrx_regs.h"
 
 #define RD(off, var)                                                                           \
@@ -229,6 +230,7 @@ typedef struct {
     uint32_t last_fl;
     double epoch;        /* added to every t: PL time accumulated before the last restart */
     int restart;         /* restart detected: reprogram before the next wait */
+    psdrx_motion motion; /* the Gold agents' previous periods (psdrx/motion.h) */
     struct {             /* fixed for the run (kept across restarts) */
         int use_noise;   /* the noise-reference band is subtracted (run.noise_band, CAPS2) */
         unsigned n;      /* rows of u: the tone bands (+ the noise band with use_noise) */
@@ -320,19 +322,25 @@ static int seq_step(uint32_t seq, int *have, uint32_t *last, psdrx_run_stats *st
 /* The line of agent a in the set ln: status NULL solves v (ok, a solver status, or
  * adc_saturated with the position when sat says the window may hold clipped samples); a
  * status given (no_signal, not_detected) is the line's. v NULL: a line without amplitudes. */
+/* mo: the Gold lines' motion state (NULL for a tone line), period_s the Gold period */
 static void emit_agent(const psdrx_config *cfg, unsigned a, const char *status, const double *v,
                        int sat, int last, psdrx_emit_line *ln, psdrx_emit_fn emit, void *ctx,
-                       psdrx_run_stats *st, int *stop_req)
+                       psdrx_run_stats *st, int *stop_req, psdrx_motion *mo, double period_s)
 {
     psdrx_position pos;
+    int solved_ok = 0;
     if (!status) {
         psdrx_status s = psdrx_solve(&cfg->model, v, &pos);
         status = psdrx_status_name(s);
+        solved_ok = s == PSDRX_OK && !sat;
         if (s == PSDRX_OK && sat) {
             status = "adc_saturated";
             st->saturated++;
         }
     }
+    if (mo) /* the position stands for the period's centre (psdrx/motion.h) */
+        psdrx_motion_correct(mo, cfg->run.agent[a].id, ln->t, period_s, ln->has_dt ? ln->dt : 0.0,
+                             solved_ok && ln->has_dt, &pos);
     st->positions++;
     ln->agent = cfg->run.agent[a].id;
     ln->status = status;
@@ -479,7 +487,7 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
             status = "no_signal";
             st->no_signal++;
         }
-        emit_agent(cfg, a, status, v, sat, a == last_a, &ln, emit, ctx, st, stop_req);
+        emit_agent(cfg, a, status, v, sat, a == last_a, &ln, emit, ctx, st, stop_req, NULL, 0.0);
     }
     return PSDRX_DEV_OK;
 }
@@ -514,10 +522,11 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         uint32_t det;
         RD(PSDRX_GOLD_RES_SLOT_DET_OFFSET(s), det);
         double v[4];
+        ln.has_dt = 0;
         if (!(det & PSDRX_GOLD_RES_SLOT_DET_DETECT_MASK)) {
             st->not_detected++;
             emit_agent(cfg, a, "not_detected", NULL, sat, a == last_a, &ln, emit, ctx, st,
-                       stop_req);
+                       stop_req, &rs->motion, P);
             continue;
         }
         for (unsigned ch = 0; ch < 4; ch++) {
@@ -526,7 +535,18 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
             if (rc)
                 return rc;
         }
-        emit_agent(cfg, a, NULL, v, sat, a == last_a, &ln, emit, ctx, st, stop_req);
+        /* the centroid of the period's chip weights (psdrx/motion.h) */
+        uint32_t lag, mw[4];
+        RD(PSDRX_GOLD_RES_SLOT_PEAK_LAG_OFFSET(s), lag);
+        RD(PSDRX_GOLD_RES_SLOT_SUM_I_OFFSET(s), mw[0]);
+        RD(PSDRX_GOLD_RES_SLOT_SUM_Q_OFFSET(s), mw[1]);
+        RD(PSDRX_GOLD_RES_SLOT_MOM_I_OFFSET(s), mw[2]);
+        RD(PSDRX_GOLD_RES_SLOT_MOM_Q_OFFSET(s), mw[3]);
+        ln.dt = psdrx_gold_dt((int32_t)mw[0], (int32_t)mw[1], (int32_t)mw[2], (int32_t)mw[3], lag,
+                              (1u << r->gold_n) - 1u, (double)caps->gold_sph / PSDRX_FS_HZ);
+        ln.has_dt = 1;
+        emit_agent(cfg, a, NULL, v, sat, a == last_a, &ln, emit, ctx, st, stop_req, &rs->motion,
+                   P);
     }
     return PSDRX_DEV_OK;
 }

@@ -17,6 +17,7 @@
 
 #include "psdrx/config.h"
 #include "psdrx/core.h"
+#include "psdrx/motion.h"
 
 #define REL 1e-9
 #define ABS_FLOOR 1e-12
@@ -71,13 +72,29 @@ static void test_solve(void **state)
         free(txt);
         size_t i;
         yyjson_val *r;
+        /* gold_motion: consecutive periods with "dt", corrected as psdrx solve does */
+        psdrx_motion mo;
+        psdrx_motion_init(&mo);
+        double period = (double)((1u << cfg.run.gold_n) - 1u) * 2.0 * PSDRX_GOLD_SPH / 10e6;
         ARR_FOREACH(yyjson_obj_get(cs, "records"), i, r) {
+            const char *want = yyjson_get_str(yyjson_obj_get(r, "status"));
+            yyjson_val *dtv = yyjson_obj_get(r, "dt"), *up = yyjson_obj_get(r, "upstream");
+            double t = yyjson_get_num(yyjson_obj_get(r, "t"));
+            long long agent = yyjson_get_sint(yyjson_obj_get(r, "agent"));
+            psdrx_position p;
+            if (up) { /* a not_detected line: forgets the agent's previous period */
+                psdrx_motion_correct(&mo, agent, t, period, 0.0, 0, &p);
+                assert_string_equal(yyjson_get_str(up), want);
+                total++;
+                continue;
+            }
             double v[4];
             for (int k = 0; k < 4; k++)
                 v[k] = yyjson_get_num(yyjson_arr_get(yyjson_obj_get(r, "v"), (size_t)k));
-            psdrx_position p;
             psdrx_status st = psdrx_solve(&cfg.model, v, &p);
-            const char *want = yyjson_get_str(yyjson_obj_get(r, "status"));
+            if (dtv)
+                psdrx_motion_correct(&mo, agent, t, period, yyjson_get_num(dtv), st == PSDRX_OK,
+                                     &p);
             if (strcmp(psdrx_status_name(st), want) != 0)
                 fail_msg("solve case %s: first difference at record %zu: status %s vs numpy %s",
                          name, i, psdrx_status_name(st), want);

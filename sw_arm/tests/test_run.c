@@ -21,6 +21,7 @@
 #include "test_util.h"
 
 #include "psdrx/config.h"
+#include "psdrx/motion.h"
 #include "psdrx/run.h"
 #include "psdrx_regs.h"
 #include "sock_server.h"
@@ -808,6 +809,54 @@ static void test_tone_unmix(void **state)
     assert_int_equal(psdrx_tone_unmix(&r, 4, 0, u, &n, err, sizeof err), 0); /* no noise band */
 }
 
+/* psdrx_gold_dt: the centroid of the chip weights from the moment words; psdrx_motion_correct:
+ * the position moved back by dt along the previous period's velocity */
+static void test_gold_motion(void **state)
+{
+    (void)state;
+    const double th = 10e-6; /* half chip [s] */
+    /* uniform weights, parity 1: mbar = (N - 1) / 2 -> dt = (N - 1 + 1 - N) th = 0 */
+    int32_t si = 128000, sq = -38400; /* multiples of 128: the moments below are exact */
+    double mbar = 511.0; /* N = 1023 */
+    int32_t mi = (int32_t)(mbar * si / 128.0), mq = (int32_t)(mbar * sq / 128.0);
+    assert_true(fabs(psdrx_gold_dt(si, sq, mi, mq, 7, 1023, th)) < 1e-9);
+    /* parity 0: the windows centre one half chip earlier */
+    assert_true(fabs(psdrx_gold_dt(si, sq, mi, mq, 6, 1023, th) + th) < 1e-9);
+    /* weights late in the period: mbar = 611 -> dt = 200 half chips */
+    mi = (int32_t)(611.0 * si / 128.0);
+    mq = (int32_t)(611.0 * sq / 128.0);
+    assert_true(fabs(psdrx_gold_dt(si, sq, mi, mq, 7, 1023, th) - 200 * th) < 1e-8);
+    /* clamped to half a period; SUM = 0 gives 0 */
+    assert_true(psdrx_gold_dt(1, 0, 1 << 20, 0, 7, 1023, th) == 1023 * th);
+    assert_true(psdrx_gold_dt(0, 0, 5, 5, 7, 1023, th) == 0.0);
+
+    psdrx_motion m;
+    psdrx_motion_init(&m);
+    const double T = 0.02046;
+    psdrx_position p0 = {.x = 100.0, .y = 0.0, .z = 4000.0, .theta_x = 0.025};
+    psdrx_position p1 = {.x = 104.0, .y = 2.0, .z = 4000.0, .theta_x = 0.026};
+    psdrx_position p = p0;
+    assert_int_equal(psdrx_motion_correct(&m, 7, T, T, 0.0, 1, &p), 0); /* no previous */
+    assert_true(p.x == 100.0);
+    p = p1;
+    /* 4 mm in one period, the centroid 1/10 period late: 0.4 mm back */
+    assert_int_equal(psdrx_motion_correct(&m, 7, 2 * T, T, 0.1 * T / 1.0, 1, &p), 1);
+    double k = 0.1 * T / (T + 0.1 * T);
+    assert_true(fabs(p.x - (104.0 - k * 4.0)) < 1e-12 && fabs(p.y - (2.0 - k * 2.0)) < 1e-12);
+    assert_true(fabs(p.theta_x - (0.026 - k * 0.001)) < 1e-15 && p.z == 4000.0);
+    /* another agent does not see agent 7's track; a line that is not ok forgets it */
+    p = p1;
+    assert_int_equal(psdrx_motion_correct(&m, 8, 2 * T, T, 0.1 * T, 1, &p), 0);
+    assert_int_equal(psdrx_motion_correct(&m, 7, 3 * T, T, 0.0, 0, &p), 0);
+    p = p1;
+    assert_int_equal(psdrx_motion_correct(&m, 7, 4 * T, T, 0.0, 1, &p), 0);
+    /* a gap beyond PSDRX_MOTION_MAX_GAP periods: no velocity */
+    p = p1;
+    assert_int_equal(psdrx_motion_correct(&m, 7, 7 * T, T, 0.0, 1, &p), 0);
+    p = p1;
+    assert_int_equal(psdrx_motion_correct(&m, 7, 8 * T, T, 0.0, 1, &p), 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_run_sock_and_replay),
@@ -819,6 +868,7 @@ int main(void)
                                        cmocka_unit_test(test_run_seq_backwards),
                                        cmocka_unit_test(test_run_livelocks),
                                        cmocka_unit_test(test_run_missing_coefs),
-                                       cmocka_unit_test(test_tone_unmix)};
+                                       cmocka_unit_test(test_tone_unmix),
+                                       cmocka_unit_test(test_gold_motion)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -223,7 +223,7 @@ tone_res_snap_inst (
 );
 
 // ---------------------------------------------------------------- GOLD_RES
-// RAM-backed capture-on-read snapshot: 54 mapped words (word 0 = SEQ) in
+// RAM-backed capture-on-read snapshot: 66 mapped words (word 0 = SEQ) in
 // three banks of 2^7 words; reading word 0 latches the newest committed set.
 wire             gold_res_rd_en;
 wire [6:0]      gold_res_rd_addr;

@@ -6,6 +6,7 @@ gold    bench-gold: the seed's Table 9 analogue through the bit-exact Gold path 
 calib   bench-calib: psdrx calibrate-intrinsics on bench data and the seed's Table 3 workbench
 app     bench-app: throughput and instructions per position of `psdrx solve` versus numpy
 models  bench-models: CPU time of the Python side of a co-simulation run
+excess  bench-excess: the moving-Gold and multi-tone excess over the CRLB, per hypothesis
 """
 
 from pathlib import Path

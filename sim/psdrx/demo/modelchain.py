@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..calib import tone_unmix, unmix_tone
+from ..calib import gold_dt, tone_unmix, unmix_tone
 from ..hw import gold as hw_gold
 from ..hw import tone as hw_tone
 from ..plan import FS_HZ as FS, SAMPLES_PER_CHIP
@@ -81,7 +81,9 @@ def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
 
 
 def gold_raw(beats, cfg, p=hw_gold.Params()):
-    """Model of the Gold periods the application reads: list of (t, agent id, v (4,), detect)."""
+    """Model of the Gold periods the application reads: list of (t, agent id, v (4,), detect,
+    dt) with dt the centroid offset psdrx run computes from the slot's moment words
+    (psdrx.calib.gold_dt)."""
     run = cfg["run"]
     agents = [a for a in run["agents"] if "gold_slot" in a]
     if not agents:
@@ -104,7 +106,8 @@ def gold_raw(beats, cfg, p=hw_gold.Params()):
         t = seq * N * SAMPLES_PER_CHIP / FS
         for a in agents:
             sl = r.slots[a["gold_slot"]]
-            out.append((t, a["id"], [float(m) for m in sl.mag], sl.detect))
+            dt = gold_dt(*sl.moments, sl.lag, N, p.sph / FS)
+            out.append((t, a["id"], [float(m) for m in sl.mag], sl.detect, dt))
     return out, periods
 
 
@@ -118,8 +121,8 @@ def model_raw_lines(out_dir):
         rows[(aid, t)] = v
     g = gold_raw(beats, cfg)
     if g:
-        for t, aid, v, _det in g[0]:
-            rows[(aid, t)] = v
+        for t, aid, v, _det, dt in g[0]:
+            rows[(aid, t)] = (v, dt)
     return rows, cfg
 
 
@@ -141,7 +144,11 @@ def compare(out_dir):
         if m is None:
             missing.append(key)
             continue
-        if "v" in r and list(map(float, r["v"])) == list(m):
+        want_dt = None
+        if isinstance(m, tuple):       # a Gold period: amplitudes and the centroid offset
+            m, want_dt = m
+        if ("v" in r and list(map(float, r["v"])) == list(m) and
+                (want_dt is None or r.get("dt") == want_dt)):
             n_eq += 1
         else:
             mism.append({"agent": r["agent"], "t": r["t"], "rtl": r.get("v"), "model": m})

@@ -20,6 +20,9 @@ Period r = half chips [G_r, G_r + 2N).  Window g = G_r + 2m + phi (m < N chips, 
            once they exist)
   E_c  = sum_m c[(m - l1) mod N] * w_c[G_r + 2m + phi1]          27 bit, I and Q per channel
   mag_c = isqrt(E_cI^2 + E_cQ^2)                                 27 bit
+  S_m  = c[(m - l1) mod N] * sum_c w_c[G_r + 2m + phi1]          the channel sum, I and Q
+  SUM  = sum_m S_m (= sum_c E_c)                                 30 bit, I and Q
+  MOM  = (sum_m m S_m) >> MOM_SHIFT (floor)                      32 bit, I and Q
   ratio_ps = min(floor(16 M1 / S), 65535), ratio_pm = min(floor(16 M1 2N / SUM), 65535)
              (u12.4; both 0 when M1 = 0; ratio_ps = 65535 when S = 0)
   detect   = enabled and ratio_ps >= thr_ps and ratio_pm >= thr_pm
@@ -45,6 +48,7 @@ AW = 18          # acquisition accumulator width
 EW = 27          # electrode accumulator width
 RATIO_MAX = 0xFFFF
 P2_HALF_CHIPS = 2   # half chips after a period before its result can be published (pass 2)
+MOM_SHIFT = 7       # the first moment's published word is its value >> MOM_SHIFT (floor)
 
 # sticky status bits (res/stat_flags of the RTL)
 FLAG_IN_RANGE = 1 << 0   # an input lane was outside the 12-bit range (clamped)
@@ -213,6 +217,9 @@ class SlotResult:
     detect: bool
     mag: Tuple[int, ...]    # per channel (nch,), 27 bit
     e_iq: np.ndarray = field(repr=False, default=None)   # (nch, 2) electrode I/Q
+    # channel-sum correlation at the peak lag and its first moment over the chip index:
+    # (SUM_I, SUM_Q, MOM_I, MOM_Q) as published (MOM = first moment >> MOM_SHIFT)
+    moments: Tuple[int, int, int, int] = (0, 0, 0, 0)
 
 
 @dataclass
@@ -291,14 +298,19 @@ def correlate_period(y, w, cfg: Config, flags=0, seq=0, g0=0):
         else:
             A = (_circulant(sym) @ yi).reshape(N, 2, 2)
         P = (A[..., 0] ** 2 + A[..., 1] ** 2).reshape(2 * N)   # tau = 2 l + phi
-        t1, M1, S, total = peak_metrics(P)
+        t1, M1, Ssec, total = peak_metrics(P)
         l1, ph1 = t1 >> 1, t1 & 1
-        E = np.einsum("m,mcq->cq", np.roll(sym, l1), ww[:, ph1])   # row l1 of the circulant
+        c = np.roll(sym, l1)                                       # row l1 of the circulant
+        E = np.einsum("m,mcq->cq", c, ww[:, ph1])
         mag = tuple(isqrt(int(e[0]) ** 2 + int(e[1]) ** 2) for e in E)
-        ps, pm = ratios(M1, S, total, N)
+        S = c[:, None].astype(np.int64) * ww[:, ph1].astype(np.int64).sum(axis=1)   # (N, 2)
+        m0 = S.sum(axis=0)
+        m1 = (np.arange(N, dtype=np.int64)[:, None] * S).sum(axis=0) >> MOM_SHIFT
+        ps, pm = ratios(M1, Ssec, total, N)
         en = bool(cfg.enable[s])
         det = en and ps >= cfg.thr_ps and pm >= cfg.thr_pm
-        slots.append(SlotResult(int(k), en, t1, M1, S, total, ps, pm, det, mag, E))
+        slots.append(SlotResult(int(k), en, t1, M1, Ssec, total, ps, pm, det, mag, E,
+                                (int(m0[0]), int(m0[1]), int(m1[0]), int(m1[1]))))
     return PeriodResult(seq, cfg.n, g0, tuple(slots), flags)
 
 

@@ -126,7 +126,7 @@ class TB:
     def _decode(self, words):
         p = self.p
         want = {0, 1} | {RES_SLOT0 + RES_SLOT_STRIDE * s + j for s in range(p.nslots)
-                         for j in list(range(2 * p.nch)) + [8, 9, 10, 11, 12]}
+                         for j in list(range(2 * p.nch)) + [8, 9, 10, 11, 12, 13, 14, 15]}
         assert set(words) == want, f"result words {sorted(set(words) ^ want)} missing/extra"
         slots = []
         for s in range(p.nslots):
@@ -137,8 +137,11 @@ class TB:
                 mag=tuple(words[b + 2 * c] for c in range(p.nch)),
                 lag=words[b + 8], ratio_ps=words[b + 9], ratio_pm=words[b + 10],
                 detect=bool(words[b + 11] & 1), enabled=bool(words[b + 11] & 2),
-                code=words[b + 12]))
-            assert words[b + 11] >> 2 == 0
+                code=(words[b + 11] >> 16) & 0x7FF,
+                moments=tuple(w - (1 << 32) if w >> 31 else w
+                              for w in (words[b + 12 + k] for k in range(4)))))
+            assert words[b + 11] & 0xF800FFFC == 0, f"slot {s} DET reserved bits set"
+
         info = words[1]
         return dict(seq=words[0] - 1, n=info & 0xF, flags=(info >> 8) & 0xFF, slots=slots)
 
@@ -183,7 +186,7 @@ def compare(got, exp, nslots):
         for s in range(nslots):
             gs = g["slots"][s]
             es = e.slots[s]
-            for key in ("lag", "ratio_ps", "ratio_pm", "detect", "enabled", "code"):
+            for key in ("lag", "ratio_ps", "ratio_pm", "detect", "enabled", "code", "moments"):
                 ev = getattr(es, key)
                 assert gs[key] == ev, (f"period {r} slot {s}: first difference in {key}: "
                                        f"RTL {gs[key]} model {ev}")

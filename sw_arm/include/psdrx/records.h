@@ -42,7 +42,12 @@ typedef struct {
     double wall;                      /* CLOCK_REALTIME of the set [s since the epoch] */
     int has_seq, has_set, has_wall;
     const char *status;               /* the line's "status" (a constant name), NULL if absent */
+    double dt;                        /* "dt" of a Gold line: its chip weights' centroid minus
+                                         the period's centre [s] (psdrx/motion.h) */
+    int has_dt;
 } psdrx_record;
+
+#define PSDRX_REC_MAX_DT 1.0          /* |"dt"| limit [s] (half the longest Gold period: 20 ms) */
 
 /* A "status" value a line may carry: ok, adc_saturated (solve and keep the status), and the
  * statuses passed through without solving: no_signal, not_detected, pl_restart and the

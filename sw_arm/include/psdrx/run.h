@@ -82,6 +82,9 @@ typedef struct {
     const double *v;                  /* raw amplitudes (before electrical calibration); NULL
                                          for an undetected Gold code and pl_restart */
     int last;                         /* the last line of its set (the caller may flush) */
+    int has_dt;                       /* a detected Gold line: */
+    double dt;                        /* its chip weights' centroid minus the period's centre [s]
+                                         (psdrx_gold_dt); its position is corrected for it */
 } psdrx_emit_line;
 
 /* called for every line; return non-zero to stop */

@@ -1,0 +1,65 @@
+/* Gold periods of a moving agent: the time the period's position stands for, and its
+ * correction to the period's uniform mean (docs/app.md "Moving Gold agents").
+ *
+ * The electrode magnitudes of a period are the correlation of the whole period, in which a
+ * chip weighs what its window's correlation gain makes it weigh: the code of an agent whose
+ * clock is off by some ppm drifts across the PL's half-chip grid during the period, and a
+ * window straddling a chip transition weighs less than one inside a chip.  The position from
+ * those magnitudes is the agent's position averaged with these weights, i.e. (for smooth
+ * motion) the position at the weights' centroid, dt after the period's centre; the PL
+ * publishes the channel sum SUM and its first moment MOM over the chip index, from which
+ * dt follows (psdrx_gold_dt).  psdrx_motion_correct moves the position back by dt along the
+ * velocity of the agent's previous period, so that it stands for the period's centre, i.e.
+ * the uniform mean over the period, as a tone window's position does. */
+#ifndef PSDRX_MOTION_H
+#define PSDRX_MOTION_H
+
+#include <stdint.h>
+
+#include "psdrx/core.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define PSDRX_MOTION_AGENTS 64      /* agents tracked at once (more: the oldest is dropped) */
+#define PSDRX_MOTION_MAX_GAP 2.5    /* the previous period is used up to this many periods back */
+#define PSDRX_GOLD_MOM_SHIFT 7      /* MOM words hold the first moment >> 7 (docs/gold_path.md) */
+#define PSDRX_GOLD_SPH 100          /* the product's ADC samples per half chip (CAPS3.GOLD_SPH):
+                                       psdrx solve's Gold period for the gap rule */
+
+/* The centroid of a Gold period's chip weights minus the period's centre [s]: sum_i, sum_q
+ * the channel sum (SUM_I, SUM_Q words, signed), mom_i, mom_q its first moment (MOM words),
+ * lag the peak lag (its parity is the windows' parity), n_chips the code length N, t_half
+ * the duration of a half chip [s].  The windows of parity phi centre on half chips 2m + phi,
+ * the period on N: dt = (2 mbar + phi - N) t_half with mbar = 2^7 Re(MOM conj SUM) / |SUM|^2,
+ * clamped to half a period; 0 when SUM is 0.  psdrx.calib.gold_dt computes the same bits. */
+double psdrx_gold_dt(int32_t sum_i, int32_t sum_q, int32_t mom_i, int32_t mom_q, unsigned lag,
+                     unsigned n_chips, double t_half);
+
+typedef struct {
+    long long agent;
+    int have;
+    double tc;                        /* t_end + dt of the stored period [s] */
+    psdrx_position pos;               /* its position as solved (before the correction) */
+} psdrx_motion_track;
+
+typedef struct {
+    unsigned n, next;
+    psdrx_motion_track a[PSDRX_MOTION_AGENTS];
+} psdrx_motion;
+
+void psdrx_motion_init(psdrx_motion *m);
+/* A Gold line of `agent`: its period ends at t_end [s], lasts period_s, dt from psdrx_gold_dt;
+ * ok: the line's position *pos is valid (status ok).  With ok and the agent's previous ok
+ * period at most PSDRX_MOTION_MAX_GAP periods before, every field of *pos becomes
+ * pos - dt (pos - prev) / (tc - prev.tc), tc = t_end + dt, and 1 is returned; otherwise *pos
+ * is left as it is and 0 returned.  Either way the line becomes the agent's previous period
+ * (a line that is not ok forgets it). */
+int psdrx_motion_correct(psdrx_motion *m, long long agent, double t_end, double period_s,
+                         double dt, int ok, psdrx_position *pos);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
