@@ -189,7 +189,6 @@ reg [HBW-1:0] wbuf0 [0:(2<<NMAX)-1];
 reg [HBW-1:0] wbuf1 [0:(2<<NMAX)-1];
 reg [NMAX-1:0] el_addr_reg;
 reg el_half_reg, el_half_o_reg;
-reg [NMAX-1:0] el_m_reg;       // chip index of the words in el_rd0/1_reg
 reg [HBW-1:0] el_rd0_reg, el_rd1_reg;
 
 wire buf_we = (e_state_reg == E_LANE) && (q_reg[QW-1:1] == 0);
@@ -212,7 +211,7 @@ wire lane_p2_last = lane_p2 && ph_reg && (q_reg == p2_lastq_reg);
 
 // post-processing state (declared here for the overrun check)
 localparam [2:0] P_IDLE = 3'd0, P_PEAK = 3'd1, P_EL = 3'd2, P_SQ = 3'd3, P_DIV = 3'd4,
-                 P_PUB = 3'd5, P_FIN = 3'd6;
+                 P_PUB = 3'd5, P_FIN = 3'd6, P_CS = 3'd7;
 reg [2:0] p_state_reg;
 reg el_run_reg;
 
@@ -319,8 +318,6 @@ wire [(NMAX+1)*NSLOTS-1:0] pk_lag;
 wire [36*NSLOTS-1:0] pk_peak, pk_second;
 wire [SUMW*NSLOTS-1:0] pk_sum;
 wire [2*EW*NCH*NSLOTS-1:0] el_acc;
-localparam M0W = 32, M1W = 40;     // channel-sum and first-moment accumulators (slot)
-wire [(2*M0W+2*M1W)*NSLOTS-1:0] el_mom;
 wire [11*NSLOTS-1:0] cur_index;
 reg el_start_reg, el_valid_reg;
 
@@ -377,7 +374,7 @@ end
 genvar g;
 generate
     for (g = 0; g < NSLOTS; g = g + 1) begin : g_slot
-        psdrx_gold_slot #(.NMAX(NMAX), .NCH(NCH), .WW(WW), .EW(EW), .M0W(M0W), .M1W(M1W)) slot_inst (
+        psdrx_gold_slot #(.NMAX(NMAX), .NCH(NCH), .WW(WW), .EW(EW)) slot_inst (
             .clk(clk), .rst(rst),
             .cfg_load(slot_load_reg),
             .cfg_n(cfg_n_hold_reg),
@@ -409,11 +406,9 @@ generate
             .el_start(el_start_reg),
             .el_valid(el_valid_reg),
             .el_half(el_half_o_reg),
-            .el_m(el_m_reg),
             .el_w0(el_rd0_reg),
             .el_w1(el_rd1_reg),
-            .el_acc(el_acc[2*EW*NCH*g +: 2*EW*NCH]),
-            .el_mom(el_mom[(2*M0W+2*M1W)*g +: 2*M0W+2*M1W])
+            .el_acc(el_acc[2*EW*NCH*g +: 2*EW*NCH])
         );
     end
 endgenerate
@@ -440,7 +435,6 @@ reg [SIW-1:0] ps_reg;          // slot
 reg [CIW-1:0] pc_reg;          // channel (P_SQ)
 reg dsel_reg;                  // P_DIV: 0 ratio_ps, 1 ratio_pm
 reg [1:0] sub_reg;
-reg [1:0] mom_k_reg;           // P_PUB: moment word 12 + k of the slot
 reg ps_ok_reg;                 // ratio_ps >= thr_ps of the slot being divided
 reg [NSLOTS-1:0] det_reg;
 
@@ -479,20 +473,10 @@ reg [35:0] sel_m1, sel_s;
 reg [SUMW-1:0] sel_sum;
 reg [NMAX:0] sel_lag;
 reg [10:0] sel_code;
-reg [31:0] sel_mom;
-// moment word k of a slot: 0 SUM_I, 1 SUM_Q (M0W bits), 2 MOM_I, 3 MOM_Q (the first moment
-// >> MOM_SHIFT, floor: |MOM| < 2^38, so bits 38 .. 7 hold it exactly)
-localparam MOM_SHIFT = 7;
-// verilator lint_off UNUSEDSIGNAL
-function [31:0] mom_word(input [2*M0W+2*M1W-1:0] m, input [1:0] k);
-    case (k)
-        2'd0: mom_word = m[0 +: 32];
-        2'd1: mom_word = m[M0W +: 32];
-        2'd2: mom_word = m[2*M0W + MOM_SHIFT +: 32];
-        default: mom_word = m[2*M0W + M1W + MOM_SHIFT +: 32];
-    endcase
-endfunction
-// verilator lint_on UNUSEDSIGNAL
+// the channel sum being formed (P_CS), EW + 2 bits for the four channels' accumulators
+localparam CSW = EW + 2;
+reg [CSW-1:0] cs_i_reg, cs_q_reg;
+reg half_done_reg;              // the first half's sums are sent: the pass runs to the end
 reg sel_en, sel_det;
 integer u, c;
 always @* begin
@@ -503,7 +487,6 @@ always @* begin
     sel_sum = 0;
     sel_lag = 0;
     sel_code = 0;
-    sel_mom = 0;
     sel_en = 1'b0;
     sel_det = 1'b0;
     for (u = 0; u < NSLOTS; u = u + 1) begin
@@ -517,10 +500,6 @@ always @* begin
         sel_sum = sel_sum | (pk_sum[SUMW*u +: SUMW] & {SUMW{ps_reg == u[SIW-1:0]}});
         sel_lag = sel_lag | (pk_lag[(NMAX+1)*u +: NMAX+1] & {(NMAX+1){ps_reg == u[SIW-1:0]}});
         sel_code = sel_code | (snap_code_reg[11*u +: 11] & {11{ps_reg == u[SIW-1:0]}});
-        for (c = 0; c < 4; c = c + 1) begin
-            sel_mom = sel_mom | (mom_word(el_mom[(2*M0W+2*M1W)*u +: 2*M0W+2*M1W], c[1:0]) &
-                                 {32{ps_reg == u[SIW-1:0] && mom_k_reg == c[1:0]}});
-        end
         sel_en = sel_en | (snap_en_reg[u] & (ps_reg == u[SIW-1:0]));
         sel_det = sel_det | (det_reg[u] & (ps_reg == u[SIW-1:0]));
     end
@@ -546,8 +525,8 @@ wire [EW:0] sq_bits = {1'b0, sq_ai_reg & {EW{sq_ai_reg[sq_k_reg]}}} +
                       {1'b0, sq_aq_reg & {EW{sq_aq_reg[sq_k_reg]}}};
 
 // result stream words: slot s at 8'h40 + 16 s (MAG[c] LO / HI at 2c / 2c + 1, PEAK_LAG 8,
-// PEAK2 9, PEAK_MEAN 10, DET 11 (code index in bits 26:16), SUM_I 12, SUM_Q 13, MOM_I 14,
-// MOM_Q 15), INFO 1, SEQ 0 (last)
+// PEAK2 9, PEAK_MEAN 10, DET 11 (code index in bits 26:16), SUM_I 12, SUM_Q 13, HALF_I 14,
+// HALF_Q 15), INFO 1, SEQ 0 (last)
 wire [7:0] slot_base = 8'h40 + {{(4-SIW){1'b0}}, ps_reg, 4'd0};
 wire [7:0] mag_idx = slot_base + {{(7-CIW){1'b0}}, pc_reg, 1'b0};
 
@@ -586,6 +565,7 @@ always @(posedge clk) begin
                 el_addr_reg <= 0;
                 el_half_reg <= 1'b0;
                 el_run_reg <= 1'b1;
+                half_done_reg <= 1'b0;
                 p_state_reg <= P_EL;
             end
         end
@@ -594,13 +574,15 @@ always @(posedge clk) begin
             if (el_run_reg) begin
                 el_valid_reg <= 1'b1;
                 el_half_o_reg <= el_half_reg;
-                el_m_reg <= el_addr_reg;
                 el_rd0_reg <= wbuf0[{el_addr_reg, el_half_reg}];
                 el_rd1_reg <= wbuf1[{el_addr_reg, el_half_reg}];
                 el_half_reg <= !el_half_reg;
                 if (el_half_reg) begin
                     el_addr_reg <= el_addr_reg + 1'b1;
-                    if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1) begin
+                    // stop after the last chip, and once after chip M - 1 = N >> 1 (the
+                    // period's first half: its channel sums are kept in P_CS)
+                    if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1 ||
+                        (!half_done_reg && {1'b0, el_addr_reg} == (snap_len_reg >> 1))) begin
                         el_run_reg <= 1'b0;
                     end
                 end
@@ -608,8 +590,51 @@ always @(posedge clk) begin
                 ps_reg <= 0;
                 pc_reg <= 0;
                 sub_reg <= 0;
-                p_state_reg <= P_SQ;
+                p_state_reg <= P_CS;
             end
+        end
+        P_CS: begin
+            // the channel sum of each slot's electrode accumulators, one channel per cycle,
+            // sent as soon as it is known: at the pause after the period's first half as
+            // HALF_I, HALF_Q (words 14, 15), after the last chip as SUM_I, SUM_Q (12, 13)
+            case (sub_reg)
+                2'd0: begin
+                    cs_i_reg <= ((pc_reg == 0) ? {CSW{1'b0}} : cs_i_reg) +
+                                {{(CSW-EW){sel_ei[EW-1]}}, sel_ei};
+                    cs_q_reg <= ((pc_reg == 0) ? {CSW{1'b0}} : cs_q_reg) +
+                                {{(CSW-EW){sel_eq[EW-1]}}, sel_eq};
+                    if (pc_reg == PC_LAST) begin
+                        pc_reg <= 0;
+                        sub_reg <= 2'd1;
+                    end else begin
+                        pc_reg <= pc_reg + 1'b1;
+                    end
+                end
+                2'd1: begin
+                    m_valid_reg <= 1'b1;
+                    m_idx_reg <= slot_base + (half_done_reg ? 8'd12 : 8'd14);
+                    m_data_reg <= {{(32-CSW){cs_i_reg[CSW-1]}}, cs_i_reg};
+                    sub_reg <= 2'd2;
+                end
+                default: begin
+                    m_valid_reg <= 1'b1;
+                    m_idx_reg <= slot_base + (half_done_reg ? 8'd13 : 8'd15);
+                    m_data_reg <= {{(32-CSW){cs_q_reg[CSW-1]}}, cs_q_reg};
+                    sub_reg <= 2'd0;
+                    if (ps_reg == PS_LAST) begin
+                        ps_reg <= 0;
+                        if (half_done_reg) begin
+                            p_state_reg <= P_SQ;
+                        end else begin
+                            half_done_reg <= 1'b1;
+                            el_run_reg <= 1'b1;
+                            p_state_reg <= P_EL;
+                        end
+                    end else begin
+                        ps_reg <= ps_reg + 1'b1;
+                    end
+                end
+            endcase
         end
         P_SQ: begin
             case (sub_reg)
@@ -699,35 +724,22 @@ always @(posedge clk) begin
             endcase
         end
         P_PUB: begin
-            // per slot PEAK_LAG, DET (with the code index), then the four moment words
-            // SUM_I, SUM_Q, MOM_I, MOM_Q (mom_k_reg)
+            // per slot PEAK_LAG, DET (with the code index)
             m_valid_reg <= 1'b1;
-            case (sub_reg)
-                2'd0: begin
-                    m_idx_reg <= slot_base + 8'd8;
-                    m_data_reg <= {{(31-NMAX){1'b0}}, sel_lag};
-                    sub_reg <= 2'd1;
+            if (sub_reg == 2'd0) begin
+                m_idx_reg <= slot_base + 8'd8;
+                m_data_reg <= {{(31-NMAX){1'b0}}, sel_lag};
+                sub_reg <= 2'd1;
+            end else begin
+                m_idx_reg <= slot_base + 8'd11;
+                m_data_reg <= {5'd0, sel_code, 14'd0, sel_en, sel_det};
+                sub_reg <= 2'd0;
+                if (ps_reg == PS_LAST) begin
+                    p_state_reg <= P_FIN;
+                end else begin
+                    ps_reg <= ps_reg + 1'b1;
                 end
-                2'd1: begin
-                    m_idx_reg <= slot_base + 8'd11;
-                    m_data_reg <= {5'd0, sel_code, 14'd0, sel_en, sel_det};
-                    mom_k_reg <= 2'd0;
-                    sub_reg <= 2'd2;
-                end
-                default: begin
-                    m_idx_reg <= slot_base + 8'd12 + {6'd0, mom_k_reg};
-                    m_data_reg <= sel_mom;
-                    mom_k_reg <= mom_k_reg + 1'b1;
-                    if (mom_k_reg == 2'd3) begin
-                        sub_reg <= 2'd0;
-                        if (ps_reg == PS_LAST) begin
-                            p_state_reg <= P_FIN;
-                        end else begin
-                            ps_reg <= ps_reg + 1'b1;
-                        end
-                    end
-                end
-            endcase
+            end
         end
         P_FIN: begin
             // INFO, then SEQ (the number of periods published) as the last word

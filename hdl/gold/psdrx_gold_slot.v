@@ -33,11 +33,7 @@ module psdrx_gold_slot #
     // window word width (per channel I or Q)
     parameter WW = 17,
     // electrode accumulator width
-    parameter EW = 27,
-    // channel-sum and first-moment accumulator widths (|SUM| < 2^(WW + 1 + NMAX),
-    // |MOM| < 2^(WW + 1 + 2 NMAX) for NCH <= 4)
-    parameter M0W = 32,
-    parameter M1W = 40
+    parameter EW = 27
 )
 (
     input  wire                   clk,
@@ -92,17 +88,13 @@ module psdrx_gold_slot #
      * Electrode pass: el_start once, then el_valid for half el_half = 0, 1 of the windows
      * w[2m] (el_w0) and w[2m + 1] (el_w1) of chip m = 0 .. N-1 (2N cycles in a row).
      * E = sum_m c[(m - l1) mod N] w[2m + phi1], the windows of the peak's parity phi1.
-     * The channel sum S_m = c[(m - l1) mod N] sum_c w_c[2m + phi1] gives el_mom:
-     * {MOM_Q, MOM_I, SUM_Q, SUM_I} with SUM = sum_m S_m, MOM = sum_m m S_m (el_m = m).
      */
     input  wire                   el_start,
     input  wire                   el_valid,
     input  wire                   el_half,
-    input  wire [NMAX-1:0]        el_m,
     input  wire [WW*NCH-1:0]      el_w0,
     input  wire [WW*NCH-1:0]      el_w1,
-    output wire [2*EW*NCH-1:0]    el_acc,
-    output wire [2*M0W+2*M1W-1:0] el_mom
+    output wire [2*EW*NCH-1:0]    el_acc
 );
 
 localparam AWD = 18;                    // accumulator width
@@ -115,8 +107,7 @@ initial begin
         $error("%m: NMAX must be 5, 6, 9 or 10");
         $finish;
     end
-    if ((NCH != 2 && NCH != 4) || WW < 2 || EW < WW + NMAX || M0W < WW + 2 + NMAX ||
-        M1W < WW + 2 + 2 * NMAX) begin
+    if ((NCH != 2 && NCH != 4) || WW < 2 || EW < WW + NMAX) begin
         $error("%m: bad NCH/WW/EW");
         $finish;
     end
@@ -553,40 +544,6 @@ generate
             $signed(el_x[WW*ge +: WW]) * el_sgn;
     end
 endgenerate
-
-/*
- * Channel sum and its first moment over the chip index m: SUM += s * x, MOM += (s * m) * x
- * with x the sum of the half's channels (I, Q); each is (A + D) * B + P in one DSP48E1
- * (pre-adder, multiplier, accumulator).  The windows' layout per half: {Q1, I1, Q0, I0}.
- */
-wire signed [WW:0] el_xi, el_xq;
-generate
-    if (NCH == 4) begin : g_cs4
-        assign el_xi = $signed(el_x[0 +: WW]) + $signed(el_x[2*WW +: WW]);
-        assign el_xq = $signed(el_x[WW +: WW]) + $signed(el_x[3*WW +: WW]);
-    end else begin : g_cs2
-        assign el_xi = {el_x[WW-1], el_x[0 +: WW]};
-        assign el_xq = {el_x[2*WW-1], el_x[WW +: WW]};
-    end
-endgenerate
-wire signed [NMAX:0] el_mv = el_code ? -$signed({1'b0, el_m}) : $signed({1'b0, el_m});
-reg signed [M0W-1:0] mom0i_reg, mom0q_reg;
-reg signed [M1W-1:0] mom1i_reg, mom1q_reg;
-assign el_mom = {mom1q_reg, mom1i_reg, mom0q_reg, mom0i_reg};
-
-always @(posedge clk) begin
-    if (el_start) begin
-        mom0i_reg <= 0;
-        mom0q_reg <= 0;
-        mom1i_reg <= 0;
-        mom1q_reg <= 0;
-    end else if (el_valid) begin
-        mom0i_reg <= mom0i_reg + el_xi * el_sgn;
-        mom0q_reg <= mom0q_reg + el_xq * el_sgn;
-        mom1i_reg <= mom1i_reg + el_xi * el_mv;
-        mom1q_reg <= mom1q_reg + el_xq * el_mv;
-    end
-end
 
 always @(posedge clk) begin
     if (el_start) begin

@@ -14,6 +14,8 @@ t = lam A^-1 h3 (eq 7-10, lam = 1/|A^-1 h1|), R re-orthonormalised by SVD, the t
 mapped to the receiver frame (eq 11) and the plane fitted by SVD (eq 12).
 """
 
+import math
+
 import numpy as np
 
 from .geometry import Lens, Plane, aoa, intersect_plane, undistort
@@ -129,24 +131,40 @@ def tone_unmix(leak, noise_k, use_noise=True):
     return [row[n:] for row in A]
 
 
-GOLD_MOM_SHIFT = 7        # the PL's MOM words hold the first moment >> 7 (psdrx.hw.gold)
 GOLD_MAX_GAP = 2.5        # periods back the previous period of an agent is still used
 
 
-def gold_dt(sum_i, sum_q, mom_i, mom_q, lag, n_chips, t_half):
+def gold_dt(sum_i, sum_q, half_i, half_q, lag, n_chips, t_half):
     """The centroid of a Gold period's chip weights minus the period's centre [s], from the
-    slot's SUM_I, SUM_Q, MOM_I, MOM_Q words (signed), its PEAK_LAG (the windows' parity),
-    the code length N and the half-chip duration t_half [s]: dt = (2 mbar + phi - N) t_half,
-    mbar = 2^7 Re(MOM conj SUM) / |SUM|^2, clamped to half a period, 0 when SUM is 0.  The
-    operations of sw_arm/src/motion.c (psdrx_gold_dt) in the same order: the same bits."""
-    si, sq = float(sum_i), float(sum_q)
-    den = si * si + sq * sq
+    slot's SUM_I, SUM_Q (the channel sum over the period), HALF_I, HALF_Q (over its first
+    M = (N + 1) // 2 chips) words, its PEAK_LAG (the windows' parity phi), the code length N
+    and the half-chip duration t_half [s]: the halves' weights per chip |HALF| / M and
+    |SUM - HALF| / (N - M) define a weight a + b t linear in time; with the windows centred
+    on half chips t_m = 2m + phi - N from the period's centre, dt = t_half
+    sum_m t_m (a + b t_m) / sum_m (a + b t_m), clamped to half a period, 0 when the weights
+    vanish.  The operations of sw_arm/src/motion.c (psdrx_gold_dt) in the same order: the
+    same bits."""
+    n_chips = int(n_chips)
+    m = (n_chips + 1) // 2
+    if n_chips < 3:
+        return 0.0
+    h_i, h_q = float(half_i), float(half_q)
+    r_i, r_q = float(int(sum_i) - int(half_i)), float(int(sum_q) - int(half_q))
+    w1 = math.sqrt(h_i * h_i + h_q * h_q) / float(m)
+    w2 = math.sqrt(r_i * r_i + r_q * r_q) / float(n_chips - m)
+    n, phi = float(n_chips), float(int(lag) & 1)
+    c1, c2 = float(m) - 1.0 + phi - n, float(m) - 1.0 + phi
+    b = (w2 - w1) / (c2 - c1)
+    a = w1 - b * c1
+    cc = phi - n
+    s1 = n * (phi - 1.0)
+    s2 = (4.0 * (n - 1.0) * n * (2.0 * n - 1.0) / 6.0 + 4.0 * cc * n * (n - 1.0) / 2.0 +
+          n * cc * cc)
+    den = a * n + b * s1
     if not den > 0.0:
         return 0.0
-    num = float(mom_i) * si + float(mom_q) * sq
-    mbar = float(1 << GOLD_MOM_SHIFT) * num / den
-    dt = (2.0 * mbar + float(int(lag) & 1) - float(n_chips)) * t_half
-    lim = float(n_chips) * t_half
+    dt = (a * s1 + b * s2) / den * t_half
+    lim = n * t_half
     return min(max(dt, -lim), lim)
 
 

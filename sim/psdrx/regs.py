@@ -315,18 +315,18 @@ GOLD_RES_SLOT_SUM_Q_STRIDE = 0x40
 GOLD_RES_SLOT_SUM_Q_VALUE_SHIFT = 0
 GOLD_RES_SLOT_SUM_Q_VALUE_WIDTH = 32
 GOLD_RES_SLOT_SUM_Q_VALUE_MASK = 0xFFFFFFFF
-GOLD_RES_SLOT_MOM_I = 0x2138
-GOLD_RES_SLOT_MOM_I_COUNT = 4
-GOLD_RES_SLOT_MOM_I_STRIDE = 0x40
-GOLD_RES_SLOT_MOM_I_VALUE_SHIFT = 0
-GOLD_RES_SLOT_MOM_I_VALUE_WIDTH = 32
-GOLD_RES_SLOT_MOM_I_VALUE_MASK = 0xFFFFFFFF
-GOLD_RES_SLOT_MOM_Q = 0x213C
-GOLD_RES_SLOT_MOM_Q_COUNT = 4
-GOLD_RES_SLOT_MOM_Q_STRIDE = 0x40
-GOLD_RES_SLOT_MOM_Q_VALUE_SHIFT = 0
-GOLD_RES_SLOT_MOM_Q_VALUE_WIDTH = 32
-GOLD_RES_SLOT_MOM_Q_VALUE_MASK = 0xFFFFFFFF
+GOLD_RES_SLOT_HALF_I = 0x2138
+GOLD_RES_SLOT_HALF_I_COUNT = 4
+GOLD_RES_SLOT_HALF_I_STRIDE = 0x40
+GOLD_RES_SLOT_HALF_I_VALUE_SHIFT = 0
+GOLD_RES_SLOT_HALF_I_VALUE_WIDTH = 32
+GOLD_RES_SLOT_HALF_I_VALUE_MASK = 0xFFFFFFFF
+GOLD_RES_SLOT_HALF_Q = 0x213C
+GOLD_RES_SLOT_HALF_Q_COUNT = 4
+GOLD_RES_SLOT_HALF_Q_STRIDE = 0x40
+GOLD_RES_SLOT_HALF_Q_VALUE_SHIFT = 0
+GOLD_RES_SLOT_HALF_Q_VALUE_WIDTH = 32
+GOLD_RES_SLOT_HALF_Q_VALUE_MASK = 0xFFFFFFFF
 MAGIC_VALUE = 0x50534452
 TONE_RES_BASE = 0x1000
 TONE_RES_SIZE = 0x200
@@ -378,8 +378,8 @@ REGISTERS = {
     'GOLD_RES_SLOT_DET': dict(addr=0x212C, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='DETECT', lsb=0, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ENABLED', lsb=1, width=1, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='INDEX', lsb=16, width=11, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_SUM_I': dict(addr=0x2130, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_SUM_Q': dict(addr=0x2134, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_MOM_I': dict(addr=0x2138, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_SLOT_MOM_Q': dict(addr=0x213C, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_HALF_I': dict(addr=0x2138, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_SLOT_HALF_Q': dict(addr=0x213C, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
 }
 
 

@@ -269,25 +269,26 @@ def test_moments_are_the_channel_sum_and_its_first_moment():
         assert abs(si) + abs(sq) > 0 and mi != 0
 
 
-@pytest.mark.parametrize("beta, offset, phase", [(0.6, 100.0, 0.0), (-0.5, 37.3, 1.1),
-                                                 (0.0, 250.6, 2.0)])
-def test_gold_dt_is_the_centroid_of_the_chip_weights(beta, offset, phase):
-    """An agent whose amplitude ramps by beta over each code period: dt from the slot's
-    moment words is the amplitude-weighted centroid of the PL period's samples minus the
-    period's centre (beta T / 12 when the code and PL periods coincide) within 0.4 % of T."""
+@pytest.mark.parametrize("beta, offset", [(0.6, 0.0), (-0.5, 0.0), (0.4, 0.1), (0.0, 0.3)])
+def test_gold_dt_is_the_centroid_of_the_chip_weights(beta, offset):
+    """An agent whose amplitude ramps by beta over each code period (the code periods on the
+    PL's, a sub-chip offset): dt from the slot's SUM and HALF words is the amplitude-weighted
+    centroid of the samples the peak parity's windows cover (half chips phi1 - 1 .. 2N + phi1
+    - 2 of the period) minus the period's centre, within 0.3 % of the period (beta T / 12 =
+    5 % of it for beta = 0.6)."""
+    from psdrx.calib import gold_dt
     sph, n = 20, 9
     N = G.length(n)
     T = 2 * sph * N / 10e6
     p = G.Params(nch=4, nslots=1, nmax=9, sph=sph)
     cfg = G.Config(n=9, codes=(3,), enable=(True,), acq_shift=4)
-    res = G.run(_ramp_record(n, sph, beta, offset, phase), p, cfg)
-    from psdrx.calib import gold_dt
+    res = G.run(_ramp_record(n, sph, beta, offset), p, cfg)
     for r in res[:2]:
         sl = r.slots[0]
         dt = gold_dt(*sl.moments, sl.lag, N, sph / 10e6)
-        # the truth: the amplitude-weighted centroid of the PL period's samples
-        i = np.arange(r.g0 * sph, (r.g0 + 2 * N) * sph)
+        ph = sl.lag & 1
+        i = np.arange((r.g0 + ph - 1) * sph, (r.g0 + 2 * N + ph - 1) * sph)
         u = ((i / (2 * sph) + offset) % N) / N - 0.5
         a = 1.0 + beta * u
         tc = np.sum((i - (r.g0 + N) * sph) * a) / np.sum(a) / 10e6
-        assert abs(dt - tc) < 0.004 * T, (dt, tc, T)
+        assert abs(dt - tc) < 0.003 * T, (dt, tc, T)

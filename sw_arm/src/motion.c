@@ -4,17 +4,33 @@
 #include <math.h>
 #include <string.h>
 
-double psdrx_gold_dt(int32_t sum_i, int32_t sum_q, int32_t mom_i, int32_t mom_q, unsigned lag,
+double psdrx_gold_dt(int32_t sum_i, int32_t sum_q, int32_t half_i, int32_t half_q, unsigned lag,
                      unsigned n_chips, double t_half)
 {
-    double si = (double)sum_i, sq = (double)sum_q;
-    double den = si * si + sq * sq;
+    /* the two halves' weights per chip (magnitudes of their channel sums) */
+    unsigned m = (n_chips + 1u) / 2u;
+    if (n_chips < 3u)
+        return 0.0;
+    double h_i = (double)half_i, h_q = (double)half_q;
+    double r_i = (double)((int64_t)sum_i - (int64_t)half_i);
+    double r_q = (double)((int64_t)sum_q - (int64_t)half_q);
+    double w1 = sqrt(h_i * h_i + h_q * h_q) / (double)m;
+    double w2 = sqrt(r_i * r_i + r_q * r_q) / (double)(n_chips - m);
+    /* the windows centre on half chips t_m = 2m + phi - N from the period's centre; the
+     * halves' mean t are c1, c2; a linear weight a + b t through the halves' means */
+    double n = (double)n_chips, phi = (double)(lag & 1u);
+    double c1 = (double)m - 1.0 + phi - n, c2 = (double)m - 1.0 + phi;
+    double b = (w2 - w1) / (c2 - c1);
+    double a = w1 - b * c1;
+    double cc = phi - n;
+    double s1 = n * (phi - 1.0);
+    double s2 = 4.0 * (n - 1.0) * n * (2.0 * n - 1.0) / 6.0 + 4.0 * cc * n * (n - 1.0) / 2.0 +
+                n * cc * cc;
+    double den = a * n + b * s1;
     if (!(den > 0.0))
         return 0.0;
-    double num = (double)mom_i * si + (double)mom_q * sq;
-    double mbar = (double)(1 << PSDRX_GOLD_MOM_SHIFT) * num / den;
-    double dt = (2.0 * mbar + (double)(lag & 1u) - (double)n_chips) * t_half;
-    double lim = (double)n_chips * t_half; /* half a period */
+    double dt = (a * s1 + b * s2) / den * t_half;
+    double lim = n * t_half; /* half a period */
     if (dt > lim)
         dt = lim;
     if (dt < -lim)

@@ -540,8 +540,8 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         RD(PSDRX_GOLD_RES_SLOT_PEAK_LAG_OFFSET(s), lag);
         RD(PSDRX_GOLD_RES_SLOT_SUM_I_OFFSET(s), mw[0]);
         RD(PSDRX_GOLD_RES_SLOT_SUM_Q_OFFSET(s), mw[1]);
-        RD(PSDRX_GOLD_RES_SLOT_MOM_I_OFFSET(s), mw[2]);
-        RD(PSDRX_GOLD_RES_SLOT_MOM_Q_OFFSET(s), mw[3]);
+        RD(PSDRX_GOLD_RES_SLOT_HALF_I_OFFSET(s), mw[2]);
+        RD(PSDRX_GOLD_RES_SLOT_HALF_Q_OFFSET(s), mw[3]);
         ln.dt = psdrx_gold_dt((int32_t)mw[0], (int32_t)mw[1], (int32_t)mw[2], (int32_t)mw[3], lag,
                               (1u << r->gold_n) - 1u, (double)caps->gold_sph / PSDRX_FS_HZ);
         ln.has_dt = 1;

@@ -809,26 +809,36 @@ static void test_tone_unmix(void **state)
     assert_int_equal(psdrx_tone_unmix(&r, 4, 0, u, &n, err, sizeof err), 0); /* no noise band */
 }
 
-/* psdrx_gold_dt: the centroid of the chip weights from the moment words; psdrx_motion_correct:
- * the position moved back by dt along the previous period's velocity */
+/* psdrx_gold_dt: the centroid of the chip weights from the channel sums of the period and of
+ * its first half; psdrx_motion_correct: the position moved back by dt along the previous
+ * period's velocity */
 static void test_gold_motion(void **state)
 {
     (void)state;
     const double th = 10e-6; /* half chip [s] */
-    /* uniform weights, parity 1: mbar = (N - 1) / 2 -> dt = (N - 1 + 1 - N) th = 0 */
-    int32_t si = 128000, sq = -38400; /* multiples of 128: the moments below are exact */
-    double mbar = 511.0; /* N = 1023 */
-    int32_t mi = (int32_t)(mbar * si / 128.0), mq = (int32_t)(mbar * sq / 128.0);
-    assert_true(fabs(psdrx_gold_dt(si, sq, mi, mq, 7, 1023, th)) < 1e-9);
-    /* parity 0: the windows centre one half chip earlier */
-    assert_true(fabs(psdrx_gold_dt(si, sq, mi, mq, 6, 1023, th) + th) < 1e-9);
-    /* weights late in the period: mbar = 611 -> dt = 200 half chips */
-    mi = (int32_t)(611.0 * si / 128.0);
-    mq = (int32_t)(611.0 * sq / 128.0);
-    assert_true(fabs(psdrx_gold_dt(si, sq, mi, mq, 7, 1023, th) - 200 * th) < 1e-8);
-    /* clamped to half a period; SUM = 0 gives 0 */
-    assert_true(psdrx_gold_dt(1, 0, 1 << 20, 0, 7, 1023, th) == 1023 * th);
-    assert_true(psdrx_gold_dt(0, 0, 5, 5, 7, 1023, th) == 0.0);
+    const unsigned N = 1023, M = 512;
+    /* equal weights per chip: the windows' own centroid, (phi - 1) half chips */
+    int32_t kw = 20000;
+    assert_true(fabs(psdrx_gold_dt((int32_t)N * kw, 0, (int32_t)M * kw, 0, 7, N, th)) < 1e-15);
+    assert_true(fabs(psdrx_gold_dt((int32_t)N * kw, 0, (int32_t)M * kw, 0, 6, N, th) + th) < 1e-15);
+    /* the same with the carrier phase anywhere (only magnitudes count) */
+    assert_true(fabs(psdrx_gold_dt(0, -(int32_t)N * kw, 0, -(int32_t)M * kw, 6, N, th) + th) <
+                1e-15);
+    /* weights growing over the period: a + b t per chip (t in half chips from the centre) */
+    double a = 1000.0, b = 0.5, c1 = M - 1.0 + 1.0 - N, c2 = M - 1.0 + 1.0;
+    double w1 = M * (a + b * c1), w2 = (N - M) * (a + b * c2);
+    double num = 0.0, den = 0.0;
+    for (unsigned q = 0; q < N; q++) {
+        double t = 2.0 * q + 1.0 - N;
+        num += t * (a + b * t);
+        den += a + b * t;
+    }
+    double dt = psdrx_gold_dt((int32_t)llround(w1 + w2), 0, (int32_t)llround(w1), 0, 7, N, th);
+    assert_true(fabs(dt - num / den * th) < 1e-3 * th);
+    assert_true(dt > 100 * th); /* weights growing with t: a late centroid */
+    /* clamped to half a period; no weight gives 0 */
+    assert_true(psdrx_gold_dt(1, 0, 0, 0, 7, N, th) <= N * th);
+    assert_true(psdrx_gold_dt(0, 0, 0, 0, 7, N, th) == 0.0);
 
     psdrx_motion m;
     psdrx_motion_init(&m);

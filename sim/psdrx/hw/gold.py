@@ -21,8 +21,8 @@ Period r = half chips [G_r, G_r + 2N).  Window g = G_r + 2m + phi (m < N chips, 
   E_c  = sum_m c[(m - l1) mod N] * w_c[G_r + 2m + phi1]          27 bit, I and Q per channel
   mag_c = isqrt(E_cI^2 + E_cQ^2)                                 27 bit
   S_m  = c[(m - l1) mod N] * sum_c w_c[G_r + 2m + phi1]          the channel sum, I and Q
-  SUM  = sum_m S_m (= sum_c E_c)                                 30 bit, I and Q
-  MOM  = (sum_m m S_m) >> MOM_SHIFT (floor)                      32 bit, I and Q
+  SUM  = sum_m S_m (= sum_c E_c)                                 32 bit, I and Q
+  HALF = sum_{m < (N + 1) / 2} S_m (the period's first half)     32 bit, I and Q
   ratio_ps = min(floor(16 M1 / S), 65535), ratio_pm = min(floor(16 M1 2N / SUM), 65535)
              (u12.4; both 0 when M1 = 0; ratio_ps = 65535 when S = 0)
   detect   = enabled and ratio_ps >= thr_ps and ratio_pm >= thr_pm
@@ -48,12 +48,17 @@ AW = 18          # acquisition accumulator width
 EW = 27          # electrode accumulator width
 RATIO_MAX = 0xFFFF
 P2_HALF_CHIPS = 2   # half chips after a period before its result can be published (pass 2)
-MOM_SHIFT = 7       # the first moment's published word is its value >> MOM_SHIFT (floor)
 
 # sticky status bits (res/stat_flags of the RTL)
 FLAG_IN_RANGE = 1 << 0   # an input lane was outside the 12-bit range (clamped)
 FLAG_FE_SAT = 1 << 1     # a half-chip word saturated
 FLAG_ACQ_SAT = 1 << 2    # an acquisition input word saturated
+
+
+def half_chips(N):
+    """Chips of a period's first half (HALF words): (N + 1) / 2, the RTL's pause after chip
+    N >> 1 of the electrode pass."""
+    return (N + 1) // 2
 
 
 def tail_samples(p: "Params"):
@@ -217,8 +222,8 @@ class SlotResult:
     detect: bool
     mag: Tuple[int, ...]    # per channel (nch,), 27 bit
     e_iq: np.ndarray = field(repr=False, default=None)   # (nch, 2) electrode I/Q
-    # channel-sum correlation at the peak lag and its first moment over the chip index:
-    # (SUM_I, SUM_Q, MOM_I, MOM_Q) as published (MOM = first moment >> MOM_SHIFT)
+    # channel sum of the correlation at the peak lag over the period and over its first
+    # half_chips(N) chips: (SUM_I, SUM_Q, HALF_I, HALF_Q) as published
     moments: Tuple[int, int, int, int] = (0, 0, 0, 0)
 
 
@@ -305,7 +310,7 @@ def correlate_period(y, w, cfg: Config, flags=0, seq=0, g0=0):
         mag = tuple(isqrt(int(e[0]) ** 2 + int(e[1]) ** 2) for e in E)
         S = c[:, None].astype(np.int64) * ww[:, ph1].astype(np.int64).sum(axis=1)   # (N, 2)
         m0 = S.sum(axis=0)
-        m1 = (np.arange(N, dtype=np.int64)[:, None] * S).sum(axis=0) >> MOM_SHIFT
+        m1 = S[:half_chips(N)].sum(axis=0)
         ps, pm = ratios(M1, Ssec, total, N)
         en = bool(cfg.enable[s])
         det = en and ps >= cfg.thr_ps and pm >= cfg.thr_pm

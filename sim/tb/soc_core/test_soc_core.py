@@ -262,7 +262,7 @@ async def test_gold_multi_access(dut):
                 "PEAK_LAG": sr.lag, "PEAK2": sr.ratio_ps, "PEAK_MEAN": sr.ratio_pm,
                 "DET": (int(sr.detect) | (int(sr.enabled) << 1) |
                         (sr.code << R.GOLD_RES_SLOT_DET_INDEX_SHIFT))}
-            for name, val in zip(("SUM_I", "SUM_Q", "MOM_I", "MOM_Q"), sr.moments):
+            for name, val in zip(("SUM_I", "SUM_Q", "HALF_I", "HALF_Q"), sr.moments):
                 words[name] = val & 0xFFFFFFFF
             for c in range(4):
                 got_lo = await tb.rd(R.offset("GOLD_RES_SLOT_MAG_LO", s_, c))

@@ -1,5 +1,5 @@
 /* Gold periods of a moving agent: the time the period's position stands for, and its
- * correction to the period's uniform mean (docs/app.md "Moving Gold agents").
+ * correction to the period's uniform mean (docs/app.md, psdrx run, "Gold agent").
  *
  * The electrode magnitudes of a period are the correlation of the whole period, in which a
  * chip weighs what its window's correlation gain makes it weigh: the code of an agent whose
@@ -7,8 +7,8 @@
  * window straddling a chip transition weighs less than one inside a chip.  The position from
  * those magnitudes is the agent's position averaged with these weights, i.e. (for smooth
  * motion) the position at the weights' centroid, dt after the period's centre; the PL
- * publishes the channel sum SUM and its first moment MOM over the chip index, from which
- * dt follows (psdrx_gold_dt).  psdrx_motion_correct moves the position back by dt along the
+ * publishes the channel sum of the electrode correlations over the period (SUM) and over its
+ * first half (HALF), from which dt follows (psdrx_gold_dt).  psdrx_motion_correct moves the position back by dt along the
  * velocity of the agent's previous period, so that it stands for the period's centre, i.e.
  * the uniform mean over the period, as a tone window's position does. */
 #ifndef PSDRX_MOTION_H
@@ -24,17 +24,18 @@ extern "C" {
 
 #define PSDRX_MOTION_AGENTS 64      /* agents tracked at once (more: the oldest is dropped) */
 #define PSDRX_MOTION_MAX_GAP 2.5    /* the previous period is used up to this many periods back */
-#define PSDRX_GOLD_MOM_SHIFT 7      /* MOM words hold the first moment >> 7 (docs/gold_path.md) */
 #define PSDRX_GOLD_SPH 100          /* the product's ADC samples per half chip (CAPS3.GOLD_SPH):
                                        psdrx solve's Gold period for the gap rule */
 
 /* The centroid of a Gold period's chip weights minus the period's centre [s]: sum_i, sum_q
- * the channel sum (SUM_I, SUM_Q words, signed), mom_i, mom_q its first moment (MOM words),
- * lag the peak lag (its parity is the windows' parity), n_chips the code length N, t_half
- * the duration of a half chip [s].  The windows of parity phi centre on half chips 2m + phi,
- * the period on N: dt = (2 mbar + phi - N) t_half with mbar = 2^7 Re(MOM conj SUM) / |SUM|^2,
- * clamped to half a period; 0 when SUM is 0.  psdrx.calib.gold_dt computes the same bits. */
-double psdrx_gold_dt(int32_t sum_i, int32_t sum_q, int32_t mom_i, int32_t mom_q, unsigned lag,
+ * the channel sum over the period (SUM_I, SUM_Q words, signed), half_i, half_q over its first
+ * M = (N + 1) / 2 chips (HALF words), lag the peak lag (its parity phi is the windows'),
+ * n_chips the code length N, t_half the duration of a half chip [s].  The halves' weight per
+ * chip, |HALF| / M and |SUM - HALF| / (N - M), define a weight linear in time, a + b t; the
+ * windows centre on half chips t_m = 2m + phi - N from the period's centre, so
+ * dt = t_half sum_m t_m (a + b t_m) / sum_m (a + b t_m), clamped to half a period; 0 when
+ * the weights vanish.  psdrx.calib.gold_dt computes the same bits. */
+double psdrx_gold_dt(int32_t sum_i, int32_t sum_q, int32_t half_i, int32_t half_q, unsigned lag,
                      unsigned n_chips, double t_half);
 
 typedef struct {
