@@ -580,7 +580,7 @@ always @(posedge clk) begin
                 if (el_half_reg) begin
                     el_addr_reg <= el_addr_reg + 1'b1;
                     // stop after the last chip, and once after chip M - 1 = N >> 1 (the
-                    // period's first half: its channel sums are kept in P_CS)
+                    // period's first half: P_CS sends its channel sums)
                     if ({1'b0, el_addr_reg} == snap_len_reg - 1'b1 ||
                         (!half_done_reg && {1'b0, el_addr_reg} == (snap_len_reg >> 1))) begin
                         el_run_reg <= 1'b0;

@@ -168,38 +168,62 @@ def gold_dt(sum_i, sum_q, half_i, half_q, lag, n_chips, t_half):
     return min(max(dt, -lim), lim)
 
 
+GOLD_MAX_DV = 0.5         # the last three intervals' velocities agree to this fraction
+
+
 class GoldMotion:
     """The application's correction of moving Gold agents (sw_arm/src/motion.c): a period's
     position is the agent's position averaged with the period's chip weights, i.e. at their
     centroid dt (gold_dt) after the period's centre; correct() moves it back by dt along the
-    velocity from the agent's previous ok period (at most GOLD_MAX_GAP periods before), so
-    that it stands for the period's centre, the uniform mean over the period."""
+    velocity over the last interval, from the agent's previous ok period, when the agent's
+    three previous ok periods are each at most GOLD_MAX_GAP periods before the next and the
+    velocities of the two intervals before differ from it, and from each other, by at most
+    GOLD_MAX_DV of its size (smooth motion), so that it stands for the period's centre, the
+    uniform mean over the period."""
 
     def __init__(self):
         self.prev = {}
 
     def correct(self, agent, t_end, period_s, dt, ok, pos):
         """pos: dict of the position's fields (x, y, z, theta_x, theta_y, impact [2], meas
-        [2]; any subset) or None.  Returns (corrected dict, True) or (pos, False)."""
+        [2]; any subset, x/y/z or "p" [3] for the velocity test) or None.  Returns
+        (corrected dict, True) or (pos, False)."""
         tc = t_end + dt
         if not ok or pos is None or not np.isfinite(tc):
             self.prev.pop(agent, None)
             return pos, False
-        old = self.prev.get(agent)
-        self.prev[agent] = (tc, pos)
-        if old is None:
+        hist = self.prev.get(agent, [])
+        self.prev[agent] = [(tc, pos)] + hist[:2]
+        if len(hist) < 3:
             return pos, False
-        gap = tc - old[0]
-        if not (gap > 0.0 and gap <= GOLD_MAX_GAP * period_s):
+        ts = [tc] + [h[0] for h in hist]
+        g = [ts[i] - ts[i + 1] for i in range(3)]
+        lim = GOLD_MAX_GAP * period_s
+        if not all(gi > 0.0 and gi <= lim for gi in g):
             return pos, False
+
+        def xyz(q):
+            return q["p"] if "p" in q else [q["x"], q["y"], q["z"]]
+
+        q = [xyz(pos)] + [xyz(h[1]) for h in hist]
+        v = [[(q[i][j] - q[i + 1][j]) / g[i] for j in range(3)] for i in range(3)]
+        b2 = d1 = d2 = 0.0
+        for j in range(3):
+            b2 = b2 + v[0][j] * v[0][j]
+            d1 = d1 + (v[0][j] - v[1][j]) * (v[0][j] - v[1][j])
+            d2 = d2 + (v[1][j] - v[2][j]) * (v[1][j] - v[2][j])
+        lim2 = GOLD_MAX_DV * GOLD_MAX_DV * b2
+        if not (d1 <= lim2 and d2 <= lim2):
+            return pos, False
+        gap, p0 = g[0], hist[0][1]
         k = dt / gap
         out = {}
-        for key, a in pos.items():
-            b = old[1][key]
-            if isinstance(a, (list, tuple)):
-                out[key] = [ai - k * (ai - bi) for ai, bi in zip(a, b)]
+        for key, x in pos.items():
+            y = p0[key]
+            if isinstance(x, (list, tuple)):
+                out[key] = [xi - k * (xi - yi) for xi, yi in zip(x, y)]
             else:
-                out[key] = a - k * (a - b)
+                out[key] = x - k * (x - y)
         return out, True
 
 

@@ -8,15 +8,11 @@ carries the other agents' electrode split: a position bias of ~0.07 mm per agent
 quantised filters; the application inverts it (sw_arm/src/run.c, psdrx_tone_unmix)."""
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from psdrx import calib, design, reference as ref
-from psdrx import scenario as sc
-from psdrx.demo import modelchain, rtlchain
-from psdrx.demo import scenarios as presets
+from psdrx import calib, design
 from psdrx.hw import tone
 from psdrx.plan import FS_HZ as FS
 
@@ -91,36 +87,12 @@ def test_unmix_rejects_a_matrix_far_from_the_identity():
         calib.tone_unmix([[1.0, 0.0], [0.0, 1.0], [0.0, 0.01]], [1.0, 100.0])
 
 
-def _triangle_bias(leak):
-    """Mean 3-D error [mm] of each triangle agent, noise-free, through the bit-exact model
-    chain and the application's formulas (with or without run.tone_leak)."""
-    p = presets.triangle(duration_s=0.03)
-    scen = replace(p.scenario, noise=sc.Noise(snr_db=None))
-    rec = sc.simulate(scen, duration_s=p.duration_s, seed=1)
-    cfg = rtlchain.app_config(p)
-    cfg["run"].update(design.run_coefs(p.run.tones, p.run.noise_hz))
-    if not leak:
-        del cfg["run"]["tone_leak"]
-    rx = scen.receiver
-    scfg = ref.SolveConfig(lens=rx.lens, plane=scen.plane.as_tuple(),
-                           gain=tuple(1.0 / g for g in rx.gains()))
-    W = int(round(p.run.window_ms * 1e-3 * FS))
-    ids = {a["id"]: i for i, a in enumerate(cfg["run"]["agents"])}
-    err = {}
-    for t, aid, v in modelchain.tone_raw(rec.adc, cfg):
-        end = int(round(t * FS))
-        if end - W < 0:
-            continue
-        tr = rec.truth[ids[aid]]
-        sel = (tr.t_s * FS >= end - W) & (tr.t_s * FS < end)
-        err.setdefault(aid, []).append(ref.solve(np.array(v), scfg) - tr.pos_mm[sel].mean(0))
-    return {a: float(np.linalg.norm(np.mean(e, axis=0))) for a, e in err.items()}
-
-
 def test_unmixing_removes_the_multi_tone_bias():
     """Noise-free: the floor subtraction alone leaves each agent 0.05 .. 0.09 mm off (the
     other agents' tones in the noise-reference band); with run.tone_leak < 5 um."""
-    without, with_ = _triangle_bias(False), _triangle_bias(True)
+    from psdrx.bench.excess import tone_case
+    without = tone_case(duration_s=0.03, unmix=False, noise=False)["bias_mm"]
+    with_ = tone_case(duration_s=0.03, unmix=True, noise=False)["bias_mm"]
     assert len(without) == 3 and all(b > 0.04 for b in without.values()), without
     assert all(b < 0.005 for b in with_.values()), with_
     assert math.isfinite(sum(with_.values()))

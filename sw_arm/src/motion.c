@@ -70,25 +70,50 @@ int psdrx_motion_correct(psdrx_motion *m, long long agent, double t_end, double 
         return 0;
     }
     int done = 0;
-    double gap = tc - t->tc;
+    double g[3] = {tc - t->tc[0], t->tc[0] - t->tc[1], t->tc[1] - t->tc[2]};
     psdrx_position now = *pos;
-    if (t->have && gap > 0.0 && gap <= PSDRX_MOTION_MAX_GAP * period_s) {
-        double k = dt / gap;
-#define MOVE(f) pos->f = now.f - k * (now.f - t->pos.f)
-        MOVE(x);
-        MOVE(y);
-        MOVE(z);
-        MOVE(theta_x);
-        MOVE(theta_y);
-        MOVE(impact_x);
-        MOVE(impact_y);
-        MOVE(meas_x);
-        MOVE(meas_y);
+    int gaps_ok = t->have >= 3;
+    for (int i = 0; i < 3; i++)
+        gaps_ok = gaps_ok && g[i] > 0.0 && g[i] <= PSDRX_MOTION_MAX_GAP * period_s;
+    if (gaps_ok) {
+        /* the velocity over the last interval, used when the two intervals before agree with
+         * it (smooth motion; a jump between two static points of a grid does not) */
+        const psdrx_position *q[4] = {&now, &t->pos[0], &t->pos[1], &t->pos[2]};
+        double v[3][3];
+        for (int i = 0; i < 3; i++) {
+            v[i][0] = (q[i]->x - q[i + 1]->x) / g[i];
+            v[i][1] = (q[i]->y - q[i + 1]->y) / g[i];
+            v[i][2] = (q[i]->z - q[i + 1]->z) / g[i];
+        }
+        double b2 = 0.0, d1 = 0.0, d2 = 0.0;
+        for (int j = 0; j < 3; j++) {
+            b2 += v[0][j] * v[0][j];
+            d1 += (v[0][j] - v[1][j]) * (v[0][j] - v[1][j]);
+            d2 += (v[1][j] - v[2][j]) * (v[1][j] - v[2][j]);
+        }
+        double lim = PSDRX_MOTION_MAX_DV * PSDRX_MOTION_MAX_DV * b2;
+        if (d1 <= lim && d2 <= lim) {
+            double k = dt / g[0];
+#define MOVE(f) pos->f = now.f - k * (now.f - t->pos[0].f)
+            MOVE(x);
+            MOVE(y);
+            MOVE(z);
+            MOVE(theta_x);
+            MOVE(theta_y);
+            MOVE(impact_x);
+            MOVE(impact_y);
+            MOVE(meas_x);
+            MOVE(meas_y);
 #undef MOVE
-        done = 1;
+            done = 1;
+        }
     }
-    t->have = 1;
-    t->tc = tc;
-    t->pos = now;
+    t->have = t->have < 3 ? t->have + 1 : 3;
+    t->tc[2] = t->tc[1];
+    t->pos[2] = t->pos[1];
+    t->tc[1] = t->tc[0];
+    t->pos[1] = t->pos[0];
+    t->tc[0] = tc;
+    t->pos[0] = now;
     return done;
 }

@@ -843,28 +843,40 @@ static void test_gold_motion(void **state)
     psdrx_motion m;
     psdrx_motion_init(&m);
     const double T = 0.02046;
-    psdrx_position p0 = {.x = 100.0, .y = 0.0, .z = 4000.0, .theta_x = 0.025};
-    psdrx_position p1 = {.x = 104.0, .y = 2.0, .z = 4000.0, .theta_x = 0.026};
-    psdrx_position p = p0;
-    assert_int_equal(psdrx_motion_correct(&m, 7, T, T, 0.0, 1, &p), 0); /* no previous */
-    assert_true(p.x == 100.0);
-    p = p1;
-    /* 4 mm in one period, the centroid 1/10 period late: 0.4 mm back */
-    assert_int_equal(psdrx_motion_correct(&m, 7, 2 * T, T, 0.1 * T / 1.0, 1, &p), 1);
+    /* an agent moving 4 mm per period along x (2 along y): corrected from the fourth period */
+    psdrx_position p;
+    for (int i = 0; i < 4; i++) {
+        p = (psdrx_position){.x = 100.0 + 4.0 * i, .y = 2.0 * i, .z = 4000.0,
+                             .theta_x = 0.025 + 0.001 * i};
+        int want = i == 3;
+        assert_int_equal(psdrx_motion_correct(&m, 7, (i + 1) * T, T, 0.0, 1, &p), want);
+    }
+    /* the centroid 1/10 period late: 0.4 mm back along the velocity */
+    p = (psdrx_position){.x = 116.0, .y = 8.0, .z = 4000.0, .theta_x = 0.029};
+    assert_int_equal(psdrx_motion_correct(&m, 7, 5 * T, T, 0.1 * T, 1, &p), 1);
     double k = 0.1 * T / (T + 0.1 * T);
-    assert_true(fabs(p.x - (104.0 - k * 4.0)) < 1e-12 && fabs(p.y - (2.0 - k * 2.0)) < 1e-12);
-    assert_true(fabs(p.theta_x - (0.026 - k * 0.001)) < 1e-15 && p.z == 4000.0);
-    /* another agent does not see agent 7's track; a line that is not ok forgets it */
-    p = p1;
-    assert_int_equal(psdrx_motion_correct(&m, 8, 2 * T, T, 0.1 * T, 1, &p), 0);
-    assert_int_equal(psdrx_motion_correct(&m, 7, 3 * T, T, 0.0, 0, &p), 0);
-    p = p1;
-    assert_int_equal(psdrx_motion_correct(&m, 7, 4 * T, T, 0.0, 1, &p), 0);
+    assert_true(fabs(p.x - (116.0 - k * 4.0)) < 1e-12 && fabs(p.y - (8.0 - k * 2.0)) < 1e-12);
+    assert_true(fabs(p.theta_x - (0.029 - k * 0.001)) < 1e-15 && p.z == 4000.0);
+    /* static, then a jump through a period between two points (a grid): the periods around
+     * it see a velocity the interval before them does not share, so none is corrected */
+    psdrx_motion_init(&m);
+    const double xs[7] = {0.0, 0.0, 0.0, 5.0, 10.0, 10.0, 10.0};
+    for (int i = 0; i < 7; i++) {
+        p = (psdrx_position){.x = xs[i] + 1e-3 * (i % 2), .z = 4000.0};
+        assert_int_equal(psdrx_motion_correct(&m, 3, (i + 1) * T, T, 0.2 * T, 1, &p), 0);
+        assert_true(p.x == xs[i] + 1e-3 * (i % 2));
+    }
+    /* another agent has no track; a line that is not ok forgets agent 3's */
+    p = (psdrx_position){.x = 1.0};
+    assert_int_equal(psdrx_motion_correct(&m, 8, 8 * T, T, 0.1 * T, 1, &p), 0);
+    assert_int_equal(psdrx_motion_correct(&m, 3, 8 * T, T, 0.0, 0, &p), 0);
+    for (int i = 0; i < 3; i++) {
+        p = (psdrx_position){.x = 200.0 + 4.0 * i};
+        assert_int_equal(psdrx_motion_correct(&m, 3, (9 + i) * T, T, 0.0, 1, &p), 0);
+    }
     /* a gap beyond PSDRX_MOTION_MAX_GAP periods: no velocity */
-    p = p1;
-    assert_int_equal(psdrx_motion_correct(&m, 7, 7 * T, T, 0.0, 1, &p), 0);
-    p = p1;
-    assert_int_equal(psdrx_motion_correct(&m, 7, 8 * T, T, 0.0, 1, &p), 1);
+    p = (psdrx_position){.x = 212.0};
+    assert_int_equal(psdrx_motion_correct(&m, 3, 15 * T, T, 0.0, 1, &p), 0);
 }
 
 int main(void)

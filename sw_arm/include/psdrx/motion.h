@@ -24,6 +24,7 @@ extern "C" {
 
 #define PSDRX_MOTION_AGENTS 64      /* agents tracked at once (more: the oldest is dropped) */
 #define PSDRX_MOTION_MAX_GAP 2.5    /* the previous period is used up to this many periods back */
+#define PSDRX_MOTION_MAX_DV 0.5     /* the last three intervals' velocities agree to this fraction */
 #define PSDRX_GOLD_SPH 100          /* the product's ADC samples per half chip (CAPS3.GOLD_SPH):
                                        psdrx solve's Gold period for the gap rule */
 
@@ -40,9 +41,9 @@ double psdrx_gold_dt(int32_t sum_i, int32_t sum_q, int32_t half_i, int32_t half_
 
 typedef struct {
     long long agent;
-    int have;
-    double tc;                        /* t_end + dt of the stored period [s] */
-    psdrx_position pos;               /* its position as solved (before the correction) */
+    int have;                         /* periods stored: 0 .. 3 */
+    double tc[3];                     /* t_end + dt of the last three periods [s], newest first */
+    psdrx_position pos[3];            /* their positions as solved (before the correction) */
 } psdrx_motion_track;
 
 typedef struct {
@@ -52,11 +53,14 @@ typedef struct {
 
 void psdrx_motion_init(psdrx_motion *m);
 /* A Gold line of `agent`: its period ends at t_end [s], lasts period_s, dt from psdrx_gold_dt;
- * ok: the line's position *pos is valid (status ok).  With ok and the agent's previous ok
- * period at most PSDRX_MOTION_MAX_GAP periods before, every field of *pos becomes
- * pos - dt (pos - prev) / (tc - prev.tc), tc = t_end + dt, and 1 is returned; otherwise *pos
- * is left as it is and 0 returned.  Either way the line becomes the agent's previous period
- * (a line that is not ok forgets it). */
+ * ok: the line's position *pos is valid (status ok).  With ok and the agent's three previous
+ * ok periods each at most PSDRX_MOTION_MAX_GAP periods before the next, the velocity
+ * v = (pos - prev) / (tc - prev.tc) (tc = t_end + dt) is used when the velocities of the two
+ * intervals before differ from it, and from each other, by at most PSDRX_MOTION_MAX_DV of
+ * its size (smooth motion: a jump between two static points is not corrected, nor the
+ * periods next to it): every field of *pos becomes pos - dt v and 1
+ * is returned; otherwise *pos is left as it is and 0 returned.  Either way the line becomes
+ * the agent's newest previous period (a line that is not ok forgets them). */
 int psdrx_motion_correct(psdrx_motion *m, long long agent, double t_end, double period_s,
                          double dt, int ok, psdrx_position *pos);
 
