@@ -168,7 +168,7 @@ def gold_dt(sum_i, sum_q, half_i, half_q, lag, n_chips, t_half):
     return min(max(dt, -lim), lim)
 
 
-GOLD_MAX_DV = 0.5         # the last three intervals' velocities agree to this fraction
+GOLD_MAX_DV = 0.25        # the last three intervals' velocities agree to this fraction
 
 
 class GoldMotion:

@@ -24,7 +24,7 @@ extern "C" {
 
 #define PSDRX_MOTION_AGENTS 64      /* agents tracked at once (more: the oldest is dropped) */
 #define PSDRX_MOTION_MAX_GAP 2.5    /* the previous period is used up to this many periods back */
-#define PSDRX_MOTION_MAX_DV 0.5     /* the last three intervals' velocities agree to this fraction */
+#define PSDRX_MOTION_MAX_DV 0.25    /* the last three intervals' velocities agree to this fraction */
 #define PSDRX_GOLD_SPH 100          /* the product's ADC samples per half chip (CAPS3.GOLD_SPH):
                                        psdrx solve's Gold period for the gap rule */
 
