@@ -72,9 +72,14 @@ def test_rtl_equals_bit_exact_model(which, tone_host, gold_host):
     assert r["n_equal"] == r["n_rtl"] == r["n_model"], r
     # positions: the model's amplitudes through the same solver give the same lines
     model, _ = modelchain.model_raw_lines(out)
-    raw = "".join(json.dumps({**{k: l[k] for k in ("seq", "set", "t", "wall", "agent")},
-                              "v": model[(l["agent"], l["t"])]}) + "\n"
-                  for l in _lines(out / "raw.jsonl"))
+    def line(l):
+        m = model[(l["agent"], l["t"])]
+        v, dt = m if isinstance(m, tuple) else (m, None)    # Gold: amplitudes and dt
+        d = {**{k: l[k] for k in ("seq", "set", "t", "wall", "agent")}, "v": v}
+        if dt is not None:
+            d["dt"] = dt
+        return json.dumps(d) + "\n"
+    raw = "".join(line(l) for l in _lines(out / "raw.jsonl"))
     got = _lines(out / "positions.jsonl")
     want = rtlchain.solve_lines(raw, out / "config.json")
     assert [g["status"] for g in got] == ["ok"] * len(got)

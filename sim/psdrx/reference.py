@@ -23,7 +23,8 @@ from scipy import signal
 
 from . import gold_codes
 from . import psd
-from .calib import band_noise_ratios, decimated_noise_psd, electrical, remove_noise_floor
+from .calib import (band_noise_ratios, decimated_noise_psd, electrical, remove_noise_floor,
+                    tone_unmix)
 from .geometry import Lens, Plane, aoa, intersect_plane, undistort
 from .plan import BW_HZ, CARRIER_HZ, DECIM, FS_HZ, NOISE_HZ, SAMPLES_PER_CHIP, TONES_HZ
 
@@ -34,7 +35,10 @@ class ToneConfig:
     """fs_hz ADC rate; decim boxcar factor; freqs_hz tone bands; bw_hz band-pass width;
     order band-pass order (even: order/2 biquads); window, hop, skip in ADC samples (multiples
     of decim; hop None = window; skip = samples ignored before the first window, the filters
-    still run over them); noise_hz reference band centre (None: no floor removal)."""
+    still run over them); noise_hz reference band centre (None: no floor removal); unmix:
+    remove the bands' leakage into each other and into the reference band with the floor
+    (leak(), psdrx.calib.tone_unmix, as the application does with run.tone_leak), False:
+    the floor subtraction alone."""
     fs_hz: float = FS_HZ
     decim: int = DECIM
     freqs_hz: Tuple[float, ...] = TONES_HZ
@@ -44,6 +48,7 @@ class ToneConfig:
     hop: Optional[int] = None
     skip: int = 0
     noise_hz: Optional[float] = NOISE_HZ
+    unmix: bool = True
 
     def __post_init__(self):
         if self.decim < 1 or int(self.decim) != self.decim:
@@ -90,6 +95,16 @@ class ToneConfig:
                                fs=self.fs_dec)
         return float(abs(h[0]))
 
+    def leak(self):
+        """Power gain of each band's band-pass (the tone bands, then the reference band if
+        any) at each tone band's frequency relative to that band's own, (rows, n_bands): the
+        matrix psdrx.calib.tone_unmix inverts (the decimator's gain is common and cancels)."""
+        rows = list(self.freqs_hz) + ([self.noise_hz] if self.noise_hz is not None else [])
+        g = np.array([[self.band_gain(b, f) ** 2 for f in self.freqs_hz] for b in rows])
+        out = g / np.diag(g[:len(self.freqs_hz)])[None, :]
+        out[np.arange(len(self.freqs_hz)), np.arange(len(self.freqs_hz))] = 1.0
+        return out
+
     def noise_k(self, n=1 << 14):
         """Noise power of each tone band relative to the noise-reference band for white ADC
         noise: the boxcar decimator's aliased noise spectrum (its droop differs between the
@@ -127,7 +142,8 @@ def tone_amplitudes(adc, cfg=ToneConfig()):
       ms      (n_win, n_bands, 4) mean square of each band-pass output [LSB^2]
       floor   (n_win, 4) mean square of the noise reference band [LSB^2] (zeros if none)
       k_floor (n_bands,) noise-power gain of each band relative to the reference band
-      ms_net  (n_win, n_bands, 4) = remove_noise_floor(ms, k_floor * floor)
+      ms_net  (n_win, n_bands, 4) the bands' own mean squares: the leakage and the floor
+              unmixed (cfg.unmix), else remove_noise_floor(ms, k_floor * floor)
       amp     (n_win, n_bands, 4) peak tone amplitude at the ADC input [LSB]:
               sqrt(2 ms_net) / (|H_decim(f)| |H_band(f)|)
       amp_raw same without floor removal; freqs_hz (n_bands,); t_s (n_win,) window centres.
@@ -159,7 +175,21 @@ def tone_amplitudes(adc, cfg=ToneConfig()):
     else:
         floor = np.zeros((n_win, 4))
         k = np.zeros(len(freqs))
-    ms_net = remove_noise_floor(ms, k[None, :, None] * floor[:, None, :])
+    nb = len(freqs)
+    if cfg.unmix:
+        L = cfg.leak()
+        if cfg.noise_hz is not None:
+            U = np.array(tone_unmix(L.tolist(), list(k), True))
+            y = np.einsum("ij,wjc->wic", U, np.concatenate([ms, floor[:, None, :]], axis=1))
+        else:
+            L = np.vstack([L, np.zeros((1, nb))])
+            U = np.array(tone_unmix(L.tolist(), [0.0] * nb, False))
+            y = np.einsum("ij,wjc->wic", U, ms)
+        if not np.all(np.isfinite(y)):
+            raise ValueError("tone_amplitudes: non-finite input")
+        ms_net = np.maximum(y[:, :nb], 0.0)
+    else:
+        ms_net = remove_noise_floor(ms, k[None, :, None] * floor[:, None, :])
     g = np.array([cfg.decim_gain(f) * cfg.band_gain(f) for f in freqs])
     amp = np.sqrt(2 * ms_net) / g[None, :, None]
     amp_raw = np.sqrt(2 * ms) / g[None, :, None]
