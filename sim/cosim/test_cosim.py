@@ -71,7 +71,8 @@ def test_rtl_equals_bit_exact_model(which, tone_host, gold_host):
     assert r["n_mismatch"] == 0, f"first differing result sets: {r['mismatches']}"
     assert r["n_equal"] == r["n_rtl"] == r["n_model"], r
     # positions: the model's amplitudes through the same solver give the same lines
-    model, _ = modelchain.model_raw_lines(out)
+    model, _ = modelchain.model_raw_lines(out, with_dt=True)
+
     def line(l):
         m = model[(l["agent"], l["t"])]
         v, dt = m if isinstance(m, tuple) else (m, None)    # Gold: amplitudes and dt

@@ -111,8 +111,10 @@ def gold_raw(beats, cfg, p=hw_gold.Params()):
     return out, periods
 
 
-def model_raw_lines(out_dir):
-    """The model chain's raw records for a co-simulation output folder, keyed (agent, t)."""
+def model_raw_lines(out_dir, with_dt=False):
+    """The model chain's raw records for a co-simulation output folder, keyed (agent, t):
+    the amplitudes v, or with_dt (v, dt) for a Gold line (dt its centroid offset, the raw
+    line's "dt")."""
     out_dir = Path(out_dir)
     cfg = json.loads((out_dir / "config.json").read_text())
     beats = read_beats(out_dir / "beats.bin")
@@ -122,7 +124,7 @@ def model_raw_lines(out_dir):
     g = gold_raw(beats, cfg)
     if g:
         for t, aid, v, _det, dt in g[0]:
-            rows[(aid, t)] = (v, dt)
+            rows[(aid, t)] = (v, dt) if with_dt else v
     return rows, cfg
 
 
@@ -131,7 +133,7 @@ def compare(out_dir):
 
     Returns dict(n_rtl, n_model, n_equal, mismatches=[...first few...], missing=[...])."""
     out_dir = Path(out_dir)
-    model, _ = model_raw_lines(out_dir)
+    model, _ = model_raw_lines(out_dir, with_dt=True)
     rtl = [json.loads(l) for l in (out_dir / "raw.jsonl").read_text().splitlines() if l.strip()]
     mism, n_eq, missing = [], 0, []
     for r in rtl:
