@@ -99,13 +99,14 @@ def measure(site, out, server, psdrx, duration, seed, rtl_receiver="r1", reuse=F
         else:
             cfg = json.loads((d / "config.json").read_text())
             beats = np.fromfile(d / "samples.bin", "<i2").reshape(-1, 4)
-            rows = [(t, a, v) for t, a, v in modelchain.tone_raw(beats, cfg)]
+            rows = [(t, a, v, None) for t, a, v in modelchain.tone_raw(beats, cfg)]
             g = modelchain.gold_raw(beats, cfg)
-            if g:
-                rows += [(t, a, v) for t, a, v, det in g[0] if det]
+            if g:   # a Gold line carries its centroid offset, as psdrx run --raw writes it
+                rows += [(t, a, v, dt) for t, a, v, det, dt in g[0] if det]
             rows.sort(key=lambda x: x[0])
-            raw = "".join(json.dumps({"t": t, "agent": a, "v": [float(x) for x in v]}) + "\n"
-                          for t, a, v in rows)
+            raw = "".join(json.dumps({"t": t, "agent": a, "v": [float(x) for x in v],
+                                      **({} if dt is None else {"dt": dt})}) + "\n"
+                          for t, a, v, dt in rows)
             lines = rtlchain.solve_lines(raw, d / "config.json")
             with open(d / "positions.jsonl", "w") as f:
                 for ln in lines:
