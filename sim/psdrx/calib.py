@@ -186,7 +186,7 @@ class GoldMotion:
 
     def correct(self, agent, t_end, period_s, dt, ok, pos):
         """pos: dict of the position's fields (x, y, z, theta_x, theta_y, impact [2], meas
-        [2]; any subset, x/y/z or "p" [3] for the velocity test) or None.  Returns
+        [2]; x, y, z at least, for the velocity test) or None.  Returns
         (corrected dict, True) or (pos, False)."""
         tc = t_end + dt
         if not ok or pos is None or not np.isfinite(tc):
@@ -202,10 +202,7 @@ class GoldMotion:
         if not all(gi > 0.0 and gi <= lim for gi in g):
             return pos, False
 
-        def xyz(q):
-            return q["p"] if "p" in q else [q["x"], q["y"], q["z"]]
-
-        q = [xyz(pos)] + [xyz(h[1]) for h in hist]
+        q = [[r["x"], r["y"], r["z"]] for r in [pos] + [h[1] for h in hist]]
         v = [[(q[i][j] - q[i + 1][j]) / g[i] for j in range(3)] for i in range(3)]
         b2 = d1 = d2 = 0.0
         for j in range(3):

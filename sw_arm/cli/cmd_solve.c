@@ -248,8 +248,7 @@ int cmd_solve(int argc, char **argv)
     int gold_n = cfg.run.present ? cfg.run.gold_n : 10;
     solve_ctx c = {.model = &cfg.model, .out = cc.out, .out_path = cc.out_path,
                    .quiet = cc.quiet, .meas = so.meas, .max_line = so.max_line,
-                   .gold_period = (double)((1u << gold_n) - 1u) * 2.0 * PSDRX_GOLD_SPH /
-                                  PSDRX_FS_HZ};
+                   .gold_period = psdrx_gold_period_s(gold_n, PSDRX_GOLD_SPH)};
     psdrx_motion_init(&c.motion);
     rc = solve_stream(&c, cc.in, cc.in_path);
     if (flush_out(&c) != 0 && rc == PSDRX_EXIT_OK)

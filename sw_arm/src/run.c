@@ -231,25 +231,20 @@ typedef struct {
     double epoch;        /* added to every t: PL time accumulated before the last restart */
     int restart;         /* restart detected: reprogram before the next wait */
     psdrx_motion motion; /* the Gold agents' previous periods (psdrx/motion.h) */
-    struct {             /* fixed for the run (kept across restarts) */
-        int use_noise;   /* the noise-reference band is subtracted (run.noise_band, CAPS2) */
-        unsigned n;      /* rows of u: the tone bands (+ the noise band with use_noise) */
-        double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1]; /* psdrx_tone_unmix */
-    } tone;
 } run_state;
+
+/* The unmixing of the tone sets, fixed for the run */
+typedef struct {
+    int use_noise;       /* the noise-reference band is subtracted (run.noise_band, CAPS2) */
+    unsigned n;          /* rows of u: the tone bands (+ the noise band with use_noise) */
+    double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1]; /* psdrx_tone_unmix */
+} tone_unmix_t;
 
 static void state_enable(run_state *rs)
 {
     double epoch = rs->epoch;
-    int use_noise = rs->tone.use_noise;
-    unsigned n = rs->tone.n;
-    double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1];
-    memcpy(u, rs->tone.u, sizeof u);
     memset(rs, 0, sizeof *rs);
     rs->epoch = epoch;
-    rs->tone.use_noise = use_noise;
-    rs->tone.n = n;
-    memcpy(rs->tone.u, u, sizeof u);
     rs->flags_lo = -INFINITY; /* FLAGS cleared before the paths were enabled */
 }
 
@@ -406,8 +401,8 @@ int psdrx_tone_unmix(const psdrx_run_config *r, unsigned nbands, int use_noise,
 }
 
 static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c,
-                   psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st, run_state *rs,
-                   int *stop_req, char *err, size_t errlen)
+                   const tone_unmix_t *tu, psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st,
+                   run_state *rs, int *stop_req, char *err, size_t errlen)
 {
     const psdrx_run_config *r = &cfg->run;
     uint32_t seq;
@@ -428,10 +423,10 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         rs->t_seen = t_end;
     /* the sums of squares of the bands the unmixing needs, each read once (the noise band
      * first, then in the agents' order): ss[j][ch] valid when have[j] */
-    unsigned nu = rs->tone.n, nb_ref = c->nbands;
+    unsigned nu = tu->n, nb_ref = c->nbands;
     double ss[PSDRX_MAX_BANDS + 1][4];
     int have[PSDRX_MAX_BANDS + 1] = {0};
-    if (rs->tone.use_noise) {
+    if (tu->use_noise) {
         int rc = read_band(d, nb_ref, ss[nb_ref], err, errlen);
         if (rc)
             return rc;
@@ -459,8 +454,8 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         int sat = sat_hit(rs, t - k * hop_s, t_end);
         unsigned b = r->agent[a].band;
         for (unsigned j = 0; j < nu; j++)
-            if (!have[j] && (rs->tone.u[b][j] != 0.0 ||
-                             (rs->tone.use_noise && rs->tone.u[nb_ref][j] != 0.0))) {
+            if (!have[j] && (tu->u[b][j] != 0.0 ||
+                             (tu->use_noise && tu->u[nb_ref][j] != 0.0))) {
                 int rc = read_band(d, j, ss[j], err, errlen);
                 if (rc)
                     return rc;
@@ -470,12 +465,12 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
             /* the band's own power S_b and the noise floor n: rows b and B of U . SS */
             double net = 0.0, noise = 0.0;
             for (unsigned j = 0; j < nu; j++) {
-                if (rs->tone.u[b][j] != 0.0)
-                    net = net + rs->tone.u[b][j] * ss[j][ch];
-                if (rs->tone.use_noise && rs->tone.u[nb_ref][j] != 0.0)
-                    noise = noise + rs->tone.u[nb_ref][j] * ss[j][ch];
+                if (tu->u[b][j] != 0.0)
+                    net = net + tu->u[b][j] * ss[j][ch];
+                if (tu->use_noise && tu->u[nb_ref][j] != 0.0)
+                    noise = noise + tu->u[nb_ref][j] * ss[j][ch];
             }
-            double fl = rs->tone.use_noise ? r->noise_k[b] * noise : 0.0;
+            double fl = tu->use_noise ? r->noise_k[b] * noise : 0.0;
             v[ch] = net > 0.0 ? sqrt(net) : 0.0;
             sig += net;
             floor_p += fl;
@@ -503,7 +498,7 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         return PSDRX_DEV_OK;
     st->snapshots++;
     double spc = 2.0 * caps->gold_sph; /* ADC samples per chip */
-    double P = (double)((1u << r->gold_n) - 1u) * spc / PSDRX_FS_HZ;
+    double P = psdrx_gold_period_s(r->gold_n, caps->gold_sph);
     double t = (double)seq * (double)((1u << r->gold_n) - 1u) * spc / PSDRX_FS_HZ;
     sat_close(rs, t, P);
     if (t > rs->t_seen)
@@ -666,19 +661,17 @@ static int run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *
     int tone = 0, gold = 0;
     for (unsigned i = 0; i < cfg->run.n_agents; i++)
         cfg->run.agent[i].kind ? (gold = 1) : (tone = 1);
-    rs.tone.use_noise = cfg->run.noise_band && caps->noise_band;
+    tone_unmix_t tu = {.use_noise = cfg->run.noise_band && caps->noise_band};
     if (tone) {
-        int rc = psdrx_tone_unmix(&cfg->run, caps->nbands, rs.tone.use_noise, rs.tone.u,
-                                  &rs.tone.n, err, errlen);
+        int rc = psdrx_tone_unmix(&cfg->run, caps->nbands, tu.use_noise, tu.u, &tu.n, err,
+                                  errlen);
         if (rc)
             return rc;
     }
     /* the interrupt wait is cut into slices of four result periods of the fastest path in
      * use (at least 5 ms): a reset PL has its interrupts off, and the signature is checked
      * after every slice, so a restart is noticed within a few periods, not after timeout_ms */
-    double period_ms = gold ? (double)((1u << cfg->run.gold_n) - 1u) *
-                                  (2.0 * caps->gold_sph) / PSDRX_FS_HZ * 1e3
-                            : 1e9;
+    double period_ms = gold ? psdrx_gold_period_s(cfg->run.gold_n, caps->gold_sph) * 1e3 : 1e9;
     if (tone && cfg->run.hop_ms < period_ms)
         period_ms = cfg->run.hop_ms;
     int slice_ms = (int)ceil(4.0 * period_ms);
@@ -745,7 +738,7 @@ static int run_loop(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *
             rc = read_flags(d, &rs, st, err, errlen);
         unsigned long long before = st->snapshots;
         if (rc == PSDRX_DEV_OK && !rs.restart && tone && (irq & PSDRX_IRQ_STATUS_TONE_MASK))
-            rc = do_tone(d, cfg, caps, emit, ctx, st, &rs, &stop_req, err, errlen);
+            rc = do_tone(d, cfg, caps, &tu, emit, ctx, st, &rs, &stop_req, err, errlen);
         if (rc == PSDRX_DEV_OK && !rs.restart && gold && (irq & PSDRX_IRQ_STATUS_GOLD_MASK))
             rc = do_gold(d, cfg, caps, emit, ctx, st, &rs, &stop_req, err, errlen);
         if (rc == PSDRX_DEV_E_EOF)

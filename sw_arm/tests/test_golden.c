@@ -18,6 +18,7 @@
 #include "psdrx/config.h"
 #include "psdrx/core.h"
 #include "psdrx/motion.h"
+#include "psdrx/run.h"
 
 #define REL 1e-9
 #define ABS_FLOOR 1e-12
@@ -75,7 +76,7 @@ static void test_solve(void **state)
         /* gold_motion: consecutive periods with "dt", corrected as psdrx solve does */
         psdrx_motion mo;
         psdrx_motion_init(&mo);
-        double period = (double)((1u << cfg.run.gold_n) - 1u) * 2.0 * PSDRX_GOLD_SPH / 10e6;
+        double period = psdrx_gold_period_s(cfg.run.gold_n, PSDRX_GOLD_SPH);
         ARR_FOREACH(yyjson_obj_get(cs, "records"), i, r) {
             const char *want = yyjson_get_str(yyjson_obj_get(r, "status"));
             yyjson_val *dtv = yyjson_obj_get(r, "dt"), *up = yyjson_obj_get(r, "upstream");

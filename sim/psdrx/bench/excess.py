@@ -68,13 +68,13 @@ def gold_case(snr_db=30.0, ppm=-40.0, seed=1, static=False, duration_s=1.0):
         sel = (tt >= end - W) & (tt < end)
         est = ref.solve(np.array(v), scfg) if det else None
         cor, done = motion.correct(aid, t, T, dt, bool(det),
-                                   None if est is None else {"p": list(est)})
+                                   None if est is None else dict(zip("xyz", est)))
         if est is None or not np.all(tr.in_fov[sel]) or not (done or static):
             continue
         truth = tr.pos_mm[sel].mean(axis=0)
         e = est - truth
         e_raw.append(float(np.linalg.norm(e)))
-        e_cor.append(float(np.linalg.norm(np.array(cor["p"]) - truth)))
+        e_cor.append(float(np.linalg.norm(np.array([cor[k] for k in "xyz"]) - truth)))
         i0, i1 = np.searchsorted(tt, end - W), min(np.searchsorted(tt, end), len(tt) - 1)
         vel = tr.pos_mm[i1] - tr.pos_mm[i0]
         if np.linalg.norm(vel) > 0:

@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 
 from .. import crlb
-from ..calib import tone_unmix, unmix_tone
 from ..plan import FS_HZ as FS, SAMPLES_PER_CHIP
 from . import evaluate, modelchain
 RAIL_LO, RAIL_HI = -2048, 2047
@@ -257,20 +256,11 @@ def tone_band_snr(out_dir):
     if not agents or not run.get("noise_band", True):
         return {}
     p = hw_tone.ToneHwParams()
-    beats = modelchain.read_beats(out_dir / "beats.bin")
-    hop = int(round(run["hop_ms"] * 1e-3 * FS / p.decim))
-    k = int(round(run["window_ms"] / run["hop_ms"]))
-    coefs = modelchain._signed(run["tone_coefs"], p.cw).reshape(p.nbt, p.nsec, 4)
-    res = hw_tone.run_tone_path(beats, p, coefs, hop, k)["res"].astype(float)
     noise_k = run.get("noise_k", [1.0] * p.nbands)
-    delay = modelchain.set_delay(run, p.nbands)
-    U = tone_unmix(run.get("tone_leak"), noise_k, True)
     out = {}
-    for s in range(res.shape[0]):
-        own = [unmix_tone(U, list(res[s, :, c])) for c in range(4)]
+    for t, own in modelchain.tone_sets(modelchain.read_beats(out_dir / "beats.bin"), cfg, p):
         for a in agents:
             b = a["band"]
-            t = modelchain.tone_time(s + 1, k, hop * p.decim, delay)
             F = sum(noise_k[b] * own[c][p.nbands] for c in range(4))
             S = sum(own[c][b] for c in range(4))
             out[(a["id"], round(t, 9))] = (10 * np.log10(S / F) if S > 0 and F > 0 else

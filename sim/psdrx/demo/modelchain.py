@@ -53,30 +53,34 @@ def set_delay(run, nbands=8):
     return float(sum(delay[b] for b in bands)) / len(bands) if bands else 0.0
 
 
-def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
-    """Model of the tone sets the application reads: list of (t, agent id, v (4,))."""
+def tone_sets(beats, cfg, p=hw_tone.ToneHwParams()):
+    """The tone sets of the bit-exact model as the application unmixes them: list of
+    (t, own) per set, own[c][j] channel c's power of band j after psdrx.calib.tone_unmix
+    (index p.nbands: the noise floor, when run.noise_band), t as psdrx run dates the set."""
     run = cfg["run"]
-    agents = [a for a in run["agents"] if "band" in a]
-    if not agents:
-        return []
     hop = int(round(run["hop_ms"] * 1e-3 * FS / p.decim))
     k = int(round(run["window_ms"] / run["hop_ms"]))
     coefs = _signed(run["tone_coefs"], p.cw).reshape(p.nbt, p.nsec, 4)
-    r = hw_tone.run_tone_path(beats, p, coefs, hop, k)
-    res = r["res"]                                     # (S, nbt, nch) int64
-    noise_k = run.get("noise_k", [1.0] * p.nbands)
+    res = hw_tone.run_tone_path(beats, p, coefs, hop, k)["res"]     # (S, nbt, nch) int64
+    U = tone_unmix(run.get("tone_leak"), run.get("noise_k", [1.0] * p.nbands),
+                   run.get("noise_band", True))
     delay = set_delay(run, p.nbands)
-    use_noise = run.get("noise_band", True)
-    U = tone_unmix(run.get("tone_leak"), noise_k, use_noise)
-    nu = len(U)
+    return [(tone_time(s + 1, k, hop * p.decim, delay),
+             [unmix_tone(U, [res[s, j, c] for j in range(len(U))]) for c in range(4)])
+            for s in range(res.shape[0])]
+
+
+def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
+    """Model of the tone sets the application reads: list of (t, agent id, v (4,))."""
+    agents = [a for a in cfg["run"]["agents"] if "band" in a]
+    if not agents:
+        return []
     out = []
-    for s in range(res.shape[0]):
-        own = [unmix_tone(U, [res[s, j, c] for j in range(nu)]) for c in range(4)]
+    for t, own in tone_sets(beats, cfg, p):
         for a in agents:
             b = a["band"]
-            t = tone_time(s + 1, k, hop * p.decim, delay)
-            v = [math.sqrt(own[c][b]) if own[c][b] > 0 else 0.0 for c in range(4)]
-            out.append((t, a["id"], v))
+            out.append((t, a["id"], [math.sqrt(own[c][b]) if own[c][b] > 0 else 0.0
+                                     for c in range(4)]))
     return out
 
 

@@ -34,6 +34,11 @@ extern "C" {
 #endif
 
 #define PSDRX_FS_HZ 10e6
+/* the duration of a Gold code period of degree n at sph ADC samples per half chip [s] */
+static inline double psdrx_gold_period_s(int n, unsigned sph)
+{
+    return (double)((1u << n) - 1u) * (2.0 * (double)sph) / PSDRX_FS_HZ;
+}
 /* written to SCRATCH by psdrx_pl_configure: its loss means the PL was reset or reloaded */
 #define PSDRX_RUN_SIGNATURE 0x5053524Eu
 /* agent argument of the emit callback for a line that concerns no agent (pl_restart) */
