@@ -17,3 +17,11 @@ bench-excess: $(SETUP) ## moving-Gold and multi-tone excess over the CRLB, per h
 	@mkdir -p $(BUILD)/bench
 	$(PY) -m psdrx.bench.excess --out $(BUILD)/bench/excess.json
 BENCH_TARGETS += bench-excess
+
+# tone and Gold agents on one receiver at once, 20 dB near-far, one case per interference
+# path (bit-exact models; docs/tone_path.md "Tones beside Gold codes")
+.PHONY: bench-mixed
+bench-mixed: $(SETUP) ## four tones + four Gold codes at once, 20 dB near-far: RMSE/CRLB per agent -> build/bench/mixed.json
+	@mkdir -p $(BUILD)/bench
+	$(PY) -m psdrx.bench.mixed --out $(BUILD)/bench/mixed.json
+BENCH_TARGETS += bench-mixed
