@@ -433,6 +433,9 @@ int cmd_run(int argc, char **argv)
         rc = PSDRX_EXIT_DEVICE;
         goto close;
     }
+    char overlap[1024];
+    if (psdrx_gold_tone_overlap(&cfg.run, &caps, overlap, sizeof overlap))
+        fprintf(stderr, "psdrx run: warning: %s: %s\n", cfg_path, overlap);
     if ((rc = open_mqtt(&ma, &cfg, cfg_path, d, &ec.mqtt)) != 0)
         goto close;
     psdrx_run_opts ro = {.max_snapshots = count, .timeout_ms = timeout_ms,

@@ -2,6 +2,7 @@
 #include "psdrx/run.h"
 
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
@@ -38,7 +39,9 @@ static unsigned field(uint32_t v, uint32_t mask)
 int psdrx_pl_read_caps(psdrx_dev *d, psdrx_pl_caps *c, char *err, size_t errlen)
 {
     uint32_t c0, c2, c3;
+    uint32_t c1;
     RD(PSDRX_CAPS0_OFFSET, c0);
+    RD(PSDRX_CAPS1_OFFSET, c1);
     RD(PSDRX_CAPS2_OFFSET, c2);
     RD(PSDRX_CAPS3_OFFSET, c3);
     c->nch = field(c0, PSDRX_CAPS0_NCH_MASK);
@@ -49,6 +52,7 @@ int psdrx_pl_read_caps(psdrx_dev *d, psdrx_pl_caps *c, char *err, size_t errlen)
     c->coefs_per_band = field(c2, PSDRX_CAPS2_COEFS_PER_BAND_MASK);
     c->decim = field(c2, PSDRX_CAPS2_DECIM_MASK);
     c->gold_sph = field(c3, PSDRX_CAPS3_GOLD_SPH_MASK);
+    c->coef_bits = field(c1, PSDRX_CAPS1_COEF_BITS_MASK);
     if (c->nch != 4) {
         snprintf(err, errlen, "PL reports %u channels (CAPS0 0x%08x); the app needs 4", c->nch,
                  c0);
@@ -181,6 +185,82 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
     /* last: a reset during the configuration leaves SCRATCH at its reset value */
     WR(PSDRX_SCRATCH_OFFSET, PSDRX_RUN_SIGNATURE);
     return PSDRX_DEV_OK;
+}
+
+double psdrx_band_centre_hz(const psdrx_run_config *r, unsigned b, const psdrx_pl_caps *c)
+{
+    unsigned bits = c->coef_bits;
+    if (b >= r->n_coef_bands || r->n_coefs < 4 || bits < 2 || bits > 32 || c->decim == 0)
+        return NAN;
+    double sum = 0.0;
+    unsigned nsec = r->n_coefs / 4;
+    for (unsigned s = 0; s < nsec; s++) {
+        double ab[2];
+        for (unsigned k = 0; k < 2; k++) { /* COEF_BITS-bit two's complement, zero- or
+                                              sign-extended to 32 bits */
+            uint64_t w = r->coefs[b][4 * s + k] & ((bits == 32 ? 0 : 1ull << bits) - 1ull);
+            ab[k] = (double)(int64_t)w - ((w >> (bits - 1)) & 1u ? (double)(1ull << bits) : 0.0);
+        }
+        sum += atan2(ab[1], ab[0]);
+    }
+    return sum / nsec * (PSDRX_FS_HZ / c->decim) / 6.283185307179586; /* 2 pi */
+}
+
+/* append to msg (capacity cap, *len used), truncating */
+static void appendf(char *msg, size_t cap, size_t *len, const char *fmt, ...)
+{
+    if (cap == 0 || *len + 1 >= cap)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    int w = vsnprintf(msg + *len, cap - *len, fmt, ap);
+    va_end(ap);
+    if (w > 0)
+        *len += (size_t)w < cap - 1 - *len ? (size_t)w : cap - 1 - *len;
+}
+
+unsigned psdrx_gold_tone_overlap(const psdrx_run_config *r, const psdrx_pl_caps *c, char *msg,
+                                 size_t msglen)
+{
+    int tone = 0, gold = 0;
+    unsigned used = 0; /* bit b: band b in use */
+    for (unsigned i = 0; i < r->n_agents; i++) {
+        if (r->agent[i].kind == 0) {
+            tone = 1;
+            if (r->agent[i].band < 32)
+                used |= 1u << r->agent[i].band;
+        } else
+            gold = 1;
+    }
+    if (msglen)
+        msg[0] = '\0';
+    if (!tone || !gold || c->gold_sph == 0 || c->decim == 0)
+        return 0;
+    if (r->noise_band && c->noise_band && c->nbands < 32)
+        used |= 1u << c->nbands;
+    double fc = PSDRX_FS_HZ / (2.0 * c->gold_sph), nyq = PSDRX_FS_HZ / c->decim / 2.0;
+    unsigned n = 0;
+    size_t len = 0;
+    for (unsigned b = 0; b < 32; b++) {
+        if (!(used & (1u << b)))
+            continue;
+        double f = psdrx_band_centre_hz(r, b, c);
+        double k = floor(f / fc + 0.5);
+        if (isfinite(f) && k >= 2.0 && fabs(f - k * fc) <= 0.01 * fc)
+            continue;
+        n++;
+        appendf(msg, msglen, &len, "%s%s %u (%.1f kHz)", n == 1 ? "" : ", ",
+                b == c->nbands ? "noise reference band" : "tone band", b, f / 1e3);
+    }
+    if (n) {
+        appendf(msg, msglen, &len,
+                ": inside the %.1f kHz Gold carrier's BPSK spectrum, the Gold agents' light "
+                "biases their powers (docs/tone_path.md, \"Tones beside Gold codes\"); bands "
+                "on the carrier's harmonics below %.1f kHz:", fc / 1e3, nyq / 1e3);
+        for (double k = 2.0; k * fc < nyq; k += 1.0)
+            appendf(msg, msglen, &len, " %.1f kHz", k * fc / 1e3);
+    }
+    return n;
 }
 
 /* CLOCK_REALTIME [s since the epoch] */

@@ -493,6 +493,8 @@ def check_run(exe, fake_pl, tmp, native):
             srv.kill()
     if rc != 0:
         raise Fail(f"run: exit {rc}: {err}")
+    if "warning" in err:    # tone agents only: no band to warn about (test_run.c: with Gold)
+        raise Fail(f"run: unexpected warning: {err}")
     sets = [json.loads(l) for l in pub.splitlines()]
     lines = [json.loads(l) for l in out.splitlines()]
     if len(sets) != nsets or len(lines) != 4 * nsets:

@@ -268,6 +268,8 @@ void sock_server_set_caps(sock_server *s, unsigned nbands, unsigned noise_band, 
 {
     pthread_mutex_lock(&s->mu);
     s->regs[PSDRX_CAPS0_OFFSET / 4] = 4u | nbands << 8 | nslots << 16 | 12u << 24;
+    /* as psdrx_core: SUMSQ 51, COEF 18, Gold magnitude 27 bits, replay 2^12 samples */
+    s->regs[PSDRX_CAPS1_OFFSET / 4] = 51u | 18u << 8 | 27u << 16 | 12u << 24;
     s->regs[PSDRX_CAPS2_OFFSET / 4] = (noise_band & 1u) | coefs_per_band << 8 | 25u << 16;
     s->regs[PSDRX_CAPS3_OFFSET / 4] = 100u | 10u << 16; /* SPH 100, NMAX 10 */
     pthread_mutex_unlock(&s->mu);

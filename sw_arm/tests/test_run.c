@@ -812,6 +812,56 @@ static void test_tone_unmix(void **state)
 /* psdrx_gold_dt: the centroid of the chip weights from the channel sums of the period and of
  * its first half; psdrx_motion_correct: the position moved back by dt along the previous
  * period's velocity */
+/* Tone bands beside Gold agents: only bands on the carrier's harmonics pass (words of
+ * python -m psdrx.design: 40 and 70 kHz of the product's bank, 100 and 150 kHz) */
+static void test_gold_tone_overlap(void **state)
+{
+    (void)state;
+    static const unsigned w40[8] = {52869, 37508, 1351, 456, 52005, 38660, 899, 259412};
+    static const unsigned w70[8] = {30069, 57419, 1225, 757, 28783, 58066, 1507, 259697};
+    static const unsigned w100[8] = {720, 64808, 1024, 1024, 261424, 64808, 2025, 260119};
+    static const unsigned w150[8] = {216827, 46324, 564, 1351, 215797, 45317, 2591, 261047};
+    psdrx_pl_caps caps = {.nch = 4, .nbands = 1, .nslots = 4, .adc_bits = 12,
+                          .coefs_per_band = 8, .decim = 25, .noise_band = 1, .gold_sph = 100,
+                          .coef_bits = 18};
+    psdrx_run_config r;
+    memset(&r, 0, sizeof r);
+    r.n_agents = 2;
+    r.agent[0].kind = 0;
+    r.agent[0].band = 0;
+    r.agent[1].kind = 1;
+    r.noise_band = 1;
+    r.n_coef_bands = 2;
+    r.n_coefs = 8;
+    memcpy(r.coefs[0], w100, sizeof w100);
+    memcpy(r.coefs[1], w150, sizeof w150);
+    char msg[1024];
+    assert_true(fabs(psdrx_band_centre_hz(&r, 0, &caps) - 100e3) < 50.0);
+    assert_true(fabs(psdrx_band_centre_hz(&r, 1, &caps) - 150e3) < 50.0);
+    assert_true(isnan(psdrx_band_centre_hz(&r, 2, &caps)));
+    assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, msg, sizeof msg), 0);
+    assert_string_equal(msg, "");
+    memcpy(r.coefs[0], w40, sizeof w40);
+    assert_true(fabs(psdrx_band_centre_hz(&r, 0, &caps) - 40e3) < 50.0);
+    assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, msg, sizeof msg), 1);
+    assert_non_null(strstr(msg, "tone band 0 (40.0 kHz): inside the 50.0 kHz Gold carrier"));
+    assert_non_null(strstr(msg, "harmonics below 200.0 kHz: 100.0 kHz 150.0 kHz"));
+    memcpy(r.coefs[1], w70, sizeof w70);
+    assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, msg, sizeof msg), 2);
+    assert_non_null(strstr(msg, "noise reference band 1 (70.0 kHz)"));
+    r.noise_band = 0; /* the reference unused: only the tone band */
+    assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, msg, sizeof msg), 1);
+    r.agent[1].kind = 0; /* tone agents only: nothing to check */
+    assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, msg, sizeof msg), 0);
+    r.agent[1].kind = 1;
+    r.n_coef_bands = 0; /* no words for the band: counted, its centre unknown */
+    assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, msg, sizeof msg), 1);
+    assert_non_null(strstr(msg, "tone band 0 (nan kHz)"));
+    char tiny[8]; /* a short buffer is truncated, not overrun */
+    assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, tiny, sizeof tiny), 1);
+    assert_int_equal(strlen(tiny), 7);
+}
+
 static void test_gold_motion(void **state)
 {
     (void)state;
@@ -891,6 +941,7 @@ int main(void)
                                        cmocka_unit_test(test_run_livelocks),
                                        cmocka_unit_test(test_run_missing_coefs),
                                        cmocka_unit_test(test_tone_unmix),
+                                       cmocka_unit_test(test_gold_tone_overlap),
                                        cmocka_unit_test(test_gold_motion)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

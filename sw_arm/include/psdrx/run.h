@@ -60,6 +60,7 @@ typedef struct {
     unsigned nch, nbands, nslots, adc_bits;
     unsigned coefs_per_band, decim, noise_band;
     unsigned gold_sph; /* ADC samples per half chip (CAPS3.GOLD_SPH): a chip is 2 * gold_sph */
+    unsigned coef_bits; /* bits of one tone coefficient word (CAPS1.COEF_BITS) */
 } psdrx_pl_caps;
 
 typedef struct {
@@ -121,6 +122,18 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
 int psdrx_tone_unmix(const psdrx_run_config *r, unsigned nbands, int use_noise,
                      double u[PSDRX_MAX_BANDS + 1][PSDRX_MAX_BANDS + 1], unsigned *n,
                      char *err, size_t errlen);
+/* The centre of tone band b's band-pass [Hz] from its run.tone_coefs words: the mean pole
+ * angle of its sections (words alpha, beta of a section: poles r e^(+-j theta), alpha =
+ * r cos theta, beta = r sin theta) at the decimated rate; NAN without words for band b. */
+double psdrx_band_centre_hz(const psdrx_run_config *r, unsigned b, const psdrx_pl_caps *caps);
+/* Tone bands in use beside Gold agents that are not on a harmonic (2, 3, ...) of the Gold
+ * carrier, within 1 % of it: inside the carrier's BPSK spectrum a Gold agent's light biases
+ * the band's powers far above the noise (docs/tone_path.md, "Tones beside Gold codes"). The
+ * bands of the tone agents and, when it is used, the noise reference (index caps->nbands) are
+ * checked, only when the config has both tone and Gold agents. Returns how many bands lie
+ * off the harmonics; msg names them and the harmonics below the tone path's Nyquist limit. */
+unsigned psdrx_gold_tone_overlap(const psdrx_run_config *r, const psdrx_pl_caps *caps,
+                                 char *msg, size_t msglen);
 /* Returns PSDRX_DEV_OK when max_snapshots were read, stop was set (also when a signal ended
  * a device wait, PSDRX_DEV_E_INTR) or a replay trace ended; PSDRX_DEV_E_STUCK at a livelock
  * bound; PSDRX_RUN_E_CONFIG when the tone sets cannot be unmixed (psdrx_tone_unmix); else the
