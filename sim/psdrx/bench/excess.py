@@ -18,11 +18,8 @@ noise-reference band off; each agent alone.
 Writes JSON (--out) and a Markdown table next to it.
 """
 import argparse
-import json
-import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
@@ -33,7 +30,7 @@ from ..demo import modelchain, rtlchain
 from ..demo import scenarios as presets
 from ..hw import tone as hw_tone
 from ..plan import FS_HZ as FS, SAMPLES_PER_CHIP
-from . import BENCH_DIR
+from . import BENCH_DIR, write_result
 
 
 def _rms(x):
@@ -187,13 +184,7 @@ def main(argv=None):
         tone.append(dict(case=f"agent {k + 1} alone, floor alone",
                          **tone_case(unmix=False, only=k)))
     res = {"gold": gold, "tone": tone, "wall_s": time.time() - t0}
-    out = Path(a.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(res, indent=1) + "\n")
-    md = table(res)
-    out.with_suffix(".md").write_text(md)
-    sys.stdout.write(md)
-    print(f"bench-excess: {time.time() - t0:.0f} s -> {out}", file=sys.stderr)
+    write_result(a.out, res, table(res), "bench-excess", time.time() - t0)
 
 
 if __name__ == "__main__":

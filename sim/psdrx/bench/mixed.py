@@ -22,12 +22,9 @@ one chip of the BPSK carrier, where its spectrum has nulls).
 Writes JSON (--out) and a Markdown table next to it.
 """
 import argparse
-import json
 import math
 import sys
 import time
-from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
@@ -38,7 +35,7 @@ from ..demo import modelchain, rtlchain
 from ..demo import scenarios as presets
 from ..geometry import Plane
 from ..plan import FS_HZ as FS, NOISE_HZ, SAMPLES_PER_CHIP, TONES_HZ
-from . import BENCH_DIR
+from . import BENCH_DIR, write_result
 
 STRONG, WEAK = 4000.0, 400.0        # amplitude at 1 m [LSB]: 20 dB
 GOLD_N = 10
@@ -189,13 +186,7 @@ def main(argv=None):
         print(f"bench-mixed: {name}: {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
     res = {"strong_lsb": STRONG, "weak_lsb": WEAK, "snr_db": SNR_DB, "gold_n": GOLD_N,
            "duration_s": a.duration, "cases": cases, "wall_s": time.time() - t0}
-    out = Path(a.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(res, indent=1) + "\n")
-    md = table(res)
-    out.with_suffix(".md").write_text(md)
-    sys.stdout.write(md)
-    print(f"bench-mixed: {time.time() - t0:.0f} s -> {out}", file=sys.stderr)
+    write_result(a.out, res, table(res), "bench-mixed", time.time() - t0)
 
 
 if __name__ == "__main__":
