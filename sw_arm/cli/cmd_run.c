@@ -176,14 +176,18 @@ typedef struct {
 } mqtt_args;
 
 static int open_mqtt(const mqtt_args *a, const psdrx_config *cfg, const char *cfg_path,
-                     psdrx_dev *d, psdrx_mqtt **out)
+                     psdrx_dev *d, const psdrx_pl_caps *caps, psdrx_mqtt **out)
 {
     const psdrx_output_config *oc = &cfg->output;
     psdrx_mqtt_opts mo = {.url = a->url ? a->url : oc->mqtt,
                           .receiver_id = a->receiver_id ? a->receiver_id : oc->receiver_id,
                           .username = a->user,
                           .cafile = a->cafile ? a->cafile : (oc->mqtt_cafile[0] ? oc->mqtt_cafile : NULL),
-                          .config_digest = psdrx_fnv1a64_file(cfg_path)};
+                          .config_digest = psdrx_fnv1a64_file(cfg_path),
+                          /* a tone position is the window's mean, a Gold position the
+                           * period's: the fusion dates it at their centre */
+                          .span_s = {cfg->run.window_ms * 1e-3,
+                                     psdrx_gold_period_s(cfg->run.gold_n, caps->gold_sph)}};
     char pw[256] = "", err[640];
     char host[PSDRX_MQTT_MAX_ID + 1] = "";
     *out = NULL;
@@ -436,7 +440,7 @@ int cmd_run(int argc, char **argv)
     char overlap[1024];
     if (psdrx_gold_tone_overlap(&cfg.run, &caps, overlap, sizeof overlap))
         fprintf(stderr, "psdrx run: warning: %s: %s\n", cfg_path, overlap);
-    if ((rc = open_mqtt(&ma, &cfg, cfg_path, d, &ec.mqtt)) != 0)
+    if ((rc = open_mqtt(&ma, &cfg, cfg_path, d, &caps, &ec.mqtt)) != 0)
         goto close;
     psdrx_run_opts ro = {.max_snapshots = count, .timeout_ms = timeout_ms,
                          .configure = configure, .stop = &g_stop};

@@ -74,7 +74,7 @@ void psdrx_mqtt_close(psdrx_mqtt *m, psdrx_mqtt_counters *final)
 #include <time.h>
 #include <unistd.h>
 
-/* one set: up to PSDRX_MAX_AGENTS lines of <= 512 bytes plus the covariance */
+/* one set: up to PSDRX_MAX_AGENTS lines of <= 512 bytes plus the covariance and span (< 160) */
 #define SET_BUF (PSDRX_MAX_AGENTS * 720 + 256)
 #define STATUS_BUF 1024
 
@@ -92,6 +92,7 @@ struct psdrx_mqtt {
     psdrx_run_config run;
     double sigma[PSDRX_NCH];
     int with_cov;
+    double span[2];                         /* "span" of a tone / Gold entry [s], 0: none */
     char id[PSDRX_MQTT_MAX_ID + 1];
     char topic_pos[PSDRX_MQTT_MAX_ID + 32], topic_status[PSDRX_MQTT_MAX_ID + 32];
     unsigned session;
@@ -423,6 +424,8 @@ int psdrx_mqtt_open(const psdrx_mqtt_opts *o, const psdrx_model *model,
     }
     m->model = *model;
     m->run = *run;
+    for (int k = 0; k < 2; k++)
+        m->span[k] = isfinite(o->span_s[k]) && o->span_s[k] > 0 ? o->span_s[k] : 0.0;
     for (int c = 0; c < PSDRX_NCH; c++) {
         m->sigma[c] = o->amp_sigma[c];
         if (m->sigma[c] > 0)
@@ -590,14 +593,21 @@ int psdrx_mqtt_add(psdrx_mqtt *m, double t, int agent, int has_agent, const char
     if (p->n > 0 && (p->have & bit))
         flush_set(m, p);
     double cov[6];
-    int with_cov = m->with_cov && raw_v && len > 1 && line[len - 1] == '}' &&
-                   strstr(line, "\"x\"") && position_cov(m, raw_v, cov) == 0;
+    int obj = len > 1 && line[len - 1] == '}';
+    int with_cov = m->with_cov && raw_v && obj && strstr(line, "\"x\"") &&
+                   position_cov(m, raw_v, cov) == 0;
+    char extra[160] = "";
+    int e = 0;
+    if (with_cov)
+        e = snprintf(extra, sizeof extra, ", \"cov\": [%.6g, %.6g, %.6g, %.6g, %.6g, %.6g]", cov[0],
+                     cov[1], cov[2], cov[3], cov[4], cov[5]);
+    if (obj && has_agent && m->span[kind] > 0 && e >= 0 && (size_t)e < sizeof extra)
+        snprintf(extra + e, sizeof extra - (size_t)e, ", \"span\": %.9g", m->span[kind]);
     size_t room = sizeof p->text - p->len;
     int k;
-    if (with_cov)
-        k = snprintf(p->text + p->len, room, "%s%.*s, \"cov\": [%.6g, %.6g, %.6g, %.6g, %.6g, %.6g]}",
-                     p->n ? ", " : "", (int)len - 1, line, cov[0], cov[1], cov[2], cov[3], cov[4],
-                     cov[5]);
+    if (extra[0])
+        k = snprintf(p->text + p->len, room, "%s%.*s%s}", p->n ? ", " : "", (int)len - 1, line,
+                     extra);
     else
         k = snprintf(p->text + p->len, room, "%s%.*s", p->n ? ", " : "", (int)len, line);
     if (k < 0 || (size_t)k >= room) {

@@ -23,7 +23,7 @@
 #endif
 
 enum { C_MESSAGES, C_POSITIONS, C_FUSED, C_MALFORMED, C_UNKNOWN, C_DUPLICATE, C_OUT_OF_ORDER,
-       C_LATE, C_LATE_POSITIONS, C_GATED, C_RESTARTS, C_SESSIONS, C_STATUS, C_N };
+       C_LATE, C_LATE_POSITIONS, C_GATED, C_RESTARTS, C_SESSIONS, C_OUTSIDE, C_STATUS, C_N };
 
 #define TRAIL 600
 #define ID_MAX 64
@@ -39,6 +39,8 @@ typedef struct {
     int has_offset;
     double offset, last_arrival; /* last_arrival NaN before the first message */
     int64_t msgs, positions;
+    int nfp;                 /* footprint vertices (0: none, every position counts) */
+    double *fp;              /* x0, y0, x1, y1, ... world mm */
 } rx_t;
 
 typedef struct {
@@ -139,11 +141,44 @@ void fc_free(fc *f)
             free(f->slot[i]);
         }
     free(f->slot);
+    for (int i = 0; i < f->nrx; i++)
+        free(f->rx[i].fp);
     free(f->rx);
     yyjson_alc_dyn_free(f->alc);
     free(f->lat_arr);
     free(f->lat_val);
     free(f);
+}
+
+/* Receiver rx's footprint: n >= 3 vertices xy[2n] (world mm); its positions outside it are
+ * counted (outside_footprint) and not fused. 0, or -1 (bad arguments, out of memory). */
+int fc_set_footprint(fc *f, int rx, int n, const double *xy)
+{
+    if (rx < 0 || rx >= f->nrx || n < 3)
+        return -1;
+    double *p = malloc(2 * (size_t)n * sizeof *p);
+    if (!p)
+        return -1;
+    memcpy(p, xy, 2 * (size_t)n * sizeof *p);
+    pthread_mutex_lock(&f->mu);
+    free(f->rx[rx].fp);
+    f->rx[rx].fp = p;
+    f->rx[rx].nfp = n;
+    pthread_mutex_unlock(&f->mu);
+    return 0;
+}
+
+/* site.in_polygon of the reference: even-odd crossings, the same expressions */
+static int in_polygon(const double *p, int n, double x, double y)
+{
+    int inside = 0;
+    for (int i = 0; i < n; i++) {
+        int j = (i + 1) % n;
+        double x1 = p[2 * i], y1 = p[2 * i + 1], x2 = p[2 * j], y2 = p[2 * j + 1];
+        if ((y1 > y) != (y2 > y) && x < (x2 - x1) * (y - y1) / (y2 - y1) + x1)
+            inside = !inside;
+    }
+    return inside;
 }
 
 static size_t hash64(int64_t a)
@@ -292,7 +327,9 @@ static int track_update(track_t *t, const double z[2], const double R[2][2], dou
 }
 
 /* Fusion._update of the reference; -1 when a new track cannot be allocated */
-static int fuse(fc *f, int64_t agent, double ts, const double z[2], const double R[2][2], int rx)
+/* ts: the time the position stands for, ts_msg: its message's (service clock) */
+static int fuse(fc *f, int64_t agent, double ts, double ts_msg, const double z[2],
+                const double R[2][2], int rx)
 {
     track_t **sl = find_slot(f, agent), *tr = *sl;
     if (!tr || ts - tr->ts > f->lost_s) {
@@ -305,11 +342,11 @@ static int fuse(fc *f, int64_t agent, double ts, const double z[2], const double
         f->c[C_FUSED]++;
         return 1;
     }
-    double dt = ts - tr->ts, d;
-    if (dt < -f->late_s) {
+    if (ts_msg - tr->ts < -f->late_s) {
         f->c[C_LATE_POSITIONS]++;
         return 0;
     }
+    double dt = ts - tr->ts, d;
     if (dt > 0) {
         track_predict(tr, dt, f->q);
         d = 0.0;
@@ -358,8 +395,9 @@ static void members(yyjson_val *obj, const char *const *keys, int nkeys, yyjson_
 
 static const char *const MSG_KEYS[] = {"receiver", "session", "msg", "t", "positions", "wall"};
 enum { M_REC, M_SES, M_MSG, M_T, M_POS, M_WALL, M_N };
-static const char *const POS_KEYS[] = {"status", "agent", "x", "y", "z", "cov"};
-enum { P_ST, P_AGENT, P_X, P_Y, P_Z, P_COV, P_N };
+static const char *const POS_KEYS[] = {"status", "agent", "x", "y", "z", "cov", "span"};
+enum { P_ST, P_AGENT, P_X, P_Y, P_Z, P_COV, P_SPAN, P_N };
+#define MAX_SPAN_S 10.0 /* fusion.MAX_SPAN_S */
 
 static int get_i64(yyjson_val *v, int64_t *out)
 {
@@ -476,6 +514,9 @@ static int handle(fc *f, int rx, const char *buf, size_t len, double now)
             for (size_t k = 0; ok && k < 6; k++)
                 ok = get_finite(yyjson_arr_get(cv, k), &cov[k]);
         }
+        double span = 0.0;
+        if (ok && pv[P_SPAN] && !yyjson_is_null(pv[P_SPAN]))
+            ok = get_finite(pv[P_SPAN], &span) && span >= 0.0 && span <= MAX_SPAN_S;
         if (!ok) {
             f->c[C_MALFORMED]++;
             continue;
@@ -485,6 +526,10 @@ static int handle(fc *f, int rx, const char *buf, size_t len, double now)
         const double (*r)[3] = rs->r;
         double z[2] = {r[0][0] * xyz[0] + r[0][1] * xyz[1] + r[0][2] * xyz[2] + rs->t[0],
                        r[1][0] * xyz[0] + r[1][1] * xyz[1] + r[1][2] * xyz[2] + rs->t[1]};
+        if (rs->nfp && !in_polygon(rs->fp, rs->nfp, z[0], z[1])) {
+            f->c[C_OUTSIDE]++;
+            continue;
+        }
         double R[2][2] = {{f->def_var, 0.0}, {0.0, f->def_var}};
         if (has_cov) {
             double cxx = cov[0], cxy = cov[1], cxz = cov[2], cyy = cov[3], cyz = cov[4], czz = cov[5];
@@ -503,7 +548,7 @@ static int handle(fc *f, int rx, const char *buf, size_t len, double now)
                 R[1][1] = yy;
             }
         }
-        int k = fuse(f, agent, ts, z, R, rx);
+        int k = fuse(f, agent, ts - 0.5 * span, ts, z, R, rx);
         if (k < 0) {
             yyjson_doc_free(doc);
             return -1;

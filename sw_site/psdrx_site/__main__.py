@@ -21,12 +21,17 @@ from . import poses, site as site_mod
 
 def cmd_serve(a):
     from .service import Service
+    for name, v in (("--late-ms", a.late_ms), ("--lost-ms", a.lost_ms)):
+        if not (v >= 0 if name == "--late-ms" else v > 0) or v == float("inf"):
+            print(f"psdrx-site serve: {name} {v:g}: must be a finite number "
+                  f"{'>= 0' if name == '--late-ms' else '> 0'}", file=sys.stderr)
+            return 2
     s = site_mod.load(a.site)
     host, _, port = a.http.rpartition(":")
     try:
         svc = Service(s, a.broker, http=(host or "127.0.0.1", int(port)), tracks_hz=a.tracks_hz,
                       record_messages=a.record_messages, cafile=a.cafile,
-                      fusion_opts={"late_s": a.late_ms / 1e3},
+                      fusion_opts={"late_s": a.late_ms / 1e3, "lost_s": a.lost_ms / 1e3},
                       record_tracks=a.record_tracks)
     except ValueError as e:                      # the broker URL
         print(f"psdrx-site serve: {e}", file=sys.stderr)
@@ -91,6 +96,8 @@ def main(argv=None):
     p.add_argument("--tracks-hz", type=float, default=20.0)
     p.add_argument("--late-ms", type=float, default=100.0,
                    help="a message delayed this much more than its receiver's usual is late")
+    p.add_argument("--lost-ms", type=float, default=1000.0,
+                   help="a track not updated for this long starts again at its next position")
     p.add_argument("--record-messages", default=None, help="append every positions message")
     p.add_argument("--record-tracks", default=None,
                    help="at the end, write every track update (JSON lines: service time, agent, "

@@ -70,6 +70,8 @@ def lib():
         L.fc_new.restype = P
         L.fc_new.argtypes = [I, P, P, D, D, D, D, D]
         L.fc_free.argtypes = [P]
+        L.fc_set_footprint.restype = I
+        L.fc_set_footprint.argtypes = [P, I, I, P]
         L.fc_handle.restype = I
         L.fc_handle.argtypes = [P, I, ctypes.c_char_p, SZ, D]
         L.fc_handle_batch.restype = I64
@@ -136,6 +138,12 @@ class CFusion(Fusion):
                                 accel_mm_s2, lost_s, site.default_sigma_mm)
         if not self._f:
             raise NativeError("fc_new: out of memory or a receiver id longer than 64")
+        for i, rid in enumerate(self.rids):
+            fp = site.receivers[rid].footprint
+            if fp is not None:
+                xy = array("d", (float(v) for p in fp for v in p))
+                if self.L.fc_set_footprint(self._f, i, len(fp), _addr(xy)) != 0:
+                    raise NativeError(f"fc_set_footprint: receiver {rid}: out of memory")
         self.rx = {rid: RxState() for rid in site.receivers}
         self._pyc = dict.fromkeys(COUNTERS, 0)   # status messages are counted here
         self._cnt = (ctypes.c_int64 * len(COUNTERS))()

@@ -12,13 +12,17 @@ schema docs/site.md):
   that by more than `late_s` is `late`. Counted messages are ignored, never fused.
 
 Each position with status ok / adc_saturated is transformed into the world frame (site.json
-pose) with its covariance (message `cov`, else `default_sigma_mm`), and updates its agent's
+pose), ignored (`outside_footprint`) outside the receiver's footprint when site.json gives one,
+and taken with its covariance (message `cov`, else `default_sigma_mm`), and updates its agent's
 track: a constant-velocity Kalman filter in world x, y (white acceleration `accel_mm_s2`), with
 a chi-square gate (2 dof). Measurements of one agent from several receivers are sequential
 updates of the same filter, each weighted by its covariance (the information-weighted fusion),
-so a handover between receivers changes only the weights, not the track. A measurement up to
-`late_s` older than the track is applied with the exact constant-velocity measurement model
-(H = [I, dt I], dt < 0) instead of being dropped; older ones are `late`.
+so a handover between receivers changes only the weights, not the track. A position with a
+`span` (the seconds it averages over, ending at the message's t: the tone window, the Gold
+period; 0 … MAX_SPAN_S) stands for the middle of that time and updates the track there,
+t - span / 2. A message up to `late_s` older than the track is applied with the exact
+constant-velocity measurement model (H = [I, dt I], dt < 0) instead of being dropped; older
+ones are `late_positions`.
 """
 
 import collections
@@ -26,7 +30,10 @@ import json
 import math
 import time
 
+from .site import in_polygon
+
 CHI2_2DOF_999 = 13.8155
+MAX_SPAN_S = 10.0      # a position's "span" beyond this (or negative) is malformed
 I64 = 1 << 63
 
 
@@ -158,7 +165,8 @@ class RxState:
 
 
 COUNTERS = ("messages", "positions", "fused", "malformed", "unknown_receiver", "duplicate",
-            "out_of_order", "late", "late_positions", "gated", "track_restarts", "sessions", "status_messages")
+            "out_of_order", "late", "late_positions", "gated", "track_restarts", "sessions",
+            "outside_footprint", "status_messages")
 
 
 class Fusion:
@@ -255,12 +263,19 @@ class Fusion:
                     if not isinstance(cov, list) or len(cov) != 6:
                         raise ValueError
                     cov = [_num(v) for v in cov]
+                span = p.get("span")
+                span = 0.0 if span is None else _num(span)
+                if not 0.0 <= span <= MAX_SPAN_S:
+                    raise ValueError
             except (KeyError, ValueError, TypeError):
                 self.c["malformed"] += 1
                 continue
             self.c["positions"] += 1
             rs.positions += 1
             w = recv.to_world(xyz)
+            if recv.footprint is not None and not in_polygon(recv.footprint, w[0], w[1]):
+                self.c["outside_footprint"] += 1
+                continue
             if cov is not None:
                 xx, xy, yy = recv.cov_to_world_xy(cov)
                 R = ((xx, xy), (xy, yy))
@@ -268,8 +283,8 @@ class Fusion:
                     R = self.default_R
             else:
                 R = self.default_R
-            self._t_rx = t
-            if self._update(a, ts, (w[0], w[1]), R, rid):
+            self._t_rx = t - 0.5 * span
+            if self._update(a, ts - 0.5 * span, (w[0], w[1]), R, rid, ts):
                 fused += 1
         wall = m.get("wall")
         if isinstance(wall, (int, float)) and not isinstance(wall, bool):
@@ -280,7 +295,8 @@ class Fusion:
         """[(receiver id, payload, arrival)] in arrival order -> positions fused."""
         return sum(self.handle_positions(rid, p, now) for rid, p, now in items)
 
-    def _update(self, agent, ts, z, R, rid):
+    def _update(self, agent, ts, z, R, rid, ts_msg):
+        """ts: the time the position stands for, ts_msg: its message's (service clock)."""
         tr = self.tracks.get(agent)
         if tr is None or ts - tr.ts > self.lost_s:
             if tr is not None:
@@ -290,10 +306,10 @@ class Fusion:
             self.c["fused"] += 1
             self._rec(ts, agent, rid, z, tr)
             return True
-        dt = ts - tr.ts
-        if dt < -self.late_s:
+        if ts_msg - tr.ts < -self.late_s:
             self.c["late_positions"] += 1
             return False
+        dt = ts - tr.ts
         if dt > 0:
             tr.predict(dt, self.q)
             d = 0.0

@@ -17,6 +17,7 @@ import time
 import paho.mqtt.client as mqtt
 
 from .service import parse_url
+from .site import in_polygon
 
 
 def connect(url, client_id, cafile=None):
@@ -44,13 +45,7 @@ def to_receiver(recv, xw, yw, zw=0.0):
 
 
 def in_footprint(poly, x, y):
-    inside = False
-    n = len(poly)
-    for i in range(n):
-        (x1, y1), (x2, y2) = poly[i], poly[(i + 1) % n]
-        if (y1 > y) != (y2 > y) and x < (x2 - x1) * (y - y1) / (y2 - y1) + x1:
-            inside = not inside
-    return inside
+    return in_polygon(poly, x, y)
 
 
 def position_entry(t, agent, p, sigma):

@@ -8,7 +8,10 @@
 World = R @ receiver + t (mm); a receiver's frame has its origin at the lens centre and Z along
 the optical axis (docs/architecture.md), so a receiver on the ceiling looking straight down at
 yaw psi has R = Rz(psi) @ diag(1, -1, -1) (`pose_down`). `footprint` (optional) is the floor
-polygon it sees, in world mm, drawn by the live view. Errors name the key and the problem.
+polygon, in world mm, where the receiver's positions count: the fusion ignores (and counts as
+`outside_footprint`) a position outside it — at the edge of the field of view a window holds a
+spot partly off the sensor or an agent entering or leaving the view, and a neighbour sees the
+agent better there — and the live view draws it. Errors name the key and the problem.
 """
 
 import json
@@ -29,6 +32,18 @@ def pose_down(x_mm, y_mm, height_mm, yaw_deg=0.0):
     c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
     rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return rz @ np.diag([1.0, -1.0, -1.0]), np.array([x_mm, y_mm, height_mm], float)
+
+
+def in_polygon(poly, x, y):
+    """(x, y) inside the polygon [[x, y], ...] (even-odd rule; the compiled fusion computes
+    the same expressions)."""
+    inside = False
+    n = len(poly)
+    for i in range(n):
+        (x1, y1), (x2, y2) = poly[i], poly[(i + 1) % n]
+        if (y1 > y) != (y2 > y) and x < (x2 - x1) * (y - y1) / (y2 - y1) + x1:
+            inside = not inside
+    return inside
 
 
 class Receiver:

@@ -152,6 +152,34 @@ def test_late_measurement_within_window_uses_the_motion_model(site, F):
     assert f.c["late"] == 0 and f.c["gated"] == 0
 
 
+def test_span_dates_a_position_at_the_middle_of_its_window(site, F):
+    f = F(site, accel_mm_s2=1e-3)
+    r1 = site.receivers["r1"]
+    v, S = 1000.0, 0.02                                          # mm/s along x; 20 ms windows
+    # each position is the mean over the window [t - S, t]: the agent's place at t - S / 2
+    for k in range(100):
+        t = 0.1 + k * 0.002
+        e = world_entry(r1, 1, 300 + v * (t - S / 2), 800.0, t)
+        e["span"] = S
+        assert f.handle_positions("r1", msg("r1", 1, k + 1, t, [e]), 5.0 + t) == 1
+    tr = f.tracks[1]
+    assert tr.ts == pytest.approx(5.0 + t - S / 2, abs=1e-12)
+    assert tr.x[0] == pytest.approx(300 + v * (t - S / 2), abs=0.05)   # no lag of S / 2
+    assert tr.x[2] == pytest.approx(v, rel=1e-3)
+    # not a number in 0 .. 10 s: the entry is malformed; null is no span
+    bad = [-0.001, "0.02", 10.5, True, [0.02]]
+    for k, b in enumerate(bad):
+        e = world_entry(r1, 1, 300 + v * t, 800.0, t)
+        e["span"] = b
+        t += 0.002
+        assert f.handle_positions("r1", msg("r1", 1, 200 + k, t, [e]), 5.0 + t) == 0
+    assert f.c["malformed"] == len(bad)
+    e = world_entry(r1, 1, 300 + v * (t + 0.002), 800.0, t + 0.002)
+    e["span"] = None
+    assert f.handle_positions("r1", msg("r1", 1, 300, t + 0.002, [e]), 5.0 + t + 0.002) == 1
+    assert f.tracks[1].ts == pytest.approx(5.0 + t + 0.002, abs=1e-12)
+
+
 def test_umeyama_recovers_a_pose_from_recorded_messages(tmp_path, site):
     r1, r2 = site.receivers["r1"], site.receivers["r2"]
     rng = random.Random(5)
@@ -217,7 +245,8 @@ def record_stream(path, site, seconds=3.0, rate=500.0, seed=11):
     fusion counts: a receiver biased by 150 mm for a while (gated runs, track restarts), a
     receiver silent for 1.2 s (lost tracks), positions dated 30 ms and 300 ms in the past,
     duplicates, reordering, a receiver restart (new session), positions without covariance, with
-    a degenerate one, with other statuses, and malformed messages and entries of every kind."""
+    a degenerate one, with other statuses, with a span (r1, r4), and malformed messages and
+    entries of every kind."""
     rng = random.Random(seed)
     paths = layout.crossing_paths(seconds)
     paths[4] = lambda t: (3400.0 + 100.0 * math.sin(t), 500.0)   # seen by r2 alone
@@ -249,13 +278,22 @@ def record_stream(path, site, seconds=3.0, rate=500.0, seed=11):
                     e["cov"] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # degenerate: default sigma
                 if rng.random() < 0.02:
                     e["status"] = rng.choice(["no_signal", "adc_saturated", "not_detected"])
+                if rid in ("r1", "r4"):                         # tone windows, Gold periods
+                    e["span"] = 0.01 if e["agent"] % 2 else 0.02044
+            if rng.random() < 0.02:                             # outside its footprint
+                far = (3900.0, 3900.0) if rid != "r4" else (100.0, 100.0)
+                ents.append(publisher.position_entry(t, 1, publisher.to_receiver(r, *far), 1.5))
             if rng.random() < 0.01:
                 ents.append(rng.choice([5, {"agent": 1, "status": "ok", "x": "1", "y": 0, "z": 0},
                                         {"agent": True, "status": "ok", "x": 0, "y": 0, "z": 0},
                                         {"agent": 2 ** 70, "status": "ok", "x": 0, "y": 0, "z": 0},
                                         {"agent": 1, "status": "ok", "x": 0, "y": 0, "z": 0,
                                          "cov": [1, 2]},
-                                        {"agent": 1, "status": "ok", "y": 0, "z": 0}]))
+                                        {"agent": 1, "status": "ok", "y": 0, "z": 0},
+                                        {"agent": 1, "status": "ok", "x": 0, "y": 0, "z": 0,
+                                         "span": -0.01},
+                                        {"agent": 1, "status": "ok", "x": 0, "y": 0, "z": 0,
+                                         "span": "0.01"}]))
             nmsg[rid] += 1
             dt_late = 0.03 if rng.random() < 0.02 else (0.3 if rng.random() < 0.003 else 0.0)
             if rid == "r1" and t > 2.5:                         # its network slows down: late
@@ -318,7 +356,7 @@ def test_compiled_fusion_equals_the_reference_on_a_recorded_stream(tmp_path, sit
     print("recorded stream:", n, "messages;", c)
     # the stream exercises every counter of the message checks
     for k in ("malformed", "unknown_receiver", "duplicate", "out_of_order", "late", "gated",
-              "track_restarts", "sessions"):
+              "track_restarts", "sessions", "outside_footprint"):
         assert c[k] > 0, (k, c)
     assert c == cc.c and track_state(ref) == track_state(cc)
     a, b = ref.snapshot(60.0), cc.snapshot(60.0)
@@ -334,3 +372,41 @@ def test_compiled_fusion_equals_the_reference_on_a_recorded_stream(tmp_path, sit
         cb.handle_batch(msgs[i:i + k])
         i += k
     assert cb.c == c and track_state(cb) == track_state(ref)
+
+
+@pytest.mark.parametrize("opt,val", [("--lost-ms", "0"), ("--lost-ms", "nan"),
+                                     ("--lost-ms", "inf"), ("--late-ms", "-1")])
+def test_serve_refuses_bad_time_options(tmp_path, opt, val):
+    layout.grid_site().save(tmp_path / "site.json")
+    p = subprocess.run([sys.executable, "-m", "psdrx_site", "serve", "--site",
+                        str(tmp_path / "site.json"), "--broker", "mqtt://u:p@127.0.0.1:1/", opt,
+                        val], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and opt in p.stderr, p.stderr
+
+
+def test_lost_after_the_lost_time(site, F):
+    f = F(site, lost_s=0.5)
+    r1 = site.receivers["r1"]
+    for k, t in enumerate((0.0, 0.4, 0.95)):                    # 0.4 s: kept; 0.55 s: lost
+        f.handle_positions("r1", msg("r1", 1, k + 1, t, [world_entry(r1, 1, 800.0, 800.0, t)]),
+                           10.0 + t)
+    assert f.c["track_restarts"] == 1 and f.c["fused"] == 3
+
+
+def test_positions_outside_the_footprint_are_counted_not_fused(site, F):
+    f = F(site)
+    r1 = site.receivers["r1"]
+    inside = world_entry(r1, 1, 800.0, 800.0, 0.0)
+    outside = world_entry(r1, 2, 2400.0, 800.0, 0.0)     # r1's footprint ends at x = 2150
+    assert f.handle_positions("r1", msg("r1", 1, 1, 0.0, [inside, outside]), 10.0) == 1
+    assert f.c["outside_footprint"] == 1 and f.c["positions"] == 2
+    assert 1 in f.tracks and 2 not in f.tracks
+    # the neighbour whose footprint holds the point fuses it
+    r2 = site.receivers["r2"]
+    assert f.handle_positions("r2", msg("r2", 1, 1, 0.0, [world_entry(r2, 2, 2400.0, 800.0,
+                                                                     0.0)]), 10.0) == 1
+    # no footprint in site.json: every position counts
+    s2 = layout.grid_site()
+    s2.receivers["r1"].footprint = None
+    g = F(s2)
+    assert g.handle_positions("r1", msg("r1", 1, 1, 0.0, [outside]), 10.0) == 1

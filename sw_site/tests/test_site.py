@@ -120,6 +120,7 @@ def test_psdrx_run_publishes_sets_status_and_will(tmp_path, broker, name, exe):
         for p in m["positions"]:
             ref = next(x for x in by_t[m["t"]] if x["agent"] == p["agent"])
             cov = p.pop("cov")
+            assert p.pop("span") == 0.01, "a tone position averages over the 10 ms window"
             assert p == ref, "the same schema and numbers as the line output"
             assert len(cov) == 6 and cov[0] > 0 and cov[3] > 0 and cov[0] * cov[3] > cov[1] ** 2
     assert [m["msg"] for m in pos] == sorted(m["msg"] for m in pos)

@@ -39,6 +39,9 @@ typedef struct {
     uint64_t config_digest;   /* FNV-1a 64 of the configuration file (status message) */
     uint32_t pl_magic, pl_version; /* PL identification registers (status message) */
     int keepalive_s;          /* MQTT keep-alive (0: 10 s) */
+    double span_s[2];         /* [0] tone, [1] Gold: the time a position averages over, ending
+                                 at its t [s] (the tone window, the Gold period), added to each
+                                 entry as "span" (0: not added) */
 } psdrx_mqtt_opts;
 
 typedef struct {
@@ -61,7 +64,7 @@ int psdrx_mqtt_open(const psdrx_mqtt_opts *opts, const psdrx_model *model,
 
 /* One line of a result set: line is the JSON object the line output writes (with or without
  * the trailing newline). Appends the position's covariance (mm^2) when the amplitude noise is
- * known and status is ok or adc_saturated. The set is published when all agents of its kind
+ * known and status is ok or adc_saturated, and the span of the agent's kind (opts.span_s). The set is published when all agents of its kind
  * (tone or Gold, run.agents) are in, or for a line without agent at once; a line of an agent
  * already in the pending set publishes that set first (a line was missing). Never blocks. Returns 0, or -1 when the line does
  * not fit the message buffer (it is dropped and counted). */
