@@ -200,3 +200,32 @@ def test_shipped_config_coefs_are_the_designers():
     # floating-point sums over a frequency grid: the last digit depends on the machine's SIMD
     for key in ("noise_k", "tone_leak"):
         np.testing.assert_allclose(have[key], want[key], rtol=1e-12, atol=0, err_msg=key)
+
+
+@pytest.mark.parametrize("leak,noise_band", [(True, True), (True, False), (False, False)])
+def test_tone_band_holding_only_gold_leakage_is_no_signal(leak, noise_band):
+    """A configured tone agent absent beside a Gold agent (50 dB SNR): with run.gold_leak
+    every tone line after the first Gold period is no_signal, with or without the noise
+    reference; without either the code's leakage passes as a position. The statuses of
+    psdrx run (RTL chain) equal the model's rule (modelchain.tone_raw_status) line by line."""
+    if not SERVER.is_file():
+        raise FileNotFoundError(f"{SERVER} missing: run `make cosim-build`")
+    preset = scenarios.gold_leak_absent_tone(leak=leak, noise_band=noise_band)
+    out = OUT / preset.name
+    rtlchain.write_inputs(preset, out, seed=7)
+    cfg = json.loads((out / "config.json").read_text())
+    assert ("gold_leak" in cfg["run"]) == leak
+    rtlchain.run_chain(out, SERVER, "host", raw=False)
+    got = [l for l in _lines(out / "positions.jsonl") if l.get("agent") == 1]
+    beats = modelchain.read_beats(out / "beats.bin")
+    g = modelchain.gold_raw(beats, cfg)[0]
+    want = modelchain.tone_raw_status(beats, cfg, g)
+    assert [round(l["t"], 9) for l in got] == [round(t, 9) for t, *_ in want]
+    assert [l["status"] for l in got] == [st or "ok" for *_, st in want]
+    first_gold = min(t for t, _, _, det, _ in g if det)
+    after = [l["status"] for l in got if l["t"] > first_gold + 0.002]
+    assert after
+    if leak:
+        assert set(after) == {"no_signal"}, after
+    else:
+        assert "ok" in after, "without a noise floor the code's leakage passes as a signal"

@@ -5,8 +5,8 @@ that writes them into a psdrx CONFIG.json.
 Functions: design_bandpass_float / design_bandpass (one band: Butterworth poles as
 normal-form sections, quantised, limit-cycle check), bank_coefs (the tone bands plus the
 noise-reference band), noise_k (run.noise_k), tone_leak (run.tone_leak), tone_delay
-(run.tone_delay), run_coefs (the four run keys of a config), report (Markdown table of the
-default bank).
+(run.tone_delay), run_coefs (the four run keys of a config), gold_leak (run.gold_leak, for a
+config with tone and Gold agents), report (Markdown table of the default bank).
 
 ``python -m psdrx.design CONFIG.json [-o OUT.json | --in-place] [--tones HZ ...] [--noise HZ]
 [--bw HZ] [--nsec N] [--decim R]`` completes a config (main; the config goes to stdout
@@ -256,6 +256,63 @@ def tone_delay(p: ToneHwParams, coefs: np.ndarray, tones_hz: Sequence[float],
     return np.asarray(out, dtype=np.int64)
 
 
+GOLD_LEAK_MARGIN = 2.0       # gold_leak: the largest leak seen, times this
+
+
+def gold_leak(run: dict, n_sets: int = 40, ppms: Sequence[float] = (-60.0, 60.0),
+              seed: int = 1) -> list:
+    """run.gold_leak for a config's run section with tone and Gold agents: per tone band b
+    (rows, the PL's tone bands) and Gold slot s (columns, 0 .. the highest slot in use) the
+    largest unmixed band power sum_c S_b,c that the slot's code alone puts into band b, per
+    unit of its channel magnitudes' squares sum_c MAG_c^2, times GOLD_LEAK_MARGIN.  A code's
+    BPSK spectrum reaches every band but the carrier's harmonics (docs/tone_path.md, "Tones
+    beside Gold codes"); `psdrx run` counts a tone set whose power the detected codes' leakage
+    could explain, sum_c S_b,c <= sum_s gold_leak[b][s] sum_c MAG_s,c^2, as no_signal.
+
+    Measured on the bit-exact models (psdrx.demo.modelchain: the tone sets as the application
+    unmixes them, the Gold magnitudes) with one noise-free agent per code on the optical axis
+    (psdrx.scenario.quick_scenario, 4000 LSB sum-of-four amplitude), at each clock offset of
+    ppms, over n_sets tone sets; run needs the keys psdrx run uses (tone_coefs, tone_leak,
+    noise_k, noise_band, window_ms, hop_ms, gold_n, agents)."""
+    from dataclasses import replace
+
+    from . import scenario as sc
+    from .demo import modelchain
+
+    agents = run.get("agents", [])
+    gold = {a["gold_slot"]: a["gold_code"] for a in agents if "gold_slot" in a}
+    nb = len(run["tone_coefs"]) - (1 if run.get("noise_band", True) else 0)
+    nb = max(nb, max((a["band"] + 1 for a in agents if "band" in a), default=0))
+    nb = len(run["tone_leak"][0]) if run.get("tone_leak") else nb
+    n = int(run.get("gold_n", 10))
+    if not gold:
+        return []
+    period = ((1 << n) - 1) * 200
+    k = int(round(run["window_ms"] / run["hop_ms"]))
+    hop = int(round(run["hop_ms"] * 1e-3 * FS_HZ))
+    n_samples = max((n_sets + k) * hop, 3 * period) + period
+    out = np.zeros((nb, max(gold) + 1))
+    for slot, code in gold.items():
+        for ppm in ppms:
+            scen = sc.quick_scenario(kind="gold", snr_db=None, codes=((n, code),),
+                                     impact_mm=((0.0, 0.0),), clock_ppm=ppm)
+            a0 = scen.agents[0]
+            scen = replace(scen, agents=(replace(a0, power_lsb=a0.power_lsb * 5.0),))
+            rec = sc.simulate(scen, n_samples=n_samples, seed=seed)
+            one = dict(run, agents=[{"id": 1, "gold_slot": slot, "gold_code": code}]
+                       + [{"id": 2 + b, "band": b} for b in range(nb)])
+            cfg = {"run": one}
+            lines = [x for x in modelchain.gold_raw(rec.adc, cfg)[0] if x[3]]
+            if not lines:
+                raise ValueError(f"gold_leak: code {code} (slot {slot}) not detected alone")
+            m2 = float(np.mean([sum(v * v for v in x[2]) for x in lines]))
+            sets = modelchain.tone_sets(rec.adc, cfg)[k:]
+            for b in range(nb):
+                worst = max(sum(max(own[c][b], 0.0) for c in range(4)) for _, own in sets)
+                out[b, slot] = max(out[b, slot], GOLD_LEAK_MARGIN * worst / m2)
+    return [[float(x) for x in row] for row in out]
+
+
 def report(p: ToneHwParams = ToneHwParams(), fs: float = FS_HZ) -> str:
     """Markdown table of the default bank: words, quantisation error, noise gain, LC bound."""
     coefs = bank_coefs(p, fs=fs)
@@ -300,7 +357,7 @@ def main(argv=None):
         prog="python -m psdrx.design",
         description="Write the tone-path coefficient words (run.tone_coefs: band-pass per tone "
                     "+ the noise-reference band), run.noise_k, run.tone_leak and run.tone_delay into a psdrx "
-                    "CONFIG.json.",
+                    "CONFIG.json, and run.gold_leak when its run.agents has tone and Gold agents.",
         epilog="Band b of the PL gets tones[b]; the last band is the noise reference.")
     ap.add_argument("config", nargs="?",
                     help="the psdrx CONFIG.json to complete (read; see -o, --in-place)")
@@ -344,6 +401,15 @@ def main(argv=None):
         print(f"psdrx.design: {e}", file=sys.stderr)
         return 1
     cfg.setdefault("run", {}).update(run)
+    agents = cfg["run"].get("agents", [])
+    mixed = (isinstance(agents, list) and all(isinstance(x, dict) for x in agents)
+             and any("band" in x for x in agents) and any("gold_slot" in x for x in agents))
+    if mixed:       # tone and Gold agents: the codes' leakage into the bands
+        try:
+            cfg["run"]["gold_leak"] = gold_leak(cfg["run"])
+        except (KeyError, TypeError, ValueError) as e:
+            print(f"psdrx.design: run.gold_leak: {e}", file=sys.stderr)
+            return 1
     text = json.dumps(cfg, indent=2) + "\n"
     dest = a.config if a.in_place else a.output
     if dest is None:

@@ -205,7 +205,8 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
 {
     static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
                                        "tone_delay", "tone_leak", "gold_n", "gold_thresh",
-                                       "gold_acq_shift", "tone_coefs", "min_snr_db", NULL};
+                                       "gold_acq_shift", "tone_coefs", "min_snr_db",
+                                       "gold_leak", NULL};
     if (check_keys(c, run, "run", keys))
         return -1;
     r->present = 1;
@@ -273,6 +274,34 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
             }
         }
         r->n_leak_bands = (unsigned)nl;
+    }
+    /* run.gold_leak: B rows (the tone bands) of S numbers (Gold slots 0 .. S - 1), the
+     * leakage of each slot's code into each band (python -m psdrx.design) */
+    r->n_gold_leak_bands = r->n_gold_leak_slots = 0;
+    yyjson_val *gl = yyjson_obj_get(run, "gold_leak");
+    if (gl) {
+        size_t rows = yyjson_is_arr(gl) ? yyjson_arr_size(gl) : 0;
+        yyjson_val *g0 = rows ? yyjson_arr_get(gl, 0) : NULL;
+        size_t ns = yyjson_is_arr(g0) ? yyjson_arr_size(g0) : 0;
+        if (rows < 1 || rows > PSDRX_MAX_BANDS || ns < 1 || ns > PSDRX_MAX_GOLD_SLOTS)
+            return fail(c, "key \"run.gold_leak\" must be an array of B rows (the tone bands, "
+                           "1 <= B <= %d) of S numbers (Gold slots, 1 <= S <= %d)",
+                        PSDRX_MAX_BANDS, PSDRX_MAX_GOLD_SLOTS);
+        for (size_t b = 0; b < rows; b++) {
+            yyjson_val *row = yyjson_arr_get(gl, b);
+            if (!yyjson_is_arr(row) || yyjson_arr_size(row) != ns)
+                return fail(c, "\"run.gold_leak\"[%zu] must be an array of %zu numbers", b, ns);
+            for (size_t s = 0; s < ns; s++) {
+                yyjson_val *v = yyjson_arr_get(row, s);
+                double x = yyjson_is_num(v) ? yyjson_get_num(v) : NAN;
+                if (!(x >= 0.0 && x <= PSDRX_MAX_GOLD_LEAK))
+                    return fail(c, "\"run.gold_leak\"[%zu][%zu] must be a number in 0 .. %g", b,
+                                s, PSDRX_MAX_GOLD_LEAK);
+                r->gold_leak[b][s] = x;
+            }
+        }
+        r->n_gold_leak_bands = (unsigned)rows;
+        r->n_gold_leak_slots = (unsigned)ns;
     }
     /* run.tone_delay: ADC samples from the pins to each band's sum of squares (CIC + band-pass
      * group delay, python -m psdrx.design); a tone set is dated at its window end minus it */

@@ -126,6 +126,14 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
         if (rc)
             return rc;
     }
+    if (r->n_gold_leak_bands &&
+        (r->n_gold_leak_bands != c->nbands || r->n_gold_leak_slots > c->nslots)) {
+        snprintf(err, errlen,
+                 "run.gold_leak: %u bands x %u slots, the PL has %u tone bands and %u slots "
+                 "(python -m psdrx.design writes it for the config's bank)",
+                 r->n_gold_leak_bands, r->n_gold_leak_slots, c->nbands, c->nslots);
+        return PSDRX_RUN_E_CONFIG;
+    }
     /* TONE_HOP in decimated samples, TONE_WINDOW in hops (docs/regmap.md) */
     double hop_adc = r->hop_ms * 1e-3 * PSDRX_FS_HZ;
     double hop_dec = c->decim ? hop_adc / c->decim : 0.0;
@@ -311,6 +319,10 @@ typedef struct {
     double epoch;        /* added to every t: PL time accumulated before the last restart */
     int restart;         /* restart detected: reprogram before the next wait */
     psdrx_motion motion; /* the Gold agents' previous periods (psdrx/motion.h) */
+    double gold_m2[PSDRX_MAX_GOLD_SLOTS]; /* sum_c MAG_c^2 of each slot's newest detected
+                                            period, ending at gold_t (for run.gold_leak) */
+    double gold_t[PSDRX_MAX_GOLD_SLOTS];
+    int gold_have[PSDRX_MAX_GOLD_SLOTS];
 } run_state;
 
 /* The unmixing of the tone sets, fixed for the run */
@@ -498,6 +510,7 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
     double k = (double)llround(r->window_ms / r->hop_ms);
     double end_n = ((double)seq + k - 1.0) * hop_n;              /* exact: an integer */
     double t_end = end_n / PSDRX_FS_HZ;                          /* as the model chain rounds it */
+    double gold_p = psdrx_gold_period_s(r->gold_n, c->gold_sph);
     sat_close(rs, t_end, hop_s);
     if (t_end > rs->t_seen)
         rs->t_seen = t_end;
@@ -555,10 +568,18 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
             sig += net;
             floor_p += fl;
         }
+        /* the Gold codes' leakage into the band: the detected slots' magnitudes of the last
+         * two periods through run.gold_leak */
+        double leak = 0.0;
+        if (b < r->n_gold_leak_bands)
+            for (unsigned s = 0; s < r->n_gold_leak_slots; s++)
+                if (rs->gold_have[s] && t_end - rs->gold_t[s] <= 2.0 * gold_p)
+                    leak += r->gold_leak[b][s] * rs->gold_m2[s];
         /* no_signal: the floor-removed band power below min_snr_db over the noise floor the
-         * noise-reference band measured in this band (without a noise band: no power) */
+         * noise-reference band measured in this band (without a noise band: no power), or
+         * within what the Gold codes leak into it */
         const char *status = NULL;
-        if (!(sig > 0.0) || sig < thr * floor_p) {
+        if (!(sig > 0.0) || sig < thr * floor_p || sig <= leak) {
             status = "no_signal";
             st->no_signal++;
         }
@@ -609,6 +630,11 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
                             PSDRX_GOLD_RES_SLOT_MAG_HI_OFFSET(s, ch), &v[ch], err, errlen);
             if (rc)
                 return rc;
+        }
+        if (s < PSDRX_MAX_GOLD_SLOTS) { /* for the tone bands' leakage floor (run.gold_leak) */
+            rs->gold_m2[s] = v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3];
+            rs->gold_t[s] = t;
+            rs->gold_have[s] = 1;
         }
         /* the centroid of the period's chip weights (psdrx/motion.h) */
         uint32_t lag, mw[4];

@@ -59,6 +59,13 @@ static void test_run_section(void **state)
         assert_int_equal(psdrx_config_parse(t4, "run", &c, err, sizeof err), 0);
         assert_true(c.run.n_leak_bands == 2 && c.run.tone_leak[0][1] == 1e-4 &&
                     c.run.tone_leak[1][0] == 2e-4 && c.run.tone_leak[2][1] == 0.01);
+        assert_true(c.run.n_gold_leak_bands == 0); /* absent: no Gold leakage floor */
+        snprintf(t4, sizeof t4, "%.*s\"gold_leak\": [[1.25e-7, 0, 3e-4], [6e-4, 1, 0]], %s",
+                 (int)(p - txt), txt, p);
+        assert_int_equal(psdrx_config_parse(t4, "run", &c, err, sizeof err), 0);
+        assert_true(c.run.n_gold_leak_bands == 2 && c.run.n_gold_leak_slots == 3 &&
+                    c.run.gold_leak[0][0] == 1.25e-7 && c.run.gold_leak[0][2] == 3e-4 &&
+                    c.run.gold_leak[1][0] == 6e-4 && c.run.gold_leak[1][1] == 1.0);
     }
     /* Gold defaults: the path's own thresholds and acquisition shift */
     assert_true(c.run.gold_thresh_peak2 == 0x20 && c.run.gold_thresh_mean == 0x100 &&
@@ -255,6 +262,12 @@ static void test_ranges(void **state)
         {"\"tone_leak\": [[1, 0], [0, 1], [0]]", "\"run.tone_leak\"[2] must be an array of 2 numbers"},
         {"\"tone_leak\": [[1, 0], [0, 0.9], [0, 0]]", "\"run.tone_leak\"[1][1] must be 1"},
         {"\"tone_leak\": [[1, 0.02], [0, 1], [0, 0]]", "\"run.tone_leak\"[0][1] must be a number in 0 .. 0.01"},
+        {"\"gold_leak\": []", "key \"run.gold_leak\" must be an array of B rows"},
+        {"\"gold_leak\": \"x\"", "key \"run.gold_leak\" must be an array of B rows"},
+        {"\"gold_leak\": [[0, 0, 0, 0, 0, 0, 0, 0, 0]]", "key \"run.gold_leak\" must be an array of B rows"},
+        {"\"gold_leak\": [[1e-7, 0], [1e-3]]", "\"run.gold_leak\"[1] must be an array of 2 numbers"},
+        {"\"gold_leak\": [[1e-7], [-1e-3]]", "\"run.gold_leak\"[1][0] must be a number in 0 .. 1"},
+        {"\"gold_leak\": [[1e-7], [true]]", "\"run.gold_leak\"[1][0] must be a number in 0 .. 1"},
         {"\"tone_leak\": [[1, -1e-9], [0, 1], [0, 0]]", "\"run.tone_leak\"[0][1] must be a number in 0 .. 0.01"},
         {"\"tone_leak\": [[1, 0], [0, 1], [0, \"x\"]]", "\"run.tone_leak\"[2][1] must be a number in 0 .. 0.01"},
         {"\"agents\": [{\"id\": 1, \"band\": 7}]", "\"run.agents[0].band\" must be an integer in 0 .. 4"},

@@ -84,6 +84,49 @@ def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
     return out
 
 
+def tone_raw_status(beats, cfg, gold_lines=(), p=hw_tone.ToneHwParams()):
+    """tone_raw with the status `psdrx run` gives each line: list of (t, agent id, v (4,),
+    status), status "no_signal" when the band's unmixed power sum_c S_b,c is not positive,
+    below run.min_snr_db over its noise floor sum_c noise_k[b] n_c, or within the leakage of
+    the Gold codes (run.gold_leak[b][s] times sum_c MAG_c^2 of slot s's newest detected
+    period that ended at most two periods before the set and was published by then), else
+    None.  gold_lines: gold_raw's lines of the same record."""
+    run = cfg["run"]
+    agents = [a for a in run["agents"] if "band" in a]
+    if not agents:
+        return []
+    hop = int(round(run["hop_ms"] * 1e-3 * FS / p.decim)) * p.decim
+    k = int(round(run["window_ms"] / run["hop_ms"]))
+    thr = 10.0 ** (run.get("min_snr_db", 10.0) / 10.0)
+    noise_k = run.get("noise_k", [1.0] * p.nbands)
+    use_noise = run.get("noise_band", True)
+    leak = run.get("gold_leak") or []
+    n = run.get("gold_n", 10)
+    P = ((1 << n) - 1) * SAMPLES_PER_CHIP / FS
+    tail = hw_gold.tail_samples(hw_gold.Params()) / FS
+    slot = {a["id"]: a["gold_slot"] for a in run["agents"] if "gold_slot" in a}
+    periods = sorted((t, slot[aid], sum(x * x for x in v)) for t, aid, v, det, _ in gold_lines
+                     if det and aid in slot)
+    out = []
+    newest = {}
+    i = 0
+    for s_i, (t, own) in enumerate(tone_sets(beats, cfg, p)):
+        t_end = (s_i + k) * hop / FS
+        while i < len(periods) and periods[i][0] + tail <= t_end:
+            newest[periods[i][1]] = (periods[i][0], periods[i][2])
+            i += 1
+        for a in agents:
+            b = a["band"]
+            sig = sum(own[c][b] for c in range(4))
+            fl = sum(noise_k[b] * own[c][p.nbands] for c in range(4)) if use_noise else 0.0
+            lk = sum(leak[b][sl] * m2 for sl, (tg, m2) in newest.items()
+                     if b < len(leak) and sl < len(leak[b]) and t_end - tg <= 2.0 * P)
+            bad = not sig > 0.0 or sig < thr * fl or sig <= lk
+            out.append((t, a["id"], [math.sqrt(own[c][b]) if own[c][b] > 0 else 0.0
+                                     for c in range(4)], "no_signal" if bad else None))
+    return out
+
+
 def gold_raw(beats, cfg, p=hw_gold.Params()):
     """Model of the Gold periods the application reads: list of (t, agent id, v (4,), detect,
     dt) with dt the centroid offset psdrx run computes from the slot's moment words

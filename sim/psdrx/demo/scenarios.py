@@ -14,6 +14,8 @@ CONFIG.json: tone window/hop, bands, Gold family and slots). The seed's experime
   short_tone      two tone agents, 25 ms   } the co-simulation test in `make test`
   short_gold      one Gold agent, 42 ms    }
   multi_gold      three Gold codes at once, one 10 dB weaker (multi-access)
+  gold_leak_absent_tone  a configured tone agent absent beside a Gold agent (no_signal from
+                  the code's leakage, run.gold_leak)
 
 Fault cases (docs/faults.md), each short enough for `make test` (sim/cosim/test_faults.py):
 
@@ -210,6 +212,24 @@ def multi_gold(duration_s=0.0615, snr_db=30.0):
                   duration_s, run, "track")
 
 
+def gold_leak_absent_tone(duration_s=0.035, snr_db=50.0, leak=True, noise_band=True):
+    """A receiver with a tone agent and a Gold agent configured, the tone agent absent: its
+    band (100 kHz, noise reference 150 kHz, the Gold carrier's harmonics) holds only what the
+    code leaks into it, which `psdrx run` must give as no_signal (run.gold_leak; leak=False:
+    the same config without the key; noise_band=False: run.noise_band off, no noise floor)."""
+    plane = Plane.tilted(2500.0, 4.0, 0.0)
+    a1 = _gold_agent(9, 7, sc.Static((-150.0, 60.0)), 16000.0, "gold7", ppm=-30.0)
+    s = sc.Scenario(receiver=RECEIVER, plane=plane, agents=(a1,), ambient=AMBIENT,
+                    noise=sc.Noise(snr_db=snr_db))
+    run = RunSettings(tones=(100e3, 50e3, 60e3, 80e3), noise_hz=150e3, gold_n=9,
+                      agents=({"id": 1, "band": 0},
+                              {"id": 2, "gold_slot": 0, "gold_code": 7}))
+    return Preset("gold_leak_absent_tone" + ("" if leak else "_noleak")
+                  + ("" if noise_band else "_nofloor"),
+                  "A configured 100 kHz tone agent absent beside a 511-chip Gold agent", s,
+                  duration_s, run, "track", extra={"gold_leak": leak, "noise_band": noise_band})
+
+
 # --------------------------------------------------------------------------- fault cases
 # The agents of the fault cases: 2.5 m plane, a 50 kHz agent near the axis and an 80 kHz one
 # off axis (short_tone's), fixed carrier phases so that scenarios that differ only in one agent
@@ -344,6 +364,7 @@ PRESETS = {
     "short_tone": short_tone,
     "short_gold": short_gold,
     "multi_gold": multi_gold,
+    "gold_leak_absent_tone": gold_leak_absent_tone,
     "fault_fov": fault_fov,
     "fault_occlusion": fault_occlusion,
     "fault_occlusion_gold": fault_occlusion_gold,

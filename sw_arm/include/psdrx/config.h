@@ -20,6 +20,8 @@ extern "C" {
 #define PSDRX_MAX_BANDS 8
 #define PSDRX_MAX_TONE_DELAY 1000000   /* run.tone_delay limit [ADC samples] (0.1 s) */
 #define PSDRX_MAX_TONE_LEAK 0.01       /* run.tone_leak limit off the diagonal (-20 dB) */
+#define PSDRX_MAX_GOLD_SLOTS 8          /* run.gold_leak columns */
+#define PSDRX_MAX_GOLD_LEAK 1.0         /* run.gold_leak entry limit */
 
 typedef struct {
     int present;                      /* 1 when the optional "run" section exists */
@@ -42,6 +44,12 @@ typedef struct {
                                          band j's tone relative to band j's own (row B: the
                                          noise-reference band; python -m psdrx.design writes
                                          it); psdrx run unmixes it (tone_unmix in run.c) */
+    unsigned n_gold_leak_bands, n_gold_leak_slots; /* run.gold_leak: rows, columns (0: absent) */
+    double gold_leak[PSDRX_MAX_BANDS][PSDRX_MAX_GOLD_SLOTS]; /* [b][s]: the largest unmixed
+                                         power sum_c S_b,c slot s's code alone puts into tone
+                                         band b per unit of sum_c MAG_c^2 (python -m
+                                         psdrx.design); a tone set within the detected codes'
+                                         leakage is no_signal (sw_arm/src/run.c) */
     unsigned tone_delay[PSDRX_MAX_BANDS]; /* ADC samples from the pins to band b's sum of
                                          squares (default 0): a tone set is dated at its window
                                          end minus it (python -m psdrx.design writes it) */
