@@ -36,18 +36,30 @@ USERS = {"rx": "demo-rx", "site": "demo-site", "bad": "demo-bad"}
 
 def world_agents(duration):
     """(id, name, kind, world start, world end): each crosses an overlap of two footprints."""
-    return [(1, "tone 40 kHz", "tone", (1700.0, 1250.0), (2300.0, 1350.0)),     # r1 -> r2
-            (2, "tone 80 kHz", "tone", (2800.0, 1700.0), (2900.0, 2300.0)),     # r2 -> r4
+    return [(1, "tone 100 kHz", "tone", (1700.0, 1250.0), (2300.0, 1350.0)),    # r1 -> r2
+            (2, "Gold n=9 #200", "gold", (2800.0, 1700.0), (2900.0, 2300.0)),   # r2 -> r4
             (3, "Gold n=9 #7", "gold", (1250.0, 2300.0), (1300.0, 1700.0)),     # r3 -> r1
-            (4, "tone 60 kHz", "tone", (2300.0, 2700.0), (1700.0, 2650.0))]     # r4 -> r3
+            (4, "tone 100 kHz", "tone", (2300.0, 2700.0), (1700.0, 2650.0))]    # r4 -> r3
 
-# no tone on 50 kHz: the Gold agent's BPSK carrier (psdrx.scenario.Gold) sits there, and its
-# spectrum (one chip per carrier period) spreads over the tone bands: the Gold agent is made
-# 10 dB weaker in amplitude than the tones (its correlation gain, 27 dB for 511 chips, keeps it
-# detected) so that its leakage into the tone bands stays small
-TONE_HZ = {1: 40e3, 2: 80e3, 4: 60e3}
-BAND = {1: 0, 2: 3, 4: 2}           # RunSettings tones (40, 50, 60, 80) kHz
-POWER = {1: 16000.0, 2: 16000.0, 3: 5000.0, 4: 16000.0}
+# The band plan beside Gold agents (docs/tone_path.md, "Tones beside Gold codes"): the tone
+# on the Gold carrier's second harmonic, 100 kHz, the noise reference on its third, 150 kHz,
+# where the codes' BPSK spectrum has its nulls and one carrier period of the correlators'
+# windows integrates a tone to zero. Agents 1 and 4 share the 100 kHz band as cells share a
+# frequency: no receiver sees both (agent 1 stays below y = 1400 mm, outside r3's and r4's
+# field of view, agent 4 above y = 2600 mm, outside r1's and r2's), and each receiver's
+# config names the one it can see. The two codes are never in one receiver's view either
+# (agent 2 stays right of x = 2800 mm, agent 3 left of x = 1300 mm), so no receiver sees
+# their cross-correlation (docs/gold_path.md, "Several codes at once").
+TONES, NOISE_HZ = (100e3, 50e3, 60e3, 80e3), 150e3   # RunSettings tones: bands 1..3 unused
+TONE_HZ = {1: 100e3, 4: 100e3}
+BAND = {1: 0, 4: 0}
+BAND0_AGENT = {"r1": 1, "r2": 1, "r3": 4, "r4": 4}
+CODE = {2: 200, 3: 7}
+SLOT = {3: 0, 2: 1}
+POWER = {1: 16000.0, 2: 16000.0, 3: 16000.0, 4: 16000.0}
+# what a position averages over, ending at its t: the 10 ms tone window, the n = 9 Gold
+# period (511 chips of 20 us)
+SPAN_S = {1: 0.010, 2: 511 * 2e-5, 3: 511 * 2e-5, 4: 0.010}
 
 
 def truth_xy(agents, duration, a, t_sim):
@@ -73,24 +85,25 @@ def measure(site, out, server, psdrx, duration, seed, rtl_receiver="r1", reuse=F
             a = publisher.to_receiver(r, *p0)[:2]
             b = publisher.to_receiver(r, *p1)[:2]
             traj = sc.Line(tuple(a), tuple(b), duration)
-            em = sc.tone(TONE_HZ[aid]) if kind == "tone" else sc.gold(9, 7)
+            em = sc.tone(TONE_HZ[aid]) if kind == "tone" else sc.gold(9, CODE[aid])
             sim_agents.append(sc.Agent(emission=em, trajectory=traj, power_lsb=POWER[aid],
                                        clock_ppm=(25.0, -40.0, -30.0, 15.0)[aid - 1], name=name))
         if reuse and (d / "chain.json").exists() and (d / "positions.jsonl").exists():
             res[rid] = json.loads((d / "chain.json").read_text())     # measured before
             continue
-        # the noise: 30 dB SNR for a full-power agent; referred to the agent nearest the nadir
-        # at the start (the weaker Gold agent: its SNR lowered by its power ratio, the same
-        # noise level)
+        # the noise: 30 dB SNR for a full-power agent, referred to the agent nearest the nadir
+        # at the start
         ref = min(range(len(agents)), key=lambda i: math.hypot(agents[i][3][0] - r.tt[0],
                                                               agents[i][3][1] - r.tt[1]))
         snr = 30.0 - 20 * math.log10(max(POWER.values()) / POWER[agents[ref][0]])
         s = sc.Scenario(receiver=scenarios.RECEIVER,
                         plane=Plane.tilted(layout.HEIGHT_MM), agents=tuple(sim_agents),
                         ambient=scenarios.AMBIENT, noise=sc.Noise(snr_db=snr, ref_agent=ref))
-        run = scenarios.RunSettings(gold_n=9, agents=tuple(
+        run = scenarios.RunSettings(tones=TONES, noise_hz=NOISE_HZ, gold_n=9, agents=tuple(
             {"id": aid, "band": BAND[aid]} if kind == "tone" else
-            {"id": aid, "gold_slot": 0, "gold_code": 7} for aid, _, kind, _, _ in agents))
+            {"id": aid, "gold_slot": SLOT[aid], "gold_code": CODE[aid]}
+            for aid, _, kind, _, _ in agents
+            if not (kind == "tone" and BAND[aid] == 0 and aid != BAND0_AGENT[rid])))
         preset = scenarios.Preset(rid, f"site receiver {rid}", s, duration, run)
         rtlchain.write_inputs(preset, d, seed + k)
         if rid == rtl_receiver:
@@ -99,19 +112,26 @@ def measure(site, out, server, psdrx, duration, seed, rtl_receiver="r1", reuse=F
         else:
             cfg = json.loads((d / "config.json").read_text())
             beats = np.fromfile(d / "samples.bin", "<i2").reshape(-1, 4)
-            rows = [(t, a, v, None) for t, a, v in modelchain.tone_raw(beats, cfg)]
             g = modelchain.gold_raw(beats, cfg)
-            if g:   # a Gold line carries its centroid offset, as psdrx run --raw writes it
-                rows += [(t, a, v, dt) for t, a, v, det, dt in g[0] if det]
+            glines = g[0] if g else []
+            # the tone lines with psdrx run's status (no_signal: no power, under the noise
+            # floor or within the codes' leakage); a Gold line carries its centroid offset,
+            # as psdrx run --raw writes it, or not_detected
+            rows = [(t, a, v, None, st) for t, a, v, st in
+                    modelchain.tone_raw_status(beats, cfg, glines)]
+            rows += [(t, a, v, dt, None if det else "not_detected")
+                     for t, a, v, det, dt in glines]
             rows.sort(key=lambda x: x[0])
             raw = "".join(json.dumps({"t": t, "agent": a, "v": [float(x) for x in v],
-                                      **({} if dt is None else {"dt": dt})}) + "\n"
-                          for t, a, v, dt in rows)
+                                      **({} if dt is None else {"dt": dt}),
+                                      **({} if st is None else {"status": st})}) + "\n"
+                          for t, a, v, dt, st in rows)
             lines = rtlchain.solve_lines(raw, d / "config.json")
             with open(d / "positions.jsonl", "w") as f:
                 for ln in lines:
                     f.write(json.dumps(ln) + "\n")
-            chain = "bit-exact model chain (psdrx.hw tone + Gold models, psdrx solve)"
+            chain = ("bit-exact model chain (psdrx.hw tone + Gold models, psdrx run's statuses "
+                     "in numpy, psdrx solve)")
         (d / "samples.bin").unlink(missing_ok=True)
         (d / "beats.bin").unlink(missing_ok=True)
         res[rid] = {"chain": chain, "seconds": round(time.monotonic() - t0, 1)}
@@ -160,7 +180,9 @@ def live(site, out, slowdown, duration):
     site.save(sp)
     env = dict(os.environ)
     svc = subprocess.Popen([sys.executable, "-m", "psdrx_site", "serve", "--site", str(sp),
-                            "--broker", b.url("site"), "--record-tracks",
+                            "--broker", b.url("site"),
+                            # a track is lost after 50 ms of simulated time (5 Gold periods)
+                            "--lost-ms", str(50.0 * slowdown), "--record-tracks",
                             str(out / "tracks.jsonl"), "--state-out", str(out / "state.json")],
                            stdout=subprocess.PIPE, text=True, env=env)
     url = json.loads(svc.stdout.readline())["http"]
@@ -187,8 +209,10 @@ def live(site, out, slowdown, duration):
             if down:
                 p = publisher.Publisher(b.url("rx"), rid)
                 down = False
-            # the receiver's clock runs at wall speed: t in the message = t_sim x slowdown
-            p.send(t * slowdown, [dict(e, t=t * slowdown) for e in ents])
+            # the receiver's clock runs at wall speed: t in the message = t_sim x slowdown;
+            # each entry's span (its tone window or Gold period) as psdrx run --mqtt adds it
+            p.send(t * slowdown, [dict(e, t=t * slowdown, span=SPAN_S[e["agent"]] * slowdown)
+                                  for e in ents])
         p.close()
 
     th = [threading.Thread(target=run, args=(rid,)) for rid in site.receivers]
@@ -247,18 +271,23 @@ def evaluate(site, out, agents, duration, slowdown, events, t0, chains, report_p
         prev = None
         jumps = []
         for ts, _, rid, t_rx, zx, zy, tts, x, y in r:
+            # t_rx: the time the measurement stands for (receiver clock: the middle of its
+            # window or period); the track after the update stands for tts (service clock),
+            # later than ts when the measurement was a past one
             t_sim = t_rx / slowdown
             tx, ty = truth_xy(agents, duration, a, t_sim)
-            errs.append(math.hypot(x - tx, y - ty))
+            t_trk = t_rx + tts - ts
+            kx, ky = truth_xy(agents, duration, a, t_trk / slowdown)
+            errs.append(math.hypot(x - kx, y - ky))
             merr.append(math.hypot(zx - tx, zy - ty))
             per_rx_err.setdefault(rid, []).append(math.hypot(zx - tx, zy - ty))
             if prev is not None and prev[0] != rid:
                 # handover: the update from a receiver other than the last one; the jump is
                 # the change of the track beyond the motion expected in between
                 ptx, pty = truth_xy(agents, duration, a, prev[3] / slowdown)
-                jump = math.hypot((x - prev[1]) - (tx - ptx), (y - prev[2]) - (ty - pty))
+                jump = math.hypot((x - prev[1]) - (kx - ptx), (y - prev[2]) - (ky - pty))
                 jumps.append(jump)
-            prev = (rid, x, y, t_rx)
+            prev = (rid, x, y, t_trk)
         err = np.array(errs[20:] if len(errs) > 40 else errs)
         rows.append((a, len(r), float(np.sqrt((err ** 2).mean())),
                      float(np.sqrt((np.array(merr) ** 2).mean()))))
@@ -277,8 +306,9 @@ def evaluate(site, out, agents, duration, slowdown, events, t0, chains, report_p
     L = ["# Site demo (`make demo-site`)", "",
          f"Four receivers at {layout.HEIGHT_MM / 1000:g} m over a 4 x 4 m floor, footprints "
          f"+-{layout.HALF_FOOTPRINT_MM:g} mm overlapping by 300 mm; four agents crossing from "
-         f"one footprint into the next over {duration:g} s of simulated time (tones at 40, 80 and "
-         "60 kHz, Gold n = 9 code 7 10 dB weaker); one Mosquitto broker on 127.0.0.1 with a password "
+         f"one footprint into the next over {duration:g} s of simulated time (two tone agents "
+         "sharing 100 kHz in cells no receiver sees together, noise reference 150 kHz: the Gold "
+         "carrier's harmonics; two Gold n = 9 codes, 7 and 200); one Mosquitto broker on 127.0.0.1 with a password "
          "file and no anonymous clients; `psdrx-site serve` fusing; the result sets replayed "
          f"onto the broker {slowdown:g} x slower than simulated time (wall {duration * slowdown:g} s).",
          "", "## How each receiver was measured", "",
@@ -296,8 +326,9 @@ def evaluate(site, out, agents, duration, slowdown, events, t0, chains, report_p
         j, nj = handover.get(a, (None, 0))
         L.append(f"| {a} {names[a]} | {n} | {rm:.2f} | {mm:.2f} | "
                  f"{'-' if j is None else f'{j:.2f}'} ({nj}) |")
-    L += ["", "RMSE: world distance of the track (after each update) and of each measurement "
-          "to the simulated path at the measurement's time, first 20 updates of each track left "
+    L += ["", "RMSE: world distance of each measurement to the simulated path at the time it "
+          "stands for (the middle of its tone window or Gold period: `span`), and of the track "
+          "after each update at the track's time, first 20 updates of each track left "
           "out (filter start). Handover jump: change of the track at an update from a different "
           "receiver than the previous one, minus the motion on the simulated path in between.",
           "", "Measurement RMSE per receiver (all agents): " +

@@ -17,7 +17,9 @@ kHz); the four tones alone; the four codes alone (three seeds: the codes' relati
 are random) and each code alone; one strong tone and one
 strong code (the cross-kind leakage in each direction); the codes with one tone on the Gold
 carrier's second harmonic (100 kHz, noise reference on its third, 150 kHz: both orthogonal to
-one chip of the BPSK carrier, where its spectrum has nulls).
+one chip of the BPSK carrier, where its spectrum has nulls); a tone on the third harmonic
+without a noise reference (two seeds, and the code alone with the second); two tones on the
+two harmonics without a noise reference.
 
 Writes JSON (--out) and a Markdown table next to it.
 """
@@ -80,7 +82,7 @@ def _noise_sigma():
     return sc.noise_sigma(s)
 
 
-def case(which, tones_hz=TONES_HZ, noise_hz=NOISE_HZ, duration_s=0.4, seed=1):
+def case(which, tones_hz=TONES_HZ, noise_hz=NOISE_HZ, duration_s=0.4, seed=1, noise_band=True):
     """Agents `which` (indices into agents()) on one receiver: per agent its lines, the lines
     it lost (tone no_signal, Gold not detected), RMSE, CRLB and their ratio."""
     sel = [agents(tones_hz)[i] for i in which]
@@ -97,6 +99,7 @@ def case(which, tones_hz=TONES_HZ, noise_hz=NOISE_HZ, duration_s=0.4, seed=1):
     rec = sc.simulate(scen, duration_s=duration_s, seed=seed, truth_step=100)
     cfg = rtlchain.app_config(p)
     cfg["run"].update(design.run_coefs(run.tones, run.noise_hz))
+    cfg["run"]["noise_band"] = noise_band
     if any("gold_slot" in r for r in run.agents):
         cfg["run"]["gold_acq_shift"] = rtlchain.acq_shift_for(rec.adc)
     rx = scen.receiver
@@ -139,7 +142,8 @@ def case(which, tones_hz=TONES_HZ, noise_hz=NOISE_HZ, duration_s=0.4, seed=1):
         rows.append({"id": aid, "agent": d["agent"], "lines": d["lines"], "lost": d["lost"],
                      "rmse_mm": r if d["e"] else None, "crlb_mm": b if d["b"] else None,
                      "ratio": r / b if d["e"] and b > 0 else None})
-    return {"tones_hz": list(tones_hz), "noise_hz": noise_hz, "sigma_lsb": rec.sigma_lsb,
+    return {"tones_hz": list(tones_hz), "noise_hz": noise_hz if noise_band else None,
+            "sigma_lsb": rec.sigma_lsb,
             "clipped": int(rec.n_clipped.sum()), "agents": rows}
 
 
@@ -153,6 +157,12 @@ CASES = [
      dict(which=[0, 4, 5, 6, 7], tones_hz=(100e3, 50e3, 60e3, 80e3), noise_hz=150e3)),
     ("tone on 100 kHz (noise reference 150 kHz) + strong code #200",
      dict(which=[0, 5], tones_hz=(100e3, 50e3, 60e3, 80e3), noise_hz=150e3)),
+    *[(f"tone on 150 kHz (no noise reference) + strong code #200, seed {s}",
+       dict(which=[2, 5], tones_hz=(100e3, 50e3, 150e3, 80e3), noise_band=False, seed=s))
+      for s in (1, 2)],
+    ("code #200 alone, seed 2", dict(which=[5], seed=2)),
+    ("tones on 100 and 150 kHz (no noise reference) + strong code #200",
+     dict(which=[0, 2, 5], tones_hz=(100e3, 50e3, 150e3, 80e3), noise_band=False)),
 ]
 
 
