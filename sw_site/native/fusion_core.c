@@ -767,6 +767,8 @@ int fc_mqtt_start(fc *f, const char *host, int port, const char *user, const cha
         snprintf(err, errlen, "MQTT: %s", mosquitto_strerror(rc));
         goto fail;
     }
+    /* the tracks go out as the sets come in: no Nagle delay on the service's own messages */
+    mosquitto_int_option(f->mosq, MOSQ_OPT_TCP_NODELAY, 1);
     mosquitto_message_callback_set(f->mosq, on_message);
     mosquitto_connect_callback_set(f->mosq, on_connect);
     mosquitto_subscribe_callback_set(f->mosq, on_subscribe);

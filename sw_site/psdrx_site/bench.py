@@ -87,7 +87,8 @@ def publisher_proc(port, rids, site_json, rate, seconds, agents, q, nice=0):
         pre[rid] = variants
         pubs[rid] = subprocess.Popen(
             ["mosquitto_pub", "-h", "127.0.0.1", "-p", str(port), "-u", "rx", "-P", USERS["rx"],
-             "-q", "0", "-t", f"psdrx/{rid}/positions", "-l", "-i", f"bench-{rid}"],
+             "-q", "0", "-t", f"psdrx/{rid}/positions", "-l", "-i", f"bench-{rid}",
+             "--nodelay"],                   # as psdrx run --mqtt (MOSQ_OPT_TCP_NODELAY)
             stdin=subprocess.PIPE)
     time.sleep(0.5)
     period = 1.0 / rate

@@ -77,6 +77,9 @@ class Broker:
                     f"password_file {pw}\n"
                     + (f"cafile {tls['cafile']}\ncertfile {tls['certfile']}\n"
                        f"keyfile {tls['keyfile']}\n" if tls else "") +
+                    # a set is worth most when it arrives at once: no Nagle delay towards
+                    # the subscribers (Mosquitto >= 2.0)
+                    "set_tcp_nodelay true\n"
                     "persistence false\n"
                     "max_queued_messages 10000\n"
                     "log_dest stderr\n"
