@@ -25,7 +25,7 @@ from typing import Sequence
 import numpy as np
 
 from .hw.tone import ToneHwParams, coef_writes
-from .plan import BW_HZ, FS_HZ, NOISE_HZ, TONES_HZ
+from .plan import BW_HZ, FS_HZ, NOISE_HZ, SAMPLES_PER_CHIP, TONES_HZ
 
 
 # --------------------------------------------------------------------------- coefficients
@@ -281,13 +281,12 @@ def gold_leak(run: dict, n_sets: int = 40, ppms: Sequence[float] = (-60.0, 60.0)
 
     agents = run.get("agents", [])
     gold = {a["gold_slot"]: a["gold_code"] for a in agents if "gold_slot" in a}
-    nb = len(run["tone_coefs"]) - (1 if run.get("noise_band", True) else 0)
-    nb = max(nb, max((a["band"] + 1 for a in agents if "band" in a), default=0))
-    nb = len(run["tone_leak"][0]) if run.get("tone_leak") else nb
+    # the tone bands: tone_leak's columns, else the bank's words less the reference band's
+    nb = len(run["tone_leak"][0]) if run.get("tone_leak") else len(run["tone_coefs"]) - 1
     n = int(run.get("gold_n", 10))
     if not gold:
         return []
-    period = ((1 << n) - 1) * 200
+    period = ((1 << n) - 1) * SAMPLES_PER_CHIP
     k = int(round(run["window_ms"] / run["hop_ms"]))
     hop = int(round(run["hop_ms"] * 1e-3 * FS_HZ))
     n_samples = max((n_sets + k) * hop, 3 * period) + period

@@ -254,8 +254,8 @@ unsigned psdrx_gold_tone_overlap(const psdrx_run_config *r, const psdrx_pl_caps 
             continue;
         double f = psdrx_band_centre_hz(r, b, c);
         double k = floor(f / fc + 0.5);
-        if (isfinite(f) && k >= 2.0 && fabs(f - k * fc) <= 0.01 * fc)
-            continue;
+        if (!isfinite(f) || (k >= 2.0 && fabs(f - k * fc) <= 0.01 * fc))
+            continue; /* no words (the PL's kept, --no-configure): nothing to judge */
         n++;
         appendf(msg, msglen, &len, "%s%s %u (%.1f kHz)", n == 1 ? "" : ", ",
                 b == c->nbands ? "noise reference band" : "tone band", b, f / 1e3);

@@ -854,12 +854,11 @@ static void test_gold_tone_overlap(void **state)
     r.agent[1].kind = 0; /* tone agents only: nothing to check */
     assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, msg, sizeof msg), 0);
     r.agent[1].kind = 1;
-    r.n_coef_bands = 0; /* no words for the band: counted, its centre unknown */
-    assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, msg, sizeof msg), 1);
-    assert_non_null(strstr(msg, "tone band 0 (nan kHz)"));
     char tiny[8]; /* a short buffer is truncated, not overrun */
     assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, tiny, sizeof tiny), 1);
     assert_int_equal(strlen(tiny), 7);
+    r.n_coef_bands = 0; /* no words (the PL's kept): nothing to judge */
+    assert_int_equal(psdrx_gold_tone_overlap(&r, &caps, msg, sizeof msg), 0);
 }
 
 static void test_gold_motion(void **state)

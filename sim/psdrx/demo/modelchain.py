@@ -119,8 +119,11 @@ def tone_raw_status(beats, cfg, gold_lines=(), p=hw_tone.ToneHwParams()):
             b = a["band"]
             sig = sum(own[c][b] for c in range(4))
             fl = sum(noise_k[b] * own[c][p.nbands] for c in range(4)) if use_noise else 0.0
-            lk = sum(leak[b][sl] * m2 for sl, (tg, m2) in newest.items()
-                     if b < len(leak) and sl < len(leak[b]) and t_end - tg <= 2.0 * P)
+            lk = 0.0        # in slot order, as psdrx run adds it
+            for sl in sorted(newest):
+                tg, m2 = newest[sl]
+                if b < len(leak) and sl < len(leak[b]) and t_end - tg <= 2.0 * P:
+                    lk = lk + leak[b][sl] * m2
             bad = not sig > 0.0 or sig < thr * fl or sig <= lk
             out.append((t, a["id"], [math.sqrt(own[c][b]) if own[c][b] > 0 else 0.0
                                      for c in range(4)], "no_signal" if bad else None))

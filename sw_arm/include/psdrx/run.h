@@ -130,8 +130,9 @@ double psdrx_band_centre_hz(const psdrx_run_config *r, unsigned b, const psdrx_p
  * carrier, within 1 % of it: inside the carrier's BPSK spectrum a Gold agent's light biases
  * the band's powers far above the noise (docs/tone_path.md, "Tones beside Gold codes"). The
  * bands of the tone agents and, when it is used, the noise reference (index caps->nbands) are
- * checked, only when the config has both tone and Gold agents. Returns how many bands lie
- * off the harmonics; msg names them and the harmonics below the tone path's Nyquist limit. */
+ * checked (those with run.tone_coefs words), only when the config has both tone and Gold
+ * agents. Returns how many bands lie off the harmonics; msg names them and the harmonics
+ * below the tone path's Nyquist limit. */
 unsigned psdrx_gold_tone_overlap(const psdrx_run_config *r, const psdrx_pl_caps *caps,
                                  char *msg, size_t msglen);
 /* Returns PSDRX_DEV_OK when max_snapshots were read, stop was set (also when a signal ended
