@@ -201,6 +201,30 @@ static int get_band_array(ctx_t *c, yyjson_val *run, const char *key, const char
     return 0;
 }
 
+/* A matrix key (an array of rows of numbers): its rows and the first row's length (0 when
+ * not arrays) */
+static void matrix_dims(yyjson_val *m, size_t *rows, size_t *cols)
+{
+    *rows = yyjson_is_arr(m) ? yyjson_arr_size(m) : 0;
+    yyjson_val *r0 = *rows ? yyjson_arr_get(m, 0) : NULL;
+    *cols = yyjson_is_arr(r0) ? yyjson_arr_size(r0) : 0;
+}
+
+/* Row b of matrix key run.KEY into out[n]: -1 (failed) unless an array of n entries; an entry
+ * that is not a number reads as NaN, for the caller's range check to name */
+static int matrix_row(ctx_t *c, const char *key, yyjson_val *m, size_t b, size_t n,
+                      double *out)
+{
+    yyjson_val *row = yyjson_arr_get(m, b);
+    if (!yyjson_is_arr(row) || yyjson_arr_size(row) != n)
+        return fail(c, "\"run.%s\"[%zu] must be an array of %zu numbers", key, b, n);
+    for (size_t j = 0; j < n; j++) {
+        yyjson_val *v = yyjson_arr_get(row, j);
+        out[j] = yyjson_is_num(v) ? yyjson_get_num(v) : NAN;
+    }
+    return 0;
+}
+
 static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
 {
     static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
@@ -248,20 +272,17 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
     r->n_leak_bands = 0;
     yyjson_val *tl = yyjson_obj_get(run, "tone_leak");
     if (tl) {
-        size_t rows = yyjson_is_arr(tl) ? yyjson_arr_size(tl) : 0;
-        yyjson_val *r0 = rows ? yyjson_arr_get(tl, 0) : NULL;
-        size_t nl = yyjson_is_arr(r0) ? yyjson_arr_size(r0) : 0;
+        size_t rows, nl;
+        matrix_dims(tl, &rows, &nl);
         if (nl < 1 || nl > PSDRX_MAX_BANDS || rows != nl + 1)
             return fail(c, "key \"run.tone_leak\" must be an array of B + 1 rows (the tone "
                            "bands, then the noise-reference band) of B numbers, 1 <= B <= %d",
                         PSDRX_MAX_BANDS);
         for (size_t b = 0; b < rows; b++) {
-            yyjson_val *row = yyjson_arr_get(tl, b);
-            if (!yyjson_is_arr(row) || yyjson_arr_size(row) != nl)
-                return fail(c, "\"run.tone_leak\"[%zu] must be an array of %zu numbers", b, nl);
+            if (matrix_row(c, "tone_leak", tl, b, nl, r->tone_leak[b]))
+                return -1;
             for (size_t j = 0; j < nl; j++) {
-                yyjson_val *v = yyjson_arr_get(row, j);
-                double x = yyjson_is_num(v) ? yyjson_get_num(v) : NAN;
+                double x = r->tone_leak[b][j];
                 if (b == j && x != 1.0)
                     return fail(c, "\"run.tone_leak\"[%zu][%zu] must be 1 (a band's gain at its "
                                    "own tone)",
@@ -270,7 +291,6 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
                     return fail(c, "\"run.tone_leak\"[%zu][%zu] must be a number in 0 .. %g "
                                    "(a band's gain at another band's tone)",
                                 b, j, PSDRX_MAX_TONE_LEAK);
-                r->tone_leak[b][j] = x;
             }
         }
         r->n_leak_bands = (unsigned)nl;
@@ -280,25 +300,19 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
     r->n_gold_leak_bands = r->n_gold_leak_slots = 0;
     yyjson_val *gl = yyjson_obj_get(run, "gold_leak");
     if (gl) {
-        size_t rows = yyjson_is_arr(gl) ? yyjson_arr_size(gl) : 0;
-        yyjson_val *g0 = rows ? yyjson_arr_get(gl, 0) : NULL;
-        size_t ns = yyjson_is_arr(g0) ? yyjson_arr_size(g0) : 0;
+        size_t rows, ns;
+        matrix_dims(gl, &rows, &ns);
         if (rows < 1 || rows > PSDRX_MAX_BANDS || ns < 1 || ns > PSDRX_MAX_GOLD_SLOTS)
             return fail(c, "key \"run.gold_leak\" must be an array of B rows (the tone bands, "
                            "1 <= B <= %d) of S numbers (Gold slots, 1 <= S <= %d)",
                         PSDRX_MAX_BANDS, PSDRX_MAX_GOLD_SLOTS);
         for (size_t b = 0; b < rows; b++) {
-            yyjson_val *row = yyjson_arr_get(gl, b);
-            if (!yyjson_is_arr(row) || yyjson_arr_size(row) != ns)
-                return fail(c, "\"run.gold_leak\"[%zu] must be an array of %zu numbers", b, ns);
-            for (size_t s = 0; s < ns; s++) {
-                yyjson_val *v = yyjson_arr_get(row, s);
-                double x = yyjson_is_num(v) ? yyjson_get_num(v) : NAN;
-                if (!(x >= 0.0 && x <= PSDRX_MAX_GOLD_LEAK))
+            if (matrix_row(c, "gold_leak", gl, b, ns, r->gold_leak[b]))
+                return -1;
+            for (size_t j = 0; j < ns; j++)
+                if (!(r->gold_leak[b][j] >= 0.0 && r->gold_leak[b][j] <= PSDRX_MAX_GOLD_LEAK))
                     return fail(c, "\"run.gold_leak\"[%zu][%zu] must be a number in 0 .. %g", b,
-                                s, PSDRX_MAX_GOLD_LEAK);
-                r->gold_leak[b][s] = x;
-            }
+                                j, PSDRX_MAX_GOLD_LEAK);
         }
         r->n_gold_leak_bands = (unsigned)rows;
         r->n_gold_leak_slots = (unsigned)ns;
