@@ -259,6 +259,12 @@ def tone_delay(p: ToneHwParams, coefs: np.ndarray, tones_hz: Sequence[float],
 GOLD_LEAK_MARGIN = 2.0       # gold_leak: the largest leak seen, times this
 
 
+def has_tone_and_gold(agents) -> bool:
+    """A run.agents list with tone and Gold agents (the configs that need run.gold_leak)."""
+    return (isinstance(agents, (list, tuple)) and all(isinstance(x, dict) for x in agents)
+            and any("band" in x for x in agents) and any("gold_slot" in x for x in agents))
+
+
 def gold_leak(run: dict, n_sets: int = 40, ppms: Sequence[float] = (-60.0, 60.0),
               seed: int = 1) -> list:
     """run.gold_leak for a config's run section with tone and Gold agents: per tone band b
@@ -400,10 +406,7 @@ def main(argv=None):
         print(f"psdrx.design: {e}", file=sys.stderr)
         return 1
     cfg.setdefault("run", {}).update(run)
-    agents = cfg["run"].get("agents", [])
-    mixed = (isinstance(agents, list) and all(isinstance(x, dict) for x in agents)
-             and any("band" in x for x in agents) and any("gold_slot" in x for x in agents))
-    if mixed:       # tone and Gold agents: the codes' leakage into the bands
+    if has_tone_and_gold(cfg["run"].get("agents", [])):   # the codes' leakage into the bands
         try:
             cfg["run"]["gold_leak"] = gold_leak(cfg["run"])
         except (KeyError, TypeError, ValueError) as e:

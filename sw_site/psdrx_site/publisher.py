@@ -44,10 +44,6 @@ def to_receiver(recv, xw, yw, zw=0.0):
     return tuple(r[0][i] * d[0] + r[1][i] * d[1] + r[2][i] * d[2] for i in range(3))
 
 
-def in_footprint(poly, x, y):
-    return in_polygon(poly, x, y)
-
-
 def position_entry(t, agent, p, sigma):
     return {"t": t, "agent": agent, "x": p[0], "y": p[1], "z": p[2],
             "status": "ok", "cov": [sigma * sigma, 0.0, 0.0, sigma * sigma, 0.0, 0.0]}
@@ -59,7 +55,7 @@ def synthetic_sets(recv, paths, t, sigma, rng):
     out = []
     for a, f in paths.items():
         xw, yw = f(t)
-        if recv.footprint is not None and not in_footprint(recv.footprint, xw, yw):
+        if recv.footprint is not None and not in_polygon(recv.footprint, xw, yw):
             continue
         p = to_receiver(recv, xw, yw)
         p = (p[0] + rng.gauss(0, sigma), p[1] + rng.gauss(0, sigma), p[2])

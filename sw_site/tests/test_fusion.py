@@ -15,6 +15,7 @@ import pytest
 from psdrx_site import layout, poses, publisher, site as site_mod
 from psdrx_site.cfusion import CFusion
 from psdrx_site.fusion import Fusion
+from psdrx_site.site import in_polygon
 
 
 def msg(rid, session, n, t, positions, **extra):
@@ -90,7 +91,7 @@ def run_path(f, site, path, duration, rate, sigma, rng, bias=None, receivers=Non
         for rid, r in site.receivers.items():
             if receivers and rid not in receivers:
                 continue
-            if not publisher.in_footprint(r.footprint, xw, yw):
+            if not in_polygon(r.footprint, xw, yw):
                 continue
             bx, by = (bias or {}).get(rid, (0.0, 0.0))
             e = world_entry(r, 1, xw + bx, yw + by, t, sigma,

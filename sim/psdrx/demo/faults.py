@@ -260,9 +260,7 @@ def tone_band_snr(out_dir):
     out = {}
     for t, own in modelchain.tone_sets(modelchain.read_beats(out_dir / "beats.bin"), cfg, p):
         for a in agents:
-            b = a["band"]
-            F = sum(noise_k[b] * own[c][p.nbands] for c in range(4))
-            S = sum(own[c][b] for c in range(4))
+            S, F = modelchain.band_power(own, a["band"], noise_k, p.nbands)
             out[(a["id"], round(t, 9))] = (10 * np.log10(S / F) if S > 0 and F > 0 else
                                            (float("inf") if S > 0 else float("-inf")))
     return out

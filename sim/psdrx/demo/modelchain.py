@@ -72,20 +72,20 @@ def tone_sets(beats, cfg, p=hw_tone.ToneHwParams()):
 
 def tone_raw(beats, cfg, p=hw_tone.ToneHwParams()):
     """Model of the tone sets the application reads: list of (t, agent id, v (4,))."""
-    agents = [a for a in cfg["run"]["agents"] if "band" in a]
-    if not agents:
-        return []
-    out = []
-    for t, own in tone_sets(beats, cfg, p):
-        for a in agents:
-            b = a["band"]
-            out.append((t, a["id"], [math.sqrt(own[c][b]) if own[c][b] > 0 else 0.0
-                                     for c in range(4)]))
-    return out
+    return [(t, aid, v) for t, aid, v, _ in tone_raw_status(beats, cfg, (), p)]
+
+
+def band_power(own, b, noise_k, nbands, use_noise=True):
+    """(S, F) of band b in one unmixed tone set (tone_sets' own): its power sum_c S_b,c and
+    its noise floor sum_c noise_k[b] n_c (0 without the noise reference), the two sums
+    `psdrx run`'s no_signal test compares."""
+    S = sum(own[c][b] for c in range(4))
+    F = sum(noise_k[b] * own[c][nbands] for c in range(4)) if use_noise else 0.0
+    return S, F
 
 
 def tone_raw_status(beats, cfg, gold_lines=(), p=hw_tone.ToneHwParams()):
-    """tone_raw with the status `psdrx run` gives each line: list of (t, agent id, v (4,),
+    """The tone sets the application reads with the status `psdrx run` gives each line: list of (t, agent id, v (4,),
     status), status "no_signal" when the band's unmixed power sum_c S_b,c is not positive,
     below run.min_snr_db over its noise floor sum_c noise_k[b] n_c, or within the leakage of
     the Gold codes (run.gold_leak[b][s] times sum_c MAG_c^2 of slot s's newest detected
@@ -117,8 +117,7 @@ def tone_raw_status(beats, cfg, gold_lines=(), p=hw_tone.ToneHwParams()):
             i += 1
         for a in agents:
             b = a["band"]
-            sig = sum(own[c][b] for c in range(4))
-            fl = sum(noise_k[b] * own[c][p.nbands] for c in range(4)) if use_noise else 0.0
+            sig, fl = band_power(own, b, noise_k, p.nbands, use_noise)
             lk = 0.0        # in slot order, as psdrx run adds it
             for sl in sorted(newest):
                 tg, m2 = newest[sl]

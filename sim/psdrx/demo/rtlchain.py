@@ -77,8 +77,7 @@ def write_inputs(preset, out, seed):
         cfg["run"]["gold_acq_shift"] = acq_shift_for(rec.adc)
     cfg["run"].update(design.run_coefs(r.tones, r.noise_hz))
     cfg["run"]["noise_band"] = preset.extra.get("noise_band", True)
-    if (any("band" in a for a in r.agents) and any("gold_slot" in a for a in r.agents)
-            and preset.extra.get("gold_leak", True)):
+    if design.has_tone_and_gold(r.agents) and preset.extra.get("gold_leak", True):
         cfg["run"]["gold_leak"] = design.gold_leak(cfg["run"])
     (out / "config.json").write_text(json.dumps(cfg, indent=2) + "\n")
     return rec
