@@ -45,6 +45,7 @@ module psdrx_gold_frontend #
     input  wire [16*NCH-1:0]      s_axis_tdata,
     input  wire                   s_axis_tvalid,
     output wire                   s_axis_tready,
+    output wire                   s_axis_hc_last,   // the beat offered now ends a half chip
 
     /*
      * Window I/Q words (HW + 1 bits per channel and component), one per half chip
@@ -139,6 +140,8 @@ wire step_last = busy_reg && (ch_reg == CH_LAST);
 // accept only while no half-chip word is waiting (the pipeline holds < SPH samples)
 assign s_axis_tready = !out_valid_reg && (!busy_reg || step_last);
 wire accept = s_axis_tvalid && s_axis_tready;
+wire hc_last = (phase_reg == PH_MID) || (phase_reg == PH_LAST);
+assign s_axis_hc_last = hc_last;
 
 assign m_w_data = out_w_reg;
 assign m_w_sum = {out_sum_q_reg, out_sum_i_reg};
@@ -151,7 +154,7 @@ always @(posedge clk) begin
     if (accept) begin
         beat_reg <= s_axis_tdata;
         phase_reg <= (phase_reg == PH_LAST) ? {PH_W{1'b0}} : phase_reg + 1'b1;
-        b_last_reg <= (phase_reg == PH_MID) || (phase_reg == PH_LAST);
+        b_last_reg <= hc_last;
         b_dcend_reg <= &dc_cnt_reg;
         b_cos_reg <= lo_rom[phase_cos];
         b_sin_reg <= lo_rom[phase_reg];

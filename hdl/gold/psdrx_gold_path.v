@@ -50,6 +50,9 @@ module psdrx_gold_path #
     input  wire [31:0]                cfg_detect_thresholds,   // {pm u12.4, ps u12.4}
     input  wire                       cfg_apply,
     output wire                       cfg_pending,
+    // half-chip grid target (GOLD_GRID): at the end of every period the path drops
+    // (target - grid) mod SPH input samples; target >= SPH drops nothing (cfg error)
+    input  wire [15:0]                cfg_grid_target,
 
     /*
      * Results: one word per cycle (m_res_valid) for a snapshot memory, word m_res_idx
@@ -100,12 +103,15 @@ wire [2*SW-1:0] fe_sum;
 wire [1:0] fe_flags;
 wire fe_valid;
 wire fe_ready;
+// the grid's gate in front of the front end (below): dropped samples are taken, not passed
+wire fe_in_valid, fe_in_ready, fe_in_hc_last;
 
 psdrx_gold_frontend #(
     .NCH(NCH), .SPH(SPH), .DC_LOG2(DC_LOG2), .FE_SHIFT(FE_SHIFT), .HW(HW)
 ) frontend_inst (
     .clk(clk), .rst(rst),
-    .s_axis_tdata(s_axis_tdata), .s_axis_tvalid(s_axis_tvalid), .s_axis_tready(s_axis_tready),
+    .s_axis_tdata(s_axis_tdata), .s_axis_tvalid(fe_in_valid), .s_axis_tready(fe_in_ready),
+    .s_axis_hc_last(fe_in_hc_last),
     .m_w_data(fe_data), .m_w_sum(fe_sum), .m_w_flags(fe_flags), .m_w_valid(fe_valid),
     .m_w_ready(fe_ready)
 );
@@ -308,14 +314,66 @@ always @(posedge clk) begin
     end
 end
 
-assign stat_flags = {3'b000, cfg_err_reg, sticky_reg};
+/*
+ * Half-chip grid: a period ends when the front end takes the last sample of a half chip
+ * while the engine, done with the half chip before (a half chip lasts more than a lane
+ * update), stands at the period's last one; the next (target - grid) mod SPH samples are
+ * then dropped and the grid is target.  The grid of a period goes to INFO.GRID.
+ */
+localparam GW = $clog2(SPH + 1);
+reg [GW-1:0] g_grid_reg, g_prev_reg, g_drop_reg;
+reg g_drop_q_reg, g_err_reg;
+// registered inputs of the period end (hc_reg and the target change thousands of cycles
+// before it): the engine at the period's last half chip; the drop (target - grid) mod SPH
+// with the target it was computed from
+reg g_last_hc_reg, g_tgt_ok_reg, g_k_ok_reg;
+reg [GW-1:0] g_tgt_reg, g_k_tgt_reg, g_k_reg;
+assign fe_in_valid = s_axis_tvalid && !g_drop_q_reg;
+assign s_axis_tready = g_drop_q_reg || fe_in_ready;
+wire g_per_end = fe_in_valid && fe_in_ready && fe_in_hc_last && g_last_hc_reg;
+wire [GW:0] g_diff = {1'b0, g_tgt_reg} - {1'b0, g_grid_reg};
+always @(posedge clk) begin
+    g_last_hc_reg <= have_cfg_reg && (hc_reg == {cur_len[NMAX-1:0], 1'b0} - 1'b1);
+    g_tgt_ok_reg <= ({16'd0, cfg_grid_target} < SPH);
+    g_tgt_reg <= cfg_grid_target[GW-1:0];
+    g_k_reg <= g_diff[GW] ? g_diff[GW-1:0] + SPH[GW-1:0] : g_diff[GW-1:0];
+    g_k_tgt_reg <= g_tgt_reg;
+    g_k_ok_reg <= g_tgt_ok_reg;
+    if (g_drop_q_reg && s_axis_tvalid) begin
+        g_drop_reg <= g_drop_reg - 1'b1;
+        g_drop_q_reg <= (g_drop_reg != 1);
+    end
+    if (g_per_end) begin
+        g_prev_reg <= g_grid_reg;
+        if (g_k_ok_reg) begin
+            g_drop_reg <= g_k_reg;
+            g_drop_q_reg <= (g_k_reg != 0);
+            g_grid_reg <= g_k_tgt_reg;
+        end else begin
+            g_err_reg <= 1'b1;
+        end
+    end
+    if (stat_clear) begin
+        g_err_reg <= 1'b0;
+    end
+    if (rst) begin
+        g_grid_reg <= 0;
+        g_prev_reg <= 0;
+        g_drop_reg <= 0;
+        g_drop_q_reg <= 1'b0;
+        g_err_reg <= 1'b0;
+        g_last_hc_reg <= 1'b0;
+    end
+end
+
+assign stat_flags = {3'b000, cfg_err_reg | g_err_reg, sticky_reg};
 
 /*
  * Slots
  */
 wire [NSLOTS-1:0] pk_done, pk2_done;
 wire [(NMAX+1)*NSLOTS-1:0] pk_lag;
-wire [36*NSLOTS-1:0] pk_peak, pk_second;
+wire [36*NSLOTS-1:0] pk_peak, pk_second, pk_nb_even, pk_nb_odd;
 wire [SUMW*NSLOTS-1:0] pk_sum;
 wire [2*EW*NCH*NSLOTS-1:0] el_acc;
 wire [11*NSLOTS-1:0] cur_index;
@@ -403,6 +461,8 @@ generate
             .pk_sum(pk_sum[SUMW*g +: SUMW]),
             .pk2_done(pk2_done[g]),
             .pk_second(pk_second[36*g +: 36]),
+            .pk_nb_even(pk_nb_even[36*g +: 36]),
+            .pk_nb_odd(pk_nb_odd[36*g +: 36]),
             .el_start(el_start_reg),
             .el_valid(el_valid_reg),
             .el_half(el_half_o_reg),
@@ -429,6 +489,9 @@ reg [31:0] snap_thr_reg;
 reg [NSLOTS-1:0] snap_en_reg;
 reg [11*NSLOTS-1:0] snap_code_reg;
 reg [7:0] snap_flags_reg;
+reg [GW-1:0] snap_grid_reg;
+// only slot 0's neighbour powers are published (TRACK_EVEN / TRACK_ODD)
+wire unused_track = &{1'b0, pk_nb_even, pk_nb_odd};
 reg [NMAX:0] snap_len_reg;
 
 reg [SIW-1:0] ps_reg;          // slot
@@ -554,7 +617,8 @@ always @(posedge clk) begin
         snap_thr_reg <= cur_thr_reg;
         snap_en_reg <= cur_en_reg;
         snap_code_reg <= cur_index;
-        snap_flags_reg <= {3'b000, cfg_err_reg, sticky_reg};
+        snap_flags_reg <= {3'b000, cfg_err_reg | g_err_reg, sticky_reg};
+        snap_grid_reg <= g_prev_reg;
         p_state_reg <= P_PEAK;
     end
 
@@ -742,12 +806,21 @@ always @(posedge clk) begin
             end
         end
         P_FIN: begin
-            // INFO, then SEQ (the number of periods published) as the last word
+            // slot 0's TRACK_EVEN, TRACK_ODD, INFO, then SEQ (the number of periods
+            // published) as the last word
             m_valid_reg <= 1'b1;
             if (sub_reg == 2'd0) begin
-                m_idx_reg <= 8'd1;
-                m_data_reg <= {16'd0, snap_flags_reg, 4'd0, snap_n_reg};
+                m_idx_reg <= 8'd2;
+                m_data_reg <= pk_nb_even[35:4];   // TRACK_EVEN
                 sub_reg <= 2'd1;
+            end else if (sub_reg == 2'd1) begin
+                m_idx_reg <= 8'd3;
+                m_data_reg <= pk_nb_odd[35:4];    // TRACK_ODD
+                sub_reg <= 2'd2;
+            end else if (sub_reg == 2'd2) begin
+                m_idx_reg <= 8'd1;
+                m_data_reg <= {{(16-GW){1'b0}}, snap_grid_reg, snap_flags_reg, 4'd0, snap_n_reg};
+                sub_reg <= 2'd3;
             end else begin
                 m_idx_reg <= 8'd0;
                 m_data_reg <= seq_cnt_reg + 1'b1;

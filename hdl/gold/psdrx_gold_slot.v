@@ -18,7 +18,8 @@
  *    parity's lags (2 per cycle) into the first-argmax tracker (tau1, M1) and the sum.
  *  - peak, pass 2: the write port reads first, so the next period's fresh writes (m = 0)
  *    return every lag's final value once more; their powers, with the lags within +-2 half
- *    chips of tau1 masked, give the exact second peak S.
+ *    chips of tau1 masked, give the exact second peak S, and the masked neighbours
+ *    tau1 -+ 1 give their powers by lane (the grid tracking loop's discriminator).
  *  - electrode correlators: per channel I/Q at the peak lag over the stored windows of the
  *    peak's parity, 4 multiply-adds (one DSP48E1 each) for the 8 accumulators
  *    (two-register rings).
@@ -83,6 +84,12 @@ module psdrx_gold_slot #
     output wire [36+NMAX:0]       pk_sum,
     output wire                   pk2_done,
     output wire [35:0]            pk_second,
+    // the powers of the peak's neighbours tau1 -+ 1 read in pass 2 (valid with pk2_done),
+    // by the parity of their chip lag l: pk_nb_even the even l, pk_nb_odd the odd l (the
+    // two neighbours' chip lags are consecutive, one of each parity; at tau1 = 0 and 2N - 1,
+    // where they are N - 1 and 0, both even: pk_nb_even holds lag N - 1's, pk_nb_odd 0)
+    output wire [35:0]            pk_nb_even,
+    output wire [35:0]            pk_nb_odd,
 
     /*
      * Electrode pass: el_start once, then el_valid for half el_half = 0, 1 of the windows
@@ -331,6 +338,7 @@ reg [NMAX-1:0] d_u_reg, d_v_reg;
 reg [2*36-1:0] pw_reg;
 reg e_valid_reg, e_p2_reg, e_p2last_reg, e_first_reg, e_last_reg, e_phase_reg;
 reg e_mska_reg, e_mskb_reg;
+reg e_nba_reg, e_nbb_reg, e_clr_reg;
 reg [QW-1:0] e_q_reg;
 reg [NMAX-1:0] e_u_reg, e_v_reg;
 
@@ -347,6 +355,11 @@ wire z_hit_c = (d_q_reg == zl_reg[NMAX-1:1]);
 wire z_hit_p = z_en_p && (d_q_reg == zl_p_reg[NMAX-1:1]);
 wire z_mska = (z_hit_m && !zl_m_reg[0]) || (z_hit_c && !zl_reg[0]) || (z_hit_p && !zl_p_reg[0]);
 wire z_mskb = (z_hit_m && zl_m_reg[0]) || (z_hit_c && zl_reg[0]) || (z_hit_p && zl_p_reg[0]);
+// the peak's neighbours tau1 -+ 1 are the masked lags of the other parity (l1 - 1 and l1
+// for phi1 = 0, l1 and l1 + 1 for phi1 = 1), one in each lane of their word
+wire z_other = d_valid_reg && d_p2_reg && !z_same;
+wire z_nb_a = z_other && z_mska;
+wire z_nb_b = z_other && z_mskb;
 
 // P = I^2 + Q^2 as multiply, then multiply-add (the add fits the DSP48 post-adder)
 wire [2*36-1:0] qsq;
@@ -385,6 +398,9 @@ always @(posedge clk) begin
     e_v_reg <= d_v_reg;
     e_mska_reg <= d_p2_reg && z_mska;
     e_mskb_reg <= d_p2_reg && z_mskb;
+    e_nba_reg <= z_nb_a;
+    e_nbb_reg <= z_nb_b;
+    e_clr_reg <= d_valid_reg && d_p2_reg && d_first_reg && !d_phase_reg;
     if (rst) begin
         d_valid_reg <= 1'b0;
         e_valid_reg <= 1'b0;
@@ -399,6 +415,7 @@ reg f_valid_reg, f_p2_reg, f_p2last_reg, f_first_reg, f_last_reg, f_phase_reg;
 reg [QW-1:0] f_q_reg;
 reg [NMAX-1:0] f_u_reg, f_v_reg;
 reg [35:0] f_a_reg, f_b_reg;
+reg [35:0] nb_even_reg, nb_odd_reg;
 reg [SUMW-1:0] sum_reg;
 reg g_valid_reg, g_p2_reg, g_p2last_reg, g_first_reg, g_last_reg, g_phase_reg, g_gi_reg;
 reg [QW-1:0] g_q_reg;
@@ -416,6 +433,17 @@ always @(posedge clk) begin
     f_u_reg <= e_u_reg;
     f_v_reg <= e_v_reg;
     f_a_reg <= e_mska_reg ? 36'd0 : pw_reg[0 +: 36];
+    // pass 2's first word clears them; a neighbour in lane a (even l) / b (odd l) loads
+    if (e_clr_reg) begin
+        nb_even_reg <= 36'd0;
+        nb_odd_reg <= 36'd0;
+    end
+    if (e_nba_reg) begin
+        nb_even_reg <= pw_reg[0 +: 36];
+    end
+    if (e_nbb_reg) begin
+        nb_odd_reg <= pw_reg[36 +: 36];
+    end
     f_b_reg <= e_mskb_reg ? 36'd0 : pw_reg[36 +: 36];
     if (e_valid_reg && !e_p2_reg) begin
         sum_reg <= ((e_first_reg && !e_phase_reg) ? {SUMW{1'b0}} : sum_reg) +
@@ -517,6 +545,8 @@ assign pk_peak = m1_reg;
 assign pk_sum = sum_reg;
 assign pk2_done = done2_reg;
 assign pk_second = s_reg;
+assign pk_nb_even = nb_even_reg;
+assign pk_nb_odd = nb_odd_reg;
 
 /*
  * Electrode pass: 2 NCH accumulators (NCH/2 channels x I/Q per half word) on NCH adders;

@@ -172,6 +172,7 @@ wire        tone_coef_data_data_swmod, tone_commit_commit;
 wire [3:0]  gold_cfg_n, gold_cfg_slot_en, gold_cfg_acq_shift;
 wire [15:0] gold_thresh_peak2, gold_thresh_mean;
 wire        gold_apply_apply;
+wire [15:0] gold_grid_target;
 wire [43:0] gold_code_index;
 wire [31:0] replay_data_lo_data, replay_data_hi_data;
 wire [31:0] tsrc_value_lo_value, tsrc_value_hi_value;
@@ -288,6 +289,7 @@ psdrx_ctrl ctrl_inst (
     .gold_thresh_peak2(gold_thresh_peak2),
     .gold_thresh_mean(gold_thresh_mean),
     .gold_apply_apply(gold_apply_apply),
+    .gold_grid_target(gold_grid_target),
     .gold_code_index(gold_code_index),
     .tsrc_ctrl_mode(tsrc_mode),
     .tsrc_rate_cycles(tsrc_rate),
@@ -456,6 +458,7 @@ gold_inst (
     .cfg_detect_thresholds({gold_thresh_mean, gold_thresh_peak2}),
     .cfg_apply(gold_apply_apply),
     .cfg_pending(gold_cfg_pending),
+    .cfg_grid_target(gold_grid_target),
     .m_res_valid(gold_res_valid),
     .m_res_idx(gold_res_idx),
     .m_res_data(gold_res_data),

@@ -192,6 +192,10 @@ GOLD_APPLY = 0x0208
 GOLD_APPLY_APPLY_SHIFT = 0
 GOLD_APPLY_APPLY_WIDTH = 1
 GOLD_APPLY_APPLY_MASK = 0x00000001
+GOLD_GRID = 0x020C
+GOLD_GRID_TARGET_SHIFT = 0
+GOLD_GRID_TARGET_WIDTH = 16
+GOLD_GRID_TARGET_MASK = 0x0000FFFF
 GOLD_CODE = 0x0210
 GOLD_CODE_COUNT = 4
 GOLD_CODE_STRIDE = 0x4
@@ -257,6 +261,17 @@ GOLD_RES_INFO_N_MASK = 0x0000000F
 GOLD_RES_INFO_FLAGS_SHIFT = 8
 GOLD_RES_INFO_FLAGS_WIDTH = 8
 GOLD_RES_INFO_FLAGS_MASK = 0x0000FF00
+GOLD_RES_INFO_GRID_SHIFT = 16
+GOLD_RES_INFO_GRID_WIDTH = 16
+GOLD_RES_INFO_GRID_MASK = 0xFFFF0000
+GOLD_RES_TRACK_EVEN = 0x2008
+GOLD_RES_TRACK_EVEN_POWER_SHIFT = 0
+GOLD_RES_TRACK_EVEN_POWER_WIDTH = 32
+GOLD_RES_TRACK_EVEN_POWER_MASK = 0xFFFFFFFF
+GOLD_RES_TRACK_ODD = 0x200C
+GOLD_RES_TRACK_ODD_POWER_SHIFT = 0
+GOLD_RES_TRACK_ODD_POWER_WIDTH = 32
+GOLD_RES_TRACK_ODD_POWER_MASK = 0xFFFFFFFF
 GOLD_RES_SLOT_MAG_LO = 0x2100
 GOLD_RES_SLOT_MAG_LO_COUNT = 4
 GOLD_RES_SLOT_MAG_LO_STRIDE = 0x40
@@ -335,7 +350,7 @@ GOLD_RES_SIZE = 0x200
 
 REGISTERS = {
     'MAGIC': dict(addr=0x0000, dims=[], ext=None, reset=0x50534452, fields=[dict(name='VALUE', lsb=0, width=32, kind='const', access='R', reset=1347634258, hwset=False, swmod=False)]),
-    'VERSION': dict(addr=0x0004, dims=[], ext=None, reset=0x00010003, fields=[dict(name='MINOR', lsb=0, width=16, kind='const', access='R', reset=3, hwset=False, swmod=False), dict(name='MAJOR', lsb=16, width=16, kind='const', access='R', reset=1, hwset=False, swmod=False)]),
+    'VERSION': dict(addr=0x0004, dims=[], ext=None, reset=0x00010004, fields=[dict(name='MINOR', lsb=0, width=16, kind='const', access='R', reset=4, hwset=False, swmod=False), dict(name='MAJOR', lsb=16, width=16, kind='const', access='R', reset=1, hwset=False, swmod=False)]),
     'SCRATCH': dict(addr=0x0008, dims=[], ext=None, reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'CAPS0': dict(addr=0x000C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='NCH', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NBANDS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='NSLOTS', lsb=16, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='ADC_BITS', lsb=24, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'CAPS1': dict(addr=0x0010, dims=[], ext=None, reset=0x00000000, fields=[dict(name='SUMSQ_BITS', lsb=0, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='COEF_BITS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GOLD_MAG_BITS', lsb=16, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='REPLAY_LOG2', lsb=24, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
@@ -356,6 +371,7 @@ REGISTERS = {
     'GOLD_CFG': dict(addr=0x0200, dims=[], ext=None, reset=0x0008000A, fields=[dict(name='N', lsb=0, width=4, kind='store', access='RW', reset=10, hwset=False, swmod=False), dict(name='SLOT_EN', lsb=8, width=4, kind='store', access='RW', reset=0, hwset=False, swmod=False), dict(name='ACQ_SHIFT', lsb=16, width=4, kind='store', access='RW', reset=8, hwset=False, swmod=False)]),
     'GOLD_THRESH': dict(addr=0x0204, dims=[], ext=None, reset=0x01000020, fields=[dict(name='PEAK2', lsb=0, width=16, kind='store', access='RW', reset=32, hwset=False, swmod=False), dict(name='MEAN', lsb=16, width=16, kind='store', access='RW', reset=256, hwset=False, swmod=False)]),
     'GOLD_APPLY': dict(addr=0x0208, dims=[], ext=None, reset=0x00000000, fields=[dict(name='APPLY', lsb=0, width=1, kind='store', access='W1P', reset=0, hwset=False, swmod=False)]),
+    'GOLD_GRID': dict(addr=0x020C, dims=[], ext=None, reset=0x00000000, fields=[dict(name='TARGET', lsb=0, width=16, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'GOLD_CODE': dict(addr=0x0210, dims=[(4, 4)], ext=None, reset=0x00000000, fields=[dict(name='INDEX', lsb=0, width=11, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'TSRC_CTRL': dict(addr=0x0300, dims=[], ext=None, reset=0x00000000, fields=[dict(name='MODE', lsb=0, width=3, kind='store', access='RW', reset=0, hwset=False, swmod=False)]),
     'TSRC_RATE': dict(addr=0x0304, dims=[], ext=None, reset=0x0000000A, fields=[dict(name='CYCLES', lsb=0, width=16, kind='store', access='RW', reset=10, hwset=False, swmod=False)]),
@@ -369,7 +385,9 @@ REGISTERS = {
     'TONE_RES_SUMSQ_LO': dict(addr=0x1100, dims=[(20, 8)], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'TONE_RES_SUMSQ_HI': dict(addr=0x1104, dims=[(20, 8)], ext='TONE_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SEQ': dict(addr=0x2000, dims=[], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='SEQ', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
-    'GOLD_RES_INFO': dict(addr=0x2004, dims=[], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='N', lsb=0, width=4, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='FLAGS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_INFO': dict(addr=0x2004, dims=[], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='N', lsb=0, width=4, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='FLAGS', lsb=8, width=8, kind='hwin', access='R', reset=0, hwset=False, swmod=False), dict(name='GRID', lsb=16, width=16, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_TRACK_EVEN': dict(addr=0x2008, dims=[], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='POWER', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
+    'GOLD_RES_TRACK_ODD': dict(addr=0x200C, dims=[], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='POWER', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_MAG_LO': dict(addr=0x2100, dims=[(4, 64), (4, 8)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_MAG_HI': dict(addr=0x2104, dims=[(4, 64), (4, 8)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='VALUE', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),
     'GOLD_RES_SLOT_PEAK_LAG': dict(addr=0x2120, dims=[(4, 64)], ext='GOLD_RES', reset=0x00000000, fields=[dict(name='LAG', lsb=0, width=32, kind='hwin', access='R', reset=0, hwset=False, swmod=False)]),

@@ -133,6 +133,7 @@ module psdrx_ctrl #
     output wire [15:0]             gold_thresh_peak2,
     output wire [15:0]             gold_thresh_mean,
     output wire                    gold_apply_apply,
+    output wire [15:0]             gold_grid_target,
     output wire [43:0]             gold_code_index,
     output wire [2:0]              tsrc_ctrl_mode,
     output wire [15:0]             tsrc_rate_cycles,
@@ -223,7 +224,7 @@ tone_res_snap_inst (
 );
 
 // ---------------------------------------------------------------- GOLD_RES
-// RAM-backed capture-on-read snapshot: 66 mapped words (word 0 = SEQ) in
+// RAM-backed capture-on-read snapshot: 68 mapped words (word 0 = SEQ) in
 // three banks of 2^7 words; reading word 0 latches the newest committed set.
 wire             gold_res_rd_en;
 wire [6:0]      gold_res_rd_addr;
@@ -327,6 +328,7 @@ regs_inst (
     .gold_thresh_peak2(gold_thresh_peak2),
     .gold_thresh_mean(gold_thresh_mean),
     .gold_apply_apply(gold_apply_apply),
+    .gold_grid_target(gold_grid_target),
     .gold_code_index(gold_code_index),
     .tsrc_ctrl_mode(tsrc_ctrl_mode),
     .tsrc_rate_cycles(tsrc_rate_cycles),

@@ -107,6 +107,7 @@ module psdrx_regs #
     output wire [15:0]             gold_thresh_peak2,
     output wire [15:0]             gold_thresh_mean,
     output wire                    gold_apply_apply,
+    output wire [15:0]             gold_grid_target,
     output wire [43:0]             gold_code_index,
     output wire [2:0]              tsrc_ctrl_mode,
     output wire [15:0]             tsrc_rate_cycles,
@@ -454,6 +455,18 @@ always @(posedge clk) begin
 end
 assign gold_apply_apply = gold_apply_apply_reg;
 
+wire wr_gold_grid = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h83);
+reg [15:0] gold_grid_target_reg;
+always @(posedge clk) begin
+    if (rst) begin
+        gold_grid_target_reg <= 16'd0;
+    end else begin
+        if (wr_gold_grid && reg_wr_strb[0]) gold_grid_target_reg[7:0] <= reg_wr_data[7:0];
+        if (wr_gold_grid && reg_wr_strb[1]) gold_grid_target_reg[15:8] <= reg_wr_data[15:8];
+    end
+end
+assign gold_grid_target = gold_grid_target_reg;
+
 wire wr_gold_code_0 = reg_wr_en && wr_int_page && (wr_word[7:0] == 8'h84);
 reg [10:0] gold_code_0_index_reg;
 always @(posedge clk) begin
@@ -632,6 +645,7 @@ always @* begin
             8'h80: wr_hit = 1'b1;
             8'h81: wr_hit = 1'b1;
             8'h82: wr_hit = 1'b1;
+            8'h83: wr_hit = 1'b1;
             8'h84: wr_hit = 1'b1;
             8'h85: wr_hit = 1'b1;
             8'h86: wr_hit = 1'b1;
@@ -655,7 +669,7 @@ always @* begin
     end
     if (wr_word[13:7] == 7'h10) begin
         case (wr_word[6:0])
-            7'd0, 7'd1, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd77, 7'd78, 7'd79, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd93, 7'd94, 7'd95, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103, 7'd104, 7'd105, 7'd106, 7'd107, 7'd108, 7'd109, 7'd110, 7'd111, 7'd112, 7'd113, 7'd114, 7'd115, 7'd116, 7'd117, 7'd118, 7'd119, 7'd120, 7'd121, 7'd122, 7'd123, 7'd124, 7'd125, 7'd126, 7'd127: wr_hit = 1'b1;
+            7'd0, 7'd1, 7'd2, 7'd3, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd77, 7'd78, 7'd79, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd93, 7'd94, 7'd95, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103, 7'd104, 7'd105, 7'd106, 7'd107, 7'd108, 7'd109, 7'd110, 7'd111, 7'd112, 7'd113, 7'd114, 7'd115, 7'd116, 7'd117, 7'd118, 7'd119, 7'd120, 7'd121, 7'd122, 7'd123, 7'd124, 7'd125, 7'd126, 7'd127: wr_hit = 1'b1;
             default: ;
         endcase
     end
@@ -685,7 +699,7 @@ always @* begin
     if (rd_int_page) begin
     case (rd_word[7:0])
         8'h0: begin rd_hit = 1'b1; rd_mux[31:0] = 32'h50534452; end
-        8'h1: begin rd_hit = 1'b1; rd_mux[15:0] = 16'h3; rd_mux[31:16] = 16'h1; end
+        8'h1: begin rd_hit = 1'b1; rd_mux[15:0] = 16'h4; rd_mux[31:16] = 16'h1; end
         8'h2: begin rd_hit = 1'b1; rd_mux[31:0] = scratch_value_reg; end
         8'h3: begin rd_hit = 1'b1; rd_mux[7:0] = caps0_nch; rd_mux[15:8] = caps0_nbands; rd_mux[23:16] = caps0_nslots; rd_mux[31:24] = caps0_adc_bits; end
         8'h4: begin rd_hit = 1'b1; rd_mux[7:0] = caps1_sumsq_bits; rd_mux[15:8] = caps1_coef_bits; rd_mux[23:16] = caps1_gold_mag_bits; rd_mux[31:24] = caps1_replay_log2; end
@@ -706,6 +720,7 @@ always @* begin
         8'h80: begin rd_hit = 1'b1; rd_mux[3:0] = gold_cfg_n_reg; rd_mux[11:8] = gold_cfg_slot_en_reg; rd_mux[19:16] = gold_cfg_acq_shift_reg; end
         8'h81: begin rd_hit = 1'b1; rd_mux[15:0] = gold_thresh_peak2_reg; rd_mux[31:16] = gold_thresh_mean_reg; end
         8'h82: begin rd_hit = 1'b1;  end
+        8'h83: begin rd_hit = 1'b1; rd_mux[15:0] = gold_grid_target_reg; end
         8'h84: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_0_index_reg; end
         8'h85: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_1_index_reg; end
         8'h86: begin rd_hit = 1'b1; rd_mux[10:0] = gold_code_2_index_reg; end
@@ -729,7 +744,7 @@ always @* begin
     end
     if (rd_word[13:7] == 7'h10) begin
         case (rd_word[6:0])
-            7'd0, 7'd1, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd77, 7'd78, 7'd79, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd93, 7'd94, 7'd95, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103, 7'd104, 7'd105, 7'd106, 7'd107, 7'd108, 7'd109, 7'd110, 7'd111, 7'd112, 7'd113, 7'd114, 7'd115, 7'd116, 7'd117, 7'd118, 7'd119, 7'd120, 7'd121, 7'd122, 7'd123, 7'd124, 7'd125, 7'd126, 7'd127: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
+            7'd0, 7'd1, 7'd2, 7'd3, 7'd64, 7'd65, 7'd66, 7'd67, 7'd68, 7'd69, 7'd70, 7'd71, 7'd72, 7'd73, 7'd74, 7'd75, 7'd76, 7'd77, 7'd78, 7'd79, 7'd80, 7'd81, 7'd82, 7'd83, 7'd84, 7'd85, 7'd86, 7'd87, 7'd88, 7'd89, 7'd90, 7'd91, 7'd92, 7'd93, 7'd94, 7'd95, 7'd96, 7'd97, 7'd98, 7'd99, 7'd100, 7'd101, 7'd102, 7'd103, 7'd104, 7'd105, 7'd106, 7'd107, 7'd108, 7'd109, 7'd110, 7'd111, 7'd112, 7'd113, 7'd114, 7'd115, 7'd116, 7'd117, 7'd118, 7'd119, 7'd120, 7'd121, 7'd122, 7'd123, 7'd124, 7'd125, 7'd126, 7'd127: begin rd_hit = 1'b1; rd_ext[1] = 1'b1; end
             default: ;
         endcase
     end

@@ -47,6 +47,8 @@ YW = 8           # acquisition input width
 AW = 18          # acquisition accumulator width
 EW = 27          # electrode accumulator width
 RATIO_MAX = 0xFFFF
+TRACK_SLOT = 0   # the slot whose neighbour powers the path publishes (TRACK_EVEN / TRACK_ODD)
+EL_SHIFT = 4     # TRACK words: the 36-bit powers >> EL_SHIFT (32 bit)
 P2_HALF_CHIPS = 2   # half chips after a period before its result can be published (pass 2)
 
 # sticky status bits (res/stat_flags of the RTL)
@@ -225,17 +227,27 @@ class SlotResult:
     # channel sum of the correlation at the peak lag over the period and over its first
     # half_chips(N) chips: (SUM_I, SUM_Q, HALF_I, HALF_Q) as published
     moments: Tuple[int, int, int, int] = (0, 0, 0, 0)
+    # P at the peak's neighbours tau1 - 1, tau1 + 1 (circular modulo 2N) by the parity of
+    # their chip lag (neighbours), 36 bit: the tracking loop's discriminator (published for
+    # slot TRACK_SLOT, >> EL_SHIFT, as TRACK_EVEN / TRACK_ODD)
+    nb_even: int = 0
+    nb_odd: int = 0
 
 
 @dataclass
 class PeriodResult:
     """All slots of one period: seq (0 for the first published period), n, first half-chip
-    index g0 of the period (from reset), flags (sticky, OR of everything seen so far)."""
+    index g0 of the period (from reset), flags (sticky, OR of everything seen so far),
+    grid the half-chip grid's phase in this period (ADC samples dropped before it since
+    reset, modulo SPH; INFO.GRID) and slipped the number of those samples (not published:
+    the period's first sample is ADC sample g0 SPH + slipped)."""
     seq: int
     n: int
     g0: int
     slots: Tuple[SlotResult, ...]
     flags: int
+    grid: int = 0
+    slipped: int = 0
 
 
 def pass2_excluded(tau1, N):
@@ -272,6 +284,17 @@ def peak_metrics(P):
     for phi, l in pass2_excluded(t1, N):
         masked[2 * l + phi] = 0
     return t1, int(P[t1]), int(masked.max()), int(P.sum())
+
+
+def neighbours(P, tau1):
+    """(even, odd): P at the peak's neighbours tau1 - 1, tau1 + 1 (circular) by the parity of
+    their chip lag l = tau >> 1, as pass 2 reads them in ascending l (at tau1 = 0 and 2N - 1
+    both are even, N - 1 and 0: even holds lag N - 1's, odd 0)."""
+    N = P.shape[0] // 2
+    lanes = [0, 0]
+    for t in sorted(((tau1 - 1) % (2 * N), (tau1 + 1) % (2 * N)), key=lambda t: t >> 1):
+        lanes[(t >> 1) & 1] = int(P[t])
+    return lanes[0], lanes[1]
 
 
 def ratios(M1, S, total, N):
@@ -315,11 +338,26 @@ def correlate_period(y, w, cfg: Config, flags=0, seq=0, g0=0):
         en = bool(cfg.enable[s])
         det = en and ps >= cfg.thr_ps and pm >= cfg.thr_pm
         slots.append(SlotResult(int(k), en, t1, M1, Ssec, total, ps, pm, det, mag, E,
-                                (int(m0[0]), int(m0[1]), int(m1[0]), int(m1[1]))))
+                                (int(m0[0]), int(m0[1]), int(m1[0]), int(m1[1])),
+                                *neighbours(P, t1)))
     return PeriodResult(seq, cfg.n, g0, tuple(slots), flags)
 
 
-def run(adc, p: Params, cfg: Config, changes=None):
+def _period(w, ysum, hc_flags, g0, cur, sticky, r):
+    """Period r of the half chips [g0, g0 + 2N) of the windows w / channel sums ysum /
+    half-chip flags: (PeriodResult, the sticky flags after it)."""
+    N = length(cur.n)
+    ylim = 1 << (YW - 1)
+    ys = ysum[g0:g0 + 2 * N] >> cur.acq_shift
+    fl = np.bitwise_or.reduce(hc_flags[g0:g0 + 2 * N])
+    if np.any((ys < -ylim) | (ys >= ylim)):
+        fl |= FLAG_ACQ_SAT
+    sticky |= int(fl)
+    ys = np.clip(ys, -ylim, ylim - 1)
+    return correlate_period(ys, w[g0:g0 + 2 * N], cur, sticky, r, g0), sticky
+
+
+def run(adc, p: Params, cfg: Config, changes=None, drops=None, tracker=None):
     """Whole chain from reset over ADC samples (n, nch).
 
     changes: optional dict {period number: Config} of configurations committed at the start
@@ -327,11 +365,20 @@ def run(adc, p: Params, cfg: Config, changes=None):
     the RTL publishes, in order: a complete period followed by at least P2_HALF_CHIPS
     complete half chips (its second peak is read at the next period's two fresh writes).
     flags: sticky OR over every half chip from reset up to the end of the period (the RTL
-    snapshots its sticky register when the period's last half chip is used)."""
+    snapshots its sticky register when the period's last half chip is used).
+
+    The half-chip grid (GOLD_GRID): at the end of every period the path drops
+    (target - grid) mod SPH ADC samples, grid being the samples dropped so far modulo SPH.
+    drops: optional dict {period number r >= 1: samples dropped before period r} (as a run
+    of the RTL did them); tracker: optional callable(PeriodResult) -> the target from that
+    period's result on (None: unchanged), in effect from the end of the period after it
+    (an application answering within a period).  Without either, no sample is dropped."""
     cfg.check(p)
     changes = dict(changes or {})
     for c in changes.values():
         c.check(p)
+    if drops is not None or tracker is not None:
+        return _run_stream(adc, p, cfg, changes, drops, tracker)
     fe = front_end(adc, p)
     w = windows(fe.h)
     G = w.shape[0]
@@ -341,20 +388,112 @@ def run(adc, p: Params, cfg: Config, changes=None):
     r = 0
     sticky = 0
     cur = cfg
-    ylim = 1 << (YW - 1)
     while True:
         if r in changes:
             cur = changes[r]
         N = length(cur.n)
         if g0 + 2 * N + P2_HALF_CHIPS > G:
             break
-        ys = ysum[g0:g0 + 2 * N] >> cur.acq_shift
-        fl = np.bitwise_or.reduce(fe.hc_flags[g0:g0 + 2 * N])
-        if np.any((ys < -ylim) | (ys >= ylim)):
-            fl |= FLAG_ACQ_SAT
-        sticky |= int(fl)
-        ys = np.clip(ys, -ylim, ylim - 1)
-        out.append(correlate_period(ys, w[g0:g0 + 2 * N], cur, sticky, r, g0))
+        res, sticky = _period(w, ysum, fe.hc_flags, g0, cur, sticky, r)
+        out.append(res)
+        g0 += 2 * N
+        r += 1
+    return out
+
+
+class _FrontEndStream:
+    """front_end() over the PL's samples fed in pieces, in order (the ADC stream with the
+    grid's dropped samples taken out): the same half-chip words and flags."""
+
+    def __init__(self, p: Params):
+        self.p = p
+        self.B = 1 << p.dc_log2
+        self.n = 0                                    # PL samples taken
+        self.bsum = np.zeros(p.nch, dtype=np.int64)   # the current DC block's sum so far
+        self.mean = np.zeros(p.nch, dtype=np.int64)   # its mean: the previous block's
+        self.rest = np.zeros((0, p.nch), dtype=np.int64)   # x_dc of an incomplete half chip
+        self.rest_bad = np.zeros(0, dtype=bool)
+        self.h = np.zeros((0, p.nch, 2), dtype=np.int64)
+        self.hc_flags = np.zeros(0, dtype=np.int64)
+        lo = lo_table(p.sph)
+        j = np.arange(p.sph)
+        self.T = np.stack([lo[(j + p.sph // 2) % (2 * p.sph)], lo[j]], axis=1)
+
+    def feed(self, adc):
+        p = self.p
+        x = np.asarray(adc, dtype=np.int64).reshape(-1, p.nch)
+        bad = ((x < ADC_MIN) | (x > ADC_MAX)).any(axis=1)
+        x = np.clip(x, ADC_MIN, ADC_MAX)
+        xdc = np.empty_like(x)
+        i = 0
+        while i < x.shape[0]:
+            k = min(x.shape[0] - i, self.B - self.n % self.B)
+            seg = x[i:i + k]
+            xdc[i:i + k] = seg - self.mean[None, :]
+            self.bsum += seg.sum(axis=0)
+            self.n += k
+            i += k
+            if self.n % self.B == 0:
+                self.mean = self.bsum >> p.dc_log2
+                self.bsum = np.zeros(p.nch, dtype=np.int64)
+        xdc = np.concatenate([self.rest, xdc])
+        bad = np.concatenate([self.rest_bad, bad])
+        G = xdc.shape[0] // p.sph
+        self.rest, self.rest_bad = xdc[G * p.sph:], bad[G * p.sph:]
+        if G == 0:
+            return
+        xr = xdc[:G * p.sph].reshape(G, p.sph, p.nch).transpose(0, 2, 1)
+        if 4095 * LO_AMP * p.sph < (1 << 53):
+            acc = np.rint(xr.astype(np.float64) @ self.T.astype(np.float64)).astype(np.int64)
+        else:
+            acc = xr @ self.T
+        g = self.h.shape[0] + np.arange(G)
+        acc[g % 2 == 1] = -acc[g % 2 == 1]
+        h = np.stack([acc[..., 0] >> p.fe_shift, acc[..., 1] >> p.fe_shift], axis=-1)
+        lim = 1 << (HW - 1)
+        sat = ((h < -lim) | (h >= lim)).reshape(G, -1).any(axis=1)
+        h = np.clip(h, -lim, lim - 1)
+        hb = bad[:G * p.sph].reshape(G, p.sph).any(axis=1)
+        self.h = np.concatenate([self.h, h])
+        self.hc_flags = np.concatenate(
+            [self.hc_flags, np.where(hb, FLAG_IN_RANGE, 0) | np.where(sat, FLAG_FE_SAT, 0)])
+
+
+def _run_stream(adc, p, cfg, changes, drops, tracker):
+    """run() with the grid's dropped samples: period by period."""
+    x = np.asarray(adc)
+    fe = _FrontEndStream(p)
+    pos = 0                  # next ADC sample
+    grid, slipped, target = 0, 0, 0
+    out, g0, r, sticky, cur = [], 0, 0, 0, cfg
+    while True:
+        if r in changes:
+            cur = changes[r]
+        N = length(cur.n)
+        need = (g0 + 2 * N) * p.sph - fe.n
+        if pos + need > x.shape[0]:
+            break
+        fe.feed(x[pos:pos + need])
+        pos += need
+        # the period's end: the grid's drop, then the next period's first half chips
+        k = drops.get(r + 1, 0) if drops is not None else (target - grid) % p.sph
+        tail = P2_HALF_CHIPS * p.sph
+        if pos + k + tail > x.shape[0]:
+            break
+        fe.feed(x[pos + k:pos + k + tail])
+        pos += k + tail
+        w = windows(fe.h[g0 - 1 if g0 else 0:])
+        if g0:
+            w = w[1:]
+        ysum = w.sum(axis=1)
+        res, sticky = _period(w, ysum, fe.hc_flags[g0:], 0, cur, sticky, r)
+        res.g0, res.grid, res.slipped = g0, grid, slipped
+        out.append(res)
+        if tracker is not None:
+            t = tracker(res)
+            if t is not None:
+                target = int(t) % p.sph
+        grid, slipped = (grid + k) % p.sph, slipped + k
         g0 += 2 * N
         r += 1
     return out

@@ -1,7 +1,7 @@
 """cocotb testbench of psdrx_gold_path against the bit-exact model sim/psdrx/hw/gold.py.
 
-Every published result word (sequence, n, flags, per slot: magnitudes, lag, ratios, detect,
-enable, code) is compared with the model; on a mismatch the first differing period / field /
+Every published result word (sequence, n, flags, grid, slot 0's neighbour powers, per
+slot: magnitudes, lag, ratios, detect, enable, code, channel sums) is compared with the model; on a mismatch the first differing period / field /
 index is printed.  Runs on Icarus and Verilator (pytest entry at the bottom).
 
 Configurations (synthesis parameters):
@@ -70,6 +70,7 @@ class TB:
         dut.s_axis_tvalid.value = 0
         dut.s_axis_tdata.value = 0
         dut.cfg_apply.value = 0
+        dut.cfg_grid_target.value = 0
         dut.stat_clear.value = 0
 
     @staticmethod
@@ -125,7 +126,7 @@ class TB:
 
     def _decode(self, words):
         p = self.p
-        want = {0, 1} | {RES_SLOT0 + RES_SLOT_STRIDE * s + j for s in range(p.nslots)
+        want = {0, 1, 2, 3} | {RES_SLOT0 + RES_SLOT_STRIDE * s + j for s in range(p.nslots)
                          for j in list(range(2 * p.nch)) + [8, 9, 10, 11, 12, 13, 14, 15]}
         assert set(words) == want, f"result words {sorted(set(words) ^ want)} missing/extra"
         slots = []
@@ -143,11 +144,14 @@ class TB:
             assert words[b + 11] & 0xF800FFFC == 0, f"slot {s} DET reserved bits set"
 
         info = words[1]
-        return dict(seq=words[0] - 1, n=info & 0xF, flags=(info >> 8) & 0xFF, slots=slots)
+        assert info & 0xF0 == 0, "INFO reserved bits set"
+        return dict(seq=words[0] - 1, n=info & 0xF, flags=(info >> 8) & 0xFF, grid=info >> 16,
+                    nb_even=words[2], nb_odd=words[3], slots=slots)
 
-    async def drive(self, x, gap=10, jitter=0, seed=1, track_every=None):
+    async def drive(self, x, gap=10, jitter=0, seed=1, track_every=None, grid_at=None):
         """Send samples x (n, nch) one beat every `gap` cycles (+ random 0..jitter).
-        track_every: record the acceptance cycle of samples whose index+1 is a multiple."""
+        track_every: record the acceptance cycle of samples whose index+1 is a multiple.
+        grid_at: {sample index: GOLD_GRID target set just before that sample is sent}."""
         d = self.dut
         rng = np.random.default_rng(seed)
         nch = self.p.nch
@@ -156,6 +160,8 @@ class TB:
         for c in range(nch):
             words = words + (u[:, c].astype(object) << (16 * c))
         for i in range(x.shape[0]):
+            if grid_at and i in grid_at:
+                d.cfg_grid_target.value = grid_at[i]
             d.s_axis_tdata.value = int(words[i])
             d.s_axis_tvalid.value = 1
             await RisingEdge(d.clk)
@@ -181,7 +187,9 @@ def compare(got, exp, nslots):
     for r in range(n):
         g = got[r][1]
         e = exp[r]
-        for key, ev in (("seq", e.seq), ("n", e.n), ("flags", e.flags)):
+        s0 = e.slots[G.TRACK_SLOT]
+        for key, ev in (("seq", e.seq), ("n", e.n), ("flags", e.flags), ("grid", e.grid),
+                        ("nb_even", s0.nb_even >> G.EL_SHIFT), ("nb_odd", s0.nb_odd >> G.EL_SHIFT)):
             assert g[key] == ev, f"period {r}: {key} RTL {g[key]} model {ev}"
         for s in range(nslots):
             gs = g["slots"][s]
@@ -325,6 +333,46 @@ async def test_reset_mid_period(dut):
     exp2 = G.run(y, p, cfg)
     compare(tb.results, exp2, p.nslots)
     assert len(exp2) >= 1
+
+
+@cocotb.test()
+async def test_grid_slips(dut):
+    """GOLD_GRID: targets written in the middle of periods move the half-chip grid at the
+    end of each period by (target - grid) mod SPH dropped samples (forward, backward, 0,
+    SPH - 1): every word (INFO.GRID, slot 0's neighbour powers among them) equals the
+    model run with the same drops; then a target >= SPH drops nothing and flags CFG_ERR."""
+    p = params_of(cfg_env(None))
+    n = p.nmax
+    N = G.length(n)
+    per = 2 * N * p.sph
+    targets = [3, 1, 1, 0, p.sph - 1, 2]     # in effect at the end of periods 0, 1, ...
+    x = G.synth_bpsk((len(targets) + 2) * per + 2 * len(targets) * p.sph, p.sph,
+                     [agent(n, 4, AMP, 5.3, 0.9, 300.0)], sigma=25.0, seed=13)
+    cfg = G.Config(n=n, codes=(4, 1, 4, 6), acq_shift=9)
+    grid_at, drops, grid, start = {}, {}, 0, 0
+    for r, t in enumerate(targets):
+        grid_at[start + per // 2] = t            # the middle of period r (input samples)
+        k = (t - grid) % p.sph
+        drops[r + 1] = k
+        grid = t
+        start += per + k
+    grid_at[start + per // 2] = p.sph            # invalid: period len(targets) keeps its grid
+    tb = TB(dut, p)
+    tb.set_cfg(cfg)
+    await tb.reset()
+    await tb.drive(x, gap=gap_of(), grid_at=grid_at)
+    await ClockCycles(dut.clk, 6 * (1 << p.nmax) + 1200)
+    exp = G.run(x, p, cfg, drops=drops)
+    r_bad = len(targets)
+    assert len(tb.results) == r_bad + 2 == len(exp), (len(tb.results), len(exp))
+    assert [e.grid for e in exp[:r_bad + 1]] == [0] + targets
+    compare(tb.results[:r_bad], exp[:r_bad], p.nslots)
+    # the invalid target: flagged in the period it met, nothing dropped after it
+    assert tb.results[r_bad][1]["flags"] & 0x10
+    assert int(dut.stat_flags.value) & 0x10
+    assert tb.results[r_bad][1]["grid"] == targets[-1]
+    assert tb.results[r_bad + 1][1]["grid"] == targets[-1]
+    assert all(e.slots[0].detect for e in exp)
 
 
 @cocotb.test()
@@ -505,7 +553,7 @@ async def test_real_timing(dut):
 SOURCES = rtl("gold") + ["hdl/common/psdrx_sat_shift.v"]
 
 FAST_TESTS = ["test_single_agent", "test_noise_only", "test_full_scale", "test_peak_at_wrap",
-              "test_reset_mid_period", "test_code_change", "test_multi_access",
+              "test_reset_mid_period", "test_grid_slips", "test_code_change", "test_multi_access",
               "test_max_rate"]
 
 
