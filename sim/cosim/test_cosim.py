@@ -70,6 +70,15 @@ def test_rtl_equals_bit_exact_model(which, tone_host, gold_host):
     assert r["n_missing"] == 0, f"RTL results the model does not produce: {r['missing']}"
     assert r["n_mismatch"] == 0, f"first differing result sets: {r['mismatches']}"
     assert r["n_equal"] == r["n_rtl"] == r["n_model"], r
+    if which == "gold":
+        # psdrx run's grid tracking loop moved the RTL's grid, as psdrx.calib.GridTracker on
+        # the model moves it (the application answered every period within the next)
+        cfg, beats = _expected_sets(preset, out)
+        drops = modelchain.gold_drops(_lines(out / "raw.jsonl"), cfg)
+        assert sum(drops.values()) > 0, drops
+        own = modelchain.gold_raw(beats, cfg)[1]
+        assert [p.slipped for p in own][:len(drops) + 1] == \
+            [sum(v for k, v in drops.items() if k <= i) for i in range(len(drops) + 1)]
     # positions: the model's amplitudes through the same solver give the same lines
     model, _ = modelchain.model_raw_lines(out, with_dt=True)
 
@@ -132,15 +141,22 @@ def _float_tone(out, cfg, beats):
 
 
 def _float_gold(out, cfg, beats):
+    """The float reference receiver on the RTL's periods: each starts where the PL's grid
+    put it (the samples the grid dropped before it, from the run's raw lines)."""
     run = cfg["run"]
     n = run["gold_n"]
     P = ((1 << n) - 1) * 200
+    drops = modelchain.gold_drops(_lines(out / "raw.jsonl"), cfg) or {}
     lines = []
+    slipped = 0
     for j in range(len(beats) // P):
+        slipped += drops.get(j, 0)
+        if (j + 1) * P + slipped > len(beats):
+            break
         for a in run["agents"]:
             g = reference.gold_correlate(beats, reference.GoldConfig(codes=((n, a["gold_code"]),),
-                                                                   skip=j * P))
-            lines.append({"t": (j + 1) * P / evaluate.FS, "agent": a["id"],
+                                                                   skip=j * P + slipped))
+            lines.append({"t": ((j + 1) * P + slipped) / evaluate.FS, "agent": a["id"],
                           "v": [float(x) for x in g["peak"][0]]})
     return lines
 

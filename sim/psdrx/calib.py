@@ -171,6 +171,108 @@ def gold_dt(sum_i, sum_q, half_i, half_q, lag, n_chips, t_half):
 GOLD_MAX_DV = 0.25        # the last three intervals' velocities agree to this fraction
 
 
+GRID_ALPHA = 0.4          # the grid tracker's phase gain (alpha-beta filter)
+GRID_BETA = 0.1           # and its drift gain
+
+
+def grid_offset(early, late):
+    """The tracking loop's discriminator from the channel-sum powers at the lags either side
+    of the peak (grid_neighbours): D = (sqrt(late) -
+    sqrt(early)) / (sqrt(late) + sqrt(early)) in half chips, 0 when the chip edges lie on
+    the half-chip grid (for any carrier phase), of the sign of the edges' offset after the
+    grid; 0.0 when both are 0.  The operations of psdrx_grid_offset (sw_arm/src/motion.c)."""
+    a, b = math.sqrt(float(early)), math.sqrt(float(late))
+    s = a + b
+    return (b - a) / s if s > 0.0 else 0.0
+
+
+def grid_neighbours(even, odd, lag, n_chips):
+    """(early, late): the TRACK_EVEN / TRACK_ODD words (slot 0's powers at the peak's
+    neighbours by the parity of their chip lag) as the powers at PEAK_LAG - 1 and + 1, or
+    None where the two share a parity (PEAK_LAG 0 and 2N - 1) or the lag is out of range.
+    The operations of psdrx_grid_neighbours (sw_arm/src/motion.c)."""
+    n = int(n_chips)
+    lag = int(lag)
+    if n < 3 or lag >= 2 * n:
+        return None
+    l1 = lag >> 1
+    if lag & 1:
+        le, ll = l1, (0 if l1 == n - 1 else l1 + 1)
+    else:
+        le, ll = (n - 1 if l1 == 0 else l1 - 1), l1
+    if (le & 1) == (ll & 1):
+        return None
+    return (int(odd), int(even)) if le & 1 else (int(even), int(odd))
+
+
+def _wrap(x, m):
+    """x modulo m into [-m/2, m/2)."""
+    return x - m * math.floor(x / m + 0.5)
+
+
+class GridTracker:
+    """The delay-locked loop of `psdrx run` on the agent of Gold slot 0 (sw_arm/src/motion.c,
+    psdrx_grid_*): the code phase in ADC samples, psi = slipped + (PEAK_LAG + D) SPH modulo
+    the period 2 N SPH (slipped: the samples the grid dropped before the period; D:
+    grid_offset), follows an alpha-beta filter (GRID_ALPHA, GRID_BETA: the phase and its
+    drift per period, the emitter's clock offset); each detected period's update returns the
+    GOLD_GRID target for two periods on, the filtered phase modulo SPH (the path drops
+    (target - grid) mod SPH samples at the end of the period after the one read), None while
+    nothing is known (an undetected period restarts the phase, the drift is kept; a period
+    whose neighbours grid_neighbours cannot tell apart changes nothing).  The whole
+    code phase, not its part modulo SPH, keeps a drift of more than SPH / 4 per period from
+    aliasing."""
+
+    def __init__(self, sph):
+        self.sph = int(sph)
+        self.psi = None       # filtered phase [samples], modulo the period
+        self.drift = None     # per period [samples]
+        self.seq = None
+
+    def update(self, seq, slipped, lag, n_chips, even, odd, detect):
+        sph = float(self.sph)
+        if not detect:
+            self.psi = None
+            return None
+        el = grid_neighbours(even, odd, lag, n_chips)
+        if el is None:
+            return None
+        early, late = el
+        per = 2.0 * float(n_chips) * sph
+        psi = float(slipped) + (float(lag) + grid_offset(early, late)) * sph
+        if self.psi is None or self.seq is None or seq <= self.seq:
+            self.psi = psi
+        else:
+            k = float(seq - self.seq)
+            d = self.drift if self.drift is not None else 0.0
+            pred = self.psi + k * d
+            eps = _wrap(psi - pred, per)
+            if self.drift is None:
+                self.drift = eps / k
+                self.psi = psi
+            else:
+                self.psi = pred + GRID_ALPHA * eps
+                self.drift = d + GRID_BETA * eps / k
+        self.seq = seq
+        self.psi = self.psi - per * math.floor(self.psi / per)
+        ahead = self.psi + 2.0 * (self.drift if self.drift is not None else 0.0)
+        return int(math.floor(ahead - sph * math.floor(ahead / sph) + 0.5)) % self.sph
+
+    def model_tracker(self):
+        """A callable for psdrx.hw.gold.run(tracker=...): the slot-0 words of a period in,
+        the target out."""
+        from .gold_codes import length
+        from .hw import gold as hw_gold
+        s0 = hw_gold.TRACK_SLOT
+
+        def f(res):
+            sl = res.slots[s0]
+            return self.update(res.seq + 1, res.slipped, sl.lag, length(res.n),
+                               sl.nb_even >> hw_gold.EL_SHIFT, sl.nb_odd >> hw_gold.EL_SHIFT,
+                               sl.detect)
+        return f
+
+
 class GoldMotion:
     """The application's correction of moving Gold agents (sw_arm/src/motion.c): a period's
     position is the agent's position averaged with the period's chip weights, i.e. at their

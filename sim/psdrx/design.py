@@ -276,7 +276,8 @@ def gold_leak(run: dict, n_sets: int = 40, ppms: Sequence[float] = (-60.0, 60.0)
     could explain, sum_c S_b,c <= sum_s gold_leak[b][s] sum_c MAG_s,c^2, as no_signal.
 
     Measured on the bit-exact models (psdrx.demo.modelchain: the tone sets as the application
-    unmixes them, the Gold magnitudes) with one noise-free agent per code on the optical axis
+    unmixes them, the Gold magnitudes, the grid tracking loop off) with one noise-free agent
+    per code on the optical axis
     (psdrx.scenario.quick_scenario, 4000 LSB sum-of-four amplitude), at each clock offset of
     ppms, over n_sets tone sets; run needs the keys psdrx run uses (tone_coefs, tone_leak,
     noise_k, noise_band, window_ms, hop_ms, gold_n, agents)."""
@@ -304,8 +305,10 @@ def gold_leak(run: dict, n_sets: int = 40, ppms: Sequence[float] = (-60.0, 60.0)
             a0 = scen.agents[0]
             scen = replace(scen, agents=(replace(a0, power_lsb=a0.power_lsb * 5.0),))
             rec = sc.simulate(scen, n_samples=n_samples, seed=seed)
+            # the grid loop off: the magnitudes of a code at a random sub-chip offset, as in
+            # the periods before psdrx run's loop has aligned the grid (aligned, they grow)
             one = dict(run, agents=[{"id": 1, "gold_slot": slot, "gold_code": code}]
-                       + [{"id": 2 + b, "band": b} for b in range(nb)])
+                       + [{"id": 2 + b, "band": b} for b in range(nb)], gold_track=False)
             cfg = {"run": one}
             lines = [x for x in modelchain.gold_raw(rec.adc, cfg)[0] if x[3]]
             if not lines:

@@ -175,6 +175,39 @@ def gold_motion_case(rng, n):
     return dict(name="gold_motion", config=config, records=recs)
 
 
+def grid_cases(rng, n=300):
+    """The Gold grid tracking loop (psdrx.calib.GridTracker = psdrx_grid_update): sequences of
+    periods (seq, samples dropped before it, PEAK_LAG, TRACK_EVEN, TRACK_ODD, detect) of a
+    code drifting across the grid at several clock offsets, with noise, undetected periods and
+    skipped sequence numbers, and the target of each update (-1: none)."""
+    cases = []
+    N, sph = 1023, 100
+    L = 2 * N * sph
+    for drift, sigma in ((8.2, 0.01), (-23.0, 0.05), (0.0, 0.002), (61.0, 0.1)):
+        tr = calib.GridTracker(sph)
+        phase, slipped, seq, steps = float(rng.uniform(0, L)), 0, 0, []
+        for i in range(n):
+            seq += 1 + (i % 53 == 17)
+            phase += drift
+            rel = (phase - slipped) % L / sph          # the code phase on the grid [half chips]
+            lag = int(round(rel)) % (2 * N)
+            e = rel - round(rel) + rng.normal(0, sigma)
+            a = 1e6 * float(rng.uniform(0.5, 2.0))
+            early, late = int(a * (1.0 - e) ** 2), int(a * (1.0 + e) ** 2)
+            # the words by the parity of the neighbours' chip lags (PEAK_LAG -+ 1)
+            le = ((lag - 1) % (2 * N)) >> 1
+            even, odd = (late, early) if le & 1 else (early, late)
+            if i % 97 == 50:
+                lag = 0                              # neighbours of one parity: no update
+            det = i % 41 != 40
+            t = tr.update(seq, slipped, lag, N, even, odd, det)
+            steps.append([seq, slipped, lag, even, odd, int(det), -1 if t is None else t])
+            if t is not None and i % 7 != 3:
+                slipped += (t - slipped) % sph
+        cases.append(dict(sph=sph, n_chips=N, steps=steps))
+    return cases
+
+
 def plane_cases(rng):
     cases = []
     specs = [
@@ -283,6 +316,8 @@ def main(argv=None):
         json.dump({"cases": electrical_cases(rng)}, f)
     with open(os.path.join(a.outdir, "intrinsics.json"), "w") as f:
         json.dump({"cases": intrinsics_cases(rng)}, f)
+    with open(os.path.join(a.outdir, "grid.json"), "w") as f:
+        json.dump({"cases": grid_cases(rng)}, f)
     counts = {}
     for c in sc:
         for r in c["records"]:

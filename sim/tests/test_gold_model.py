@@ -292,3 +292,91 @@ def test_gold_dt_is_the_centroid_of_the_chip_weights(beta, offset):
         a = 1.0 + beta * u
         tc = np.sum((i - (r.g0 + N) * sph) * a) / np.sum(a) / 10e6
         assert abs(dt - tc) < 0.003 * T, (dt, tc, T)
+
+
+# ------------------------------------------------------------------ half-chip grid (GOLD_GRID)
+
+def _key(r):
+    return (r.seq, r.g0, r.flags, r.grid, tuple(
+        (s.lag, s.peak, s.second, s.total, s.ratio_ps, s.ratio_pm, s.detect, s.mag, s.moments,
+         s.nb_even, s.nb_odd) for s in r.slots))
+
+
+def test_grid_drops_are_deleted_samples():
+    """The grid's drops are the same as taking those samples out of the input: the period-
+    by-period model with no drop equals the whole-record one, and with drops equals the
+    whole-record model on the input with the dropped samples deleted."""
+    p = G.Params(sph=8, nmax=5, dc_log2=6, fe_shift=4)
+    cfg = G.Config(n=5, codes=(1, 0, 2, 3), acq_shift=6)
+    per = 2 * 31 * p.sph
+    x = G.synth_bpsk(7 * per + 60, p.sph, [dict(n=5, index=1, amp=(300, 200, 100, 50),
+                                               offset=3.3, phase=0.4, ppm=2000)],
+                     sigma=20, seed=3)
+    assert [_key(r) for r in G.run(x, p, cfg)] == [_key(r) for r in G.run(x, p, cfg, drops={})]
+    drops = {1: 5, 2: 0, 3: 7, 5: 1}
+    keep = np.ones(x.shape[0], dtype=bool)
+    start = 0
+    for r in range(1, 7):
+        start += per
+        k = drops.get(r, 0)
+        keep[start:start + k] = False
+        start += k
+    a = G.run(x, p, cfg, drops=drops)
+    b = G.run(x[keep], p, cfg)
+    assert len(a) == len(b) >= 6
+    assert [r.grid for r in a][:6] == [0, 5, 5, 4, 4, 5]
+    assert [r.slipped for r in a][:6] == [0, 5, 5, 12, 12, 13]
+    for u, v in zip(a, b):
+        assert _key(u)[:3] + _key(u)[4:] == _key(v)[:3] + _key(v)[4:]
+
+
+@pytest.mark.parametrize("N", [31, 63])
+def test_neighbours_are_the_masked_lags_of_the_other_parity(N):
+    """TRACK_EVEN / TRACK_ODD: the powers at tau1 -+ 1 by the parity of their chip lag, which
+    are the lags pass 2 masks in the other parity; psdrx.calib.grid_neighbours tells early
+    from late, except at tau1 = 0 and 2N - 1 (both even)."""
+    from psdrx import calib
+    rng = np.random.default_rng(N)
+    P = rng.integers(1, 1 << 30, size=2 * N)
+    for t1 in range(2 * N):
+        ev, od = G.neighbours(P, t1)
+        other = sorted(l for phi, l in G.pass2_excluded(t1, N) if phi != (t1 & 1))
+        assert sorted(2 * l + (1 - (t1 & 1)) for l in other) == \
+            sorted(((t1 - 1) % (2 * N), (t1 + 1) % (2 * N)))
+        el = calib.grid_neighbours(ev, od, t1, N)
+        if t1 in (0, 2 * N - 1):
+            assert el is None and od == 0
+        else:
+            assert el == (int(P[(t1 - 1) % (2 * N)]), int(P[(t1 + 1) % (2 * N)]))
+
+
+@pytest.mark.parametrize("ppm,offset", [(-300.0, 7.31), (250.0, 12.77), (0.0, 4.6)])
+def test_grid_tracker_aligns_the_grid_with_the_chips(ppm, offset):
+    """psdrx run's tracking loop (psdrx.calib.GridTracker) closed around the model: from a
+    random sub-chip offset and with the clock offset's drift, the discriminator goes to 0
+    (the chip edges on the half-chip grid) and the slot's magnitudes grow to what a chip-
+    aligned code gives."""
+    from psdrx import calib
+    p = G.Params(nmax=5)
+    cfg = G.Config(n=5, codes=(4, 0, 1, 2), acq_shift=8)
+    per = 2 * 31 * p.sph
+    x = G.synth_bpsk(40 * per, p.sph, [dict(n=5, index=4, amp=(900, 700, 500, 800),
+                                           offset=offset, phase=0.0, ppm=ppm)],
+                     sigma=5.0, seed=1)
+    tr = calib.GridTracker(p.sph)
+    res = G.run(x, p, cfg, tracker=tr.model_tracker())
+    fixed = G.run(x, p, cfg)
+    D = []
+    for r in res:
+        s = r.slots[0]
+        el = calib.grid_neighbours(s.nb_even, s.nb_odd, s.lag, 31)
+        D.append(calib.grid_offset(*el) if el else 0.0)
+    assert max(abs(d) for d in D[-15:]) < 0.06, D
+    assert sum(r.slipped for r in res[-1:]) > 0
+    aligned = np.mean([sum(r.slots[0].mag) for r in res[-15:]])
+    chip = G.synth_bpsk(3 * per, p.sph, [dict(n=5, index=4, amp=(900, 700, 500, 800),
+                                              offset=0.0, phase=0.0)], sigma=5.0, seed=1)
+    ideal = sum(G.run(chip, p, cfg)[1].slots[0].mag)
+    assert abs(aligned / ideal - 1.0) < 0.02, (aligned, ideal)
+    if ppm:
+        assert np.mean([sum(r.slots[0].mag) for r in fixed]) < 0.97 * ideal

@@ -230,7 +230,7 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
     static const char *const keys[] = {"agents", "window_ms", "hop_ms", "noise_band", "noise_k",
                                        "tone_delay", "tone_leak", "gold_n", "gold_thresh",
                                        "gold_acq_shift", "tone_coefs", "min_snr_db",
-                                       "gold_leak", NULL};
+                                       "gold_leak", "gold_track", NULL};
     if (check_keys(c, run, "run", keys))
         return -1;
     r->present = 1;
@@ -253,6 +253,10 @@ static int parse_run(ctx_t *c, yyjson_val *run, psdrx_run_config *r)
     if (nb && !yyjson_is_bool(nb))
         return fail(c, "key \"run.noise_band\" must be true or false");
     r->noise_band = nb ? yyjson_is_true(nb) : 1;
+    yyjson_val *gt = yyjson_obj_get(run, "gold_track");
+    if (gt && !yyjson_is_bool(gt))
+        return fail(c, "key \"run.gold_track\" must be true or false");
+    r->gold_track = gt ? yyjson_is_true(gt) : 1;
     yyjson_val *nk, *td;
     size_t n;
     for (int b = 0; b < PSDRX_MAX_BANDS; b++)

@@ -117,3 +117,82 @@ int psdrx_motion_correct(psdrx_motion *m, long long agent, double t_end, double 
     t->pos[0] = now;
     return done;
 }
+
+double psdrx_grid_offset(uint32_t early, uint32_t late)
+{
+    double a = sqrt((double)early), b = sqrt((double)late);
+    double s = a + b;
+    return s > 0.0 ? (b - a) / s : 0.0;
+}
+
+int psdrx_grid_neighbours(uint32_t even, uint32_t odd, unsigned lag, unsigned n_chips,
+                          uint32_t *early, uint32_t *late)
+{
+    if (n_chips < 3 || lag >= 2u * n_chips)
+        return 0;
+    unsigned l1 = lag >> 1, le, ll;
+    if (lag & 1u) {
+        le = l1;
+        ll = l1 == n_chips - 1 ? 0 : l1 + 1;
+    } else {
+        le = l1 == 0 ? n_chips - 1 : l1 - 1;
+        ll = l1;
+    }
+    if ((le & 1u) == (ll & 1u))
+        return 0;
+    *early = (le & 1u) ? odd : even;
+    *late = (le & 1u) ? even : odd;
+    return 1;
+}
+
+void psdrx_grid_init(psdrx_grid *g, unsigned sph)
+{
+    memset(g, 0, sizeof *g);
+    g->sph = sph;
+}
+
+/* x modulo m into [-m/2, m/2) */
+static double wrap_half(double x, double m)
+{
+    return x - m * floor(x / m + 0.5);
+}
+
+int psdrx_grid_update(psdrx_grid *g, unsigned long long seq, unsigned long long slipped,
+                      unsigned lag, unsigned n_chips, uint32_t even, uint32_t odd, int detect)
+{
+    double sph = (double)g->sph;
+    uint32_t early, late;
+    if (g->sph == 0 || n_chips == 0)
+        return -1;
+    if (!detect) {
+        g->have_psi = 0;
+        return -1;
+    }
+    if (!psdrx_grid_neighbours(even, odd, lag, n_chips, &early, &late))
+        return -1;
+    double per = 2.0 * (double)n_chips * sph;
+    double psi = (double)slipped + ((double)lag + psdrx_grid_offset(early, late)) * sph;
+    if (!g->have_psi || !g->have_seq || seq <= g->seq) {
+        g->psi = psi;
+    } else {
+        double k = (double)(seq - g->seq);
+        double d = g->have_drift ? g->drift : 0.0;
+        double pred = g->psi + k * d;
+        double eps = wrap_half(psi - pred, per);
+        if (!g->have_drift) {
+            g->drift = eps / k;
+            g->have_drift = 1;
+            g->psi = psi;
+        } else {
+            g->psi = pred + PSDRX_GRID_ALPHA * eps;
+            g->drift = d + PSDRX_GRID_BETA * eps / k;
+        }
+    }
+    g->have_psi = 1;
+    g->have_seq = 1;
+    g->seq = seq;
+    g->psi = g->psi - per * floor(g->psi / per);
+    double ahead = g->psi + 2.0 * (g->have_drift ? g->drift : 0.0);
+    long t = (long)floor(ahead - sph * floor(ahead / sph) + 0.5);
+    return (int)(t % (long)g->sph);
+}

@@ -39,7 +39,8 @@ static unsigned field(uint32_t v, uint32_t mask)
 int psdrx_pl_read_caps(psdrx_dev *d, psdrx_pl_caps *c, char *err, size_t errlen)
 {
     uint32_t c0, c2, c3;
-    uint32_t c1;
+    uint32_t c1, ver;
+    RD(PSDRX_VERSION_OFFSET, ver);
     RD(PSDRX_CAPS0_OFFSET, c0);
     RD(PSDRX_CAPS1_OFFSET, c1);
     RD(PSDRX_CAPS2_OFFSET, c2);
@@ -53,6 +54,7 @@ int psdrx_pl_read_caps(psdrx_dev *d, psdrx_pl_caps *c, char *err, size_t errlen)
     c->decim = field(c2, PSDRX_CAPS2_DECIM_MASK);
     c->gold_sph = field(c3, PSDRX_CAPS3_GOLD_SPH_MASK);
     c->coef_bits = field(c1, PSDRX_CAPS1_COEF_BITS_MASK);
+    c->gold_grid = (ver >> 16) == PSDRX_VERSION_MAJOR && (ver & 0xffffu) >= 4u;
     if (c->nch != 4) {
         snprintf(err, errlen, "PL reports %u channels (CAPS0 0x%08x); the app needs 4", c->nch,
                  c0);
@@ -166,6 +168,8 @@ int psdrx_pl_configure(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_cap
             if (r->agent[i].kind == 1)
                 WR(PSDRX_GOLD_CODE_OFFSET(r->agent[i].slot), r->agent[i].code);
         WR(PSDRX_GOLD_THRESH_OFFSET, (r->gold_thresh_mean << 16) | r->gold_thresh_peak2);
+        if (c->gold_grid)
+            WR(PSDRX_GOLD_GRID_OFFSET, 0); /* the grid as after reset until the loop moves it */
         WR(PSDRX_GOLD_CFG_OFFSET, (uint32_t)r->gold_n | (slot_en << PSDRX_GOLD_CFG_SLOT_EN_SHIFT) |
                                       (r->gold_acq_shift << PSDRX_GOLD_CFG_ACQ_SHIFT_SHIFT));
         WR(PSDRX_GOLD_APPLY_OFFSET, PSDRX_GOLD_APPLY_APPLY_MASK);
@@ -323,6 +327,10 @@ typedef struct {
                                             period, ending at gold_t (for run.gold_leak) */
     double gold_t[PSDRX_MAX_GOLD_SLOTS];
     int gold_have[PSDRX_MAX_GOLD_SLOTS];
+    psdrx_grid grid;     /* the Gold grid tracking loop (psdrx/motion.h) */
+    int grid_have;       /* grid_last holds the INFO.GRID of the newest Gold period */
+    unsigned grid_last;
+    unsigned long long slipped; /* ADC samples the Gold path dropped since its (re)enable */
 } run_state;
 
 /* The unmixing of the tone sets, fixed for the run */
@@ -588,6 +596,33 @@ static int do_tone(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
     return PSDRX_DEV_OK;
 }
 
+/* The grid tracking loop on the agent of Gold slot 0 (psdrx/motion.h): its period's PEAK_LAG,
+ * TRACK words and detect flag in, the next GOLD_GRID target out (run.gold_track, default on). */
+static int track_grid(psdrx_dev *d, const psdrx_run_config *r, const psdrx_pl_caps *caps,
+                      run_state *rs, uint32_t seq, char *err, size_t errlen)
+{
+    if (!r->gold_track || !caps->gold_grid || caps->gold_sph == 0)
+        return PSDRX_DEV_OK;
+    int tracked = 0;
+    for (unsigned a = 0; a < r->n_agents; a++)
+        if (r->agent[a].kind == 1 && r->agent[a].slot == 0)
+            tracked = 1;
+    if (!tracked)
+        return PSDRX_DEV_OK;
+    if (rs->grid.sph != caps->gold_sph)
+        psdrx_grid_init(&rs->grid, caps->gold_sph);
+    uint32_t det, lag, even, odd;
+    RD(PSDRX_GOLD_RES_SLOT_DET_OFFSET(0), det);
+    RD(PSDRX_GOLD_RES_SLOT_PEAK_LAG_OFFSET(0), lag);
+    RD(PSDRX_GOLD_RES_TRACK_EVEN_OFFSET, even);
+    RD(PSDRX_GOLD_RES_TRACK_ODD_OFFSET, odd);
+    int target = psdrx_grid_update(&rs->grid, seq, rs->slipped, lag, (1u << r->gold_n) - 1u,
+                                   even, odd, (det & PSDRX_GOLD_RES_SLOT_DET_DETECT_MASK) != 0);
+    if (target >= 0)
+        WR(PSDRX_GOLD_GRID_OFFSET, (uint32_t)target);
+    return PSDRX_DEV_OK;
+}
+
 static int do_gold(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *caps,
                    psdrx_emit_fn emit, void *ctx, psdrx_run_stats *st, run_state *rs,
                    int *stop_req, char *err, size_t errlen)
@@ -600,7 +635,19 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
     st->snapshots++;
     double spc = 2.0 * caps->gold_sph; /* ADC samples per chip */
     double P = psdrx_gold_period_s(r->gold_n, caps->gold_sph);
-    double t = (double)seq * (double)((1u << r->gold_n) - 1u) * spc / PSDRX_FS_HZ;
+    /* the samples the grid dropped before this period: INFO.GRID steps by each drop modulo
+       SPH, and one target is written per period read, so one drop at most lies between two
+       periods read */
+    uint32_t info = 0;
+    if (caps->gold_grid)
+        RD(PSDRX_GOLD_RES_INFO_OFFSET, info);
+    unsigned grid = (info & PSDRX_GOLD_RES_INFO_GRID_MASK) >> PSDRX_GOLD_RES_INFO_GRID_SHIFT;
+    if (rs->grid_have && caps->gold_sph)
+        rs->slipped += (grid + caps->gold_sph - rs->grid_last % caps->gold_sph) % caps->gold_sph;
+    rs->grid_have = 1;
+    rs->grid_last = grid;
+    double t = ((double)seq * (double)((1u << r->gold_n) - 1u) * spc + (double)rs->slipped) /
+               PSDRX_FS_HZ;
     sat_close(rs, t, P);
     if (t > rs->t_seen)
         rs->t_seen = t;
@@ -649,7 +696,7 @@ static int do_gold(psdrx_dev *d, const psdrx_config *cfg, const psdrx_pl_caps *c
         emit_agent(cfg, a, NULL, v, sat, a == last_a, &ln, emit, ctx, st, stop_req, &rs->motion,
                    P);
     }
-    return PSDRX_DEV_OK;
+    return track_grid(d, r, caps, rs, seq, err, errlen);
 }
 
 /* FLAGS at every interrupt, before the sets are read (the saturation rule, docs/faults.md):

@@ -217,6 +217,32 @@ static void test_electrical(void **state)
     yyjson_doc_free(doc);
 }
 
+/* the Gold grid tracking loop: every target equal to psdrx.calib.GridTracker's */
+static void test_grid(void **state)
+{
+    (void)state;
+    yyjson_doc *doc = load("grid.json");
+    yyjson_val *root = yyjson_doc_get_root(doc);
+    size_t ci, si;
+    yyjson_val *cs, *st;
+    ARR_FOREACH(yyjson_obj_get(root, "cases"), ci, cs) {
+        psdrx_grid g;
+        psdrx_grid_init(&g, (unsigned)yyjson_get_uint(yyjson_obj_get(cs, "sph")));
+        unsigned n_chips = (unsigned)yyjson_get_uint(yyjson_obj_get(cs, "n_chips"));
+        ARR_FOREACH(yyjson_obj_get(cs, "steps"), si, st) {
+            long long f[7];
+            for (size_t k = 0; k < 7; k++)
+                f[k] = yyjson_get_sint(yyjson_arr_get(st, k));
+            int t = psdrx_grid_update(&g, (unsigned long long)f[0], (unsigned long long)f[1],
+                                      (unsigned)f[2], n_chips, (uint32_t)f[3], (uint32_t)f[4],
+                                      (int)f[5]);
+            if (t != f[6])
+                fail_msg("grid case %zu step %zu: target %d, expected %lld", ci, si, t, f[6]);
+        }
+    }
+    yyjson_doc_free(doc);
+}
+
 int main(int argc, char **argv)
 {
     if (argc != 2) {
@@ -225,6 +251,7 @@ int main(int argc, char **argv)
     }
     g_dir = argv[1];
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_solve), cmocka_unit_test(test_plane),
-                                       cmocka_unit_test(test_electrical)};
+                                       cmocka_unit_test(test_electrical),
+                                       cmocka_unit_test(test_grid)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

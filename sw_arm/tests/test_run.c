@@ -928,6 +928,44 @@ static void test_gold_motion(void **state)
     assert_int_equal(psdrx_motion_correct(&m, 3, 15 * T, T, 0.0, 1, &p), 0);
 }
 
+/* The Gold grid loop's inputs: TRACK_EVEN / TRACK_ODD by PEAK_LAG into early / late (none at
+ * PEAK_LAG 0 and 2N - 1 or out of range), the discriminator's sign and bounds, and targets in
+ * [0, SPH) or -1 (no detect, no SPH) */
+static void test_grid_loop(void **state)
+{
+    (void)state;
+    uint32_t e = 0, l = 0;
+    const unsigned N = 1023;
+    assert_int_equal(psdrx_grid_neighbours(10, 20, 4, N, &e, &l), 1); /* l1 = 2: lags 1, 2 */
+    assert_int_equal(e, 20);
+    assert_int_equal(l, 10);
+    assert_int_equal(psdrx_grid_neighbours(10, 20, 5, N, &e, &l), 1); /* l1 = 2: lags 2, 3 */
+    assert_int_equal(e, 10);
+    assert_int_equal(l, 20);
+    assert_int_equal(psdrx_grid_neighbours(10, 20, 0, N, &e, &l), 0);
+    assert_int_equal(psdrx_grid_neighbours(10, 20, 2 * N - 1, N, &e, &l), 0);
+    assert_int_equal(psdrx_grid_neighbours(10, 20, 2 * N, N, &e, &l), 0);
+    assert_int_equal(psdrx_grid_neighbours(10, 20, 4, 2, &e, &l), 0);
+    assert_true(psdrx_grid_offset(0, 0) == 0.0);
+    assert_true(psdrx_grid_offset(100, 400) > 0.33 && psdrx_grid_offset(100, 400) < 0.34);
+    assert_true(psdrx_grid_offset(400, 100) < 0.0);
+    assert_true(psdrx_grid_offset(UINT32_MAX, 0) == -1.0);
+    psdrx_grid g;
+    psdrx_grid_init(&g, 0);
+    assert_int_equal(psdrx_grid_update(&g, 1, 0, 4, N, 1, 1, 1), -1);
+    psdrx_grid_init(&g, 100);
+    assert_int_equal(psdrx_grid_update(&g, 1, 0, 4, N, 1, 1, 0), -1);
+    /* late = 4 early: the edges 1/3 half chip after the grid: target 33, then with the drift */
+    int t = psdrx_grid_update(&g, 1, 0, 4, N, 400, 100, 1);
+    assert_int_equal(t, 33);
+    for (unsigned k = 2; k < 200; k++) {
+        t = psdrx_grid_update(&g, k, 0xffffffffffffull, 0xffffffffu, N, UINT32_MAX, 7, 1);
+        assert_true(t == -1);
+        t = psdrx_grid_update(&g, k, 12345678ull * k, 2 * N - 2, N, k * 977u, k * 131u, 1);
+        assert_true(t >= 0 && t < 100);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_run_sock_and_replay),
@@ -941,6 +979,7 @@ int main(void)
                                        cmocka_unit_test(test_run_missing_coefs),
                                        cmocka_unit_test(test_tone_unmix),
                                        cmocka_unit_test(test_gold_tone_overlap),
-                                       cmocka_unit_test(test_gold_motion)};
+                                       cmocka_unit_test(test_gold_motion),
+                                       cmocka_unit_test(test_grid_loop)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..calib import gold_dt, tone_unmix, unmix_tone
+from ..calib import GridTracker, gold_dt, tone_unmix, unmix_tone
 from ..hw import gold as hw_gold
 from ..hw import tone as hw_tone
 from ..plan import FS_HZ as FS, SAMPLES_PER_CHIP
@@ -129,10 +129,14 @@ def tone_raw_status(beats, cfg, gold_lines=(), p=hw_tone.ToneHwParams()):
     return out
 
 
-def gold_raw(beats, cfg, p=hw_gold.Params()):
+def gold_raw(beats, cfg, p=hw_gold.Params(), drops=None):
     """Model of the Gold periods the application reads: list of (t, agent id, v (4,), detect,
     dt) with dt the centroid offset psdrx run computes from the slot's moment words
-    (psdrx.calib.gold_dt)."""
+    (psdrx.calib.gold_dt), and the periods.  The half-chip grid: drops {period: ADC samples
+    dropped before it} as a run of the RTL did them; without, the application's tracking
+    loop (psdrx.calib.GridTracker) on the agent of slot 0 when run.gold_track is on (the
+    default), answering each period within the next.  t is the period's end in ADC samples
+    (its dropped samples included), as psdrx run dates it."""
     run = cfg["run"]
     agents = [a for a in run["agents"] if "gold_slot" in a]
     if not agents:
@@ -147,12 +151,15 @@ def gold_raw(beats, cfg, p=hw_gold.Params()):
     conf = hw_gold.Config(n=n, codes=tuple(codes), enable=tuple(enable),
                           acq_shift=run.get("gold_acq_shift", 8), thr_ps=th["peak2"],
                           thr_pm=th["mean"])
-    periods = hw_gold.run(beats, p, conf)
+    tracker = None
+    if drops is None and gold_tracks(run):
+        tracker = GridTracker(p.sph).model_tracker()
+    periods = hw_gold.run(beats, p, conf, drops=drops, tracker=tracker)
     N = (1 << n) - 1
     out = []
     for r in periods:
         seq = r.seq + 1
-        t = seq * N * SAMPLES_PER_CHIP / FS
+        t = (seq * N * SAMPLES_PER_CHIP + r.slipped) / FS
         for a in agents:
             sl = r.slots[a["gold_slot"]]
             dt = gold_dt(*sl.moments, sl.lag, N, p.sph / FS)
@@ -160,17 +167,55 @@ def gold_raw(beats, cfg, p=hw_gold.Params()):
     return out, periods
 
 
+def gold_tracks(run):
+    """Whether psdrx run's tracking loop steers the Gold grid for this run section: an agent
+    on slot 0 (psdrx.hw.gold.TRACK_SLOT) and run.gold_track not false."""
+    return (bool(run.get("gold_track", True)) and
+            any(a.get("gold_slot") == hw_gold.TRACK_SLOT for a in run["agents"]))
+
+
+def gold_drops(raw_lines, cfg, p=hw_gold.Params()):
+    """The samples the RTL's Gold grid dropped before each period, {period: samples}, from
+    the Gold lines of `psdrx run --raw` (a list of dicts): a line's t is its period's end
+    in ADC samples, (r + 1) N 2 SPH plus the samples dropped before period r (fewer than
+    SPH per period, so r is t's whole number of periods for runs below N 2 SPH / SPH
+    periods); None when the run has no Gold agent."""
+    run = cfg["run"]
+    ids = {a["id"] for a in run["agents"] if "gold_slot" in a}
+    if not ids:
+        return None
+    L = ((1 << run.get("gold_n", 10)) - 1) * 2 * p.sph
+    slipped = {}
+    for r in raw_lines:
+        if r.get("agent") in ids and r.get("t") is not None:
+            n = int(round(r["t"] * FS))
+            k = n // L - 1
+            slipped[k] = n - (k + 1) * L
+    drops, prev = {}, 0
+    for k in sorted(slipped):
+        if k >= 1:
+            drops[k] = slipped[k] - prev
+        prev = slipped[k]
+    return drops
+
+
 def model_raw_lines(out_dir, with_dt=False):
     """The model chain's raw records for a co-simulation output folder, keyed (agent, t):
     the amplitudes v, or with_dt (v, dt) for a Gold line (dt its centroid offset, the raw
-    line's "dt")."""
+    line's "dt").  The Gold grid drops the samples the RTL run dropped (gold_drops of its
+    raw.jsonl)."""
     out_dir = Path(out_dir)
     cfg = json.loads((out_dir / "config.json").read_text())
     beats = read_beats(out_dir / "beats.bin")
     rows = {}
     for t, aid, v in tone_raw(beats, cfg):
         rows[(aid, t)] = v
-    g = gold_raw(beats, cfg)
+    raw = out_dir / "raw.jsonl"
+    drops = None
+    if raw.exists():
+        drops = gold_drops([json.loads(l) for l in raw.read_text().splitlines() if l.strip()],
+                           cfg)
+    g = gold_raw(beats, cfg, drops=drops)
     if g:
         for t, aid, v, _det, dt in g[0]:
             rows[(aid, t)] = (v, dt) if with_dt else v

@@ -56,6 +56,8 @@ typedef struct {
     double min_snr_db;                /* tone band power over its noise floor below which a set
                                          is "no_signal" [dB], default 10 (sw_arm/src/run.c) */
     int gold_n;                       /* 9 or 10 */
+    int gold_track;                   /* 1: psdrx run's grid tracking loop follows the agent of
+                                         Gold slot 0 (default; psdrx/motion.h) */
     unsigned gold_thresh_peak2, gold_thresh_mean;   /* GOLD_THRESH fields (docs/gold_path.md) */
     unsigned gold_acq_shift;          /* GOLD_CFG.ACQ_SHIFT: right shift of the acquisition sum */
     unsigned n_coef_bands, n_coefs;   /* tone_coefs: bands x words (0: keep the PL's) */

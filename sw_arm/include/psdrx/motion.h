@@ -64,6 +64,44 @@ void psdrx_motion_init(psdrx_motion *m);
 int psdrx_motion_correct(psdrx_motion *m, long long agent, double t_end, double period_s,
                          double dt, int ok, psdrx_position *pos);
 
+/* The Gold grid tracking loop (a delay-locked loop on the agent of Gold slot 0, docs/app.md
+ * "Gold agent"; psdrx.calib.GridTracker computes the same bits).  The PL's correlators work
+ * on a half-chip grid; the sub-chip offset of an agent's chip edges from that grid costs
+ * correlation gain (up to a third of the amplitude at half a half chip) and weights the
+ * period's chips unevenly.  GOLD_GRID moves the grid: at the end of every period the PL drops
+ * (target - grid) mod SPH ADC samples.  psdrx_grid_neighbours turns the slot's TRACK_EVEN /
+ * TRACK_ODD words (the powers at the peak's neighbours by the parity of their chip lag) into
+ * the powers at PEAK_LAG - 1 (early) and + 1 (late), 0 where the two share a parity (PEAK_LAG 0
+ * and 2N - 1) or the lag is out of range; psdrx_grid_offset is the discriminator,
+ * (sqrt(late) - sqrt(early)) / (sqrt(late) + sqrt(early)) in half chips (0 when the chip edges
+ * lie on the grid, for any carrier phase; 0 when both are 0);
+ * psdrx_grid_update follows the code phase psi = slipped + (lag + D) SPH [ADC samples] modulo
+ * the period 2 N SPH (slipped: the samples dropped before the period, lag its PEAK_LAG) with
+ * an alpha-beta filter (phase and drift per period, the emitter's clock offset) and returns
+ * the GOLD_GRID target for two periods on, the phase modulo SPH (the target written after
+ * reading period k takes effect at the end of period k + 1), or -1 while nothing is known; an
+ * undetected period restarts the phase and keeps the drift, a period psdrx_grid_neighbours
+ * cannot read changes nothing.  The whole code phase, not its
+ * part modulo SPH, keeps a drift of more than SPH / 4 per period from aliasing. */
+#define PSDRX_GRID_ALPHA 0.4
+#define PSDRX_GRID_BETA 0.1
+
+typedef struct {
+    unsigned sph;                     /* ADC samples per half chip (CAPS3.GOLD_SPH) */
+    int have_psi, have_drift, have_seq;
+    double psi, drift;
+    unsigned long long seq;
+} psdrx_grid;
+
+int psdrx_grid_neighbours(uint32_t even, uint32_t odd, unsigned lag, unsigned n_chips,
+                          uint32_t *early, uint32_t *late);
+double psdrx_grid_offset(uint32_t early, uint32_t late);
+void psdrx_grid_init(psdrx_grid *g, unsigned sph);
+/* period seq (GOLD_RES_SEQ), the ADC samples dropped before it, slot 0's PEAK_LAG, the code
+ * length N, slot 0's TRACK_EVEN, TRACK_ODD and detect flag */
+int psdrx_grid_update(psdrx_grid *g, unsigned long long seq, unsigned long long slipped,
+                      unsigned lag, unsigned n_chips, uint32_t even, uint32_t odd, int detect);
+
 #ifdef __cplusplus
 }
 #endif

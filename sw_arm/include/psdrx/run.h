@@ -61,6 +61,7 @@ typedef struct {
     unsigned coefs_per_band, decim, noise_band;
     unsigned gold_sph; /* ADC samples per half chip (CAPS3.GOLD_SPH): a chip is 2 * gold_sph */
     unsigned coef_bits; /* bits of one tone coefficient word (CAPS1.COEF_BITS) */
+    unsigned gold_grid; /* 1: GOLD_GRID, INFO.GRID and the TRACK words exist (VERSION 1.4 on) */
 } psdrx_pl_caps;
 
 typedef struct {
