@@ -8,10 +8,11 @@ for the Gold centroid correction, psdrx.calib.tone_unmix for the tone bands), ag
 mean true position over each line's window and the CRLB of the window's mean amplitudes
 (psdrx.crlb, known waveform for Gold, tone otherwise).
 
-spiral_gold (1 s, 48 periods of the n = 10 code): as the demo (30 dB, -40 ppm) for seeds
-1 .. 5, with and without the centroid correction; noise-free (80 dB); clock offsets 0 and
--100 ppm; the error's component along the velocity; the same agent static (the estimator's
-own loss with the code's sub-chip phase). triangle (three tones 40/60/80 kHz): the noise
+spiral_gold (1 s, 48 periods of the n = 10 code), each case without and with the
+application's grid tracking loop (run.gold_track): as the demo (30 dB, -40 ppm) for seeds
+1 .. 5, with and without the centroid correction; noise-free (80 dB); clock offsets 0,
+-100 and +100 ppm; 10 dB; the error's component along the velocity; the same agent static
+(the estimator's own loss with the code's sub-chip phase). triangle (three tones 40/60/80 kHz): the noise
 floor subtracted alone and unmixed with run.tone_leak, 0.4 s, two seeds; noise-free; the
 noise-reference band off; each agent alone.
 
@@ -38,10 +39,11 @@ def _rms(x):
     return float(np.sqrt(np.mean(x ** 2))) if x.size else float("nan")
 
 
-def gold_case(snr_db=30.0, ppm=-40.0, seed=1, static=False, duration_s=1.0):
+def gold_case(snr_db=30.0, ppm=-40.0, seed=1, static=False, duration_s=1.0, track=True):
     """spiral_gold through the model chain: RMSE of the positions as solved and as corrected
     to the period's centre, the CRLB, and the share of the uncorrected error along the
-    velocity.  static: the agent stays at (300, 200) mm on the plane."""
+    velocity.  static: the agent stays at (300, 200) mm on the plane.  track: the
+    application's grid tracking loop steers the PL's half-chip grid (run.gold_track)."""
     p = presets.spiral_gold(duration_s=duration_s, snr_db=snr_db)
     agent = replace(p.scenario.agents[0], clock_ppm=ppm)
     if static:
@@ -49,7 +51,8 @@ def gold_case(snr_db=30.0, ppm=-40.0, seed=1, static=False, duration_s=1.0):
     scen = replace(p.scenario, agents=(agent,))
     rec = sc.simulate(scen, duration_s=duration_s, seed=seed, truth_step=100)
     rx = scen.receiver
-    cfg = {"run": {"agents": [{"id": 1, "gold_slot": 0, "gold_code": 3}], "gold_n": 10}}
+    cfg = {"run": {"agents": [{"id": 1, "gold_slot": 0, "gold_code": 3}], "gold_n": 10,
+                   "gold_track": bool(track)}}
     lines, _ = modelchain.gold_raw(rec.adc, cfg)
     scfg = ref.SolveConfig(lens=rx.lens, plane=scen.plane.as_tuple(),
                            gain=tuple(1.0 / g for g in rx.gains()))
@@ -80,7 +83,8 @@ def gold_case(snr_db=30.0, ppm=-40.0, seed=1, static=False, duration_s=1.0):
                                               lens=rx.lens, plane=scen.plane.as_tuple(),
                                               kind="known")["sr"]))
     b = _rms(bound)
-    return {"snr_db": snr_db, "ppm": ppm, "seed": seed, "static": static, "n": len(e_raw),
+    return {"snr_db": snr_db, "ppm": ppm, "seed": seed, "static": static, "track": bool(track),
+            "n": len(e_raw),
             "rmse_raw_mm": _rms(e_raw), "rmse_corrected_mm": _rms(e_cor), "crlb_mm": b,
             "along_track_mm": _rms(along) if along else None,
             "ratio_raw": _rms(e_raw) / b if b > 0 else None,
@@ -139,11 +143,13 @@ def _f(x, fmt="{:.3f}"):
 
 def table(res):
     out = ["### spiral_gold (bit-exact Gold model + the application's formulas)", "",
-           "| case | SNR dB | ppm | seed | periods | RMSE as solved mm | along the velocity mm "
-           "| RMSE corrected mm | CRLB mm | as solved / CRLB | corrected / CRLB |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+           "| case | grid loop | SNR dB | ppm | seed | periods | RMSE as solved mm "
+           "| along the velocity mm | RMSE corrected mm | CRLB mm | as solved / CRLB "
+           "| corrected / CRLB |",
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in res["gold"]:
-        out.append(f"| {r['case']} | {r['snr_db']:.0f} | {r['ppm']:+.0f} | {r['seed']} | "
+        out.append(f"| {r['case']} | {'on' if r['track'] else 'off'} | {r['snr_db']:.0f} | "
+                   f"{r['ppm']:+.0f} | {r['seed']} | "
                    f"{r['n']} | {r['rmse_raw_mm']:.4f} | {_f(r['along_track_mm'], '{:.4f}')} | "
                    f"{r['rmse_corrected_mm']:.4f} | {r['crlb_mm']:.4f} | "
                    f"{_f(r['ratio_raw'], '{:.2f}')} | {_f(r['ratio_corrected'], '{:.2f}')} |")
@@ -164,15 +170,19 @@ def main(argv=None):
     a = ap.parse_args(argv)
     t0 = time.time()
     gold = []
-    for s in range(1, a.seeds + 1):
-        gold.append(dict(case="as the demo", **gold_case(seed=s)))
-    gold.append(dict(case="noise-free", **gold_case(snr_db=80.0, seed=1)))
-    gold.append(dict(case="noise-free", **gold_case(snr_db=80.0, seed=2)))
-    gold.append(dict(case="clock 0 ppm", **gold_case(ppm=0.0, seed=1)))
-    gold.append(dict(case="clock 0 ppm", **gold_case(ppm=0.0, seed=2)))
-    gold.append(dict(case="clock -100 ppm", **gold_case(ppm=-100.0, seed=1)))
-    for s in range(1, a.seeds + 1):
-        gold.append(dict(case="static agent", **gold_case(seed=s, static=True)))
+    for track in (False, True):
+        for s in range(1, a.seeds + 1):
+            gold.append(dict(case="as the demo", **gold_case(seed=s, track=track)))
+        for s in (1, 2):
+            gold.append(dict(case="noise-free", **gold_case(snr_db=80.0, seed=s, track=track)))
+        for s in (1, 2):
+            gold.append(dict(case="clock 0 ppm", **gold_case(ppm=0.0, seed=s, track=track)))
+        gold.append(dict(case="clock -100 ppm", **gold_case(ppm=-100.0, seed=1, track=track)))
+        gold.append(dict(case="clock +100 ppm", **gold_case(ppm=100.0, seed=1, track=track)))
+        gold.append(dict(case="SNR 10 dB", **gold_case(snr_db=10.0, seed=1, track=track)))
+        for s in range(1, a.seeds + 1):
+            gold.append(dict(case="static agent", **gold_case(seed=s, static=True,
+                                                              track=track)))
     tone = []
     for seed in (1, 2):
         tone.append(dict(case="floor subtracted alone", **tone_case(seed=seed, unmix=False)))
