@@ -176,21 +176,23 @@ def gold_tracks(run):
 
 def gold_drops(raw_lines, cfg, p=hw_gold.Params()):
     """The samples the RTL's Gold grid dropped before each period, {period: samples}, from
-    the Gold lines of `psdrx run --raw` (a list of dicts): a line's t is its period's end
-    in ADC samples, (r + 1) N 2 SPH plus the samples dropped before period r (fewer than
-    SPH per period, so r is t's whole number of periods for runs below N 2 SPH / SPH
-    periods); None when the run has no Gold agent."""
+    the Gold lines of `psdrx run --raw` (a list of dicts, in order): a line's t is its
+    period's end in ADC samples, (r + 1) N 2 SPH plus the samples dropped before period r
+    (fewer than SPH per period, so the periods between two lines are the whole number of
+    periods between their ends); None when the run has no Gold agent."""
     run = cfg["run"]
     ids = {a["id"] for a in run["agents"] if "gold_slot" in a}
     if not ids:
         return None
     L = ((1 << run.get("gold_n", 10)) - 1) * 2 * p.sph
-    slipped = {}
+    slipped, last = {}, None
     for r in raw_lines:
-        if r.get("agent") in ids and r.get("t") is not None:
-            n = int(round(r["t"] * FS))
-            k = n // L - 1
-            slipped[k] = n - (k + 1) * L
+        if r.get("agent") not in ids or r.get("t") is None:
+            continue
+        n = int(round(r["t"] * FS))
+        k = n // L - 1 if last is None else last[0] + int(round((n - last[1]) / L))
+        slipped[k] = n - (k + 1) * L
+        last = (k, n)
     drops, prev = {}, 0
     for k in sorted(slipped):
         if k >= 1:
