@@ -267,9 +267,9 @@ class GridTracker:
 
         def f(res):
             sl = res.slots[s0]
+            sh = hw_gold.TRACK_SHIFT
             return self.update(res.seq + 1, res.slipped, sl.lag, length(res.n),
-                               sl.nb_even >> hw_gold.EL_SHIFT, sl.nb_odd >> hw_gold.EL_SHIFT,
-                               sl.detect)
+                               sl.nb_even >> sh, sl.nb_odd >> sh, sl.detect)
         return f
 
 

@@ -26,6 +26,10 @@ Period r = half chips [G_r, G_r + 2N).  Window g = G_r + 2m + phi (m < N chips, 
   ratio_ps = min(floor(16 M1 / S), 65535), ratio_pm = min(floor(16 M1 2N / SUM), 65535)
              (u12.4; both 0 when M1 = 0; ratio_ps = 65535 when S = 0)
   detect   = enabled and ratio_ps >= thr_ps and ratio_pm >= thr_pm
+  TRACK_EVEN, TRACK_ODD = P at the peak's neighbours tau1 -+ 1 of slot 0 by the parity of
+           their chip lag, >> TRACK_SHIFT (neighbours())
+Grid (GOLD_GRID): at the end of every period (target - grid) mod SPH input samples are
+dropped before the front end; run(drops=...) / run(tracker=...) model it period by period.
 """
 
 from dataclasses import dataclass, field
@@ -48,7 +52,7 @@ AW = 18          # acquisition accumulator width
 EW = 27          # electrode accumulator width
 RATIO_MAX = 0xFFFF
 TRACK_SLOT = 0   # the slot whose neighbour powers the path publishes (TRACK_EVEN / TRACK_ODD)
-EL_SHIFT = 4     # TRACK words: the 36-bit powers >> EL_SHIFT (32 bit)
+TRACK_SHIFT = 4  # TRACK words: the 36-bit powers >> TRACK_SHIFT (32 bit)
 P2_HALF_CHIPS = 2   # half chips after a period before its result can be published (pass 2)
 
 # sticky status bits (res/stat_flags of the RTL)
@@ -229,7 +233,7 @@ class SlotResult:
     moments: Tuple[int, int, int, int] = (0, 0, 0, 0)
     # P at the peak's neighbours tau1 - 1, tau1 + 1 (circular modulo 2N) by the parity of
     # their chip lag (neighbours), 36 bit: the tracking loop's discriminator (published for
-    # slot TRACK_SLOT, >> EL_SHIFT, as TRACK_EVEN / TRACK_ODD)
+    # slot TRACK_SLOT, >> TRACK_SHIFT, as TRACK_EVEN / TRACK_ODD)
     nb_even: int = 0
     nb_odd: int = 0
 

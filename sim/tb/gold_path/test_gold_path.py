@@ -1,8 +1,8 @@
 """cocotb testbench of psdrx_gold_path against the bit-exact model sim/psdrx/hw/gold.py.
 
 Every published result word (sequence, n, flags, grid, slot 0's neighbour powers, per
-slot: magnitudes, lag, ratios, detect, enable, code, channel sums) is compared with the model; on a mismatch the first differing period / field /
-index is printed.  Runs on Icarus and Verilator (pytest entry at the bottom).
+slot: magnitudes, lag, ratios, detect, enable, code, channel sums) is compared with the
+model; on a mismatch the first differing period / field / index is printed.  Runs on Icarus and Verilator (pytest entry at the bottom).
 
 Configurations (synthesis parameters):
   fast  NMAX=5, SPH=8   n = 5 (31 chips), 16-sample chips: every scenario in seconds
@@ -189,7 +189,8 @@ def compare(got, exp, nslots):
         e = exp[r]
         s0 = e.slots[G.TRACK_SLOT]
         for key, ev in (("seq", e.seq), ("n", e.n), ("flags", e.flags), ("grid", e.grid),
-                        ("nb_even", s0.nb_even >> G.EL_SHIFT), ("nb_odd", s0.nb_odd >> G.EL_SHIFT)):
+                        ("nb_even", s0.nb_even >> G.TRACK_SHIFT),
+                        ("nb_odd", s0.nb_odd >> G.TRACK_SHIFT)):
             assert g[key] == ev, f"period {r}: {key} RTL {g[key]} model {ev}"
         for s in range(nslots):
             gs = g["slots"][s]
