@@ -177,10 +177,9 @@ GRID_BETA = 0.1           # and its drift gain
 
 def grid_offset(early, late):
     """The tracking loop's discriminator from the channel-sum powers at the lags either side
-    of the peak (grid_neighbours): D = (sqrt(late) -
-    sqrt(early)) / (sqrt(late) + sqrt(early)) in half chips, 0 when the chip edges lie on
-    the half-chip grid (for any carrier phase), of the sign of the edges' offset after the
-    grid; 0.0 when both are 0.  The operations of psdrx_grid_offset (sw_arm/src/motion.c)."""
+    of the peak (grid_neighbours): D = (sqrt(late) - sqrt(early)) / (sqrt(late) +
+    sqrt(early)) in half chips, 0 when the chip edges lie on the half-chip grid (for any
+    carrier phase), of the sign of the edges' offset after the grid; 0.0 when both are 0.  The operations of psdrx_grid_offset (sw_arm/src/motion.c)."""
     a, b = math.sqrt(float(early)), math.sqrt(float(late))
     s = a + b
     return (b - a) / s if s > 0.0 else 0.0

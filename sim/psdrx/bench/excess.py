@@ -13,8 +13,8 @@ application's grid tracking loop (run.gold_track): as the demo (30 dB, -40 ppm) 
 1 .. 5, with and without the centroid correction; noise-free (80 dB); clock offsets 0,
 -100 and +100 ppm; 10 dB; the error's component along the velocity; the same agent static
 (the estimator's own loss with the code's sub-chip phase).  triangle (three tones
-40/60/80 kHz): the noise floor subtracted alone and unmixed with run.tone_leak, 0.4 s, two seeds; noise-free; the
-noise-reference band off; each agent alone.
+40/60/80 kHz): the noise floor subtracted alone and unmixed with run.tone_leak, 0.4 s, two
+seeds; noise-free; the noise-reference band off; each agent alone.
 
 Writes JSON (--out) and a Markdown table next to it.
 """

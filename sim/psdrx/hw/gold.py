@@ -160,45 +160,14 @@ class FrontEnd:
 
 def front_end(adc, p: Params):
     """ADC samples (n, nch) (any int dtype; values are clamped to 12 bit like the RTL) ->
-    FrontEnd with G = n // sph complete half chips (samples after the last one are ignored)."""
+    FrontEnd with G = n // sph complete half chips (samples after the last one are ignored):
+    the samples fed to _FrontEndStream at once."""
     x = np.asarray(adc, dtype=np.int64)
     if x.ndim != 2 or x.shape[1] != p.nch:
         raise ValueError(f"gold path: adc must be (n, {p.nch}), got {x.shape}")
-    n = x.shape[0]
-    G = n // p.sph
-    bad = ((x < ADC_MIN) | (x > ADC_MAX))[: G * p.sph].reshape(G, p.sph * p.nch).any(axis=1)
-    x = np.clip(x, ADC_MIN, ADC_MAX)
-    B = 1 << p.dc_log2
-    nb = -(-n // B)
-    xp = np.zeros((nb * B, p.nch), dtype=np.int64)
-    xp[:n] = x
-    xb = xp.reshape(nb, B, p.nch)
-    bsum = xb.sum(axis=1)
-    mean = np.zeros((nb, p.nch), dtype=np.int64)
-    mean[1:] = bsum[:-1] >> p.dc_log2          # floor, as the RTL's arithmetic shift
-    xb -= mean[:, None, :]
-    xdc = xp[: G * p.sph]
-    # Half chip g holds samples i = g sph + j; the LO index i mod 2 sph is j (g even) or
-    # sph + j (g odd) and T[p + sph] = -T[p], so acc[g] = (-1)^g sum_j xdc[g sph + j] T_j.
-    # The sums as one float64 product: exact, |xdc| <= 4095, |T| <= 127, so every partial sum
-    # is an integer below 4095 * 127 * sph < 2**53 (int64 product otherwise).
-    lo = lo_table(p.sph)
-    j = np.arange(p.sph)
-    T = np.stack([lo[(j + p.sph // 2) % (2 * p.sph)], lo[j]], axis=1)     # (sph, 2) [I, Q]
-    xr = xdc.reshape(G, p.sph, p.nch).transpose(0, 2, 1)                  # (G, nch, sph)
-    if 4095 * LO_AMP * p.sph < (1 << 53):
-        acc = np.rint(xr.astype(np.float64) @ T.astype(np.float64)).astype(np.int64)
-    else:
-        acc = xr @ T
-    acc[1::2] = -acc[1::2]                                                # (G, nch, 2)
-    accI = acc[..., 0] >> p.fe_shift
-    accQ = acc[..., 1] >> p.fe_shift
-    h = np.stack([accI, accQ], axis=-1)
-    lim = 1 << (HW - 1)
-    sat = ((h < -lim) | (h >= lim)).reshape(G, -1).any(axis=1)
-    h = np.clip(h, -lim, lim - 1)
-    hc_flags = np.where(bad, FLAG_IN_RANGE, 0) | np.where(sat, FLAG_FE_SAT, 0)
-    return FrontEnd(h, hc_flags.astype(np.int64))
+    fe = _FrontEndStream(p)
+    fe.feed(x)
+    return FrontEnd(fe.h, fe.hc_flags)
 
 
 def windows(h):
@@ -406,8 +375,16 @@ def run(adc, p: Params, cfg: Config, changes=None, drops=None, tracker=None):
 
 
 class _FrontEndStream:
-    """front_end() over the PL's samples fed in pieces, in order (the ADC stream with the
-    grid's dropped samples taken out): the same half-chip words and flags."""
+    """The front end over the PL's samples fed in pieces, in order (the whole record at once
+    for front_end; period by period, with the grid's dropped samples taken out, for
+    _run_stream): h (kept from half chip `base` on, drop_before) and hc_flags per half chip.
+
+    Per sample: clamp (FLAG_IN_RANGE), minus the mean of the previous 2^dc_log2-sample block
+    (floor, as the RTL's arithmetic shift; the first block's is 0).  Half chip g holds samples
+    i = g sph + j; the LO index i mod 2 sph is j (g even) or sph + j (g odd) and T[p + sph] =
+    -T[p], so acc[g] = (-1)^g sum_j xdc[g sph + j] T_j, as one float64 product: exact,
+    |xdc| <= 4095, |T| <= 127, so every partial sum is an integer below 4095 * 127 * sph <
+    2**53 (int64 product otherwise); h = sat16(acc >> fe_shift) (FLAG_FE_SAT)."""
 
     def __init__(self, p: Params):
         self.p = p
@@ -417,50 +394,64 @@ class _FrontEndStream:
         self.mean = np.zeros(p.nch, dtype=np.int64)   # its mean: the previous block's
         self.rest = np.zeros((0, p.nch), dtype=np.int64)   # x_dc of an incomplete half chip
         self.rest_bad = np.zeros(0, dtype=bool)
+        self.base = 0                                 # half chip of h[0]
         self.h = np.zeros((0, p.nch, 2), dtype=np.int64)
         self.hc_flags = np.zeros(0, dtype=np.int64)
         lo = lo_table(p.sph)
         j = np.arange(p.sph)
-        self.T = np.stack([lo[(j + p.sph // 2) % (2 * p.sph)], lo[j]], axis=1)
+        self.T = np.stack([lo[(j + p.sph // 2) % (2 * p.sph)], lo[j]], axis=1)  # (sph, 2) [I, Q]
+
+    def drop_before(self, g):
+        """Forget the half chips before g."""
+        self.h, self.hc_flags = self.h[g - self.base:], self.hc_flags[g - self.base:]
+        self.base = g
 
     def feed(self, adc):
         p = self.p
         x = np.asarray(adc, dtype=np.int64).reshape(-1, p.nch)
         bad = ((x < ADC_MIN) | (x > ADC_MAX)).any(axis=1)
         x = np.clip(x, ADC_MIN, ADC_MAX)
-        xdc = np.empty_like(x)
-        i = 0
-        while i < x.shape[0]:
-            k = min(x.shape[0] - i, self.B - self.n % self.B)
-            seg = x[i:i + k]
-            xdc[i:i + k] = seg - self.mean[None, :]
-            self.bsum += seg.sum(axis=0)
-            self.n += k
-            i += k
-            if self.n % self.B == 0:
-                self.mean = self.bsum >> p.dc_log2
-                self.bsum = np.zeros(p.nch, dtype=np.int64)
-        xdc = np.concatenate([self.rest, xdc])
-        bad = np.concatenate([self.rest_bad, bad])
+        n = x.shape[0]
+        if n == 0:
+            return
+        # the chunk's pieces of DC blocks: piece 0 ends the block in progress, the others
+        # start blocks; each is corrected by the mean of the block before its own
+        starts = np.concatenate([[0], np.arange((-self.n) % self.B or self.B, n, self.B)])
+        tot = np.add.reduceat(x, starts, axis=0)           # (pieces, nch) sums
+        tot[0] += self.bsum
+        mean = np.empty_like(tot)
+        mean[0] = self.mean
+        mean[1:] = tot[:-1] >> p.dc_log2
+        xdc = x - np.repeat(mean, np.diff(np.append(starts, n)), axis=0)
+        self.n += n
+        if self.n % self.B == 0:
+            self.mean, self.bsum = tot[-1] >> p.dc_log2, np.zeros(p.nch, dtype=np.int64)
+        else:
+            self.mean, self.bsum = mean[-1], tot[-1]
+        if self.rest.shape[0]:
+            xdc = np.concatenate([self.rest, xdc])
+            bad = np.concatenate([self.rest_bad, bad])
         G = xdc.shape[0] // p.sph
         self.rest, self.rest_bad = xdc[G * p.sph:], bad[G * p.sph:]
         if G == 0:
             return
-        xr = xdc[:G * p.sph].reshape(G, p.sph, p.nch).transpose(0, 2, 1)
+        xr = xdc[:G * p.sph].reshape(G, p.sph, p.nch).transpose(0, 2, 1)   # (G, nch, sph)
         if 4095 * LO_AMP * p.sph < (1 << 53):
             acc = np.rint(xr.astype(np.float64) @ self.T.astype(np.float64)).astype(np.int64)
         else:
             acc = xr @ self.T
-        g = self.h.shape[0] + np.arange(G)
-        acc[g % 2 == 1] = -acc[g % 2 == 1]
+        odd = (self.base + self.h.shape[0] + np.arange(G)) % 2 == 1
+        acc[odd] = -acc[odd]                                                # (G, nch, 2)
         h = np.stack([acc[..., 0] >> p.fe_shift, acc[..., 1] >> p.fe_shift], axis=-1)
         lim = 1 << (HW - 1)
         sat = ((h < -lim) | (h >= lim)).reshape(G, -1).any(axis=1)
         h = np.clip(h, -lim, lim - 1)
         hb = bad[:G * p.sph].reshape(G, p.sph).any(axis=1)
-        self.h = np.concatenate([self.h, h])
-        self.hc_flags = np.concatenate(
-            [self.hc_flags, np.where(hb, FLAG_IN_RANGE, 0) | np.where(sat, FLAG_FE_SAT, 0)])
+        flags = np.where(hb, FLAG_IN_RANGE, 0) | np.where(sat, FLAG_FE_SAT, 0)
+        if self.h.shape[0]:
+            h = np.concatenate([self.h, h])
+            flags = np.concatenate([self.hc_flags, flags])
+        self.h, self.hc_flags = h, flags.astype(np.int64)
 
 
 def _run_stream(adc, p, cfg, changes, drops, tracker):
@@ -486,13 +477,12 @@ def _run_stream(adc, p, cfg, changes, drops, tracker):
             break
         fe.feed(x[pos + k:pos + k + tail])
         pos += k + tail
-        w = windows(fe.h[g0 - 1 if g0 else 0:])
-        if g0:
-            w = w[1:]
-        ysum = w.sum(axis=1)
-        res, sticky = _period(w, ysum, fe.hc_flags[g0:], 0, cur, sticky, r)
+        # windows w[g] = h[g-1] + h[g] of the period (h[g0 - 1] is the one kept from before)
+        w = windows(fe.h)[1 if g0 else 0:]
+        res, sticky = _period(w, w.sum(axis=1), fe.hc_flags[g0 - fe.base:], 0, cur, sticky, r)
         res.g0, res.grid, res.slipped = g0, grid, slipped
         out.append(res)
+        fe.drop_before(g0 + 2 * N - 1)
         if tracker is not None:
             t = tracker(res)
             if t is not None:
