@@ -323,22 +323,20 @@ end
 localparam GW = $clog2(SPH + 1);
 reg [GW-1:0] g_grid_reg, g_prev_reg, g_drop_reg;
 reg g_drop_q_reg, g_err_reg;
-// registered inputs of the period end (hc_reg and the target change thousands of cycles
-// before it): the engine at the period's last half chip; the drop (target - grid) mod SPH
-// with the target it was computed from
-reg g_last_hc_reg, g_tgt_ok_reg, g_k_ok_reg;
-reg [GW-1:0] g_tgt_reg, g_k_tgt_reg, g_k_reg;
+// registered inputs of the period end (hc_reg and the target, a register, change thousands
+// of cycles before it): the engine at the period's last half chip; the drop
+// (target - grid) mod SPH with the target it was computed from
+reg g_last_hc_reg, g_k_ok_reg;
+reg [GW-1:0] g_k_tgt_reg, g_k_reg;
 assign fe_in_valid = s_axis_tvalid && !g_drop_q_reg;
 assign s_axis_tready = g_drop_q_reg || fe_in_ready;
 wire g_per_end = fe_in_valid && fe_in_ready && fe_in_hc_last && g_last_hc_reg;
-wire [GW:0] g_diff = {1'b0, g_tgt_reg} - {1'b0, g_grid_reg};
+wire [GW:0] g_diff = {1'b0, cfg_grid_target[GW-1:0]} - {1'b0, g_grid_reg};
 always @(posedge clk) begin
     g_last_hc_reg <= have_cfg_reg && (hc_reg == {cur_len[NMAX-1:0], 1'b0} - 1'b1);
-    g_tgt_ok_reg <= ({16'd0, cfg_grid_target} < SPH);
-    g_tgt_reg <= cfg_grid_target[GW-1:0];
     g_k_reg <= g_diff[GW] ? g_diff[GW-1:0] + SPH[GW-1:0] : g_diff[GW-1:0];
-    g_k_tgt_reg <= g_tgt_reg;
-    g_k_ok_reg <= g_tgt_ok_reg;
+    g_k_tgt_reg <= cfg_grid_target[GW-1:0];
+    g_k_ok_reg <= ({16'd0, cfg_grid_target} < SPH);
     if (g_drop_q_reg && s_axis_tvalid) begin
         g_drop_reg <= g_drop_reg - 1'b1;
         g_drop_q_reg <= (g_drop_reg != 1);
